@@ -1,0 +1,278 @@
+"""Gaits: closed curves r(t) in the base space over one period, with rdot and rddot.
+
+Three forms share one interface (:class:`Gait`):
+
+* :class:`ExpressionGait` -- closed-form expressions in the paper's notation, parsed safely;
+* :class:`FourierGait` -- a truncated Fourier series;
+* :class:`SplineGait` -- the periodic cubic spline through samples.
+
+Each gait is a CasADi expression of time, so the simulator's integrator and the optimizer
+read the same curve, and each is checked to close (r and rdot) when it is made. The paper's
+Table 1 closed-form gaits are in :data:`TABLE1`, exactly as printed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from .errors import GaitNotClosedError, InputError, unknown_name
+from .expressions import parse_expression
+
+#: Largest |r(T) - r(0)| (rad) and |rdot(T) - rdot(0)| (rad/s) accepted as closed.
+CLOSURE_TOL = 1e-9
+
+
+class Gait:
+    """A closed base curve over one period.
+
+    Subclasses implement :meth:`expression`. Evaluating ``gait.r(t)``, ``gait.rdot(t)`` or
+    ``gait.rddot(t)`` at times ``t`` (s, any shape (n,)) returns arrays of shape (n, m);
+    times past one period wrap around (a gait repeats).
+
+    Attributes
+    ----------
+    name : str
+    period : float
+        T (s).
+    m : int
+        Base dimension.
+    """
+
+    name: str = "gait"
+    period: float = 2 * math.pi
+
+    def expression(self, t: ca.SX) -> ca.SX:
+        """r(t) as a CasADi SX column (m, 1) of the scalar symbol ``t``."""
+        raise NotImplementedError
+
+    @cached_property
+    def function(self) -> ca.Function:
+        """CasADi Function t -> (r, rdot, rddot), each (m,)."""
+        t = ca.SX.sym("t")
+        r = ca.SX(self.expression(t))
+        rd = ca.jacobian(r, t)
+        rdd = ca.jacobian(rd, t)
+        return ca.Function("gait", [t], [r, rd, rdd], ["t"], ["r", "rdot", "rddot"])
+
+    @property
+    def m(self) -> int:
+        return int(self.function.size1_out(0))
+
+    def _eval(self, t, which: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        f = self.function.map(t.size)
+        return np.array(f(t.reshape(1, -1))[which].full()).T
+
+    def r(self, t) -> np.ndarray:
+        """Base configuration (rad), shape (n, m)."""
+        return self._eval(t, 0)
+
+    def rdot(self, t) -> np.ndarray:
+        """Base velocity (rad/s), shape (n, m)."""
+        return self._eval(t, 1)
+
+    def rddot(self, t) -> np.ndarray:
+        """Base acceleration (rad/s^2), shape (n, m)."""
+        return self._eval(t, 2)
+
+    def closure_mismatch(self) -> tuple[float, float]:
+        """(max |r(T) - r(0)|, max |rdot(T) - rdot(0)|) evaluated without wrapping."""
+        f = self.function
+        a = f(0.0)
+        b = f(self.period)
+        return (float(np.max(np.abs((b[0] - a[0]).full()))), float(np.max(np.abs((b[1] - a[1]).full()))))
+
+    def check_closed(self, tol: float = CLOSURE_TOL) -> None:
+        """Raise :class:`GaitNotClosedError` with the mismatch if the curve does not close."""
+        dr, drd = self.closure_mismatch()
+        if dr > tol or drd > tol:
+            raise GaitNotClosedError(
+                f"gait {self.name!r} does not close over its period T = {self.period:g} s: "
+                f"|r(T) - r(0)| = {dr:.3e} rad, |rdot(T) - rdot(0)| = {drd:.3e} rad/s (tolerance {tol:g})"
+            )
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r} T={self.period:g}>"
+
+
+class ExpressionGait(Gait):
+    """A gait given by one closed-form expression in ``t`` per base variable.
+
+    Parameters
+    ----------
+    expressions : sequence of str
+        E.g. ``["pi/4*(2*sin(t) + 1)", "pi/4*(2*sin(t) - 1)"]``; allowed: numbers, ``t``,
+        ``pi``, the names in ``params`` and the functions of :mod:`snakeplan.expressions`.
+    period : float
+        T (s), > 0.
+    name : str
+    params : mapping of str to float, optional
+        Extra named constants.
+    """
+
+    def __init__(self, expressions: Sequence[str], period: float = 2 * math.pi, name: str = "expression",
+                 params: Mapping[str, float] | None = None):
+        if isinstance(expressions, str) or len(expressions) < 1:
+            raise InputError("an expression gait needs one expression per base variable")
+        self.expressions = tuple(expressions)
+        self.period = _check_period(period)
+        self.name = name
+        self.params = dict(params or {})
+        self._t = ca.SX.sym("t")
+        names = {"t": self._t, **{k: float(v) for k, v in self.params.items()}}
+        self._exprs = [
+            ca.SX(parse_expression(e, names, what=f"gait {name!r} component {i + 1}"))
+            for i, e in enumerate(self.expressions)
+        ]
+        self.check_closed()
+
+    def expression(self, t):
+        return ca.substitute(ca.vertcat(*self._exprs), self._t, t)
+
+
+class FourierGait(Gait):
+    """r_i(t) = mean_i + sum_k (a_ik cos(k w t) + b_ik sin(k w t)), w = 2 pi / T.
+
+    Parameters
+    ----------
+    mean : array_like, shape (m,)
+        Offsets (rad).
+    cos, sin : array_like, shape (m, K)
+        Coefficients of harmonics 1..K (rad).
+    period : float
+        T (s).
+    """
+
+    def __init__(self, mean, cos, sin, period: float = 2 * math.pi, name: str = "fourier"):
+        self.mean = np.atleast_1d(np.asarray(mean, dtype=float))
+        self.cos = np.atleast_2d(np.asarray(cos, dtype=float))
+        self.sin = np.atleast_2d(np.asarray(sin, dtype=float))
+        m = self.mean.size
+        if self.cos.shape != self.sin.shape or self.cos.shape[0] != m:
+            raise InputError(f"Fourier coefficients must have shape (m, K) with m = {m}; "
+                             f"got cos {self.cos.shape}, sin {self.sin.shape}")
+        if not (np.all(np.isfinite(self.mean)) and np.all(np.isfinite(self.cos)) and np.all(np.isfinite(self.sin))):
+            raise InputError("Fourier coefficients must be finite")
+        self.period = _check_period(period)
+        self.name = name
+
+    def expression(self, t):
+        w = 2 * math.pi / self.period
+        K = self.cos.shape[1]
+        rows = []
+        for i in range(self.mean.size):
+            e = ca.SX(self.mean[i])
+            for k in range(1, K + 1):
+                e += self.cos[i, k - 1] * ca.cos(k * w * t) + self.sin[i, k - 1] * ca.sin(k * w * t)
+            rows.append(e)
+        return ca.vertcat(*rows)
+
+    @classmethod
+    def fit(cls, gait: Gait, harmonics: int, samples: int = 256, name: str | None = None) -> "FourierGait":
+        """The least-squares (FFT) Fourier approximation of another gait."""
+        T = gait.period
+        t = np.arange(samples) * T / samples
+        c = np.fft.rfft(gait.r(t), axis=0) / samples
+        mean = c[0].real
+        cos = 2 * c[1:harmonics + 1].real.T
+        sin = -2 * c[1:harmonics + 1].imag.T
+        return cls(mean, cos, sin, T, name or f"{gait.name}-fourier{harmonics}")
+
+
+class SplineGait(Gait):
+    """The periodic cubic spline through samples (t_j, r_j), j = 0..n, with r_n = r_0.
+
+    Parameters
+    ----------
+    t : array_like, shape (n + 1,)
+        Strictly increasing sample times (s); the period is t_n - t_0.
+    r : array_like, shape (n + 1, m)
+        Samples (rad); the last must equal the first (within CLOSURE_TOL).
+    """
+
+    def __init__(self, t, r, name: str = "spline"):
+        from scipy.interpolate import CubicSpline
+
+        t = np.asarray(t, dtype=float)
+        r = np.asarray(r, dtype=float)
+        if r.ndim == 1:
+            r = r[:, None]
+        if t.ndim != 1 or t.size < 4 or r.shape[0] != t.size:
+            raise InputError(f"a spline gait needs >= 4 samples with matching t and r; got t {t.shape}, r {r.shape}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(r))):
+            raise InputError("spline samples must be finite")
+        if np.any(np.diff(t) <= 0):
+            raise InputError("spline sample times must be strictly increasing")
+        mismatch = float(np.max(np.abs(r[-1] - r[0])))
+        if mismatch > CLOSURE_TOL:
+            raise GaitNotClosedError(
+                f"gait {name!r} does not close: |r(t_n) - r(t_0)| = {mismatch:.3e} rad (tolerance {CLOSURE_TOL:g})"
+            )
+        r = r.copy()
+        r[-1] = r[0]
+        self.name = name
+        self.t0 = float(t[0])
+        self.period = float(t[-1] - t[0])
+        self.knots = t - t[0]
+        self.samples = r
+        self._spline = CubicSpline(self.knots, r, bc_type="periodic")
+
+    def expression(self, t):
+        T = self.period
+        tau = t - T * ca.floor((t - self.t0) / T) - self.t0  # local time in [0, T)
+        breaks = ca.DM(self.knots[1:-1])
+        start = ca.pw_const(tau, breaks, ca.DM(self.knots[:-1]))
+        s = tau - start
+        c = self._spline.c  # (4, n, m), highest power first
+        rows = []
+        for i in range(self.samples.shape[1]):
+            coef = [ca.pw_const(tau, breaks, ca.DM(c[j, :, i])) for j in range(4)]
+            rows.append(((coef[0] * s + coef[1]) * s + coef[2]) * s + coef[3])
+        return ca.vertcat(*rows)
+
+
+def _check_period(period) -> float:
+    try:
+        T = float(period)
+    except (TypeError, ValueError):
+        raise InputError(f"gait period must be a number, got {period!r}") from None
+    if not math.isfinite(T) or T <= 0:
+        raise InputError(f"gait period must be finite and > 0, got {period!r}")
+    return T
+
+
+#: The paper's Table 1 closed-form gaits, exactly as printed (t in [0, 2 pi]).
+#: Keys are "<family>-<row>"; the purely kinematic column holds polygons, not formulas.
+TABLE1: dict[str, tuple[str, str]] = {
+    "dynamic-1": ("pi/4*(1 - sin(t) - 2*sin(t)^2)", "pi/4*(1 + sin(t) - 2*sin(t)^2)"),
+    "dynamic-2": ("pi/10*(2*sin(3*t) - 5)", "pi/6*(sin(t) - 3)"),
+    "dynamic-3": ("pi/4*(2*sin(t) + 1)", "pi/4*(2*sin(t) - 1)"),
+    "kinodynamic-1": ("-1/sqrt(2)*(pi/2*sin(t) + pi/4*cos(t))", "1/sqrt(2)*(-pi/2*sin(t) + pi/4*cos(t))"),
+    "kinodynamic-2": ("1/sqrt(2)*(pi/2*sin(2*t) + pi/4*sin(t))", "-1/sqrt(2)*(pi/2*sin(2*t) - pi/4*sin(t))"),
+    "kinodynamic-3": ("1/sqrt(2)*(pi/3*sin(2*t) + pi/3*sin(t))", "1/sqrt(2)*(-pi/3*sin(2*t) + pi/3*sin(t))"),
+}
+
+
+def table1(key: str) -> ExpressionGait:
+    """A Table 1 gait by key (``"dynamic-1"``) or full name (``"table1-dynamic-1"``)."""
+    k = key.removeprefix("table1-")
+    if k not in TABLE1:
+        raise unknown_name("Table 1 gait", key, [f"table1-{n}" for n in TABLE1])
+    return ExpressionGait(TABLE1[k], 2 * math.pi, name=f"table1-{k}")
+
+
+def names() -> list[str]:
+    """Names of the built-in gaits."""
+    return [f"table1-{k}" for k in TABLE1]
+
+
+def get(name: str) -> Gait:
+    """A built-in gait by name; unknown names list the valid ones."""
+    if name not in names():
+        raise unknown_name("gait", name, names())
+    return table1(name)

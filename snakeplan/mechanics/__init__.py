@@ -1,0 +1,8 @@
+"""Mechanics: systems, the planar builder, the reduction and the full unreduced model."""
+
+from .full_model import FullModel
+from .planar import Body, Link, PlanarRobot, Wheel
+from .reduction import ReducedDynamics
+from .system import MixedSystem
+
+__all__ = ["Body", "FullModel", "Link", "MixedSystem", "PlanarRobot", "ReducedDynamics", "Wheel"]

@@ -1,0 +1,256 @@
+"""The planar builder: a robot as rigid bodies and wheels, from which both models follow.
+
+A robot is described once, in its body frame (DESIGN §3: x along the body frame's first
+axis), as
+
+* bodies: mass (kg), rotational inertia about the body's own reference point (kg m^2),
+  position p_b(r) (m) and orientation phi_b(r) (rad) relative to the body frame;
+* wheels: contact point c_w(r) (m) and rolling direction angle psi_w(r) (rad); a wheel
+  rolls along (cos psi_w, sin psi_w) and cannot slip sideways.
+
+From it :meth:`PlanarRobot.reduced_blocks` computes the reduced Lagrangian's blocks
+I(r), IA(r), m~(r) of eq. (1) and the Pfaffian blocks omega_xi(r), omega_r(r) of eq. (2),
+and :meth:`PlanarRobot.full_model` builds the unreduced Lagrange-d'Alembert model in
+coordinates q = (x, y, theta, r). Each quantity may be given as a callable of the base
+vector ``r`` (a CasADi SX column) or, for data files, as a string expression in the base
+names and the robot's parameters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+
+from ..errors import InputError
+from ..expressions import parse_expression
+
+#: 90-degree rotation; J p is the velocity of point p under a unit rotation rate.
+_J = ca.DM([[0.0, -1.0], [1.0, 0.0]])
+
+Geometry = Callable[[ca.SX], ca.SX] | str | float | Sequence
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body of the robot.
+
+    Parameters
+    ----------
+    name : str
+        Label, used in drawings and messages.
+    mass : float
+        Mass (kg), >= 0.
+    inertia : float
+        Rotational inertia about the body's reference point (kg m^2), >= 0.
+    position : callable or pair of str/float
+        p_b(r): the reference point in the body frame (m), shape (2,).
+    orientation : callable or str or float
+        phi_b(r): the body's angle relative to the body frame (rad).
+    """
+
+    name: str
+    mass: float
+    inertia: float
+    position: Geometry
+    orientation: Geometry = 0.0
+
+
+@dataclass(frozen=True)
+class Wheel:
+    """A wheel (or wheel pair on one axle) that rolls without side slip.
+
+    Parameters
+    ----------
+    name : str
+        Label.
+    contact : callable or pair of str/float
+        c_w(r): the contact point in the body frame (m), shape (2,).
+    heading : callable or str or float
+        psi_w(r): angle of the rolling direction in the body frame (rad).
+    """
+
+    name: str
+    contact: Geometry
+    heading: Geometry = 0.0
+
+
+@dataclass(frozen=True)
+class Link:
+    """A segment drawn between two points of the robot (for pictures only)."""
+
+    start: Geometry
+    end: Geometry
+
+
+@dataclass
+class PlanarRobot:
+    """A planar robot made of bodies and wheels, with base variables ``base_names``.
+
+    Parameters
+    ----------
+    base_names : sequence of str
+        Names of the base (joint) variables, e.g. ``("alpha1", "alpha2")``.
+    bodies : sequence of Body
+    wheels : sequence of Wheel
+    params : mapping of str to float
+        Parameters that string expressions may use.
+    links : sequence of Link
+        Segments for drawing; they do not enter the dynamics.
+    """
+
+    base_names: tuple[str, ...]
+    bodies: tuple[Body, ...]
+    wheels: tuple[Wheel, ...] = ()
+    params: Mapping[str, float] = field(default_factory=dict)
+    links: tuple[Link, ...] = ()
+
+    def __post_init__(self):
+        self.base_names = tuple(self.base_names)
+        self.bodies = tuple(self.bodies)
+        self.wheels = tuple(self.wheels)
+        self.links = tuple(self.links)
+        if not self.base_names:
+            raise InputError("a robot needs at least one base variable")
+        if len(set(self.base_names)) != len(self.base_names):
+            raise InputError(f"base names must be distinct, got {self.base_names}")
+        if not self.bodies:
+            raise InputError("a robot needs at least one body")
+        for b in self.bodies:
+            if not (float(b.mass) >= 0.0 and float(b.inertia) >= 0.0):
+                raise InputError(f"body {b.name!r}: mass and inertia must be >= 0")
+        if sum(float(b.mass) for b in self.bodies) <= 0.0:
+            raise InputError("the robot's total mass must be positive")
+
+    @property
+    def m(self) -> int:
+        """Dimension of the base space."""
+        return len(self.base_names)
+
+    # -- geometry as CasADi expressions -------------------------------------------------
+    def _names(self, r):
+        names = {n: r[i] for i, n in enumerate(self.base_names)}
+        names.update({k: float(v) for k, v in self.params.items()})
+        return names
+
+    def point(self, spec, r, what="point"):
+        """A 2-vector geometry spec evaluated at the symbolic base ``r``."""
+        if callable(spec):
+            value = spec(r)
+        else:
+            if isinstance(spec, str) or len(spec) != 2:
+                raise InputError(f"{what} must be a callable or a pair of expressions")
+            value = [self.scalar(s, r, what) for s in spec]
+        value = ca.vertcat(*value) if isinstance(value, (list, tuple)) else ca.SX(value)
+        if value.shape != (2, 1):
+            raise InputError(f"{what} must have 2 components, got shape {value.shape}")
+        return value
+
+    def scalar(self, spec, r, what="angle"):
+        """A scalar geometry spec evaluated at the symbolic base ``r``."""
+        if callable(spec):
+            value = spec(r)
+        elif isinstance(spec, str):
+            value = parse_expression(spec, self._names(r), what=what)
+        else:
+            value = float(spec)
+        return ca.SX(value)
+
+    # -- the reduced blocks ---------------------------------------------------------------
+    def _body_frame_rows(self, r):
+        """Per body: (V_b, W_b) with body-frame point velocity V_b [xi; rdot] (2 x (3+m))
+        and angular velocity W_b [xi; rdot] (1 x (3+m))."""
+        rows = []
+        for b in self.bodies:
+            p = self.point(b.position, r, f"body {b.name!r} position")
+            phi = self.scalar(b.orientation, r, f"body {b.name!r} orientation")
+            # body-frame velocity of the point: xi_12 + xi3 J p + dp/dr rdot
+            V = ca.horzcat(ca.SX.eye(2), _J @ p, ca.jacobian(p, r))
+            W = ca.horzcat(ca.SX.zeros(1, 2), ca.SX.ones(1, 1), ca.jacobian(phi, r))
+            rows.append((b, V, W))
+        return rows
+
+    def reduced_blocks(self, r):
+        """The blocks of the reduced Lagrangian (1) and of the reduced constraints (2).
+
+        Parameters
+        ----------
+        r : casadi.SX, shape (m, 1)
+            Symbolic base variables.
+
+        Returns
+        -------
+        dict
+            ``I`` (3, 3), ``IA`` (3, m), ``m_tilde`` (m, m), ``omega_xi`` (k, 3),
+            ``omega_r`` (k, m); k is the number of wheels.
+        """
+        n = 3 + self.m
+        M = ca.SX.zeros(n, n)
+        for b, V, W in self._body_frame_rows(r):
+            M += float(b.mass) * (V.T @ V) + float(b.inertia) * (W.T @ W)
+        rows = []
+        for w in self.wheels:
+            c = self.point(w.contact, r, f"wheel {w.name!r} contact")
+            psi = self.scalar(w.heading, r, f"wheel {w.name!r} heading")
+            normal = ca.vertcat(-ca.sin(psi), ca.cos(psi))  # J (cos psi, sin psi)
+            V = ca.horzcat(ca.SX.eye(2), _J @ c, ca.jacobian(c, r))
+            rows.append(normal.T @ V)
+        omega = ca.vertcat(*rows) if rows else ca.SX.zeros(0, n)
+        return {
+            "I": M[:3, :3],
+            "IA": M[:3, 3:],
+            "m_tilde": M[3:, 3:],
+            "omega_xi": omega[:, :3],
+            "omega_r": omega[:, 3:],
+        }
+
+    # -- the unreduced model --------------------------------------------------------------
+    def world_geometry(self, q):
+        """World-frame positions and angles of bodies and wheels at coordinates q.
+
+        Parameters
+        ----------
+        q : casadi.SX, shape (3 + m, 1)
+            (x, y, theta, r).
+
+        Returns
+        -------
+        dict
+            ``bodies``: list of (mass, inertia, position (2,), angle);
+            ``wheels``: list of (contact (2,), heading angle).
+        """
+        r = q[3:]
+        th = q[2]
+        Rot = ca.vertcat(ca.horzcat(ca.cos(th), -ca.sin(th)), ca.horzcat(ca.sin(th), ca.cos(th)))
+        origin = q[:2]
+        bodies = []
+        for b in self.bodies:
+            p = self.point(b.position, r, f"body {b.name!r} position")
+            phi = self.scalar(b.orientation, r, f"body {b.name!r} orientation")
+            bodies.append((float(b.mass), float(b.inertia), origin + Rot @ p, th + phi))
+        wheels = []
+        for w in self.wheels:
+            c = self.point(w.contact, r, f"wheel {w.name!r} contact")
+            psi = self.scalar(w.heading, r, f"wheel {w.name!r} heading")
+            wheels.append((origin + Rot @ c, th + psi))
+        return {"bodies": bodies, "wheels": wheels}
+
+    def full_model(self):
+        """The unreduced Lagrange-d'Alembert model in coordinates (see :class:`FullModel`)."""
+        from .full_model import FullModel
+
+        return FullModel.from_robot(self)
+
+    def drawing_functions(self):
+        """A CasADi Function r -> body-frame points for drawing: wheel contacts, wheel
+        headings, body positions, link end points (used by the plotting leaf)."""
+        r = ca.SX.sym("r", self.m)
+        outs = []
+        for w in self.wheels:
+            outs += [self.point(w.contact, r), self.scalar(w.heading, r)]
+        for b in self.bodies:
+            outs += [self.point(b.position, r)]
+        for link in self.links:
+            outs += [self.point(link.start, r), self.point(link.end, r)]
+        return ca.Function("drawing", [r], [ca.vertcat(*outs)] if outs else [ca.SX.zeros(0, 1)])

@@ -1,0 +1,383 @@
+"""Evaluate a gait: integrate the reduced equations (or the full model) along a base curve.
+
+:func:`evaluate` drives the base along a :class:`~snakeplan.gaits.Gait` for a number of
+cycles and returns a :class:`Motion`: the fiber motion, the scaled momentum, the geometric
+and dynamic phases, the net displacement and the measured gait family.
+
+The reduced integration carries eta = ln h along the path (d eta/dt = -sigma_p_rdot rdot)
+instead of re-evaluating h(r) by quadrature at every step: the same ODE (9)-(10), exact up
+to the integrator's tolerance and about 15x cheaper per step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from . import lie
+from .errors import IntegrationError, InputError, SingularConfigurationError
+
+#: Integrator tolerances of :func:`evaluate` (relative, absolute) for the reduced model.
+RTOL = 1e-12
+ATOL = 1e-12
+
+#: Tolerances for the full model, whose index-1 form lets the constraints drift at the
+#: integrator's error level; 1e-14 keeps it within 1e-9 of the reduced model over 3 cycles.
+FULL_RTOL = 1e-14
+FULL_ATOL = 1e-14
+
+#: Output samples per cycle.
+SAMPLES_PER_CYCLE = 400
+
+#: Inverse condition number of K below which a configuration counts as singular.
+SINGULAR_RCOND = 1e-6
+
+#: Sampled local minima of rcond(K) below this are refined (a crossing between samples of
+#: a singular point shows up as rcond ~ sample spacing, far above SINGULAR_RCOND).
+REFINE_RCOND = 0.05
+
+
+@dataclass(frozen=True)
+class FamilyTolerances:
+    """Named tolerances that decide a motion's gait family.
+
+    Attributes
+    ----------
+    rho : float
+        max |rho| over the motion at or below which rho == 0 (purely kinematic).
+    geo : float
+        max_i |I_GEO^i| (m, m, rad) at or below which the geometric phase is zero.
+    dyn : float
+        max_i |I_DYN^i| at or below which the dynamic phase is zero.
+    """
+
+    rho: float = 1e-6
+    geo: float = 1e-6
+    dyn: float = 1e-6
+
+
+DEFAULT_FAMILY_TOL = FamilyTolerances()
+
+FAMILIES = ("kinematic", "dynamic", "kinodynamic", "none")
+
+
+def classify(rho_max_abs: float, I_geo, I_dyn, tol: FamilyTolerances = DEFAULT_FAMILY_TOL) -> str:
+    """The gait family a motion belongs to, by measurement (DESIGN §3).
+
+    Returns ``"kinematic"`` (rho == 0 all along, with geometric motion), ``"dynamic"``
+    (I_GEO == 0, I_DYN != 0), ``"kinodynamic"`` (both non-zero) or ``"none"`` (no phase).
+    """
+    geo = float(np.max(np.abs(I_geo)))
+    dyn = float(np.max(np.abs(I_dyn)))
+    if rho_max_abs <= tol.rho:
+        return "kinematic" if geo > tol.geo else "none"
+    if geo <= tol.geo:
+        return "dynamic" if dyn > tol.dyn else "none"
+    return "kinodynamic" if dyn > tol.dyn else "kinematic"
+
+
+@dataclass(frozen=True)
+class Displacement:
+    """Net world-frame displacement g(0)^-1 g(t_end): x, y (m) and theta (rad)."""
+
+    x: float
+    y: float
+    theta: float
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.theta])
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Motion:
+    """The result of driving the base along a gait.
+
+    Arrays are sampled at the ``n`` times ``t`` (s).
+
+    Attributes
+    ----------
+    t : (n,) s
+    r, rdot : (n, m) rad, rad/s
+    rho : (n, n_p)
+        Scaled momentum (the momentum variable of the reduction; p when unscaled).
+    p : (n, n_p)
+        Generalized non-holonomic momentum.
+    xi : (n, 3)
+        Body velocity (m/s, m/s, rad/s).
+    pose : (n, 3)
+        World pose (x, y, theta) (m, m, rad).
+    I_geo_t, I_dyn_t : (n, 3)
+        Accumulated geometric and dynamic phases (body coordinates).
+    I_geo, I_dyn : (3,)
+        Their final values.
+    displacement : Displacement
+    rho_max_abs : float
+    family : str
+    model : str
+        ``"reduced"`` or ``"full"``.
+    constraint_residual : float
+        Full model only: max |omega(q) qdot| along the motion (0 for the reduced model,
+        where the constraints hold by construction).
+    """
+
+    system: str
+    gait: str
+    model: str
+    cycles: int
+    period: float
+    t: np.ndarray
+    r: np.ndarray
+    rdot: np.ndarray
+    rho: np.ndarray
+    p: np.ndarray
+    xi: np.ndarray
+    pose: np.ndarray
+    I_geo_t: np.ndarray
+    I_dyn_t: np.ndarray
+    displacement: Displacement
+    rho_max_abs: float
+    family: str
+    family_tol: FamilyTolerances = field(default=DEFAULT_FAMILY_TOL)
+    constraint_residual: float = 0.0
+
+    @property
+    def I_geo(self) -> np.ndarray:
+        return self.I_geo_t[-1]
+
+    @property
+    def I_dyn(self) -> np.ndarray:
+        return self.I_dyn_t[-1]
+
+    def summary(self) -> dict:
+        """The JSON-ready summary (the ``evaluate --json`` object)."""
+        return {
+            "system": self.system,
+            "gait": self.gait,
+            "model": self.model,
+            "cycles": self.cycles,
+            "period": self.period,
+            "displacement": self.displacement.as_dict(),
+            "phases": {"I_geo": [float(v) for v in self.I_geo], "I_dyn": [float(v) for v in self.I_dyn]},
+            "family": self.family,
+            "rho_max_abs": float(self.rho_max_abs),
+            "rho_end": [float(v) for v in self.rho[-1]],
+            "family_tolerances": asdict(self.family_tol),
+            "constraint_residual": float(self.constraint_residual),
+        }
+
+
+# -- singular configurations along a gait -------------------------------------------------
+def rcond_K(system, r) -> np.ndarray:
+    """Inverse condition number of K(r) at base points ``r`` (n, m); 0 where singular."""
+    red = system.reduced
+    r = np.atleast_2d(r)
+    K = np.array(red.K.map(r.shape[0])(r.T).full()).reshape(3, r.shape[0], 3)
+    K = np.transpose(K, (1, 0, 2))
+    s = np.linalg.svd(K, compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rc = np.where(s[:, 0] > 0, s[:, -1] / s[:, 0], 0.0)
+    return np.nan_to_num(rc, nan=0.0)
+
+
+def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_RCOND, dense: int = 2000) -> None:
+    """Raise :class:`SingularConfigurationError` if the base curve reaches a singular
+    configuration (rcond(K) <= threshold) in [0, t_end].
+
+    rcond(K) is sampled densely; every sampled local minimum below ``REFINE_RCOND`` is
+    refined by a bounded scalar search, so that a curve that passes exactly through a
+    singular point between samples is caught."""
+    from scipy.optimize import minimize_scalar
+
+    T = gait.period
+    t = np.linspace(0.0, min(t_end, T), dense + 1)  # the curve repeats after one period
+    rc = rcond_K(system, gait.r(t))
+    worst_t, worst = float(t[np.argmin(rc)]), float(np.min(rc))
+    idx = [i for i in range(1, len(t) - 1)
+           if rc[i] <= rc[i - 1] and rc[i] <= rc[i + 1] and rc[i] < REFINE_RCOND]
+    idx = sorted(idx, key=lambda i: rc[i])[:8]
+    for i in idx:
+        res = minimize_scalar(lambda s: float(rcond_K(system, gait.r([s]))[0]),
+                              bounds=(t[i - 1], t[i + 1]), method="bounded",
+                              options={"xatol": 1e-12})
+        if res.fun < worst:
+            worst, worst_t = float(res.fun), float(res.x)
+    if worst <= threshold:
+        r = gait.r([worst_t])[0]
+        names = ", ".join(f"{n} = {v:.6g}" for n, v in zip(system.base_names, r))
+        raise SingularConfigurationError(
+            f"gait {gait.name!r} reaches a singular configuration of {system.name} at t = {worst_t:.6g} s "
+            f"({names} rad; rcond(K) = {worst:.2e})", worst_t, r,
+        )
+
+
+# -- evaluation -----------------------------------------------------------------------------
+def evaluate(system, gait, cycles: int = 1, rho0=0.0, *, full_model: bool = False, start=(0.0, 0.0, 0.0),
+             samples_per_cycle: int = SAMPLES_PER_CYCLE, rtol: float | None = None, atol: float | None = None,
+             family_tol: FamilyTolerances = DEFAULT_FAMILY_TOL) -> Motion:
+    """Drive the base of ``system`` along ``gait`` and integrate the fiber motion.
+
+    Parameters
+    ----------
+    system : MixedSystem
+    gait : Gait
+        Its base dimension must match the system's.
+    cycles : int
+        Number of periods, >= 1.
+    rho0 : float or array_like (n_p,)
+        Initial (scaled) momentum; default 0.
+    full_model : bool
+        Integrate the unreduced Lagrange-d'Alembert model instead of (9)-(10).
+    start : (3,)
+        Initial pose (x, y, theta); the displacement is measured relative to it.
+    samples_per_cycle : int
+        Output samples per period.
+    rtol, atol : float, optional
+        Integrator tolerances (CVODES); default RTOL/ATOL, or FULL_RTOL/FULL_ATOL for the
+        full model.
+
+    Returns
+    -------
+    Motion
+
+    Raises
+    ------
+    SingularConfigurationError
+        If the gait reaches a singular configuration.
+    IntegrationError
+        If the integrator fails or produces non-finite values.
+    """
+    cycles = int(cycles)
+    if cycles < 1:
+        raise InputError(f"cycles must be >= 1, got {cycles}")
+    if gait.m != system.m:
+        raise InputError(f"gait {gait.name!r} has {gait.m} base variables, system {system.name} has {system.m}")
+    red = system.reduced
+    rho0 = np.broadcast_to(np.asarray(rho0, dtype=float), (red.n_p,)).copy() if red.n_p else np.zeros(0)
+    if not np.all(np.isfinite(rho0)):
+        raise InputError("rho0 must be finite")
+    start = np.asarray(start, dtype=float)
+    T_end = cycles * gait.period
+    check_regular(system, gait, T_end)
+    n_out = cycles * samples_per_cycle + 1
+    t_grid = np.linspace(0.0, T_end, n_out)
+    if full_model:
+        if not system.has_full_model:
+            raise InputError(f"system {system.name} has no full model (it was not built from bodies and wheels)")
+        return _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol or FULL_RTOL, atol or FULL_ATOL,
+                              family_tol)
+    return _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol or RTOL, atol or ATOL, family_tol)
+
+
+def _integrate(name, t, x, ode, x0, t_grid, rtol, atol):
+    """Integrate der(x) = ode(t, x) with CVODES, returning the states on t_grid (n, nx)."""
+    dae = {"t": t, "x": x, "ode": ode}
+    # Adams-Moulton: the equations are not stiff, and it needs ~6x fewer steps than BDF here
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "linear_multistep_method": "adams"}
+    try:
+        F = ca.integrator(name, "cvodes", dae, float(t_grid[0]), [float(v) for v in t_grid[1:]], opts)
+        xf = np.array(F(x0=ca.DM(x0))["xf"].full()).T
+    except RuntimeError as exc:
+        raise IntegrationError(f"{name}: the integrator failed: {str(exc).splitlines()[-1]}") from None
+    X = np.vstack([np.asarray(x0, dtype=float)[None, :], xf])
+    if not np.all(np.isfinite(X)):
+        bad = int(np.argmax(~np.all(np.isfinite(X), axis=1)))
+        raise IntegrationError(f"{name}: non-finite state at t = {t_grid[bad]:.6g} s")
+    return X
+
+
+def _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol):
+    red = system.reduced
+    n_p = red.n_p
+    f = red.path_rhs()
+    t = ca.SX.sym("t")
+    r, rd, _ = gait.function(t)
+    rho = ca.SX.sym("rho", n_p)
+    eta = ca.SX.sym("eta")
+    pose = ca.SX.sym("pose", 3)
+    Ig = ca.SX.sym("I_geo", 3)
+    Id = ca.SX.sym("I_dyn", 3)
+    rho_dot, eta_dot, xi, xi_geo, xi_dyn = f(r, rd, rho, eta)
+    ode = ca.vertcat(rho_dot, eta_dot, *lie.body_to_world_rate(pose[2], xi, ca), xi_geo, xi_dyn)
+    x = ca.vertcat(rho, eta, pose, Ig, Id)
+    r0 = gait.r([0.0])[0]
+    eta0 = float(np.log(float(red.h(r0)))) if red.scaled else 0.0
+    x0 = np.concatenate([rho0, [eta0], start, np.zeros(6)])
+    X = _integrate(f"reduced_{system.name}", t, x, ode, x0, t_grid, rtol, atol)
+    R, RD = gait.r(t_grid), gait.rdot(t_grid)
+    rho_t = X[:, :n_p]
+    eta_t = X[:, n_p]
+    p_t = rho_t * np.exp(-eta_t)[:, None] if red.scaled else rho_t
+    n = len(t_grid)
+    xi_t = np.array(f.map(n)(R.T, RD.T, rho_t.T, eta_t[None, :])[2].full()).T
+    pose_t = X[:, n_p + 1:n_p + 4]
+    I_geo_t, I_dyn_t = X[:, n_p + 4:n_p + 7], X[:, n_p + 7:n_p + 10]
+    return _motion(system, gait, "reduced", cycles, t_grid, R, RD, rho_t, p_t, xi_t, pose_t, I_geo_t,
+                   I_dyn_t, start, family_tol, 0.0)
+
+
+def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol):
+    fm = system.full_model
+    red = system.reduced
+    t = ca.SX.sym("t")
+    r, rd, rdd = gait.function(t)
+    g = ca.SX.sym("g", 3)
+    gd = ca.SX.sym("gdot", 3)
+    S = ca.SX.sym("int_xi", 3)
+    q = ca.vertcat(g, r)
+    qd = ca.vertcat(gd, rd)
+    gdd, _ = fm.fiber_acceleration(q, qd, rdd)
+    xi = ca.vertcat(*lie.world_to_body_rate(g[2], gd, ca))
+    ode = ca.vertcat(gd, gdd, xi)
+    x = ca.vertcat(g, gd, S)
+    r0 = gait.r([0.0])[0]
+    rd0 = gait.rdot([0.0])[0]
+    h0 = float(red.h(r0)) if red.scaled else 1.0
+    p0 = rho0 / h0
+    q0 = np.concatenate([start, r0])
+    gd0 = np.array(fm.initial_fiber_velocity(q0, rd0, p0).full()).ravel()
+    x0 = np.concatenate([start, gd0, np.zeros(3)])
+    X = _integrate(f"full_{system.name}", t, x, ode, x0, t_grid, rtol, atol)
+    n = len(t_grid)
+    R, RD = gait.r(t_grid), gait.rdot(t_grid)
+    Q = np.hstack([X[:, :3], R])
+    QD = np.hstack([X[:, 3:6], RD])
+    p_t = np.array(fm.momentum.map(n)(Q.T, QD.T).full()).T.reshape(n, red.n_p)
+    h_t = np.array(red.h.map(n)(R.T).full()).ravel() if red.scaled else np.ones(n)
+    rho_t = p_t * h_t[:, None]
+    c = np.cos(X[:, 2]); s = np.sin(X[:, 2])
+    xi_t = np.column_stack([c * X[:, 3] + s * X[:, 4], -s * X[:, 3] + c * X[:, 4], X[:, 5]])
+    # I_GEO depends only on the base curve; I_DYN is what the full motion adds to it
+    I_geo_t = line_integral_A(system, gait, t_grid)
+    I_dyn_t = X[:, 6:9] - I_geo_t
+    resid = np.array(fm.constraint_residual.map(n)(Q.T, QD.T).full())
+    cres = float(np.max(np.abs(resid))) if resid.size else 0.0
+    return _motion(system, gait, "full", cycles, t_grid, R, RD, rho_t, p_t, xi_t, X[:, :3], I_geo_t, I_dyn_t,
+                   start, family_tol, cres)
+
+
+def line_integral_A(system, gait, t_grid, rtol: float = RTOL, atol: float = ATOL) -> np.ndarray:
+    """I_GEO(t) = integral of -A(r) rdot dt along the gait, on ``t_grid`` (n, 3)."""
+    red = system.reduced
+    t = ca.SX.sym("t")
+    r, rd, _ = gait.function(t)
+    Ig = ca.SX.sym("I_geo", 3)
+    ode = -red.A(r) @ rd
+    return _integrate(f"geometric_phase_{system.name}", t, Ig, ode, np.zeros(3), t_grid, rtol, atol)
+
+
+def _motion(system, gait, model, cycles, t, R, RD, rho_t, p_t, xi_t, pose_t, I_geo_t, I_dyn_t, start,
+            family_tol, cres) -> Motion:
+    disp = lie.relative(start, pose_t[-1])
+    rho_max = float(np.max(np.abs(rho_t))) if rho_t.size else 0.0
+    fam = classify(rho_max, I_geo_t[-1], I_dyn_t[-1], family_tol)
+    return Motion(
+        system=system.name, gait=gait.name, model=model, cycles=cycles, period=gait.period, t=t, r=R, rdot=RD,
+        rho=rho_t, p=p_t, xi=xi_t, pose=pose_t, I_geo_t=I_geo_t, I_dyn_t=I_dyn_t,
+        displacement=Displacement(*map(float, disp)), rho_max_abs=rho_max, family=fam, family_tol=family_tol,
+        constraint_residual=cres,
+    )

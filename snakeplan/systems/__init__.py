@@ -1,0 +1,158 @@
+"""The registry of built-in systems, each with validated parameters and defaults.
+
+>>> import snakeplan as sp
+>>> board = sp.systems.get("variable_inertia_snakeboard", L=0.5)
+>>> board.kind
+'mixed (l - k = 1)'
+
+Every built-in is made by the planar builder (:mod:`snakeplan.mechanics.planar`), so each has
+both the reduced model and the full unreduced model.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+
+from ..errors import InputError, unknown_name
+from ..mechanics.system import MixedSystem
+from . import robots
+
+
+@dataclass(frozen=True)
+class Param:
+    """A physical parameter: default, unit, meaning; values must be finite and > 0."""
+
+    name: str
+    default: float
+    unit: str
+    meaning: str
+
+
+@dataclass(frozen=True)
+class SystemSpec:
+    """A registry entry."""
+
+    name: str
+    description: str
+    params: tuple[Param, ...]
+    build: Callable[..., MixedSystem]
+
+    def defaults(self) -> dict[str, float]:
+        return {p.name: p.default for p in self.params}
+
+    def resolve(self, params: Mapping[str, object] | None) -> dict[str, float]:
+        """Defaults overridden by ``params``, validated; raises InputError on a bad value."""
+        values = self.defaults()
+        for key, value in (params or {}).items():
+            if key not in values:
+                raise InputError(
+                    f"unknown parameter {key!r} of system {self.name!r}; valid: {', '.join(values)}"
+                )
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise InputError(
+                    f"parameter {key} of system {self.name!r} must be a number, got {value!r}"
+                ) from None
+            if not math.isfinite(v) or v <= 0.0:
+                raise InputError(f"parameter {key} of system {self.name!r} must be finite and > 0, got {value!r}")
+            values[key] = v
+        return values
+
+
+_REGISTRY: dict[str, SystemSpec] = {}
+
+
+def register(spec: SystemSpec) -> SystemSpec:
+    _REGISTRY[spec.name] = spec
+    return spec
+
+
+register(SystemSpec(
+    "variable_inertia_snakeboard",
+    "Shamma et al.'s variable inertia snakeboard: three links, wheels at the distal ends (mixed, l - k = 1)",
+    (Param("m", 1.0, "kg", "point mass at each outer link's distal end (inertia j = m R^2)"),
+     Param("R", 1.0, "m", "length of each outer link"),
+     Param("L", 0.5, "m", "half-length of the massless centre link")),
+    robots.variable_inertia_snakeboard,
+))
+register(SystemSpec(
+    "snakeboard",
+    "Ostrowski's original snakeboard: rotor psi, front axle steering phi, back -phi (mixed, l - k = 1)",
+    (Param("m", 1.0, "kg", "board mass"),
+     Param("J", 0.18, "kg m^2", "board inertia about its centre"),
+     Param("J_r", 0.05, "kg m^2", "rotor inertia"),
+     Param("J_w", 0.01, "kg m^2", "inertia of each wheel axle about its pivot"),
+     Param("l", 0.5, "m", "half-length of the board (centre to each axle)")),
+    robots.snakeboard,
+))
+register(SystemSpec(
+    "wheeled_three_link_snake",
+    "Three-link snake with a wheel pair on every link (principally kinematic, k = 3)",
+    (Param("m", 1.0, "kg", "point mass at each outer link's distal end"),
+     Param("R", 1.0, "m", "length of each outer link"),
+     Param("L", 0.5, "m", "half-length of the centre link")),
+    robots.wheeled_three_link_snake,
+))
+register(SystemSpec(
+    "free_three_link",
+    "Free-floating chain of three uniform rods, no wheels (purely mechanical, k = 0)",
+    (Param("m", 1.0, "kg", "mass of each rod"),
+     Param("R", 1.0, "m", "length of each outer rod"),
+     Param("L", 0.5, "m", "half-length of the centre rod")),
+    robots.free_three_link,
+))
+
+
+def names() -> list[str]:
+    """Names of the built-in systems."""
+    return sorted(_REGISTRY)
+
+
+def spec(name: str) -> SystemSpec:
+    """The registry entry of ``name``; unknown names list the valid ones."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise unknown_name("system", name, _REGISTRY) from None
+
+
+@lru_cache(maxsize=64)
+def _build(name: str, items: tuple) -> MixedSystem:
+    entry = _REGISTRY[name]
+    return entry.build(**dict(items))
+
+
+def get(name: str, params: Mapping[str, object] | None = None, **kwargs) -> MixedSystem:
+    """Build (or reuse) the built-in ``name`` with parameters (defaults filled in).
+
+    Systems are cached by name and parameter values, so the symbolic reduction runs once.
+    """
+    entry = spec(name)
+    merged = dict(params or {})
+    merged.update(kwargs)
+    values = entry.resolve(merged)
+    return _build(name, tuple(sorted(values.items())))
+
+
+def variable_inertia_snakeboard(**params) -> MixedSystem:
+    """The variable inertia snakeboard (defaults m = 1, R = 1, L = 0.5)."""
+    return get("variable_inertia_snakeboard", params)
+
+
+def snakeboard(**params) -> MixedSystem:
+    """The original (Ostrowski) snakeboard."""
+    return get("snakeboard", params)
+
+
+def wheeled_three_link_snake(**params) -> MixedSystem:
+    """The principally kinematic three-link wheeled snake."""
+    return get("wheeled_three_link_snake", params)
+
+
+def free_three_link(**params) -> MixedSystem:
+    """The purely mechanical free-floating three-link chain."""
+    return get("free_three_link", params)
