@@ -1,12 +1,25 @@
-"""snakeplan: gait planning for mixed non-holonomic locomoting robots."""
+"""snakeplan: gait planning for mixed non-holonomic locomoting robots.
+
+The public API::
+
+    import snakeplan as sp
+    board = sp.systems.variable_inertia_snakeboard(L=0.5)
+    motion = sp.evaluate(board, sp.gaits.table1("kinodynamic-1"), cycles=3)
+    print(motion.displacement, motion.family)
+"""
 
 __version__ = "0.1.0"
 
-from . import systems
-from .errors import InputError, SnakeplanError, SingularConfigurationError
-from .mechanics import Body, MixedSystem, PlanarRobot, ReducedDynamics, Wheel
+from . import analysis, gaits, lie, systems
+from .errors import (GaitNotClosedError, InputError, IntegrationError, SingularConfigurationError,
+                     SnakeplanError)
+from .gaits import ExpressionGait, FourierGait, Gait, SplineGait
+from .mechanics import Body, Link, MixedSystem, PlanarRobot, ReducedDynamics, Wheel
+from .simulate import Displacement, FamilyTolerances, Motion, classify, evaluate
 
 __all__ = [
-    "Body", "InputError", "MixedSystem", "PlanarRobot", "ReducedDynamics",
-    "SingularConfigurationError", "SnakeplanError", "Wheel", "systems", "__version__",
+    "Body", "Displacement", "ExpressionGait", "FamilyTolerances", "FourierGait", "Gait", "GaitNotClosedError",
+    "InputError", "IntegrationError", "Link", "MixedSystem", "Motion", "PlanarRobot", "ReducedDynamics",
+    "SingularConfigurationError", "SnakeplanError", "SplineGait", "Wheel", "__version__", "analysis",
+    "classify", "evaluate", "gaits", "lie", "systems",
 ]

@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from . import lie
+from .analysis import rcond_K
 from .errors import IntegrationError, InputError, SingularConfigurationError
 
 #: Integrator tolerances of :func:`evaluate` (relative, absolute) for the reduced model.
@@ -172,18 +173,6 @@ class Motion:
 
 
 # -- singular configurations along a gait -------------------------------------------------
-def rcond_K(system, r) -> np.ndarray:
-    """Inverse condition number of K(r) at base points ``r`` (n, m); 0 where singular."""
-    red = system.reduced
-    r = np.atleast_2d(r)
-    K = np.array(red.K.map(r.shape[0])(r.T).full()).reshape(3, r.shape[0], 3)
-    K = np.transpose(K, (1, 0, 2))
-    s = np.linalg.svd(K, compute_uv=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rc = np.where(s[:, 0] > 0, s[:, -1] / s[:, 0], 0.0)
-    return np.nan_to_num(rc, nan=0.0)
-
-
 def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_RCOND, dense: int = 2000) -> None:
     """Raise :class:`SingularConfigurationError` if the base curve reaches a singular
     configuration (rcond(K) <= threshold) in [0, t_end].

@@ -78,8 +78,10 @@ class ReducedDynamics:
     Gamma_bar, Sigma_bar : r -> (3, n_p), (m, m)
     rhs : (r, rdot, rho) -> (rho_dot, xi)
         The reduced ODE (9)-(10).
-    K_det : r -> scalar
-        det K; zero at configurations where the reconstruction is singular.
+    K, K_det : r -> (3, 3), scalar
+        K = [omega_xi; Omega^T I] and its determinant; K is singular exactly where the
+        reconstruction is.
+    constraint_minors : r -> (minors, d minors / dr), or None when k = 0
     height : r -> (3,)
         Height functions F^i = dA^i_1/dr2 - dA^i_2/dr1 (m = 2 only).
 
@@ -122,6 +124,13 @@ class ReducedDynamics:
         self.A = F("A", [r], [A], ["r"], ["A"])
         self.Gamma = F("Gamma", [r], [Gam], ["r"], ["Gamma"])
         self.K = F("K", [r], [K], ["r"], ["K"])
+        # k x k minors of omega_xi: all vanish exactly where the constraints lose rank
+        # (for k = 2 they are the components of Omega); with their Jacobian, for root finding
+        if k == 0:
+            self.constraint_minors = None
+        else:
+            phi = ca.det(w_xi) if k == 3 else (Om if k == 2 else w_xi.T)
+            self.constraint_minors = F("constraint_minors", [r], [phi, ca.jacobian(phi, r)], ["r"], ["minors", "jac"])
         self.K_det = F("K_det", [r], [Kdet], ["r"], ["det_K"])
         self.momentum = F("momentum", [r, xi_s, rd], [Om.T @ (I @ xi_s + IA @ rd)], ["r", "xi", "rdot"], ["p"])
         self.pdot = F("pdot", [r, rd, p], [pdot], ["r", "rdot", "p"], ["pdot"])

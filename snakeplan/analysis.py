@@ -1,0 +1,230 @@
+"""Analysis on the base space: height and gamma functions, Delta_rho, the rho_dot = 0
+direction fields and the singular configurations, all read from the reduction.
+
+Functions take base points ``r`` of shape (n, m) (or (m,)) and return numpy arrays; they
+evaluate the CasADi Functions of :class:`~snakeplan.mechanics.reduction.ReducedDynamics`
+and never re-derive anything.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+
+
+def _points(system, r) -> np.ndarray:
+    r = np.atleast_2d(np.asarray(r, dtype=float))
+    if r.shape[1] != system.m:
+        raise InputError(f"base points must have {system.m} columns, got shape {r.shape}")
+    return r
+
+
+def _map(fn, r: np.ndarray) -> np.ndarray:
+    """Evaluate (the first output of) a CasADi Function of r at n points: (n, rows, cols)."""
+    n = r.shape[0]
+    out = fn.map(n)(r.T)
+    out = np.array((out[0] if isinstance(out, tuple) else out).full())
+    rows, cols = fn.size1_out(0), fn.size2_out(0)
+    return out.reshape(rows, n, cols).transpose(1, 0, 2)
+
+
+def rcond_K(system, r) -> np.ndarray:
+    """Inverse condition number of K(r) = [omega_xi; Omega^T I] at base points ``r``
+    (n, m), shape (n,); 0 where the reconstruction is singular."""
+    K = _map(system.reduced.K, _points(system, r))
+    s = np.linalg.svd(K, compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rc = np.where(s[:, 0] > 0, s[:, -1] / s[:, 0], 0.0)
+    return np.nan_to_num(rc, nan=0.0)
+
+
+def _require_planar_momentum(system, what: str):
+    red = system.reduced
+    if red.n_p != 1:
+        raise InputError(f"{what} needs one momentum variable (l - k = 1); {system.name} is {system.kind}")
+    if system.m != 2:
+        raise InputError(f"{what} needs a two-dimensional base; {system.name} has m = {system.m}")
+    return red
+
+
+def height_functions(system, r) -> np.ndarray:
+    """F^i(r) = dA^i_1/dr2 - dA^i_2/dr1, i = 1..3, shape (n, 3).
+
+    With this sign, I_GEO^i over a gait equals the integral of F^i over the region it
+    encloses counter-clockwise (DESIGN §3; the paper's F has the opposite sign).
+    """
+    red = system.reduced
+    if red.height is None:
+        raise InputError(f"height functions need a two-dimensional base; {system.name} has m = {system.m}")
+    return _map(red.height, _points(system, r))[:, :, 0]
+
+
+def gamma_functions(system, r) -> np.ndarray:
+    """G^i(r) = Gamma_bar^i(r), i = 1..3, shape (n, 3) (one momentum variable)."""
+    red = system.reduced
+    if red.n_p != 1:
+        raise InputError(f"gamma functions need one momentum variable; {system.name} is {system.kind}")
+    return _map(red.Gamma_bar, _points(system, r))[:, :, 0]
+
+
+def sigma_bar(system, r) -> np.ndarray:
+    """Sigma_bar(r), symmetric, shape (n, m, m)."""
+    red = _require_planar_momentum(system, "Sigma_bar")
+    S = _map(red.Sigma_bar, _points(system, r))
+    return 0.5 * (S + np.transpose(S, (0, 2, 1)))
+
+
+def delta_rho(system, r) -> np.ndarray:
+    """Delta_rho = Sigma_bar_12^2 - Sigma_bar_11 Sigma_bar_22, shape (n,).
+
+    Where Delta_rho < 0, rdot^T Sigma_bar rdot is sign-definite: no base velocity keeps rho
+    constant, so no purely kinematic gait passes there.
+    """
+    S = sigma_bar(system, r)
+    return S[:, 0, 1] ** 2 - S[:, 0, 0] * S[:, 1, 1]
+
+
+def kinematic_directions(system, r) -> np.ndarray:
+    """The two unit directions v with v^T Sigma_bar v = 0 at each point, shape (n, 2, 2).
+
+    ``out[:, j]`` is field j (j = 0: root with +sqrt(Delta_rho), 1: with -sqrt); NaN where
+    Delta_rho < 0. Each field is defined up to sign; the first non-zero component is made
+    positive-oriented consistently by choosing the better-conditioned of the two formulas.
+    """
+    S = sigma_bar(system, r)
+    s11, s12, s22 = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
+    d = s12**2 - s11 * s22
+    root = np.sqrt(np.where(d >= 0, d, np.nan))
+    out = np.full((S.shape[0], 2, 2), np.nan)
+    use1 = np.abs(s11) >= np.abs(s22)
+    for j, sign in enumerate((1.0, -1.0)):
+        # v = (-s12 + sign*root, s11) or, better conditioned when |s22| > |s11|,
+        # v = (s22, -s12 + sign*root); both solve v^T S v = 0.
+        a = np.where(use1, -s12 + sign * root, s22)
+        b = np.where(use1, s11, -s12 + sign * root)
+        norm = np.hypot(a, b)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[:, j, 0] = a / norm
+            out[:, j, 1] = b / norm
+    degenerate = np.all(np.abs(S.reshape(-1, 4)) == 0, axis=1)
+    out[degenerate] = np.nan
+    return out
+
+
+def kinematic_curve(system, r0, direction, length: float, step: float = 1e-3):
+    """Integral curve of the rho_dot = 0 direction fields from ``r0`` (rad), arc length
+    ``length`` (rad), starting along the field direction closest to ``direction`` (2,) and
+    keeping the direction continuous. Returns points (n, 2); stops where Delta_rho < 0.
+    """
+    from scipy.integrate import solve_ivp
+
+    prev = np.asarray(direction, dtype=float)
+    prev = prev / np.linalg.norm(prev)
+
+    def pick(r):
+        v = kinematic_directions(system, r)[0]
+        if np.any(np.isnan(v)):
+            return None
+        dots = v @ prev
+        j = int(np.argmax(np.abs(dots)))
+        return v[j] * np.sign(dots[j])
+
+    def f(s, r):
+        nonlocal prev
+        v = pick(r)
+        if v is None:
+            return np.zeros(2)
+        prev = v
+        return v
+
+    sol = solve_ivp(f, (0.0, length), np.asarray(r0, dtype=float), max_step=step * 50, rtol=1e-10, atol=1e-12,
+                    dense_output=False, t_eval=np.linspace(0.0, length, max(2, int(length / step) + 1)))
+    return sol.y.T
+
+
+@dataclass(frozen=True)
+class SingularConfiguration:
+    """A configuration where the constraints lose rank (or K is singular).
+
+    Attributes
+    ----------
+    r : (m,) rad
+    dimension : int
+        Local dimension of the singular set through r: 0 for an isolated point,
+        1 for a point on a curve of singular configurations, ...
+    """
+
+    r: tuple
+    dimension: int
+
+
+def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[SingularConfiguration]:
+    """Find the singular configurations in the system's base box numerically.
+
+    Seeds on a ``grid``^m lattice where rcond(K) is small are refined together by
+    Gauss-Newton on the k x k minors of omega_xi (least-norm steps, so seeds on a curve of
+    singular configurations land on the curve); converged points (all minors < tol,
+    relative) are merged within 1e-6 rad, and each is labelled with the local dimension of
+    the singular set (m - rank of the minors' Jacobian). Results are cached on the system.
+
+    Returns
+    -------
+    list of SingularConfiguration
+        Sorted by coordinates; empty for a purely mechanical system.
+    """
+    key = (grid, tol)
+    cache = system.__dict__.setdefault("_singular_cache", {})
+    if key in cache:
+        return cache[key]
+    fn = system.reduced.constraint_minors
+    if fn is None:
+        cache[key] = []
+        return []
+    lo = np.array([b[0] for b in system.base_bounds])
+    hi = np.array([b[1] for b in system.base_bounds])
+    axes = [np.linspace(lo[i], hi[i], grid) for i in range(system.m)]
+    seeds = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, system.m)
+    r = seeds[rcond_K(system, seeds) < 0.25]
+    # scale the minors by their typical size so that tol is relative
+    typical = np.abs(_map(fn, system.generic_points(5))).max()
+    for _ in range(60):
+        n = r.shape[0]
+        if n == 0:
+            break
+        out = fn.map(n)(r.T)
+        phi = np.array(out[0].full()).reshape(-1, n).T / typical  # (n, q)
+        J = np.array(out[1].full()).reshape(-1, n, system.m).transpose(1, 0, 2) / typical  # (n, q, m)
+        step = np.einsum("nmq,nq->nm", np.linalg.pinv(J, rcond=1e-12), phi)
+        r = np.clip(r - step, lo, hi)
+        if np.max(np.abs(step)) < 1e-15:
+            break
+    found: list[np.ndarray] = []
+    dims: list[int] = []
+    if r.shape[0]:
+        n = r.shape[0]
+        out = fn.map(n)(r.T)
+        phi = np.array(out[0].full()).reshape(-1, n).T / typical
+        J = np.array(out[1].full()).reshape(-1, n, system.m).transpose(1, 0, 2) / typical
+        for i in np.flatnonzero(np.max(np.abs(phi), axis=1) < tol):
+            if any(np.max(np.abs(r[i] - f)) < 1e-6 for f in found):
+                continue
+            sv = np.linalg.svd(J[i], compute_uv=False)
+            rank = int(np.sum(sv > 1e-8 * max(sv.max(initial=0.0), 1e-300)))
+            found.append(r[i])
+            dims.append(system.m - rank)
+    order = np.lexsort(np.array(found).T[::-1]) if found else []
+    result = [SingularConfiguration(tuple(float(v) for v in found[i]), dims[i]) for i in order]
+    cache[key] = result
+    return result
+
+
+def base_grid(system, n: int = 101, bounds=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A regular grid over the base box (2-D bases): (R1, R2, points (n*n, 2))."""
+    if system.m != 2:
+        raise InputError(f"base grids are for two-dimensional bases; {system.name} has m = {system.m}")
+    (a0, a1), (b0, b1) = bounds or system.base_bounds
+    R1, R2 = np.meshgrid(np.linspace(a0, a1, n), np.linspace(b0, b1, n), indexing="xy")
+    return R1, R2, np.column_stack([R1.ravel(), R2.ravel()])

@@ -1,0 +1,162 @@
+"""The ``snakeplan`` command line: argument parsing and dispatch only.
+
+Exit codes: 0 success; 1 a computation failed (e.g. a gait reaches a singular
+configuration); 2 a usage or input error. Errors are one line on stderr, without a
+traceback unless ``--debug`` is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from . import __version__
+from .errors import InputError, SnakeplanError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (usage stays available through --help)."""
+
+    def error(self, message):
+        raise InputError(f"{message} (usage: {self.prog} --help)")
+
+
+def _params(items) -> dict[str, str]:
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"--param expects KEY=VALUE, got {item!r}")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _cmd_systems(args) -> int:
+    from . import systems
+
+    if args.json:
+        data = []
+        for name in systems.names():
+            entry = systems.spec(name)
+            sysm = systems.get(name)
+            data.append({
+                "name": name, "description": entry.description, "kind": sysm.kind,
+                "base": list(sysm.base_names),
+                "params": {p.name: {"default": p.default, "unit": p.unit, "meaning": p.meaning} for p in entry.params},
+            })
+        print(json.dumps(data, indent=2))
+        return 0
+    for name in systems.names():
+        entry = systems.spec(name)
+        sysm = systems.get(name)
+        print(f"{name}  [{sysm.kind}; base ({', '.join(sysm.base_names)})]")
+        print(f"    {entry.description}")
+        for p in entry.params:
+            print(f"    {p.name} = {p.default:g} {p.unit}  -- {p.meaning}")
+    return 0
+
+
+def _cmd_gaits(args) -> int:
+    from . import gaits
+
+    for name in gaits.names():
+        g = gaits.get(name)
+        print(f"{name}  T = {g.period:.6g} s")
+        for base, expr in zip(("alpha1", "alpha2"), g.expressions):
+            print(f"    {base}(t) = {expr}")
+    return 0
+
+
+def _cmd_evaluate(args) -> int:
+    from . import gaits, systems
+    from .simulate import evaluate
+
+    system = systems.get(args.system, _params(args.param))
+    if args.expr:
+        if args.gait:
+            raise InputError("give either a gait name or --expr, not both")
+        gait = gaits.ExpressionGait(args.expr, args.period if args.period is not None else 2 * 3.141592653589793,
+                                    name="expression")
+    elif args.gait:
+        gait = gaits.get(args.gait)
+    else:
+        raise InputError(f"name a gait ({', '.join(gaits.names())}) or give --expr")
+    motion = evaluate(system, gait, cycles=args.cycles, rho0=args.rho0, full_model=args.full_model)
+    summary = motion.summary()
+    summary["params"] = system.params
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    params = ", ".join(f"{k}={v:g}" for k, v in system.params.items())
+    d = motion.displacement
+    print(f"{gait.name} on {system.name} ({params}): {motion.model} model, "
+          f"{motion.cycles} cycle(s) of T = {gait.period:.6g} s")
+    print(f"  displacement   x = {d.x:+.6f} m   y = {d.y:+.6f} m   theta = {d.theta:+.6f} rad")
+    print("  I_GEO (body)   " + "  ".join(f"{v:+.6f}" for v in motion.I_geo))
+    print("  I_DYN (body)   " + "  ".join(f"{v:+.6f}" for v in motion.I_dyn))
+    print(f"  max |rho|      {motion.rho_max_abs:.6g}")
+    print(f"  family         {motion.family}")
+    if motion.model == "full":
+        print(f"  constraint residual (max |omega qdot|)  {motion.constraint_residual:.2e}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="snakeplan", description="Gait planning for mixed non-holonomic locomoting robots.")
+    parser.add_argument("--version", action="version", version=f"snakeplan {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+
+    p = sub.add_parser("systems", help="list the built-in systems with their kind and parameters")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_systems)
+
+    p = sub.add_parser("gaits", help="list the built-in gaits (the paper's Table 1)")
+    p.set_defaults(func=_cmd_gaits)
+
+    p = sub.add_parser("evaluate", help="drive a system's base along a gait and report the motion")
+    p.add_argument("gait", nargs="?", help="built-in gait name, e.g. table1-kinodynamic-1")
+    p.add_argument("--expr", action="append", metavar="EXPR",
+                   help="closed-form component r_i(t) (repeat once per base variable) instead of a named gait")
+    p.add_argument("--period", type=float, help="period of an --expr gait (s); default 2 pi")
+    p.add_argument("--system", default="variable_inertia_snakeboard", help="built-in system (see `snakeplan systems`)")
+    p.add_argument("--param", action="append", metavar="KEY=VALUE", help="system parameter (repeatable)")
+    p.add_argument("--cycles", type=int, default=1, help="number of gait cycles (default 1)")
+    p.add_argument("--rho0", type=float, default=0.0, help="initial scaled momentum (default 0)")
+    p.add_argument("--full-model", action="store_true", help="integrate the full unreduced Lagrange-d'Alembert model")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_evaluate)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run the CLI; returns the exit code."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        if not getattr(args, "func", None):
+            build_parser().print_help()
+            return 2
+        return int(args.func(args))
+    except InputError as exc:
+        if debug:
+            raise
+        print(f"snakeplan: error: {exc}", file=sys.stderr)
+        return 2
+    except SnakeplanError as exc:
+        if debug:
+            raise
+        print(f"snakeplan: error: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # output piped into e.g. `head`
+        sys.stderr.close()
+        return 0
+    except KeyboardInterrupt:
+        print("snakeplan: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

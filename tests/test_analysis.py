@@ -1,0 +1,162 @@
+"""Height and gamma functions, Delta_rho, direction fields and singular configurations,
+checked against finite differences, Stokes' theorem and the paper's stated properties."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import dblquad, solve_ivp
+
+import snakeplan as sp
+from snakeplan import analysis as an
+
+#: Identities that hold exactly up to round-off (symmetries of trigonometric expressions).
+EXACT = 1e-12
+#: Central differences with step 1e-5: truncation ~1e-10 relative.
+FD = 1e-7
+#: Stokes: line integral by CVODES vs the area integral by dblquad (issue: 1e-6).
+STOKES = 1e-6
+
+
+def reflect_diag(P):  # across alpha1 = alpha2
+    return P[:, ::-1]
+
+
+def reflect_anti(P):  # across alpha1 = -alpha2
+    return -P[:, ::-1]
+
+
+@pytest.fixture
+def points(rng):
+    return rng.uniform(-1.3, 1.3, size=(200, 2))
+
+
+def test_F2_G2_vanish_on_alpha1_equals_minus_alpha2(vis):
+    a = np.linspace(-1.4, 1.4, 57)
+    line = np.column_stack([a, -a])
+    assert np.max(np.abs(an.height_functions(vis, line)[:, 1])) <= EXACT
+    assert np.max(np.abs(an.gamma_functions(vis, line)[:, 1])) <= EXACT
+
+
+def test_F3_G3_vanish_on_alpha1_equals_alpha2(vis):
+    a = np.linspace(-1.4, 1.4, 57)
+    line = np.column_stack([a, a])
+    assert np.max(np.abs(an.height_functions(vis, line)[:, 2])) <= EXACT
+    assert np.max(np.abs(an.gamma_functions(vis, line)[:, 2])) <= EXACT
+
+
+# parity of component i about (alpha1 = alpha2, alpha1 = -alpha2): +1 even, -1 odd (paper §4.2)
+PARITIES = {0: (+1, +1), 1: (+1, -1), 2: (-1, +1)}
+
+
+@pytest.mark.parametrize("i", [0, 1, 2])
+def test_parities_stated_by_the_paper(vis, points, i):
+    for fn in (an.height_functions, an.gamma_functions):
+        base = fn(vis, points)[:, i]
+        diag, anti = PARITIES[i]
+        assert np.max(np.abs(fn(vis, reflect_diag(points))[:, i] - diag * base)) <= EXACT
+        assert np.max(np.abs(fn(vis, reflect_anti(points))[:, i] - anti * base)) <= EXACT
+        # and the other parity is genuinely violated (the claim is not vacuous)
+        assert np.max(np.abs(fn(vis, reflect_diag(points))[:, i] + diag * base)) > 1e-2
+
+
+@pytest.mark.parametrize("k", [-1, 0, 1])
+def test_rho_dot_vanishes_along_the_lines_l1_and_l2(vis, k):
+    a = np.linspace(-1.4, 1.4, 29)
+    on_l1 = np.column_stack([a, a + k * math.pi])
+    S = an.sigma_bar(vis, on_l1)
+    v = np.array([1.0, 1.0])
+    assert np.max(np.abs(np.einsum("i,nij,j->n", v, S, v))) <= EXACT * 100
+    on_l2 = np.column_stack([a, -a + 2 * k * math.pi])
+    S = an.sigma_bar(vis, on_l2)
+    v = np.array([1.0, -1.0])
+    assert np.max(np.abs(np.einsum("i,nij,j->n", v, S, v))) <= EXACT * 100
+
+
+def test_height_functions_are_the_curl_of_minus_A(vis, rng):
+    """F^i = dA^i_1/dr2 - dA^i_2/dr1 by central differences of the A Function."""
+    eps = 1e-5
+    A = vis.reduced.A
+    for r in rng.uniform(-1.2, 1.2, size=(10, 2)):
+        dA_dr2 = (np.array(A(r + [0, eps]).full()) - np.array(A(r - [0, eps]).full())) / (2 * eps)
+        dA_dr1 = (np.array(A(r + [eps, 0]).full()) - np.array(A(r - [eps, 0]).full())) / (2 * eps)
+        fd = dA_dr2[:, 0] - dA_dr1[:, 1]
+        F = an.height_functions(vis, r)[0]
+        assert np.max(np.abs(F - fd)) <= FD * max(1.0, np.max(np.abs(F)))
+
+
+@pytest.mark.parametrize("centre,radius", [((0.3, -0.2), 0.5), ((-0.6, -0.5), 0.35)])
+def test_geometric_phase_is_the_area_integral_of_the_height_function(vis, centre, radius):
+    """Stokes: I_GEO over a counter-clockwise circle = integral of F over the disc."""
+    c1, c2 = centre
+    gait = sp.ExpressionGait((f"{c1} + {radius}*cos(t)", f"{c2} + {radius}*sin(t)"), name="circle")
+    I_geo = sp.evaluate(vis, gait).I_geo
+    for i in range(3):
+        def f(rho, phi):
+            r = [c1 + rho * math.cos(phi), c2 + rho * math.sin(phi)]
+            return float(vis.reduced.height(r)[i]) * rho
+        area = dblquad(f, 0.0, 2 * math.pi, 0.0, radius, epsabs=1e-11, epsrel=1e-11)[0]
+        assert abs(I_geo[i] - area) <= STOKES
+
+
+def test_phases_add_up_to_the_integral_of_xi(vis):
+    """I_GEO + I_DYN (CasADi, ln h along the path) = integral of xi by scipy with the
+    quadrature-h right-hand side (9)-(10): two formulations, two integrators."""
+    gait = sp.gaits.get("table1-kinodynamic-2")
+    motion = sp.evaluate(vis, gait, cycles=2)
+    red = vis.reduced
+
+    def f(t, y):
+        r, rd = gait.r([t])[0], gait.rdot([t])[0]
+        rho_dot, xi = red.rhs(r, rd, y[0])
+        return np.concatenate([[float(rho_dot)], np.array(xi.full()).ravel()])
+
+    sol = solve_ivp(f, (0.0, 2 * gait.period), np.zeros(4), method="DOP853", rtol=1e-12, atol=1e-13)
+    assert np.max(np.abs(sol.y[1:, -1] - (motion.I_geo + motion.I_dyn))) <= 1e-8
+    assert abs(sol.y[0, -1] - motion.rho[-1, 0]) <= 1e-8
+
+
+def test_delta_rho_negative_regions_exist_for_vis_but_not_for_snakeboard(vis, board):
+    R1, R2, P = an.base_grid(vis, 121)
+    d = an.delta_rho(vis, P)
+    frac = float(np.mean(d < 0))
+    assert 0.01 < frac < 0.99
+    _, _, Q = an.base_grid(board, 61, [(-3.0, 3.0), (-1.4, 1.4)])
+    assert np.min(an.delta_rho(board, Q)) >= 0.0
+
+
+def test_kinematic_directions_null_the_momentum_equation(vis, points):
+    V = an.kinematic_directions(vis, points)
+    S = an.sigma_bar(vis, points)
+    d = an.delta_rho(vis, points)
+    ok = d >= 0
+    assert np.all(np.isnan(V[~ok]))
+    for j in range(2):
+        v = V[ok, j]
+        assert np.allclose(np.linalg.norm(v, axis=1), 1.0, atol=EXACT)
+        assert np.max(np.abs(np.einsum("ni,nij,nj->n", v, S[ok], v))) <= 1e-10
+
+
+def test_kinematic_curve_through_the_diagonal_stays_on_l1(vis):
+    curve = an.kinematic_curve(vis, [-0.5, -0.5], [1.0, 1.0], length=1.2)
+    assert np.max(np.abs(curve[:, 0] - curve[:, 1])) <= 1e-8
+    assert curve[-1, 0] > 0.3
+
+
+def test_singular_configurations_of_vis_are_the_two_points_the_paper_names(vis):
+    found = an.singular_configurations(vis)
+    assert [s.dimension for s in found] == [0, 0]
+    pts = np.array([s.r for s in found])
+    assert np.max(np.abs(pts - [[-math.pi / 2, math.pi / 2], [math.pi / 2, -math.pi / 2]])) <= 1e-10
+    assert np.max(an.rcond_K(vis, pts)) <= 1e-12
+
+
+def test_singular_configurations_of_snakeboard_are_the_lines_phi_pm_half_pi(board):
+    found = an.singular_configurations(board)
+    assert len(found) > 10
+    assert all(s.dimension == 1 for s in found)
+    assert max(abs(abs(s.r[1]) - math.pi / 2) for s in found) <= 1e-10
+
+
+def test_free_chain_has_no_singular_configurations():
+    assert an.singular_configurations(sp.systems.free_three_link()) == []
