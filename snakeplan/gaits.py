@@ -63,10 +63,16 @@ class Gait:
     def m(self) -> int:
         return int(self.function.size1_out(0))
 
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r, rdot, rddot) at times ``t`` (s), each of shape (n, m), in one evaluation."""
+        t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
+        maps = self.__dict__.setdefault("_maps", {})
+        if t.size not in maps:  # building a map costs ~0.5 ms; evaluations repeat sizes
+            maps[t.size] = self.function.map(t.size)
+        return tuple(np.array(v.full()).T for v in maps[t.size](t.reshape(1, -1)))
+
     def _eval(self, t, which: int) -> np.ndarray:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        f = self.function.map(t.size)
-        return np.array(f(t.reshape(1, -1))[which].full()).T
+        return self.sample(t)[which]
 
     def r(self, t) -> np.ndarray:
         """Base configuration (rad), shape (n, m)."""

@@ -11,13 +11,13 @@ to the integrator's tolerance and about 15x cheaper per step.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import asdict, dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from . import lie
-from .analysis import rcond_K
 from .errors import IntegrationError, InputError, SingularConfigurationError
 
 #: Integrator tolerances of :func:`evaluate` (relative, absolute) for the reduced model.
@@ -32,12 +32,13 @@ FULL_ATOL = 1e-14
 #: Output samples per cycle.
 SAMPLES_PER_CYCLE = 400
 
-#: Inverse condition number of K below which a configuration counts as singular.
-SINGULAR_RCOND = 1e-6
+#: Regularity of K (|det K| / product of its row norms) at or below which a configuration
+#: counts as singular.
+SINGULAR_REGULARITY = 1e-6
 
-#: Sampled local minima of rcond(K) below this are refined (a crossing between samples of
-#: a singular point shows up as rcond ~ sample spacing, far above SINGULAR_RCOND).
-REFINE_RCOND = 0.05
+#: Sampled local minima of the regularity below this are refined (a crossing of a singular
+#: point between samples shows up as ~ the sample spacing, far above SINGULAR_REGULARITY).
+REFINE_REGULARITY = 0.05
 
 
 @dataclass(frozen=True)
@@ -173,34 +174,51 @@ class Motion:
 
 
 # -- singular configurations along a gait -------------------------------------------------
-def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_RCOND, dense: int = 2000) -> None:
-    """Raise :class:`SingularConfigurationError` if the base curve reaches a singular
-    configuration (rcond(K) <= threshold) in [0, t_end].
+_REGULARITY_FNS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
-    rcond(K) is sampled densely; every sampled local minimum below ``REFINE_RCOND`` is
-    refined by a bounded scalar search, so that a curve that passes exactly through a
-    singular point between samples is caught."""
+
+def regularity_along(system, gait, dense: int):
+    """CasADi Functions t -> Hadamard ratio of K(r(t)) (ReducedDynamics.regularity), for one
+    time and mapped over ``dense`` times; cached per gait and system (both weakly)."""
+    per_system = _REGULARITY_FNS.setdefault(gait, weakref.WeakKeyDictionary())
+    if system not in per_system:
+        t = ca.SX.sym("t")
+        per_system[system] = {"one": ca.Function("regularity_t", [t], [system.reduced.regularity(gait.function(t)[0])])}
+    fns = per_system[system]
+    if dense not in fns:
+        fns[dense] = fns["one"].map(dense)
+    return fns["one"], fns[dense]
+
+
+def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_REGULARITY, dense: int = 1000) -> None:
+    """Raise :class:`SingularConfigurationError` if the base curve reaches a singular
+    configuration (regularity of K <= threshold) in [0, t_end].
+
+    The regularity |det K| / prod |K_i| is sampled densely over one period (the curve
+    repeats); every sampled local minimum below ``REFINE_REGULARITY`` is refined by a
+    bounded scalar search, so that a curve passing exactly through a singular point between
+    samples is caught."""
     from scipy.optimize import minimize_scalar
 
-    T = gait.period
-    t = np.linspace(0.0, min(t_end, T), dense + 1)  # the curve repeats after one period
-    rc = rcond_K(system, gait.r(t))
-    worst_t, worst = float(t[np.argmin(rc)]), float(np.min(rc))
+    t = np.linspace(0.0, min(t_end, gait.period), dense + 1)
+    fn, fn_dense = regularity_along(system, gait, t.size)
+    reg = np.nan_to_num(np.array(fn_dense(t.reshape(1, -1)).full()).ravel(), nan=0.0)
+    # candidates: samples at or below the threshold, and refined sampled local minima
+    hits = [(float(t[i]), float(reg[i])) for i in np.flatnonzero(reg <= threshold)[:1]]
     idx = [i for i in range(1, len(t) - 1)
-           if rc[i] <= rc[i - 1] and rc[i] <= rc[i + 1] and rc[i] < REFINE_RCOND]
-    idx = sorted(idx, key=lambda i: rc[i])[:8]
-    for i in idx:
-        res = minimize_scalar(lambda s: float(rcond_K(system, gait.r([s]))[0]),
-                              bounds=(t[i - 1], t[i + 1]), method="bounded",
+           if reg[i] <= reg[i - 1] and reg[i] <= reg[i + 1] and reg[i] < REFINE_REGULARITY]
+    for i in sorted(idx, key=lambda i: reg[i])[:16]:
+        res = minimize_scalar(lambda s: float(fn(s)), bounds=(t[i - 1], t[i + 1]), method="bounded",
                               options={"xatol": 1e-12})
-        if res.fun < worst:
-            worst, worst_t = float(res.fun), float(res.x)
-    if worst <= threshold:
-        r = gait.r([worst_t])[0]
+        if res.fun <= threshold:
+            hits.append((float(res.x), float(res.fun)))
+    if hits:
+        t_hit, value = min(hits)  # the first singular configuration the motion reaches
+        r = gait.r([t_hit])[0]
         names = ", ".join(f"{n} = {v:.6g}" for n, v in zip(system.base_names, r))
         raise SingularConfigurationError(
-            f"gait {gait.name!r} reaches a singular configuration of {system.name} at t = {worst_t:.6g} s "
-            f"({names} rad; rcond(K) = {worst:.2e})", worst_t, r,
+            f"gait {gait.name!r} reaches a singular configuration of {system.name} at t = {t_hit:.6g} s "
+            f"({names} rad; |det K| / prod |K_i| = {value:.2e})", t_hit, r,
         )
 
 
@@ -262,14 +280,24 @@ def evaluate(system, gait, cycles: int = 1, rho0=0.0, *, full_model: bool = Fals
     return _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol or RTOL, atol or ATOL, family_tol)
 
 
-def _integrate(name, t, x, ode, x0, t_grid, rtol, atol):
-    """Integrate der(x) = ode(t, x) with CVODES, returning the states on t_grid (n, nx)."""
-    dae = {"t": t, "x": x, "ode": ode}
-    # Adams-Moulton: the equations are not stiff, and it needs ~6x fewer steps than BDF here
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "linear_multistep_method": "adams"}
+# Integrators cached per (gait, system), both weakly, then by model, grid and tolerances:
+# building one costs ~1 ms, a third of integrating a cycle, and gaits get re-evaluated.
+_INTEGRATORS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _integrate(system, gait, model, make_dae, x0, t_grid, rtol, atol):
+    """Integrate the ODE ``make_dae()`` -> (t, x, ode) with CVODES; states on t_grid (n, nx)."""
+    per_system = _INTEGRATORS.setdefault(gait, weakref.WeakKeyDictionary()).setdefault(system, {})
+    key = (model, float(t_grid[0]), float(t_grid[-1]), len(t_grid), rtol, atol)
+    name = f"{model}_{system.name}"
     try:
-        F = ca.integrator(name, "cvodes", dae, float(t_grid[0]), [float(v) for v in t_grid[1:]], opts)
-        xf = np.array(F(x0=ca.DM(x0))["xf"].full()).T
+        if key not in per_system:
+            t, x, ode = make_dae()
+            # Adams-Moulton: the equations are not stiff; it takes ~6x fewer steps than BDF here
+            opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "linear_multistep_method": "adams"}
+            per_system[key] = ca.integrator(name, "cvodes", {"t": t, "x": x, "ode": ode}, float(t_grid[0]),
+                                            [float(v) for v in t_grid[1:]], opts)
+        xf = np.array(per_system[key](x0=ca.DM(x0))["xf"].full()).T
     except RuntimeError as exc:
         raise IntegrationError(f"{name}: the integrator failed: {str(exc).splitlines()[-1]}") from None
     X = np.vstack([np.asarray(x0, dtype=float)[None, :], xf])
@@ -279,30 +307,49 @@ def _integrate(name, t, x, ode, x0, t_grid, rtol, atol):
     return X
 
 
+def _reduced_dae(system, gait):
+    """State (rho, eta = ln h, pose, I_GEO, I_DYN) of the reduced equations along the gait."""
+    red = system.reduced
+    t = ca.SX.sym("t")
+    r, rd, _ = gait.function(t)
+    rho, eta = ca.SX.sym("rho", red.n_p), ca.SX.sym("eta")
+    pose, Ig, Id = ca.SX.sym("pose", 3), ca.SX.sym("I_geo", 3), ca.SX.sym("I_dyn", 3)
+    rho_dot, eta_dot, xi, xi_geo, xi_dyn = red.path_rhs(r, rd, rho, eta)
+    ode = ca.vertcat(rho_dot, eta_dot, *lie.body_to_world_rate(pose[2], xi, ca), xi_geo, xi_dyn)
+    return t, ca.vertcat(rho, eta, pose, Ig, Id), ode
+
+
+def _full_dae(system, gait):
+    """State (g, gdot, integral of xi) of the full model with the base prescribed by the gait."""
+    fm = system.full_model
+    t = ca.SX.sym("t")
+    r, rd, rdd = gait.function(t)
+    g, gd, S = ca.SX.sym("g", 3), ca.SX.sym("gdot", 3), ca.SX.sym("int_xi", 3)
+    gdd, _ = fm.fiber_acceleration(ca.vertcat(g, r), ca.vertcat(gd, rd), rdd)
+    xi = ca.vertcat(*lie.world_to_body_rate(g[2], gd, ca))
+    return t, ca.vertcat(g, gd, S), ca.vertcat(gd, gdd, xi)
+
+
+def _geometric_phase_dae(system, gait):
+    t = ca.SX.sym("t")
+    r, rd, _ = gait.function(t)
+    Ig = ca.SX.sym("I_geo", 3)
+    return t, Ig, -system.reduced.A(r) @ rd
+
+
 def _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol):
     red = system.reduced
     n_p = red.n_p
-    f = red.path_rhs()
-    t = ca.SX.sym("t")
-    r, rd, _ = gait.function(t)
-    rho = ca.SX.sym("rho", n_p)
-    eta = ca.SX.sym("eta")
-    pose = ca.SX.sym("pose", 3)
-    Ig = ca.SX.sym("I_geo", 3)
-    Id = ca.SX.sym("I_dyn", 3)
-    rho_dot, eta_dot, xi, xi_geo, xi_dyn = f(r, rd, rho, eta)
-    ode = ca.vertcat(rho_dot, eta_dot, *lie.body_to_world_rate(pose[2], xi, ca), xi_geo, xi_dyn)
-    x = ca.vertcat(rho, eta, pose, Ig, Id)
     r0 = gait.r([0.0])[0]
     eta0 = float(np.log(float(red.h(r0)))) if red.scaled else 0.0
     x0 = np.concatenate([rho0, [eta0], start, np.zeros(6)])
-    X = _integrate(f"reduced_{system.name}", t, x, ode, x0, t_grid, rtol, atol)
-    R, RD = gait.r(t_grid), gait.rdot(t_grid)
+    X = _integrate(system, gait, "reduced", lambda: _reduced_dae(system, gait), x0, t_grid, rtol, atol)
+    R, RD, _ = gait.sample(t_grid)
     rho_t = X[:, :n_p]
     eta_t = X[:, n_p]
     p_t = rho_t * np.exp(-eta_t)[:, None] if red.scaled else rho_t
     n = len(t_grid)
-    xi_t = np.array(f.map(n)(R.T, RD.T, rho_t.T, eta_t[None, :])[2].full()).T
+    xi_t = np.array(red.mapped("path_xi", n)(R.T, RD.T, rho_t.T, eta_t[None, :]).full()).T
     pose_t = X[:, n_p + 1:n_p + 4]
     I_geo_t, I_dyn_t = X[:, n_p + 4:n_p + 7], X[:, n_p + 7:n_p + 10]
     return _motion(system, gait, "reduced", cycles, t_grid, R, RD, rho_t, p_t, xi_t, pose_t, I_geo_t,
@@ -312,33 +359,19 @@ def _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol, atol, fam
 def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol):
     fm = system.full_model
     red = system.reduced
-    t = ca.SX.sym("t")
-    r, rd, rdd = gait.function(t)
-    g = ca.SX.sym("g", 3)
-    gd = ca.SX.sym("gdot", 3)
-    S = ca.SX.sym("int_xi", 3)
-    q = ca.vertcat(g, r)
-    qd = ca.vertcat(gd, rd)
-    gdd, _ = fm.fiber_acceleration(q, qd, rdd)
-    xi = ca.vertcat(*lie.world_to_body_rate(g[2], gd, ca))
-    ode = ca.vertcat(gd, gdd, xi)
-    x = ca.vertcat(g, gd, S)
-    r0 = gait.r([0.0])[0]
-    rd0 = gait.rdot([0.0])[0]
-    h0 = float(red.h(r0)) if red.scaled else 1.0
-    p0 = rho0 / h0
-    q0 = np.concatenate([start, r0])
-    gd0 = np.array(fm.initial_fiber_velocity(q0, rd0, p0).full()).ravel()
+    r0, rd0 = gait.r([0.0])[0], gait.rdot([0.0])[0]
+    p0 = rho0 / (float(red.h(r0)) if red.scaled else 1.0)
+    gd0 = np.array(fm.initial_fiber_velocity(np.concatenate([start, r0]), rd0, p0).full()).ravel()
     x0 = np.concatenate([start, gd0, np.zeros(3)])
-    X = _integrate(f"full_{system.name}", t, x, ode, x0, t_grid, rtol, atol)
+    X = _integrate(system, gait, "full", lambda: _full_dae(system, gait), x0, t_grid, rtol, atol)
     n = len(t_grid)
-    R, RD = gait.r(t_grid), gait.rdot(t_grid)
+    R, RD, _ = gait.sample(t_grid)
     Q = np.hstack([X[:, :3], R])
     QD = np.hstack([X[:, 3:6], RD])
     p_t = np.array(fm.momentum.map(n)(Q.T, QD.T).full()).T.reshape(n, red.n_p)
-    h_t = np.array(red.h.map(n)(R.T).full()).ravel() if red.scaled else np.ones(n)
+    h_t = np.array(red.mapped("h", n)(R.T).full()).ravel() if red.scaled else np.ones(n)
     rho_t = p_t * h_t[:, None]
-    c = np.cos(X[:, 2]); s = np.sin(X[:, 2])
+    c, s = np.cos(X[:, 2]), np.sin(X[:, 2])
     xi_t = np.column_stack([c * X[:, 3] + s * X[:, 4], -s * X[:, 3] + c * X[:, 4], X[:, 5]])
     # I_GEO depends only on the base curve; I_DYN is what the full motion adds to it
     I_geo_t = line_integral_A(system, gait, t_grid)
@@ -351,12 +384,8 @@ def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family
 
 def line_integral_A(system, gait, t_grid, rtol: float = RTOL, atol: float = ATOL) -> np.ndarray:
     """I_GEO(t) = integral of -A(r) rdot dt along the gait, on ``t_grid`` (n, 3)."""
-    red = system.reduced
-    t = ca.SX.sym("t")
-    r, rd, _ = gait.function(t)
-    Ig = ca.SX.sym("I_geo", 3)
-    ode = -red.A(r) @ rd
-    return _integrate(f"geometric_phase_{system.name}", t, Ig, ode, np.zeros(3), t_grid, rtol, atol)
+    return _integrate(system, gait, "geometric_phase", lambda: _geometric_phase_dae(system, gait), np.zeros(3),
+                      np.asarray(t_grid, dtype=float), rtol, atol)
 
 
 def _motion(system, gait, model, cycles, t, R, RD, rho_t, p_t, xi_t, pose_t, I_geo_t, I_dyn_t, start,

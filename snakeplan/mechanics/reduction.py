@@ -26,6 +26,7 @@ momentum variable is the unscaled p (h = 1); every later tool works with it unch
 from __future__ import annotations
 
 import warnings
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -81,6 +82,8 @@ class ReducedDynamics:
     K, K_det : r -> (3, 3), scalar
         K = [omega_xi; Omega^T I] and its determinant; K is singular exactly where the
         reconstruction is.
+    regularity : r -> scalar
+        |det K| / (product of K's row norms), in [0, 1]; 0 at singular configurations.
     constraint_minors : r -> (minors, d minors / dr), or None when k = 0
     height : r -> (3,)
         Height functions F^i = dA^i_1/dr2 - dA^i_2/dr1 (m = 2 only).
@@ -132,6 +135,11 @@ class ReducedDynamics:
             phi = ca.det(w_xi) if k == 3 else (Om if k == 2 else w_xi.T)
             self.constraint_minors = F("constraint_minors", [r], [phi, ca.jacobian(phi, r)], ["r"], ["minors", "jac"])
         self.K_det = F("K_det", [r], [Kdet], ["r"], ["det_K"])
+        # Hadamard ratio |det K| / prod of K's row norms: in [0, 1], 0 exactly where K is
+        # singular, scale-free, and far cheaper than a condition number along dense samples
+        row_norms = [ca.norm_2(K[i, :]) for i in range(3)]
+        self.regularity = F("regularity", [r], [ca.fabs(Kdet) / (row_norms[0] * row_norms[1] * row_norms[2])],
+                            ["r"], ["hadamard_ratio"])
         self.momentum = F("momentum", [r, xi_s, rd], [Om.T @ (I @ xi_s + IA @ rd)], ["r", "xi", "rdot"], ["p"])
         self.pdot = F("pdot", [r, rd, p], [pdot], ["r", "rdot", "p"], ["pdot"])
         self.reconstruction = F("reconstruction", [r, rd, p], [xi], ["r", "rdot", "p"], ["xi"])
@@ -243,14 +251,17 @@ class ReducedDynamics:
         xi = -self.expr["A"] @ rd + Gbar @ rho
         self.rhs = F("reduced_rhs", [r, rd, rho], [rho_dot, xi], ["r", "rdot", "rho"], ["rho_dot", "xi"])
 
-    # -- the same dynamics with ln h carried along the path --------------------------------
-    def path_rhs(self):
-        """(r, rdot, rho, eta) -> (rho_dot, eta_dot, xi, xi_geo, xi_dyn) with eta = ln h.
+    def mapped(self, name: str, n: int) -> ca.Function:
+        """``getattr(self, name).map(n)``, cached: building a map costs more than a call."""
+        cache = self.__dict__.setdefault("_maps", {})
+        if (name, n) not in cache:
+            cache[(name, n)] = getattr(self, name).map(n)
+        return cache[(name, n)]
 
-        Along a motion, ln h can be integrated exactly instead of by quadrature:
-        d(ln h)/dt = -sigma_p_rdot rdot. The simulator uses this form (cheaper, and exact up
-        to the integrator's tolerance); :attr:`rhs` is the same ODE with h(r) by quadrature.
-        """
+    # -- the same dynamics with ln h carried along the path --------------------------------
+    @cached_property
+    def _path(self):
+        """Symbols and expressions of the dynamics with eta = ln h carried along the path."""
         r, rd = self._r, self._rd
         rho = ca.SX.sym("rho", self.n_p)
         eta = ca.SX.sym("eta")
@@ -265,7 +276,24 @@ class ReducedDynamics:
             rho_dot = ca.substitute(self.expr["pdot"], self._p, rho)
             eta_dot = ca.SX.zeros(1)
             xi_dyn = Gam @ rho
+        return [r, rd, rho, eta], rho_dot, eta_dot, xi_geo, xi_dyn
+
+    @cached_property
+    def path_rhs(self):
+        """(r, rdot, rho, eta) -> (rho_dot, eta_dot, xi, xi_geo, xi_dyn) with eta = ln h.
+
+        Along a motion, ln h can be integrated exactly instead of by quadrature:
+        d(ln h)/dt = -sigma_p_rdot rdot. The simulator uses this form (cheaper, and exact up
+        to the integrator's tolerance); :attr:`rhs` is the same ODE with h(r) by quadrature.
+        """
+        args, rho_dot, eta_dot, xi_geo, xi_dyn = self._path
         return ca.Function(
-            "path_rhs", [r, rd, rho, eta], [rho_dot, eta_dot, xi_geo + xi_dyn, xi_geo, xi_dyn],
+            "path_rhs", args, [rho_dot, eta_dot, xi_geo + xi_dyn, xi_geo, xi_dyn],
             ["r", "rdot", "rho", "eta"], ["rho_dot", "eta_dot", "xi", "xi_geo", "xi_dyn"],
         )
+
+    @cached_property
+    def path_xi(self):
+        """(r, rdot, rho, eta) -> xi, the reconstruction part of :attr:`path_rhs` alone."""
+        args, _, _, xi_geo, xi_dyn = self._path
+        return ca.Function("path_xi", args, [xi_geo + xi_dyn], ["r", "rdot", "rho", "eta"], ["xi"])
