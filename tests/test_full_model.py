@@ -1,5 +1,6 @@
 """The reduced equations (9)-(10) against the full unreduced Lagrange-d'Alembert model."""
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -77,3 +78,31 @@ def test_purely_mechanical_chain_at_zero_momentum_matches_full_model():
     # a loop in shape space reorients a free chain (falling-cat effect), net theta != 0,
     # while its centre of mass stays put (the body origin moves only with the shape)
     assert abs(reduced.displacement.theta) > 1e-2
+
+
+def one_joint_trikke():
+    """A two-link wheeled robot with one joint (m = 1): wheels at the back of the centre link
+    and at the tip of the steered link. Two constraints, one momentum."""
+    tip = lambda r: ca.vertcat(0.5 + ca.cos(r[0]), ca.sin(r[0]))  # noqa: E731
+    robot = sp.PlanarRobot(
+        ("alpha1",),
+        (sp.Body("centre", 1.0, 0.2, (0.0, 0.0), 0.0), sp.Body("link", 1.0, 0.1, tip, lambda r: r[0])),
+        (sp.Wheel("back", (-0.5, 0.0), 0.0), sp.Wheel("front", tip, lambda r: r[0])),
+    )
+    return sp.MixedSystem("trikke", ("alpha1",), robot.reduced_blocks, robot=robot)
+
+
+def test_one_dimensional_base_gaits_are_purely_dynamic():
+    """With m = 1 a closed gait retraces itself: I_GEO = 0, so all motion is dynamic (paper §5.2)."""
+    trikke = one_joint_trikke()
+    assert trikke.kind == "mixed (l - k = 1)" and trikke.m == 1
+    assert trikke.reduced.height is None
+    g = sp.ExpressionGait(("0.6*sin(t)",), name="wiggle")
+    reduced = sp.evaluate(trikke, g, cycles=3)
+    full = sp.evaluate(trikke, g, cycles=3, full_model=True)
+    assert np.max(np.abs(reduced.pose - full.pose)) <= POSE_AGREEMENT
+    assert np.max(np.abs(reduced.I_geo)) <= 1e-10
+    assert reduced.family == "dynamic"
+    assert np.linalg.norm(reduced.displacement.as_array()) > 0.05
+    with pytest.raises(sp.InputError, match="two-dimensional base"):
+        sp.analysis.height_functions(trikke, [[0.1]])
