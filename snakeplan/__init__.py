@@ -13,13 +13,13 @@ __version__ = "0.1.0"
 from . import analysis, gaits, lie, systems
 from .errors import (GaitNotClosedError, InputError, IntegrationError, SingularConfigurationError,
                      SnakeplanError)
-from .gaits import ExpressionGait, FourierGait, Gait, SplineGait
+from .gaits import ExpressionGait, FourierGait, Gait, HermiteGait, PiecewiseCubicGait, SplineGait
 from .mechanics import Body, Link, MixedSystem, PlanarRobot, ReducedDynamics, Wheel
 from .simulate import Displacement, FamilyTolerances, Motion, classify, evaluate
 
 __all__ = [
     "Body", "Displacement", "ExpressionGait", "FamilyTolerances", "FourierGait", "Gait", "GaitNotClosedError",
     "InputError", "IntegrationError", "Link", "MixedSystem", "Motion", "PlanarRobot", "ReducedDynamics",
-    "SingularConfigurationError", "SnakeplanError", "SplineGait", "Wheel", "__version__", "analysis",
+    "SingularConfigurationError", "SnakeplanError", "SplineGait", "HermiteGait", "PiecewiseCubicGait", "Wheel", "__version__", "analysis",
     "classify", "evaluate", "gaits", "lie", "systems",
 ]

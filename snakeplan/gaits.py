@@ -190,8 +190,85 @@ class FourierGait(Gait):
         return cls(mean, cos, sin, T, name or f"{gait.name}-fourier{harmonics}")
 
 
-class SplineGait(Gait):
+class PiecewiseCubicGait(Gait):
+    """A periodic piecewise-cubic curve: on [t_k, t_k+1), r(t) = sum_j c[j, k] (t - t_k)^j.
+
+    The common evaluator of :class:`SplineGait` and :class:`HermiteGait`; evaluated in CasADi
+    with piecewise-constant coefficient lookups, so it is exact, not re-interpolated.
+
+    Parameters
+    ----------
+    breaks : array_like, shape (n + 1,)
+        Strictly increasing times (s) starting at 0; the period is breaks[-1].
+    coefficients : array_like, shape (4, n, m)
+        Power-basis coefficients, lowest power first.
+    """
+
+    def __init__(self, breaks, coefficients, name: str = "piecewise"):
+        self.breaks = np.asarray(breaks, dtype=float)
+        self.coefficients = np.asarray(coefficients, dtype=float)
+        if self.breaks[0] != 0.0 or np.any(np.diff(self.breaks) <= 0):
+            raise InputError("breaks must start at 0 and increase strictly")
+        if self.coefficients.shape[:2] != (4, self.breaks.size - 1):
+            raise InputError(f"coefficients must have shape (4, n, m) with n = {self.breaks.size - 1}")
+        self.period = float(self.breaks[-1])
+        self.name = name
+
+    def expression(self, t):
+        T = self.period
+        tau = t - T * ca.floor(t / T)  # local time in [0, T)
+        inner = ca.DM(self.breaks[1:-1])
+        s = tau - ca.pw_const(tau, inner, ca.DM(self.breaks[:-1]))
+        c = self.coefficients
+        rows = []
+        for i in range(c.shape[2]):
+            coef = [ca.pw_const(tau, inner, ca.DM(c[j, :, i])) for j in range(4)]
+            rows.append(((coef[3] * s + coef[2]) * s + coef[1]) * s + coef[0])
+        return ca.vertcat(*rows)
+
+
+def hermite_coefficients(r0, r1, v0, v1, h):
+    """Power-basis coefficients (c0, c1, c2, c3) of the cubic with r(0) = r0, r(h) = r1,
+    r'(0) = v0, r'(h) = v1. Works on numpy arrays and CasADi expressions alike, so the
+    optimizer's base curve and :class:`HermiteGait` are the same polynomials."""
+    d = r1 - r0
+    c2 = 3 * d / h**2 - (2 * v0 + v1) / h
+    c3 = -2 * d / h**3 + (v0 + v1) / h**2
+    return r0, v0, c2, c3
+
+
+class HermiteGait(PiecewiseCubicGait):
+    """The C^1 periodic cubic Hermite curve through knots (t_k, r_k, rdot_k), k = 0..n-1,
+    closing from t_{n-1} to t_n = period back to (r_0, rdot_0): the optimizer's base curve.
+
+    Parameters
+    ----------
+    breaks : array_like, shape (n + 1,)
+        Knot times (s), from 0 to the period.
+    r, rdot : array_like, shape (n, m)
+        Values (rad) and rates (rad/s) at the first n knots.
+    """
+
+    def __init__(self, breaks, r, rdot, name: str = "hermite"):
+        breaks = np.asarray(breaks, dtype=float)
+        r = np.atleast_2d(np.asarray(r, dtype=float))
+        rdot = np.atleast_2d(np.asarray(rdot, dtype=float))
+        n = breaks.size - 1
+        if r.shape != rdot.shape or r.shape[0] != n:
+            raise InputError(f"a Hermite gait needs r and rdot of shape (n, m) with n = {n}; got {r.shape}, {rdot.shape}")
+        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(rdot))):
+            raise InputError("Hermite knots must be finite")
+        r1, v1 = np.roll(r, -1, axis=0), np.roll(rdot, -1, axis=0)
+        h = np.diff(breaks)[:, None]
+        coeffs = np.stack(hermite_coefficients(r, r1, rdot, v1, h))
+        self.knot_r, self.knot_rdot = r, rdot
+        super().__init__(breaks, coeffs, name)
+
+
+class SplineGait(PiecewiseCubicGait):
     """The periodic cubic spline through samples (t_j, r_j), j = 0..n, with r_n = r_0.
+
+    The gait's time starts at the first sample: r(0) = r_0, r(t_j - t_0) = r_j.
 
     Parameters
     ----------
@@ -221,25 +298,9 @@ class SplineGait(Gait):
             )
         r = r.copy()
         r[-1] = r[0]
-        self.name = name
-        self.t0 = float(t[0])
-        self.period = float(t[-1] - t[0])
-        self.knots = t - t[0]
         self.samples = r
-        self._spline = CubicSpline(self.knots, r, bc_type="periodic")
-
-    def expression(self, t):
-        T = self.period
-        tau = t - T * ca.floor((t - self.t0) / T) - self.t0  # local time in [0, T)
-        breaks = ca.DM(self.knots[1:-1])
-        start = ca.pw_const(tau, breaks, ca.DM(self.knots[:-1]))
-        s = tau - start
-        c = self._spline.c  # (4, n, m), highest power first
-        rows = []
-        for i in range(self.samples.shape[1]):
-            coef = [ca.pw_const(tau, breaks, ca.DM(c[j, :, i])) for j in range(4)]
-            rows.append(((coef[0] * s + coef[1]) * s + coef[2]) * s + coef[3])
-        return ca.vertcat(*rows)
+        spline = CubicSpline(t - t[0], r, bc_type="periodic")
+        super().__init__(t - t[0], spline.c[::-1], name)  # scipy stores the highest power first
 
 
 def _check_period(period) -> float:

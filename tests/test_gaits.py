@@ -137,3 +137,18 @@ def test_spline_gait_evaluates_like_the_curve_it_samples(vis):
     b = sp.evaluate(vis, spline)
     assert np.max(np.abs(a.displacement.as_array() - b.displacement.as_array())) <= 1e-5
     assert b.family == "kinodynamic"
+
+
+def test_hermite_gait_interpolates_knots_and_is_C1(rng):
+    n, T = 8, 2.0
+    breaks = np.linspace(0, T, n + 1)
+    r, v = rng.normal(size=(n, 2)), rng.normal(size=(n, 2))
+    g = sp.HermiteGait(breaks, r, v)
+    assert np.max(np.abs(g.r(breaks[:-1]) - r)) <= 1e-13
+    assert np.max(np.abs(g.rdot(breaks[:-1]) - v)) <= 1e-13
+    eps = 1e-10
+    # C^1 at every knot, including the wrap t = T -> 0
+    for tk in breaks[1:]:
+        assert np.max(np.abs(g.r([tk - eps]) - g.r([tk + eps]))) <= 1e-8
+        assert np.max(np.abs(g.rdot([tk - eps]) - g.rdot([tk + eps]))) <= 1e-8
+    g.check_closed()
