@@ -147,8 +147,9 @@ def test_hermite_gait_interpolates_knots_and_is_C1(rng):
     assert np.max(np.abs(g.r(breaks[:-1]) - r)) <= 1e-13
     assert np.max(np.abs(g.rdot(breaks[:-1]) - v)) <= 1e-13
     eps = 1e-10
-    # C^1 at every knot, including the wrap t = T -> 0
+    # C^1 at every knot, including the wrap t = T -> 0: the one-sided values differ only by
+    # the slope times 2 eps (|rddot| <~ 300 here, so <= 1e-7)
     for tk in breaks[1:]:
         assert np.max(np.abs(g.r([tk - eps]) - g.r([tk + eps]))) <= 1e-8
-        assert np.max(np.abs(g.rdot([tk - eps]) - g.rdot([tk + eps]))) <= 1e-8
+        assert np.max(np.abs(g.rdot([tk - eps]) - g.rdot([tk + eps]))) <= 1e-7
     g.check_closed()
