@@ -15,11 +15,13 @@ from .errors import (GaitNotClosedError, InputError, IntegrationError, SingularC
                      SnakeplanError)
 from .gaits import ExpressionGait, FourierGait, Gait, HermiteGait, PiecewiseCubicGait, SplineGait
 from .mechanics import Body, Link, MixedSystem, PlanarRobot, ReducedDynamics, Wheel
+from .ocp import Limits, Objective, Problem, solve
 from .simulate import Displacement, FamilyTolerances, Motion, classify, evaluate
+from .solution import Solution
 
 __all__ = [
     "Body", "Displacement", "ExpressionGait", "FamilyTolerances", "FourierGait", "Gait", "GaitNotClosedError",
     "InputError", "IntegrationError", "Link", "MixedSystem", "Motion", "PlanarRobot", "ReducedDynamics",
     "SingularConfigurationError", "SnakeplanError", "SplineGait", "HermiteGait", "PiecewiseCubicGait", "Wheel", "__version__", "analysis",
-    "classify", "evaluate", "gaits", "lie", "systems",
+    "classify", "evaluate", "gaits", "lie", "systems", "Limits", "Objective", "Problem", "Solution", "solve",
 ]

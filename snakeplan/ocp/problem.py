@@ -1,0 +1,270 @@
+"""The gait design problem: a frozen description of what to optimize and under which limits.
+
+A :class:`Problem` names a system, a gait family, a period, an objective and limits; it is
+immutable, :meth:`Problem.replace` returns a changed copy, and :meth:`Problem.subject_to` /
+:meth:`Problem.add_cost` return copies with a custom constraint or cost added.
+
+Units: radians and seconds for the base, metres and radians for the fiber.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+
+from ..errors import InputError
+
+FAMILIES = ("kinematic", "dynamic", "kinodynamic", "free")
+SCHEMES = ("radau", "legendre")
+DIRECTIONS = ("x", "y", "theta")
+WHERE_CONSTRAINT = ("path", "start", "end")
+WHERE_COST = ("integral", "end")
+
+
+def _pair(value, what: str) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a pair [low, high], got {value!r}") from None
+    if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
+        raise InputError(f"{what} must have low < high, got [{lo:g}, {hi:g}]")
+    return (lo, hi)
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What the gait should achieve.
+
+    Attributes
+    ----------
+    maximize : str or None
+        ``"x"``, ``"y"`` or ``"theta"`` (optionally prefixed ``"-"``): maximize the net
+        world-frame displacement along it (m or rad).
+    target : (x, y, theta) or None
+        Reach this net displacement instead (m, m, rad).
+    target_mode : str
+        ``"equality"`` (a constraint) or ``"least_squares"`` (weighted by ``target_weights``).
+    per_cycle : bool
+        Maximize the displacement per cycle (True) or over all cycles.
+    effort : float
+        Weight of (1/T) integral |rddot|^2 dt over one period ((rad/s^2)^2), >= 0. Besides
+        making optima well posed it keeps the optimizer from exploiting the discretisation:
+        with effort 0, "maximize x" finds knot-scale wiggles the collocation mispredicts
+        (3e-3 at N = 40, not shrinking with N); with 0.1 the error is 2e-5 at N = 40.
+    """
+
+    maximize: str | None = "x"
+    target: tuple[float, float, float] | None = None
+    target_mode: str = "equality"
+    target_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    per_cycle: bool = True
+    effort: float = 0.01
+
+    def __post_init__(self):
+        if (self.maximize is None) == (self.target is None):
+            raise InputError("an objective needs exactly one of 'maximize' and 'target'")
+        if self.maximize is not None and self.maximize.lstrip("-") not in DIRECTIONS:
+            raise InputError(f"objective maximize must be one of x, y, theta (optionally '-'), got {self.maximize!r}")
+        if self.target is not None:
+            try:
+                t = tuple(float(v) for v in self.target)
+            except (TypeError, ValueError):
+                raise InputError(f"objective target must be three numbers (x, y, theta), got {self.target!r}") from None
+            if len(t) != 3 or not all(math.isfinite(v) for v in t):
+                raise InputError(f"objective target must be three finite numbers (x, y, theta), got {self.target!r}")
+            object.__setattr__(self, "target", t)
+        if self.target_mode not in ("equality", "least_squares"):
+            raise InputError(f"objective target_mode must be 'equality' or 'least_squares', got {self.target_mode!r}")
+        if not (float(self.effort) >= 0.0):
+            raise InputError(f"objective effort must be >= 0, got {self.effort!r}")
+
+    @property
+    def direction(self) -> tuple[int, float]:
+        """(index 0..2 of the main direction, its sign): for kino-dynamic constraints."""
+        if self.maximize is not None:
+            sign = -1.0 if self.maximize.startswith("-") else 1.0
+            return DIRECTIONS.index(self.maximize.lstrip("-")), sign
+        w = [abs(v) for v in self.target]
+        i = max(range(3), key=lambda j: w[j])
+        return i, (1.0 if self.target[i] >= 0 else -1.0)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits on the base curve and the momentum.
+
+    Attributes
+    ----------
+    alpha : (low, high)
+        Box on every base variable (rad), held on the whole curve.
+    alpha_dot : (low, high)
+        Box on every base rate (rad/s), held on the whole curve.
+    alpha_ddot : (low, high) or None
+        Box on every base acceleration (rad/s^2), held on the whole curve.
+    singularity_margin : float
+        Keep-out radius (rad) around the system's singular configurations, >= 0.
+    rho_max : float or None
+        Bound on |rho| at the collocation points.
+    """
+
+    alpha: tuple[float, float] = (-1.2, 1.2)
+    alpha_dot: tuple[float, float] = (-2.0, 2.0)
+    alpha_ddot: tuple[float, float] | None = None
+    singularity_margin: float = 0.2
+    rho_max: float | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "alpha", _pair(self.alpha, "limits.alpha"))
+        object.__setattr__(self, "alpha_dot", _pair(self.alpha_dot, "limits.alpha_dot"))
+        object.__setattr__(self, "alpha_ddot", _pair(self.alpha_ddot, "limits.alpha_ddot"))
+        if self.alpha is None or self.alpha_dot is None:
+            raise InputError("limits.alpha and limits.alpha_dot are required: maximizing motion needs limits")
+        if not (float(self.singularity_margin) >= 0.0):
+            raise InputError(f"limits.singularity_margin must be >= 0, got {self.singularity_margin!r}")
+        if self.rho_max is not None and not (float(self.rho_max) > 0.0):
+            raise InputError(f"limits.rho_max must be > 0, got {self.rho_max!r}")
+
+
+@dataclass(frozen=True)
+class CustomConstraint:
+    """A user constraint: ``fn(signals)`` returns a CasADi relation (<=, >=, ==)."""
+
+    fn: Callable
+    name: str
+    where: str = "path"
+
+
+@dataclass(frozen=True)
+class CustomCost:
+    """A user cost term: ``fn(signals)`` returns a scalar CasADi expression."""
+
+    fn: Callable
+    weight: float
+    name: str
+    where: str = "integral"
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A gait design problem (frozen; see :meth:`replace`).
+
+    Attributes
+    ----------
+    system, params : str, mapping
+        Registry name of the system and its parameters (defaults filled in when solving).
+    family : str
+        Requested gait family: ``kinematic``, ``dynamic``, ``kinodynamic`` or ``free``.
+    period : float
+        T (s).
+    cycles : int
+        Number of cycles the motion is optimized over (>= 1).
+    intervals, degree, scheme : int, int, str
+        Collocation intervals N, polynomial degree, ``radau`` or ``legendre`` points.
+    objective : Objective
+    limits : Limits
+    rho0 : float
+        Initial scaled momentum.
+    steady : bool
+        Also require rho(T) = rho(0), so every cycle repeats the first exactly.
+    retrace : bool
+        Dynamic family: impose time-reversal symmetry r(T - t) = r(t) (zero area by
+        construction) instead of I_GEO(T) = 0.
+    kinodynamic_fraction : float
+        Kino-dynamic family: each of I_GEO and I_DYN along the main direction must be at
+        least this fraction of their sum (and of the same sign).
+    constraints, costs : tuple
+        Custom constraints and costs (see :meth:`subject_to`, :meth:`add_cost`).
+    guess : Gait, Solution or None
+        Initial guess (a gait or a previous solution for a warm start).
+    starts : int
+        Extra seeded random Fourier starts; the best feasible solution is kept.
+    seed : int
+        Seed of the random starts.
+    solver : mapping
+        IPOPT options (e.g. ``{"max_iter": 300, "tol": 1e-8}``).
+    name, description : str
+    """
+
+    system: str = "variable_inertia_snakeboard"
+    params: Mapping[str, float] = field(default_factory=dict)
+    family: str = "kinematic"
+    period: float = 2 * math.pi
+    cycles: int = 1
+    intervals: int = 60
+    degree: int = 3
+    scheme: str = "radau"
+    objective: Objective = field(default_factory=Objective)
+    limits: Limits = field(default_factory=Limits)
+    rho0: float = 0.0
+    steady: bool = False
+    retrace: bool = False
+    kinodynamic_fraction: float = 0.1
+    constraints: tuple[CustomConstraint, ...] = ()
+    costs: tuple[CustomCost, ...] = ()
+    guess: object = None
+    starts: int = 0
+    seed: int = 0
+    solver: Mapping[str, object] = field(default_factory=dict)
+    name: str = "custom"
+    description: str = ""
+
+    def __post_init__(self):
+        if self.family not in FAMILIES:
+            raise InputError(f"unknown family {self.family!r}; valid: {', '.join(FAMILIES)}")
+        if self.scheme not in SCHEMES:
+            raise InputError(f"unknown scheme {self.scheme!r}; valid: {', '.join(SCHEMES)}")
+        if not (float(self.period) > 0.0 and math.isfinite(float(self.period))):
+            raise InputError(f"period must be finite and > 0, got {self.period!r}")
+        for key, lo in (("cycles", 1), ("intervals", 4), ("degree", 1), ("starts", 0)):
+            v = getattr(self, key)
+            if not isinstance(v, int) or isinstance(v, bool) or v < lo:
+                raise InputError(f"{key} must be an integer >= {lo}, got {v!r}")
+        if self.degree > 9:
+            raise InputError(f"degree must be <= 9, got {self.degree}")
+        if self.retrace and (self.intervals % 2):
+            raise InputError("retrace needs an even number of intervals")
+        if not (0.0 <= float(self.kinodynamic_fraction) < 0.5):
+            raise InputError(f"kinodynamic_fraction must be in [0, 0.5), got {self.kinodynamic_fraction!r}")
+        if not isinstance(self.objective, Objective):
+            raise InputError("objective must be an Objective")
+        if not isinstance(self.limits, Limits):
+            raise InputError("limits must be Limits")
+        if not math.isfinite(float(self.rho0)):
+            raise InputError("rho0 must be finite")
+        object.__setattr__(self, "params", dict(self.params))
+        object.__setattr__(self, "solver", dict(self.solver))
+
+    def replace(self, **changes) -> "Problem":
+        """A copy with the given fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def subject_to(self, fn: Callable, name: str, where: str = "path") -> "Problem":
+        """A copy with the constraint ``fn(signals)`` added.
+
+        Parameters
+        ----------
+        fn : callable
+            Receives the symbolic signals by name (``s.alpha1``, ``s.alpha1_dot``,
+            ``s.alpha1_ddot``, ..., ``s.rho``, ``s.x``, ``s.y``, ``s.theta``, ``s.t``,
+            ``s.I_geo``, ``s.I_dyn``) and returns a CasADi relation, e.g.
+            ``lambda s: s.alpha1 - s.alpha2 <= 1.5``.
+        name : str
+            Group name used in reports.
+        where : str
+            ``"path"`` (every collocation point and knot), ``"start"`` or ``"end"``.
+        """
+        if where not in WHERE_CONSTRAINT:
+            raise InputError(f"where must be one of {', '.join(WHERE_CONSTRAINT)}, got {where!r}")
+        if not name:
+            raise InputError("a custom constraint needs a name")
+        return replace(self, constraints=self.constraints + (CustomConstraint(fn, str(name), where),))
+
+    def add_cost(self, fn: Callable, weight: float = 1.0, where: str = "integral", name: str = "custom cost") -> "Problem":
+        """A copy with the cost ``weight * fn(signals)`` added (integrated over the motion, or
+        at its end)."""
+        if where not in WHERE_COST:
+            raise InputError(f"where must be one of {', '.join(WHERE_COST)}, got {where!r}")
+        return replace(self, costs=self.costs + (CustomCost(fn, float(weight), str(name), where),))

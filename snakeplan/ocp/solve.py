@@ -1,0 +1,246 @@
+"""solve(problem) -> Solution: transcribe, solve with IPOPT, re-simulate, measure.
+
+The solver's failure is data: a Solution always comes back, with IPOPT's return status,
+the iterations, the time, the last iterate and the most violated named constraint groups.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+
+import casadi as ca
+import numpy as np
+
+from .. import systems
+from ..errors import SnakeplanError
+from ..gaits import FourierGait, Gait
+from ..simulate import check_regular
+from .problem import Problem
+from .seeds import best_seed
+from .transcription import Transcription
+
+#: IPOPT options unless the problem says otherwise.
+DEFAULT_IPOPT = {"max_iter": 500, "tol": 1e-8, "constr_viol_tol": 1e-10, "print_level": 0, "sb": "yes",
+                 "mu_strategy": "adaptive"}
+
+#: A constraint group counts as violated above this (absolute, in its own units).
+FEASIBILITY_TOL = 1e-6
+
+
+def _solver(tr: Transcription, options: dict, callback=None):
+    ipopt = dict(DEFAULT_IPOPT)
+    ipopt.update(options)
+    opts = {"ipopt": ipopt, "print_time": False}
+    if callback is not None:
+        opts["iteration_callback"] = callback
+    return ca.nlpsol("gait_nlp", "ipopt", tr.nlp, opts)
+
+
+def default_guess(problem: Problem, system, seed: int | None = None) -> Gait:
+    """A Fourier seed inside the joint box: a loop of radius 35 % of the box around its centre
+    (seed None) or a seeded random two-harmonic curve."""
+    lo, hi = problem.limits.alpha
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    m = system.m
+    if seed is None:
+        cos = np.zeros((m, 2))
+        sin = np.zeros((m, 2))
+        cos[0, 0] = 0.35 * half
+        if m > 1:
+            sin[1, 0] = 0.35 * half
+        mean = np.full(m, mid)
+    else:
+        rng = np.random.default_rng(seed)
+        mean = mid + 0.2 * half * rng.uniform(-1, 1, m)
+        cos = 0.3 * half * rng.uniform(-1, 1, (m, 2)) * [1.0, 0.5]
+        sin = 0.3 * half * rng.uniform(-1, 1, (m, 2)) * [1.0, 0.5]
+    # keep the guess inside the rate box too: scale the rates down if needed
+    g = FourierGait(mean, cos, sin, problem.period, name="fourier-seed")
+    vmax = np.max(np.abs(g.rdot(np.linspace(0, problem.period, 200))))
+    vlim = min(abs(v) for v in problem.limits.alpha_dot)
+    if vmax > 0.9 * vlim:
+        f = 0.9 * vlim / vmax
+        g = FourierGait(mean, cos * f, sin * f, problem.period, name="fourier-seed")
+    return g
+
+
+def solve(problem: Problem, callback=None):
+    """Solve a gait design problem.
+
+    Parameters
+    ----------
+    problem : Problem
+    callback : callable, optional
+        Called as ``callback(iteration, objective)`` during IPOPT's iterations.
+
+    Returns
+    -------
+    Solution
+        Always returned; ``success`` is False when IPOPT did not converge.
+    """
+    from ..solution import Solution
+
+    system = systems.get(problem.system, problem.params)
+    tr = _transcription(problem, system)
+    starts = _starting_points(problem, system, tr)
+    best = None
+    for label, x0, lam in starts:
+        sol = _solve_once(problem, system, tr, x0, lam, label, callback)
+        if best is None or _better(sol, best):
+            best = sol
+    best.starts_tried = len(starts)
+    return best
+
+
+# Transcriptions and IPOPT instances are kept for problems that differ only in their guess,
+# starts or names: building the NLP and its exact Hessian takes seconds, and warm starts,
+# multi-starts and sweeps re-solve the same structure.
+_CACHE_SIZE = 8
+_TRANSCRIPTIONS: OrderedDict = OrderedDict()
+_SOLVERS: OrderedDict = OrderedDict()
+
+
+def structure_key(problem) -> tuple:
+    """Everything that shapes the NLP (not the guess, the starts or the names)."""
+    return (problem.system, tuple(sorted(problem.params.items())), problem.family, float(problem.period),
+            problem.cycles, problem.intervals, problem.degree, problem.scheme, problem.objective, problem.limits,
+            float(problem.rho0), problem.steady, problem.retrace, float(problem.kinodynamic_fraction),
+            problem.constraints, problem.costs)
+
+
+def _remember(cache, key, build):
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    value = build()
+    cache[key] = value
+    while len(cache) > _CACHE_SIZE:
+        cache.popitem(last=False)
+    return value
+
+
+def _transcription(problem, system) -> Transcription:
+    return _remember(_TRANSCRIPTIONS, structure_key(problem), lambda: Transcription(problem, system))
+
+
+def _better(a, b) -> bool:
+    if a.success != b.success:
+        return a.success
+    return a.objective < b.objective
+
+
+def _starting_points(problem, system, tr):
+    from ..solution import Solution
+
+    out = []
+    g = problem.guess
+    if isinstance(g, Solution):
+        same = g.layout_key == layout_key(problem)
+        if same:
+            out.append(("warm start", np.asarray(g.x, dtype=float), (g.lam_x, g.lam_g)))
+        else:
+            out.append(("previous solution", tr.guess_from_gait(g.to_gait()), None))
+    elif isinstance(g, Gait):
+        check_regular(system, g, problem.period)
+        out.append((f"gait {g.name}", tr.guess_from_gait(g), None))
+    elif g is None:
+        seed = best_seed(problem, system) or default_guess(problem, system)
+        out.append((f"seed {seed.name}", tr.guess_from_gait(seed), None))
+    else:
+        raise SnakeplanError(f"unsupported initial guess of type {type(g).__name__}; give a Gait or a Solution")
+    for i in range(problem.starts):
+        seed = problem.seed * 1000 + i
+        gait = default_guess(problem, system, seed=seed)
+        try:
+            check_regular(system, gait, problem.period)
+        except SnakeplanError:
+            continue
+        out.append((f"random start {seed}", tr.guess_from_gait(gait), None))
+    return out
+
+
+def layout_key(problem) -> tuple:
+    """What must match for a previous solution's iterate (and multipliers) to be reused."""
+    return (problem.system, tuple(sorted(problem.params.items())), problem.family, problem.intervals,
+            problem.degree, problem.scheme, problem.cycles, problem.retrace, problem.steady,
+            problem.objective.target_mode if problem.objective.target is not None else "max",
+            len(problem.constraints))
+
+
+class _Progress(ca.Callback):
+    """IPOPT iteration callback forwarding (iteration, objective) to a Python callable."""
+
+    def __init__(self, nx, ng, fn):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.fn, self.it = nx, ng, fn, 0
+        self.construct("progress", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        if n in ("f",):
+            return ca.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if n in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.fn(self.it, float(arg[1]))
+        self.it += 1
+        return [0]
+
+
+def _solve_once(problem, system, tr, x0, lam, label, callback):
+    from ..solution import Solution
+
+    options = dict(problem.solver)
+    x0 = np.clip(x0, tr.lbx, tr.ubx)
+    args = {"x0": x0, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg}
+    if lam is not None and lam[0] is not None:
+        args["lam_x0"], args["lam_g0"] = lam
+        options.setdefault("warm_start_init_point", "yes")
+        options.setdefault("mu_init", 1e-6)
+        options.setdefault("warm_start_bound_push", 1e-9)
+        options.setdefault("warm_start_mult_bound_push", 1e-9)
+    t_build = time.perf_counter()
+    if callback is None:
+        key = (structure_key(problem), tuple(sorted((k, repr(v)) for k, v in options.items())))
+        S = _remember(_SOLVERS, key, lambda: _solver(tr, options))
+    else:  # the iteration callback is bound when IPOPT is created
+        S = _solver(tr, options, _Progress(tr.x.numel(), tr.nlp["g"].numel(), callback))
+    t0 = time.perf_counter()
+    try:
+        res = S(**args)
+        stats = S.stats()
+    except RuntimeError as exc:
+        # IPOPT threw (e.g. an evaluation error at the first iterate): report it as data
+        res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(tr.nlp["g"].numel()),
+               "lam_x": ca.DM.zeros(x0.size), "lam_g": ca.DM.zeros(tr.nlp["g"].numel())}
+        stats = {"success": False, "return_status": f"Exception: {str(exc).splitlines()[-1]}", "iter_count": 0}
+    t1 = time.perf_counter()
+    if stats.get("return_status") in ("Not_Enough_Degrees_Of_Freedom", "Invalid_Problem_Definition"):
+        stats["iter_count"] = 0  # IPOPT stopped before iterating; the counter is not set
+    fn_time = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_")) if stats else 0.0
+    return Solution.from_nlp(
+        problem=problem, system=system, transcription=tr,
+        x=np.array(res["x"].full()).ravel(), objective=float(res["f"]),
+        g=np.array(res["g"].full()).ravel(), lam_x=np.array(res["lam_x"].full()).ravel(),
+        lam_g=np.array(res["lam_g"].full()).ravel(), success=bool(stats.get("success", False)),
+        return_status=str(stats.get("return_status", "unknown")), iterations=int(stats.get("iter_count", 0)),
+        solve_time=t1 - t0, build_time=t0 - t_build, function_time=float(fn_time), start=label,
+    )

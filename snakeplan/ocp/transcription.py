@@ -1,0 +1,546 @@
+"""Direct collocation of a gait design problem into a CasADi SX NLP.
+
+The base curve is a periodic C^1 cubic Hermite spline: its knot values r_k and rates
+rdot_k (k = 0..N-1) are decision variables, so the curve closes in r and rdot by
+construction and rddot is piecewise linear. (With rddot piecewise constant, a quadratic per
+interval, the purely kinematic condition rdot^T Sigma_bar rdot = 0 at d = 3 collocation
+points per interval would leave 2 free parameters per interval for 3 equations; the cubic
+leaves 4.) The same polynomials are :class:`~snakeplan.gaits.HermiteGait`, so a solution's
+curve is reproduced exactly.
+
+The fiber states z (the scaled momentum rho and eta = ln h, the pose and the phases I_GEO,
+I_DYN) are collocated with Lagrange polynomials of degree d at Radau or Legendre points,
+driven by :attr:`ReducedDynamics.path_rhs` -- the function :func:`snakeplan.evaluate`
+integrates. Purely kinematic problems drop rho (it is zero) and impose
+rdot^T sigma_rdot_rdot rdot = 0 at the collocation points instead.
+
+Box limits on r, rdot, rddot hold on the whole curve, not just at nodes: each is imposed on
+the Bernstein coefficients of its polynomial on every interval (convex-hull property).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import casadi as ca
+import numpy as np
+
+from .. import lie
+from ..analysis import singular_configurations
+from ..errors import InputError
+from ..gaits import HermiteGait, hermite_coefficients
+from .problem import DIRECTIONS
+
+_INF = math.inf
+
+
+def collocation_coefficients(d: int, scheme: str):
+    """(tau (d+1,), C (d+1, d+1), D (d+1,), B (d+1,)) for Lagrange collocation.
+
+    C[i, j] is the derivative at tau_j of the i-th Lagrange basis polynomial, D[i] its value
+    at tau = 1, B[i] its integral over [0, 1] (tau_0 = 0 is the interval start)."""
+    tau = np.append(0.0, ca.collocation_points(d, scheme))
+    C = np.zeros((d + 1, d + 1))
+    D = np.zeros(d + 1)
+    B = np.zeros(d + 1)
+    for i in range(d + 1):
+        p = np.poly1d([1.0])
+        for j in range(d + 1):
+            if j != i:
+                p *= np.poly1d([1.0, -tau[j]]) / (tau[i] - tau[j])
+        D[i] = p(1.0)
+        dp = np.polyder(p)
+        for j in range(d + 1):
+            C[i, j] = dp(tau[j])
+        B[i] = np.polyint(p)(1.0)
+    return tau, C, D, B
+
+
+@dataclass
+class Group:
+    """A named block of constraints g[start:stop] with bounds [lb, ub]."""
+
+    name: str
+    start: int
+    stop: int
+
+
+class Transcription:
+    """The NLP of a :class:`~snakeplan.ocp.problem.Problem` on a built system.
+
+    Attributes
+    ----------
+    nlp : dict
+        ``{"x", "f", "g"}`` SX expressions for :func:`casadi.nlpsol`.
+    lbx, ubx, lbg, ubg : numpy arrays
+    groups : list of Group
+        Named constraint blocks, for reports.
+    state_names : list of str
+        Names of the fiber states z.
+    """
+
+    def __init__(self, problem, system):
+        self.problem = problem
+        self.system = system
+        red = system.reduced
+        self.red = red
+        fam = problem.family
+        if red.n_p != 1 and fam in ("dynamic", "kinodynamic"):
+            raise InputError(f"family {fam} needs a mixed system with one momentum; {system.name} is {system.kind}")
+        if red.n_p != 1 and problem.rho0 != 0.0:
+            raise InputError(f"{system.name} is {system.kind}: rho0 must be 0")
+        # purely kinematic: rho == 0 is imposed through rho_dot == 0, so rho is not a state
+        self.kinematic = fam == "kinematic" or red.n_p != 1
+        N, d, C = problem.intervals, problem.degree, problem.cycles
+        m = system.m
+        self.N, self.d, self.C, self.m = N, d, C, m
+        self.T = float(problem.period)
+        self.h = self.T / N
+        self.tau, self.Cc, self.Dc, self.Bc = collocation_coefficients(d, problem.scheme)
+        # core states are NLP variables; the phases are pure quadratures of them and enter as
+        # expressions (exactly the collocated values, at half the NLP's size)
+        self.core_names = ["x", "y", "theta"] if self.kinematic else ["rho", "eta", "x", "y", "theta"]
+        self.phase_names = [f"I_geo{i}" for i in (1, 2, 3)]
+        if not self.kinematic:
+            self.phase_names += [f"I_dyn{i}" for i in (1, 2, 3)]
+        self.state_names = self.core_names + self.phase_names
+        self.nz = nz = len(self.core_names)
+        self.nq = len(self.phase_names)
+        self._idx = {n: i for i, n in enumerate(self.state_names)}
+        self.Aint, self.Bint = _integration_matrices(self.tau[1:])
+        self._build_dynamics()
+
+        R = ca.SX.sym("r", m, N)
+        V = ca.SX.sym("rdot", m, N)
+        Z = [[ca.SX.sym(f"z_{c}_{k}", nz, d + 1) for k in range(N)] for c in range(C)]
+        Zend = ca.SX.sym("z_end", nz)
+        self.R, self.V, self.Z, self.Zend = R, V, Z, Zend
+
+        # decision vector, interval by interval (keeps the KKT matrix banded)
+        xs, lbx, ubx = [], [], []
+        lim = problem.limits
+
+        def add(sym, lo, hi):
+            xs.append(ca.vec(sym))
+            n = sym.numel()
+            lbx.append(np.broadcast_to(lo, (n,)).astype(float))
+            ubx.append(np.broadcast_to(hi, (n,)).astype(float))
+
+        z_lo = np.full((nz, d + 1), -_INF)
+        z_hi = np.full((nz, d + 1), _INF)
+        if not self.kinematic and lim.rho_max is not None:
+            z_lo[0, :], z_hi[0, :] = -lim.rho_max, lim.rho_max
+        self._offsets = {}
+        for k in range(N):
+            self._offsets[("r", k)] = sum(x.numel() for x in xs)
+            add(R[:, k], lim.alpha[0], lim.alpha[1])
+            add(V[:, k], lim.alpha_dot[0], lim.alpha_dot[1])
+            for c in range(C):
+                lo, hi = z_lo.copy(), z_hi.copy()
+                if c == 0 and k == 0:  # g(0) = identity, rho(0) = rho0 (phases start at 0)
+                    for name in self.core_names:
+                        if name == "eta":
+                            continue
+                        v = float(problem.rho0) if name == "rho" else 0.0
+                        lo[self._idx[name], 0] = hi[self._idx[name], 0] = v
+                add(Z[c][k], lo.ravel(order="F"), hi.ravel(order="F"))
+        add(Zend, z_lo[:, 0], z_hi[:, 0])
+        x = ca.vertcat(*xs)
+        self.lbx, self.ubx = np.concatenate(lbx), np.concatenate(ubx)
+
+        self._g, self._lbg, self._ubg, self.groups = [], [], [], []
+        self._points = []  # (cycle, k, j, t, r, rdot, rddot, z with phases) along the path
+        self._cycle_ends = []
+        self._collocation()
+        self._family_constraints()
+        self._limits()
+        f = self._objective()
+        self._custom_constraints()
+        g = ca.vertcat(*self._g) if self._g else ca.SX.zeros(0, 1)
+        self.nlp = {"x": x, "f": f, "g": g}
+        self.lbg = np.concatenate(self._lbg) if self._lbg else np.zeros(0)
+        self.ubg = np.concatenate(self._ubg) if self._ubg else np.zeros(0)
+        self.x = x
+
+    # -- pieces --------------------------------------------------------------------------
+    def _build_dynamics(self):
+        red, m = self.red, self.m
+        r, rd = ca.SX.sym("r", m), ca.SX.sym("rdot", m)
+        z = ca.SX.sym("z", self.nz)
+        if self.kinematic:
+            xi = -red.A(r) @ rd
+            zdot, qdot = ca.vertcat(*lie.body_to_world_rate(z[2], xi, ca)), xi
+        else:
+            rho_dot, eta_dot, xi, xi_geo, xi_dyn = red.path_rhs(r, rd, z[0], z[1])
+            zdot = ca.vertcat(rho_dot, eta_dot, *lie.body_to_world_rate(z[4], xi, ca))
+            qdot = ca.vertcat(xi_geo, xi_dyn)
+        self.f = ca.Function("zdot", [r, rd, z], [zdot, qdot])
+        if self.kinematic and red.n_p == 1:
+            self.kin_residual = ca.Function("rdot_sigma_rdot", [r, rd], [rd.T @ red.sigma_rdot_rdot(r) @ rd])
+        else:
+            self.kin_residual = None
+
+    def base(self, k, s):
+        """Symbolic (r, rdot, rddot) on interval k at local time s (s), exact Hermite cubic."""
+        N = self.N
+        c0, c1, c2, c3 = hermite_coefficients(self.R[:, k], self.R[:, (k + 1) % N], self.V[:, k],
+                                              self.V[:, (k + 1) % N], self.h)
+        r = c0 + s * (c1 + s * (c2 + s * c3))
+        rd = c1 + s * (2 * c2 + 3 * s * c3)
+        rdd = 2 * c2 + 6 * s * c3
+        return r, rd, rdd
+
+    def _add(self, name, expr, lb, ub):
+        expr = ca.vec(ca.SX(expr))
+        n = expr.numel()
+        if n == 0:
+            return
+        start = sum(e.numel() for e in self._g)
+        self._g.append(expr)
+        self._lbg.append(np.broadcast_to(np.asarray(lb, dtype=float), (n,)).copy())
+        self._ubg.append(np.broadcast_to(np.asarray(ub, dtype=float), (n,)).copy())
+        if self.groups and self.groups[-1].name == name and self.groups[-1].stop == start:
+            self.groups[-1].stop = start + n
+        else:
+            self.groups.append(Group(name, start, start + n))
+
+    def _collocation(self):
+        N, d, C, h = self.N, self.d, self.C, self.h
+        red = self.red
+        Q = ca.SX.zeros(self.nq)  # phases at the start of the current interval
+        self._phase_points = []
+        for c in range(C):
+            for k in range(N):
+                Zk = self.Z[c][k]
+                t0 = (c * N + k) * h
+                base = [self.base(k, self.tau[j] * h) for j in range(d + 1)]
+                rates = []
+                for j in range(1, d + 1):
+                    r, rd, _ = base[j]
+                    zdot, qdot = self.f(r, rd, Zk[:, j])
+                    rates.append(qdot)
+                    deriv = sum(self.Cc[i, j] * Zk[:, i] for i in range(d + 1))
+                    self._add("collocation", h * zdot - deriv, 0.0, 0.0)
+                phases = [Q] + [Q + h * sum(self.Aint[j, l] * rates[l] for l in range(d)) for j in range(d)]
+                for j in range(d + 1):
+                    r, rd, rdd = base[j]
+                    zfull = ca.vertcat(Zk[:, j], phases[j])
+                    self._points.append((c, k, j, t0 + self.tau[j] * h, r, rd, rdd, zfull))
+                    self._phase_points.append(phases[j])
+                Q = Q + h * sum(self.Bint[l] * rates[l] for l in range(d))
+                end = sum(self.Dc[i] * Zk[:, i] for i in range(d + 1))
+                if k + 1 < N:
+                    nxt = self.Z[c][k + 1][:, 0]
+                elif c + 1 < C:
+                    nxt = self.Z[c + 1][0][:, 0]
+                else:
+                    nxt = self.Zend
+                self._add("continuity", end - nxt, 0.0, 0.0)
+                if k + 1 == N:
+                    self._cycle_ends.append(ca.vertcat(nxt, Q))
+        self.Zfull_end = self._cycle_ends[-1]
+        if not self.kinematic:  # eta(0) = ln h(r(0)); rho = h p needs h at the start
+            self._add("initial state", self.Z[0][0][1, 0] - ca.log(red.h(self.R[:, 0])), 0.0, 0.0)
+
+    def state_at_cycle_end(self, c):
+        """Symbolic fiber state (core states and phases) at the end of cycle c (0-based)."""
+        return self._cycle_ends[c]
+
+    def _family_constraints(self):
+        p = self.problem
+        N = self.N
+        if self.kinematic and self.kin_residual is not None:
+            for (c, k, j, t, r, rd, rdd, z) in self._points:
+                if c == 0 and j > 0:
+                    self._add("kinematic (rho_dot = 0)", self.kin_residual(r, rd), 0.0, 0.0)
+        if p.family == "dynamic":
+            if p.retrace:
+                for k in range(0, N // 2 + 1):
+                    k2 = (N - k) % N
+                    if k2 != k:
+                        self._add("retrace", self.R[:, k2] - self.R[:, k], 0.0, 0.0)
+                    self._add("retrace", self.V[:, k2] + self.V[:, k] if k2 != k else self.V[:, k], 0.0, 0.0)
+            else:
+                z1 = self.state_at_cycle_end(0)
+                self._add("zero area (I_GEO = 0)", z1[[self._idx[f"I_geo{i}"] for i in (1, 2, 3)]], 0.0, 0.0)
+        if p.family == "kinodynamic":
+            i, s = p.objective.direction
+            z = self.Zfull_end
+            geo, dyn = s * z[self._idx[f"I_geo{i + 1}"]], s * z[self._idx[f"I_dyn{i + 1}"]]
+            f = float(p.kinodynamic_fraction)
+            self._add("kinodynamic", ca.vertcat(geo - f * (geo + dyn), dyn - f * (geo + dyn), geo + dyn),
+                      0.0, _INF)
+        if p.steady and not self.kinematic:
+            self._add("steady (rho(T) = rho(0))", self.state_at_cycle_end(0)[0] - p.rho0, 0.0, 0.0)
+
+    def _limits(self):
+        lim = self.problem.limits
+        N, h = self.N, self.h
+        lo, hi = lim.alpha
+        vlo, vhi = lim.alpha_dot
+        for k in range(N):
+            k1 = (k + 1) % N
+            R0, R1, V0, V1 = self.R[:, k], self.R[:, k1], self.V[:, k], self.V[:, k1]
+            # Bernstein control points of the cubic r (the end points are knots, bounded as
+            # variables) and of the quadratic rdot
+            P = self._bernstein_points(k)
+            self._add("joint limits", ca.vertcat(P[1], P[2]), lo, hi)
+            self._add("rate limits", 3 * (R1 - R0) / h - V0 - V1, vlo, vhi)
+            if lim.alpha_ddot is not None:
+                _, _, a0 = self.base(k, 0.0)
+                _, _, a1 = self.base(k, h)
+                self._add("acceleration limits", ca.vertcat(a0, a1), lim.alpha_ddot[0], lim.alpha_ddot[1])
+        margin = float(lim.singularity_margin)
+        self.singular_points = self._relevant_singular_points(margin)
+        if margin > 0 and self.singular_points.size:
+            for (c, k, j, t, r, rd, rdd, z) in self._points:
+                if c:
+                    continue
+                for s in self.singular_points:
+                    self._add("singularity margin", ca.sumsqr(r - s), margin**2, _INF)
+
+    def _relevant_singular_points(self, margin):
+        """Singular configurations (and their 2 pi images) within ``margin`` of the box."""
+        lo, hi = self.problem.limits.alpha
+        pts = []
+        for sc in singular_configurations(self.system):
+            base = np.array(sc.r)
+            for shift in np.array(np.meshgrid(*[[-2 * math.pi, 0.0, 2 * math.pi]] * self.m)).T.reshape(-1, self.m):
+                s = base + shift
+                gap = np.maximum(0.0, np.maximum(lo - s, s - hi))
+                if np.linalg.norm(gap) < margin and not any(np.allclose(s, q) for q in pts):
+                    pts.append(s)
+        return np.array(pts).reshape(-1, self.m)
+
+    def signals(self, t, r, rd, rdd, z):
+        """The named symbolic signals custom constraints and costs receive."""
+        s = SimpleNamespace(t=t, r=r, rdot=rd, rddot=rdd)
+        for i, name in enumerate(self.system.base_names):
+            setattr(s, name, r[i])
+            setattr(s, f"{name}_dot", rd[i])
+            setattr(s, f"{name}_ddot", rdd[i])
+        g = self._idx
+        s.x, s.y, s.theta = z[g["x"]], z[g["y"]], z[g["theta"]]
+        s.rho = ca.SX(0.0) if self.kinematic else z[g["rho"]]
+        s.I_geo = ca.vertcat(*[z[g[f"I_geo{i}"]] for i in (1, 2, 3)])
+        s.I_dyn = ca.SX.zeros(3) if self.kinematic else ca.vertcat(*[z[g[f"I_dyn{i}"]] for i in (1, 2, 3)])
+        return s
+
+    def _end_signals(self):
+        N = self.N
+        r, rd, rdd = self.base(N - 1, self.h)
+        return self.signals(self.C * self.T, r, rd, rdd, self.Zfull_end)
+
+    def _objective(self):
+        p, obj = self.problem, self.problem.objective
+        z = self.Zfull_end
+        pose = ca.vertcat(z[self._idx["x"]], z[self._idx["y"]], z[self._idx["theta"]])
+        f = ca.SX(0.0)
+        if obj.maximize is not None:
+            i, s = obj.direction
+            scale = self.C if obj.per_cycle else 1
+            f -= s * pose[i] / scale
+        elif obj.target_mode == "equality":
+            self._add("target displacement", pose - ca.DM(obj.target), 0.0, 0.0)
+        else:
+            w = ca.DM(obj.target_weights)
+            f += ca.sumsqr(ca.sqrt(w) * (pose - ca.DM(obj.target)))
+        if obj.effort > 0:
+            f += obj.effort * self.effort_expression() / self.T
+        for cost in p.costs:
+            if cost.where == "end":
+                f += cost.weight * _scalar(cost.fn(self._end_signals()), cost.name)
+            else:
+                total = 0
+                for (c, k, j, t, r, rd, rdd, zz) in self._points:
+                    if self.Bc[j]:
+                        total += self.Bc[j] * self.h * _scalar(cost.fn(self.signals(t, r, rd, rdd, zz)), cost.name)
+                f += cost.weight * total
+        return f
+
+    def effort_expression(self):
+        """Integral of |rddot|^2 over one period, exact for the piecewise-linear rddot."""
+        total = 0
+        h = self.h
+        for k in range(self.N):
+            _, _, a = self.base(k, 0.0)
+            _, _, b = self.base(k, h)
+            total += ca.sumsqr(a) * h / 3 + ca.dot(a, b) * h / 3 + ca.sumsqr(b) * h / 3
+        return total
+
+    def _custom_constraints(self):
+        for con in self.problem.constraints:
+            if con.where == "path":
+                if self._affine_in_r(con):
+                    # affine in r alone: hold it on the Bernstein control points of every
+                    # cubic piece, which keeps it on the whole curve (convex hull)
+                    for k in range(self.N):
+                        for P in self._bernstein_points(k):
+                            c, kk, j, t, r, rd, rdd, z = self._points[k * (self.d + 1)]
+                            self._relation(con, con.fn(self.signals(t, P, rd, rdd, z)))
+                    continue
+                for (c, k, j, t, r, rd, rdd, z) in self._points:
+                    self._relation(con, con.fn(self.signals(t, r, rd, rdd, z)))
+                self._relation(con, con.fn(self._end_signals()))
+            elif con.where == "start":
+                c, k, j, t, r, rd, rdd, z = self._points[0]
+                self._relation(con, con.fn(self.signals(t, r, rd, rdd, z)))
+            else:
+                self._relation(con, con.fn(self._end_signals()))
+
+    def _affine_in_r(self, con) -> bool:
+        """Does the constraint depend on the base configuration alone, affinely?"""
+        m = self.m
+        r, rd, rdd = ca.SX.sym("r", m), ca.SX.sym("rd", m), ca.SX.sym("rdd", m)
+        z, t = ca.SX.sym("z", self.nz + self.nq), ca.SX.sym("t")
+        try:
+            rels = _relations(con.fn(self.signals(t, r, rd, rdd, z)), con.name)
+        except Exception:
+            return False
+        for _, lhs, rhs in rels:
+            e = lhs - rhs
+            if ca.depends_on(e, ca.vertcat(rd, rdd, z, t)):
+                return False
+            if ca.depends_on(ca.jacobian(e, r), r):
+                return False
+        return True
+
+    def _bernstein_points(self, k):
+        """The four Bernstein control points (m,) of the cubic base piece on interval k."""
+        k1 = (k + 1) % self.N
+        R0, R1, V0, V1 = self.R[:, k], self.R[:, k1], self.V[:, k], self.V[:, k1]
+        return [R0, R0 + self.h * V0 / 3, R1 - self.h * V1 / 3, R1]
+
+    def _relation(self, con, rel):
+        for e in _relations(rel, con.name):
+            kind, lhs, rhs = e
+            if kind == "le":
+                self._add(con.name, lhs - rhs, -_INF, 0.0)
+            else:
+                self._add(con.name, lhs - rhs, 0.0, 0.0)
+
+    # -- numeric helpers ------------------------------------------------------------------
+    @property
+    def knot_times(self) -> np.ndarray:
+        return np.arange(self.N) * self.h
+
+    def point_times(self) -> np.ndarray:
+        """Times of every (cycle, interval, tau_j) point, shape (C, N, d + 1)."""
+        c = np.arange(self.C)[:, None, None]
+        k = np.arange(self.N)[None, :, None]
+        return (c * self.N + k + self.tau[None, None, :]) * self.h
+
+    def guess_from_gait(self, gait) -> np.ndarray:
+        """Decision vector from a gait: knots sampled from it (time-scaled to the period),
+        fiber states integrated along the resulting Hermite curve with the NLP's own ODE."""
+        scale = gait.period / self.T
+        tk = self.knot_times
+        Rk = gait.r(tk * scale)
+        Vk = gait.rdot(tk * scale) * scale
+        return self.guess_from_knots(Rk, Vk)
+
+    def guess_from_knots(self, Rk, Vk) -> np.ndarray:
+        herm = HermiteGait(np.append(self.knot_times, self.T), Rk, Vk, name="guess")
+        times = self.point_times()
+        flat = np.unique(np.append(times.ravel(), self.C * self.T))
+        Zs = self._integrate_fiber(herm, flat)
+        lookup = {round(float(t), 12): Zs[i] for i, t in enumerate(flat)}
+        parts = []
+        for k in range(self.N):
+            parts += [Rk[k], Vk[k]]
+            for c in range(self.C):
+                block = np.array([lookup[round(float(t), 12)] for t in times[c, k]])  # (d+1, nz)
+                parts.append(block.ravel())  # column-major (nz, d+1) == row-major (d+1, nz)
+        parts.append(lookup[round(self.C * self.T, 12)])
+        return np.concatenate(parts)
+
+    def _integrate_fiber(self, gait, times):
+        t = ca.SX.sym("t")
+        r, rd, _ = gait.function(t)
+        z = ca.SX.sym("z", self.nz)
+        z0 = np.zeros(self.nz)
+        if not self.kinematic:
+            z0[0] = self.problem.rho0
+            z0[1] = math.log(float(self.red.h(gait.r([0.0])[0])))
+        F = ca.integrator("guess", "cvodes", {"t": t, "x": z, "ode": self.f(r, rd, z)[0]}, 0.0, list(times[1:]),
+                          {"abstol": 1e-10, "reltol": 1e-10, "linear_multistep_method": "adams",
+                           "max_num_steps": 100000})
+        try:
+            out = np.array(F(x0=z0)["xf"].full()).T
+        except RuntimeError:
+            out = np.tile(z0, (len(times) - 1, 1))
+        out = np.vstack([z0, out])
+        return np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
+
+    def unpack(self, x) -> dict:
+        """Named arrays from a decision vector."""
+        x = np.asarray(x, dtype=float).ravel()
+        N, C, d, nz, m = self.N, self.C, self.d, self.nz, self.m
+        R = np.zeros((N, m))
+        V = np.zeros((N, m))
+        Z = np.zeros((C, N, d + 1, nz))
+        pos = 0
+        for k in range(N):
+            R[k] = x[pos:pos + m]; pos += m
+            V[k] = x[pos:pos + m]; pos += m
+            for c in range(C):
+                Z[c, k] = x[pos:pos + nz * (d + 1)].reshape(d + 1, nz); pos += nz * (d + 1)
+        Zend = x[pos:pos + nz]
+        P = np.array(self.phase_function(x).full())  # (nq, C N (d+1) + 1)
+        phases = P[:, :-1].T.reshape(C, N, d + 1, self.nq)
+        full = np.concatenate([Z, phases], axis=3)
+        return {"r": R, "rdot": V, "z": full, "z_end": np.concatenate([Zend, P[:, -1]])}
+
+    @property
+    def phase_function(self) -> ca.Function:
+        """x -> phases at every path point and at the end, (nq, C N (d+1) + 1)."""
+        if not hasattr(self, "_phase_fn"):
+            cols = self._phase_points + [self.Zfull_end[self.nz:]]
+            self._phase_fn = ca.Function("phases", [self.x], [ca.horzcat(*cols)])
+        return self._phase_fn
+
+
+def _integration_matrices(points):
+    """For collocation points tau_1..tau_d: A[j, l] = integral_0^tau_j of the l-th Lagrange
+    polynomial on those points, B[l] = integral_0^1 -- a quadrature state's collocated values."""
+    d = len(points)
+    A = np.zeros((d, d))
+    B = np.zeros(d)
+    for l in range(d):
+        p = np.poly1d([1.0])
+        for j in range(d):
+            if j != l:
+                p *= np.poly1d([1.0, -points[j]]) / (points[l] - points[j])
+        P = np.polyint(p)
+        B[l] = P(1.0)
+        for j in range(d):
+            A[j, l] = P(points[j])
+    return A, B
+
+
+def _scalar(expr, name):
+    e = ca.SX(expr)
+    if e.numel() != 1:
+        raise InputError(f"custom cost {name!r} must return a scalar, got shape {e.shape}")
+    return e
+
+
+def _relations(rel, name):
+    """Split a CasADi relation (elementwise <=, >=, ==) into (kind, lhs, rhs) triples."""
+    rel = ca.SX(rel) if not isinstance(rel, ca.SX) else rel
+    out = []
+    for i in range(rel.numel()):
+        e = rel[i]
+        if e.is_op(ca.OP_LE) or e.is_op(ca.OP_LT):
+            out.append(("le", e.dep(0), e.dep(1)))
+        elif e.is_op(ca.OP_EQ):
+            out.append(("eq", e.dep(0), e.dep(1)))
+        else:
+            raise InputError(f"custom constraint {name!r} must return a relation (<=, >= or ==), "
+                             f"e.g. lambda s: s.alpha1 - s.alpha2 <= 1.5")
+    return out
+
+
+__all__ = ["Transcription", "collocation_coefficients", "DIRECTIONS"]

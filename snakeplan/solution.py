@@ -1,0 +1,357 @@
+"""Solution of a gait design problem: named arrays, metrics, re-simulation, JSON files.
+
+A :class:`Solution` holds the optimizer's iterate as named arrays (knots of the base curve,
+collocated fiber states), IPOPT's status, the NLP's predicted metrics, and the metrics
+measured by re-simulating the curve with :func:`snakeplan.evaluate`. ``save``/``load`` use
+the schema-versioned JSON of DESIGN §5, written atomically; NaN and Inf are refused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import tempfile
+from functools import cached_property
+
+import numpy as np
+
+from . import __version__
+from .errors import InputError, SnakeplanError
+from .gaits import HermiteGait
+from .simulate import FamilyTolerances
+
+SCHEMA = "snakeplan.solution/1"
+
+#: Family tolerances for optimized gaits. Between collocation points a purely kinematic
+#: curve leaves the rho_dot = 0 fields by the discretisation error, so rho re-simulated on a
+#: dense grid is ~1e-5, against rho ~ 5-10 in the optimized dynamic gaits at the default
+#: limits: 1e-4 is a relative 1e-5. The phase tolerances are the I_GEO error of the
+#: zero-area constraint at N = 60 (~1e-4) with a margin.
+SOLUTION_FAMILY_TOL = FamilyTolerances(rho=1e-4, geo=1e-3, dyn=1e-3)
+
+#: Samples per cycle written to the file (DESIGN §5: at least 400).
+SAMPLES_PER_CYCLE = 400
+
+
+def problem_to_dict(problem) -> dict:
+    """The resolved problem as plain data (custom constraint/cost functions by name only)."""
+    d = {
+        "name": problem.name, "description": problem.description,
+        "system": {"name": problem.system, "params": dict(problem.params)},
+        "gait": {"family": problem.family, "period": problem.period, "cycles": problem.cycles,
+                 "rho0": problem.rho0, "steady": problem.steady, "retrace": problem.retrace,
+                 "kinodynamic_fraction": problem.kinodynamic_fraction},
+        "transcription": {"intervals": problem.intervals, "degree": problem.degree, "scheme": problem.scheme},
+        "objective": {k: (list(v) if isinstance(v, tuple) else v)
+                      for k, v in dataclasses.asdict(problem.objective).items()},
+        "limits": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(problem.limits).items()},
+        "solver": {"starts": problem.starts, "seed": problem.seed, "ipopt": dict(problem.solver)},
+        "constraints": [{"name": c.name, "where": c.where} for c in problem.constraints],
+        "costs": [{"name": c.name, "where": c.where, "weight": c.weight} for c in problem.costs],
+    }
+    return d
+
+
+def problem_sha256(problem_dict: dict) -> str:
+    return hashlib.sha256(json.dumps(problem_dict, sort_keys=True, allow_nan=False).encode()).hexdigest()
+
+
+class Solution:
+    """The result of :func:`snakeplan.solve`.
+
+    Attributes
+    ----------
+    success : bool
+        IPOPT converged (``Solve_Succeeded``).
+    return_status : str
+        IPOPT's return status.
+    iterations : int
+    solve_time : float
+        Wall time of IPOPT (s).
+    objective : float
+    t_knots : (N,) s
+    r, rdot : (N, m)
+        Knot values (rad) and rates (rad/s) of the periodic C^1 cubic base curve.
+    states : dict of str -> (C, N, d + 1)
+        Collocated fiber states by name (rho, eta, x, y, theta, I_geo1.., I_dyn1..).
+    predicted : dict
+        The NLP's own displacement, phases and max |rho|.
+    violations : dict of str -> float
+        Largest violation of each named constraint group at the returned iterate.
+    motion : Motion
+        The re-simulated motion (``evaluate`` along :meth:`to_gait`).
+    """
+
+    def __init__(self, problem, system, *, layout, r, rdot, states, state_names, z_end, tau, objective,
+                 success, return_status, iterations, solve_time, build_time=0.0, function_time=0.0,
+                 violations=None, x=None, lam_x=None, lam_g=None, start=""):
+        self.problem = problem
+        self.system = system
+        self.layout_key = layout
+        self.r = np.asarray(r, dtype=float)
+        self.rdot = np.asarray(rdot, dtype=float)
+        self.states = states
+        self.state_names = list(state_names)
+        self.z_end = np.asarray(z_end, dtype=float)
+        self.tau = np.asarray(tau, dtype=float)
+        self.objective = float(objective)
+        self.success = bool(success)
+        self.return_status = return_status
+        self.iterations = int(iterations)
+        self.solve_time = float(solve_time)
+        self.build_time = float(build_time)
+        self.function_time = float(function_time)
+        self.violations = dict(violations or {})
+        self.x, self.lam_x, self.lam_g = x, lam_x, lam_g
+        self.start = start
+        self.starts_tried = 1
+
+    # -- construction ----------------------------------------------------------------------
+    @classmethod
+    def from_nlp(cls, *, problem, system, transcription, x, objective, g, lam_x, lam_g, success, return_status,
+                 iterations, solve_time, build_time, function_time, start):
+        from .ocp.solve import layout_key
+
+        tr = transcription
+        parts = tr.unpack(x)
+        viol = {}
+        for grp in tr.groups:
+            gi = g[grp.start:grp.stop]
+            v = np.maximum(tr.lbg[grp.start:grp.stop] - gi, gi - tr.ubg[grp.start:grp.stop])
+            viol[grp.name] = max(viol.get(grp.name, 0.0), float(np.max(np.maximum(v, 0.0), initial=0.0)))
+        xb = np.maximum(tr.lbx - x, x - tr.ubx)
+        viol["variable bounds"] = float(np.max(np.maximum(xb, 0.0), initial=0.0))
+        states = {name: parts["z"][..., i] for i, name in enumerate(tr.state_names)}
+        if not np.isfinite(objective):
+            success = False
+        return cls(problem, system, layout=layout_key(problem), r=parts["r"], rdot=parts["rdot"], states=states,
+                   state_names=tr.state_names, z_end=parts["z_end"], tau=tr.tau, objective=objective,
+                   success=success and return_status == "Solve_Succeeded", return_status=return_status,
+                   iterations=iterations, solve_time=solve_time, build_time=build_time,
+                   function_time=function_time, violations=viol, x=x, lam_x=lam_x, lam_g=lam_g, start=start)
+
+    # -- the curve ----------------------------------------------------------------------------
+    @property
+    def period(self) -> float:
+        return float(self.problem.period)
+
+    @property
+    def cycles(self) -> int:
+        return int(self.problem.cycles)
+
+    @property
+    def t_knots(self) -> np.ndarray:
+        return np.arange(self.r.shape[0]) * self.period / self.r.shape[0]
+
+    def to_gait(self) -> HermiteGait:
+        """The solution's base curve as a gait (exactly the NLP's polynomials)."""
+        return HermiteGait(np.append(self.t_knots, self.period), self.r, self.rdot,
+                           name=f"{self.problem.name}-solution")
+
+    def sample(self, t) -> dict:
+        """Named signals at times ``t`` (s, over all cycles) from the collocation polynomials:
+        the base from the cubic, the fiber states from their Lagrange interpolants."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        N = self.r.shape[0]
+        h = self.period / N
+        total = self.cycles * self.period
+        if np.any(t < -1e-12) or np.any(t > total + 1e-12):
+            raise InputError(f"sample times must lie in [0, {total:g}] s")
+        gait = self.to_gait()
+        r, rd, rdd = gait.sample(np.mod(t, self.period))
+        out = {"t": t}
+        for i, name in enumerate(self.system.base_names):
+            out[name], out[f"{name}_dot"], out[f"{name}_ddot"] = r[:, i], rd[:, i], rdd[:, i]
+        idx = np.minimum((t / h).astype(int), self.cycles * N - 1)
+        c, k = idx // N, idx % N
+        s = t / h - idx
+        basis = _lagrange_basis(self.tau, s)  # (n, d+1)
+        for name in self.state_names:
+            vals = self.states[name][c, k]  # (n, d+1)
+            out[name] = np.sum(basis * vals, axis=1)
+        if "rho" not in out:
+            out["rho"] = np.zeros_like(t)
+        return out
+
+    # -- metrics -------------------------------------------------------------------------------
+    @property
+    def predicted(self) -> dict:
+        z = dict(zip(self.state_names, self.z_end))
+        return {
+            "displacement": {"x": z["x"], "y": z["y"], "theta": z["theta"]},
+            "I_geo": [z[f"I_geo{i}"] for i in (1, 2, 3)],
+            "I_dyn": [z.get(f"I_dyn{i}", 0.0) for i in (1, 2, 3)],
+            "rho_max_abs": float(np.max(np.abs(self.states["rho"]))) if "rho" in self.states else 0.0,
+        }
+
+    @cached_property
+    def motion(self):
+        """The re-simulated motion: evaluate() along the solution's curve."""
+        from .simulate import evaluate
+
+        return evaluate(self.system, self.to_gait(), cycles=self.cycles, rho0=self.problem.rho0,
+                        family_tol=SOLUTION_FAMILY_TOL)
+
+    @property
+    def family(self) -> str:
+        """The measured family (from the re-simulation)."""
+        return self.motion.family
+
+    @property
+    def displacement(self):
+        return self.motion.displacement
+
+    def most_violated(self, count: int = 3) -> list[tuple[str, float]]:
+        """The named constraint groups most violated at the returned iterate."""
+        bad = sorted(((v, k) for k, v in self.violations.items() if v > 1e-6), reverse=True)
+        return [(k, v) for v, k in bad[:count]]
+
+    def __repr__(self) -> str:
+        return (f"<Solution {self.problem.name}: success={self.success} status={self.return_status} "
+                f"iterations={self.iterations} objective={self.objective:.6g}>")
+
+    # -- files ---------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        prob = problem_to_dict(self.problem)
+        m = self.motion
+        T, C = self.period, self.cycles
+        n = C * SAMPLES_PER_CYCLE + 1
+        t = np.linspace(0.0, C * T, n)
+        smp = self.sample(t)
+        mo = _resample_motion(m, t)
+        samples = {"t": t.tolist()}
+        for name in self.system.base_names:
+            samples[name] = smp[name].tolist()
+            samples[f"{name}_dot"] = smp[f"{name}_dot"].tolist()
+        samples["rho"] = mo["rho"].tolist()
+        for i, k in enumerate(("x", "y", "theta")):
+            samples[k] = mo["pose"][:, i].tolist()
+        pred = self.predicted
+        return {
+            "schema": SCHEMA,
+            "snakeplan_version": __version__,
+            "problem": prob,
+            "problem_sha256": problem_sha256(prob),
+            "system": {"name": self.system.name, "params": dict(self.system.params)},
+            "status": {"success": self.success, "return_status": self.return_status, "iterations": self.iterations,
+                       "solve_time_s": self.solve_time, "start": self.start},
+            "objective": self.objective,
+            "period": T,
+            "cycles": C,
+            "requested_family": self.problem.family,
+            "family": m.family,
+            "phases": {"I_geo": m.I_geo.tolist(), "I_dyn": m.I_dyn.tolist()},
+            "displacement": m.displacement.as_dict(),
+            "rho_max_abs": m.rho_max_abs,
+            "predicted": pred,
+            "violations": self.violations,
+            "collocation": {
+                "form": "periodic cubic Hermite base; Lagrange fiber states",
+                "grid": self.t_knots.tolist(), "degree": int(len(self.tau) - 1), "points": self.problem.scheme,
+                "tau": self.tau.tolist(), "base_names": list(self.system.base_names),
+                "r": self.r.tolist(), "rdot": self.rdot.tolist(),
+                "state_names": self.state_names,
+                "states": {k: v.tolist() for k, v in self.states.items()}, "z_end": self.z_end.tolist(),
+            },
+            "samples": samples,
+            "verification": {
+                "resimulation": {
+                    "displacement_error": float(np.max(np.abs(
+                        m.displacement.as_array() - [pred["displacement"][k] for k in ("x", "y", "theta")]))),
+                },
+            },
+        }
+
+    def save(self, path) -> None:
+        """Write the solution JSON atomically (temp file + rename); NaN/Inf are refused."""
+        save_json(path, self.to_dict())
+
+    @classmethod
+    def load(cls, path) -> "Solution":
+        """Read a solution file (rebuilding the system from its name and parameters)."""
+        from . import systems
+        from .ocp.problem import Limits, Objective, Problem
+        from .ocp.solve import layout_key
+
+        data = load_json(path)
+        try:
+            p = data["problem"]
+            obj = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p["objective"].items()}
+            lim = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p["limits"].items()}
+            g, tr = p["gait"], p["transcription"]
+            problem = Problem(
+                system=p["system"]["name"], params=p["system"]["params"], family=g["family"], period=g["period"],
+                cycles=g["cycles"], rho0=g["rho0"], steady=g["steady"], retrace=g["retrace"],
+                kinodynamic_fraction=g["kinodynamic_fraction"], intervals=tr["intervals"], degree=tr["degree"],
+                scheme=tr["scheme"], objective=Objective(**obj), limits=Limits(**lim),
+                starts=p["solver"]["starts"], seed=p["solver"]["seed"], solver=p["solver"]["ipopt"],
+                name=p["name"], description=p["description"],
+            )
+            col = data["collocation"]
+            system = systems.get(data["system"]["name"], data["system"]["params"])
+            st = data["status"]
+            return cls(problem, system, layout=layout_key(problem), r=col["r"], rdot=col["rdot"],
+                       states={k: np.asarray(v, dtype=float) for k, v in col["states"].items()},
+                       state_names=col["state_names"], z_end=col["z_end"], tau=col["tau"],
+                       objective=data["objective"], success=st["success"], return_status=st["return_status"],
+                       iterations=st["iterations"], solve_time=st["solve_time_s"],
+                       violations=data.get("violations", {}), start=st.get("start", ""))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"{path}: not a valid {SCHEMA} file ({type(exc).__name__}: {exc})") from None
+
+
+def _lagrange_basis(tau: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Values of the Lagrange basis on nodes ``tau`` at points ``s``: (n, len(tau))."""
+    s = np.asarray(s, dtype=float)[:, None]
+    out = np.ones((s.shape[0], tau.size))
+    for i in range(tau.size):
+        for j in range(tau.size):
+            if i != j:
+                out[:, i] *= (s[:, 0] - tau[j]) / (tau[i] - tau[j])
+    return out
+
+
+def _resample_motion(motion, t) -> dict:
+    rho = np.interp(t, motion.t, motion.rho[:, 0]) if motion.rho.shape[1] else np.zeros_like(t)
+    pose = np.column_stack([np.interp(t, motion.t, motion.pose[:, i]) for i in range(3)])
+    return {"rho": rho, "pose": pose}
+
+
+def save_json(path, data: dict) -> None:
+    """Write JSON atomically: a temp file in the same folder, flushed, then renamed."""
+    try:
+        text = json.dumps(data, indent=1, allow_nan=False)
+    except ValueError as exc:
+        raise SnakeplanError(f"refusing to write {path}: {exc} (NaN or Inf in the data)") from None
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def load_json(path) -> dict:
+    """Read a solution JSON; a truncated or foreign file is an InputError naming it."""
+    try:
+        with open(path) as fh:
+            data = json.load(fh, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(f"{c} not allowed")))
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except (json.JSONDecodeError, ValueError) as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    schema = data.get("schema") if isinstance(data, dict) else None
+    if schema != SCHEMA:
+        raise InputError(f"{path}: schema {schema!r} is not {SCHEMA!r}")
+    return data
+
+
+__all__ = ["SCHEMA", "Solution", "load_json", "problem_sha256", "problem_to_dict", "save_json"]
