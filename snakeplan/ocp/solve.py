@@ -80,7 +80,6 @@ def solve(problem: Problem, callback=None):
     Solution
         Always returned; ``success`` is False when IPOPT did not converge.
     """
-    from ..solution import Solution
 
     system = systems.get(problem.system, problem.params)
     tr = _transcription(problem, system)
@@ -100,6 +99,12 @@ def solve(problem: Problem, callback=None):
 _CACHE_SIZE = 8
 _TRANSCRIPTIONS: OrderedDict = OrderedDict()
 _SOLVERS: OrderedDict = OrderedDict()
+
+
+def clear_caches() -> None:
+    """Forget cached transcriptions and IPOPT instances (benchmarks measure cold builds)."""
+    _TRANSCRIPTIONS.clear()
+    _SOLVERS.clear()
 
 
 def structure_key(problem) -> tuple:

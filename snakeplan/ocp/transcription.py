@@ -31,7 +31,6 @@ from .. import lie
 from ..analysis import singular_configurations
 from ..errors import InputError
 from ..gaits import HermiteGait, hermite_coefficients
-from .problem import DIRECTIONS
 
 _INF = math.inf
 
@@ -542,5 +541,3 @@ def _relations(rel, name):
                              f"e.g. lambda s: s.alpha1 - s.alpha2 <= 1.5")
     return out
 
-
-__all__ = ["Transcription", "collocation_coefficients", "DIRECTIONS"]
