@@ -29,6 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_evaluate import numpy_vis_rhs  # noqa: E402
 
 OBJECTIVE = Objective(maximize="x", effort=0.01)
+KIN_BAND = 1e-4
 
 
 def run(problem):
@@ -48,10 +49,11 @@ def row(label, build, sol):
 
 
 def baseline(problem, iterations):
-    """Fourier (3 harmonics) + SLSQP + solve_ivp, finite-difference gradients, same limits;
-    rho = 0 imposed at 24 sample times for the purely kinematic family."""
+    """Fourier (4 harmonics) + SLSQP + solve_ivp, finite-difference gradients, same limits;
+    for the purely kinematic family |p| <= KIN_BAND at 24 sample times (as equalities they
+    outnumber the 18 coefficients and SLSQP stops at once)."""
     T = problem.period
-    K = 3
+    K = 4
     lo, hi = problem.limits.alpha
     vmax = problem.limits.alpha_dot[1]
     ts = np.linspace(0, T, 49)
@@ -109,7 +111,7 @@ def baseline(problem, iterations):
     p0[2 + 2 * K + K] = 0.35 * hi
     cons = [{"type": "ineq", "fun": constraints}]
     if problem.family == "kinematic":
-        cons.append({"type": "eq", "fun": kinematic})
+        cons.append({"type": "ineq", "fun": lambda p: KIN_BAND - np.abs(kinematic(p))})
     t0 = time.perf_counter()
     res = minimize(objective, p0, method="SLSQP", constraints=cons,
                    options={"maxiter": iterations, "ftol": 1e-8})
@@ -123,6 +125,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline-iterations", type=int, default=40)
     ap.add_argument("--skip-baseline", action="store_true")
+    ap.add_argument("--baseline-only", action="store_true", help="skip the snakeplan scaling table")
     args = ap.parse_args(argv)
 
     print("snakeplan, variable inertia snakeboard, Radau-3, IPOPT + MUMPS (cold caches)")
@@ -131,10 +134,11 @@ def main(argv=None):
         build, sol = run(Problem(family=fam, objective=OBJECTIVE, intervals=60))
         results[fam] = (build, sol)
         row(f"{fam}-x N=60", build, sol)
-    print("cost growth with N (kinodynamic-x):")
-    for n in (30, 60, 120, 240):
-        build, sol = run(Problem(family="kinodynamic", objective=OBJECTIVE, intervals=n))
-        row(f"N={n}", build, sol)
+    if not args.baseline_only:
+        print("cost growth with N (kinodynamic-x):")
+        for n in (30, 60, 120, 240):
+            build, sol = run(Problem(family="kinodynamic", objective=OBJECTIVE, intervals=n))
+            row(f"N={n}", build, sol)
     if args.skip_baseline:
         return 0
     print(f"baseline: Fourier(3) + SLSQP (<= {args.baseline_iterations} iterations) + solve_ivp, kinematic-x")

@@ -34,6 +34,12 @@ from ..gaits import HermiteGait, hermite_coefficients
 
 _INF = math.inf
 
+#: Purely kinematic gaits: |rdot^T sigma_rdot_rdot rdot| <= KINEMATIC_BAND at every
+#: collocation point. The exact equality has a vanishing gradient where rdot -> 0, and IPOPT
+#: then stops with Error_In_Step_Computation (measured: theta at N = 40); the band adds at
+#: most T * KINEMATIC_BAND ~ 6e-7 to rho per cycle, below the collocation error (~1e-5).
+KINEMATIC_BAND = 1e-7
+
 
 def collocation_coefficients(d: int, scheme: str):
     """(tau (d+1,), C (d+1, d+1), D (d+1,), B (d+1,)) for Lagrange collocation.
@@ -253,7 +259,7 @@ class Transcription:
         if self.kinematic and self.kin_residual is not None:
             for (c, k, j, t, r, rd, rdd, z) in self._points:
                 if c == 0 and j > 0:
-                    self._add("kinematic (rho_dot = 0)", self.kin_residual(r, rd), 0.0, 0.0)
+                    self._add("kinematic (rho_dot = 0)", self.kin_residual(r, rd), -KINEMATIC_BAND, KINEMATIC_BAND)
         if p.family == "dynamic":
             if p.retrace:
                 for k in range(0, N // 2 + 1):
