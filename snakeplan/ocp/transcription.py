@@ -137,9 +137,7 @@ class Transcription:
         z_hi = np.full((nz, d + 1), _INF)
         if not self.kinematic and lim.rho_max is not None:
             z_lo[0, :], z_hi[0, :] = -lim.rho_max, lim.rho_max
-        self._offsets = {}
         for k in range(N):
-            self._offsets[("r", k)] = sum(x.numel() for x in xs)
             add(R[:, k], lim.alpha[0], lim.alpha[1])
             add(V[:, k], lim.alpha_dot[0], lim.alpha_dot[1])
             for c in range(C):
@@ -156,6 +154,7 @@ class Transcription:
         self.lbx, self.ubx = np.concatenate(lbx), np.concatenate(ubx)
 
         self._g, self._lbg, self._ubg, self.groups = [], [], [], []
+        self._ng = 0
         self._points = []  # (cycle, k, j, t, r, rdot, rddot, z with phases) along the path
         self._cycle_ends = []
         self._collocation()
@@ -202,7 +201,8 @@ class Transcription:
         n = expr.numel()
         if n == 0:
             return
-        start = sum(e.numel() for e in self._g)
+        start = self._ng
+        self._ng += n
         self._g.append(expr)
         self._lbg.append(np.broadcast_to(np.asarray(lb, dtype=float), (n,)).copy())
         self._ubg.append(np.broadcast_to(np.asarray(ub, dtype=float), (n,)).copy())
