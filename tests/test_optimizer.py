@@ -211,3 +211,32 @@ def test_truncated_or_foreign_files_are_rejected(kinodynamic_x, tmp_path):
     (tmp_path / "new.json").write_text(json.dumps(data))
     with pytest.raises(sp.InputError, match="schema"):
         Solution.load(tmp_path / "new.json")
+
+
+def test_legendre_scheme_gives_the_same_gait_as_radau(kinodynamic_x):
+    s = solve(kinodynamic_x.problem.replace(scheme="legendre", guess=kinodynamic_x.to_gait()))
+    assert s.success and s.family == "kinodynamic"
+    assert abs(s.displacement.x - kinodynamic_x.displacement.x) <= 1e-3
+    pred = np.array([s.predicted["displacement"][k] for k in ("x", "y", "theta")])
+    assert np.max(np.abs(pred - s.displacement.as_array())) <= 1e-4
+
+
+def test_target_displacement_is_reached_on_the_resimulation():
+    """A sideways shift with no net rotation (parallel parking), as an equality target."""
+    target = (0.0, 0.3, 0.0)
+    s = solve(Problem(family="free", intervals=N,
+                      objective=Objective(maximize=None, target=target, effort=0.05)))
+    assert s.success, s.return_status
+    assert np.max(np.abs(s.displacement.as_array() - target)) <= 1e-4
+
+
+def test_steady_gait_repeats_every_cycle():
+    s = solve(Problem(family="kinodynamic", objective=SMOOTH, intervals=N, cycles=2, steady=True))
+    assert s.success, s.return_status
+    m = s.motion
+    n = (len(m.t) - 1) // 2
+    # rho(T) = rho(0) holds to the collocation error (measured 3.3e-4 at N = 30 with max |rho| 1.3)
+    tol = 2e-4 * m.rho_max_abs
+    assert abs(m.rho[n, 0] - m.rho[0, 0]) <= tol and abs(m.rho[-1, 0] - m.rho[0, 0]) <= 2 * tol
+    one = m.pose[n]
+    assert np.max(np.abs(sp.lie.compose(one, one) - m.pose[-1])) <= 2e-3 * np.max(np.abs(one))

@@ -67,6 +67,83 @@ def candidate_shapes(problem, m: int) -> list[Gait]:
     return out
 
 
+def _trace(system, p0, v0, length, steps=24):
+    """RK4 along the rho_dot = 0 direction field closest to v0 (keeping the direction
+    continuous) for arc length ``length``; None where the fields do not exist."""
+    from ..analysis import kinematic_directions
+
+    pts = [np.asarray(p0, dtype=float)]
+    prev = np.asarray(v0, dtype=float) / np.linalg.norm(v0)
+    hstep = length / steps
+
+    def field(p):
+        V = kinematic_directions(system, p)[0]
+        if np.any(np.isnan(V)):
+            return None
+        dots = V @ prev
+        j = int(np.argmax(np.abs(dots)))
+        return V[j] * np.sign(dots[j])
+
+    for _ in range(steps):
+        p = pts[-1]
+        k1 = field(p)
+        k2 = None if k1 is None else field(p + 0.5 * hstep * k1)
+        k3 = None if k2 is None else field(p + 0.5 * hstep * k2)
+        k4 = None if k3 is None else field(p + hstep * k3)
+        if k4 is None:
+            return None
+        step = (k1 + 2 * k2 + 2 * k3 + k4) / 6
+        prev = step / np.linalg.norm(step)
+        pts.append(p + hstep * step)
+    return np.array(pts)
+
+
+def _field_loop(system, origin, legs, length):
+    """A loop of integral curves from ``origin``: each leg is a signed direction (2,) to
+    start along; returns the vertices or None."""
+    pts = [np.asarray(origin, dtype=float)]
+    for v in legs:
+        seg = _trace(system, pts[-1], v, length)
+        if seg is None:
+            return None
+        pts.extend(seg[1:])
+    return np.array(pts)
+
+
+def kinematic_candidates(problem, system) -> list[Gait]:
+    """Closed curves made of the rho_dot = 0 integral curves, as the paper builds its purely
+    kinematic polygons: loops A, B, -A, -B and figure-eights of a loop and its mirror image
+    (A, B the two null directions at the loop's origin)."""
+    from ..analysis import kinematic_directions
+
+    if system.m != 2 or system.reduced.n_p != 1:
+        return []
+    lo, hi = problem.limits.alpha
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    out = []
+    for origin in ([mid, mid], [mid + 0.3 * half, mid], [mid, mid + 0.3 * half]):
+        V = kinematic_directions(system, origin)[0]
+        if np.any(np.isnan(V)):
+            continue
+        A, B = V[0], V[1]
+        for size in (0.35, 0.6):
+            L = size * half
+            shapes = {
+                "loop": [A, B, -A, -B],
+                "eight-A": [A, B, -A, -B, A, -B, -A, B],
+                "eight-B": [B, A, -B, -A, B, -A, -B, A],
+            }
+            for label, legs in shapes.items():
+                start = np.asarray(origin) - (0.5 * L * (A + B) if label == "loop" else 0.0)
+                verts = _field_loop(system, start, legs, L)
+                if verts is None or np.any(verts < lo) or np.any(verts > hi):
+                    continue
+                for rev in (False, True):
+                    v = verts[::-1] if rev else verts
+                    out.append(_polygon_gait(v, problem.period, f"kinematic-{label}-{size:g}{'-rev' if rev else ''}"))
+    return out
+
+
 def _score(problem, system, gait) -> float:
     """How far the gait moves the robot along the objective's direction (larger is better)."""
     i, s = problem.objective.direction
@@ -93,7 +170,11 @@ def _fits_rates(problem, gait) -> Gait:
 def best_seed(problem, system) -> Gait | None:
     """The candidate shape that moves farthest along the objective, or None."""
     best, best_score = None, -math.inf
-    for gait in candidate_shapes(problem, system.m):
+    shapes = kinematic_candidates(problem, system) if problem.family == "kinematic" else []
+    # ranking purely kinematic problems by I_GEO alone would favour big loops that are far
+    # from the rho_dot = 0 fields; the generic shapes are only the fall-back
+    shapes = shapes or candidate_shapes(problem, system.m)
+    for gait in shapes:
         gait = _fits_rates(problem, gait)
         try:
             check_regular(system, gait, gait.period)
