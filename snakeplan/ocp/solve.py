@@ -32,7 +32,7 @@ FEASIBILITY_TOL = 1e-6
 def _solver(tr: Transcription, options: dict, callback=None):
     ipopt = dict(DEFAULT_IPOPT)
     ipopt.update(options)
-    opts = {"ipopt": ipopt, "print_time": False}
+    opts = {"ipopt": ipopt, "print_time": False, **tr.derivatives}
     if callback is not None:
         opts["iteration_callback"] = callback
     return ca.nlpsol("gait_nlp", "ipopt", tr.nlp, opts)

@@ -127,9 +127,15 @@ class Transcription:
         xs, lbx, ubx = [], [], []
         lim = problem.limits
 
-        def add(sym, lo, hi):
+        self._pos = {}
+        count = [0]
+
+        def add(sym, lo, hi, key=None):
             xs.append(ca.vec(sym))
             n = sym.numel()
+            if key is not None:
+                self._pos[key] = np.arange(count[0], count[0] + n)
+            count[0] += n
             lbx.append(np.broadcast_to(lo, (n,)).astype(float))
             ubx.append(np.broadcast_to(hi, (n,)).astype(float))
 
@@ -138,8 +144,8 @@ class Transcription:
         if not self.kinematic and lim.rho_max is not None:
             z_lo[0, :], z_hi[0, :] = -lim.rho_max, lim.rho_max
         for k in range(N):
-            add(R[:, k], lim.alpha[0], lim.alpha[1])
-            add(V[:, k], lim.alpha_dot[0], lim.alpha_dot[1])
+            add(R[:, k], lim.alpha[0], lim.alpha[1], ("R", k))
+            add(V[:, k], lim.alpha_dot[0], lim.alpha_dot[1], ("V", k))
             for c in range(C):
                 lo, hi = z_lo.copy(), z_hi.copy()
                 if c == 0 and k == 0:  # g(0) = identity, rho(0) = rho0 (phases start at 0)
@@ -148,7 +154,7 @@ class Transcription:
                             continue
                         v = float(problem.rho0) if name == "rho" else 0.0
                         lo[self._idx[name], 0] = hi[self._idx[name], 0] = v
-                add(Z[c][k], lo.ravel(order="F"), hi.ravel(order="F"))
+                add(Z[c][k], lo.ravel(order="F"), hi.ravel(order="F"), ("Z", c, k))
         add(Zend, z_lo[:, 0], z_hi[:, 0])
         x = ca.vertcat(*xs)
         self.lbx, self.ubx = np.concatenate(lbx), np.concatenate(ubx)
@@ -162,11 +168,18 @@ class Transcription:
         self._limits()
         f = self._objective()
         self._custom_constraints()
-        g = ca.vertcat(*self._g) if self._g else ca.SX.zeros(0, 1)
-        self.nlp = {"x": x, "f": f, "g": g}
+        self.x = x
+        # constraints and objective are built on auxiliary symbols standing for the outputs of
+        # each interval's collocation; substituting the interval functions gives the NLP
+        self._G = ca.vertcat(*self._g) if self._g else ca.SX.zeros(0, 1)
+        self._f = ca.SX(f)
+        self.aux = ca.vertcat(*self._aux)
+        self._A = ca.vertcat(*[self.interval(w) for w in self._aux_w])
+        GF = ca.Function("G", [x, self.aux], [self._G, self._f])
+        g_real, f_real = GF(x, self._A)
+        self.nlp = {"x": x, "f": f_real, "g": g_real}
         self.lbg = np.concatenate(self._lbg) if self._lbg else np.zeros(0)
         self.ubg = np.concatenate(self._ubg) if self._ubg else np.zeros(0)
-        self.x = x
 
     # -- pieces --------------------------------------------------------------------------
     def _build_dynamics(self):
@@ -211,38 +224,75 @@ class Transcription:
         else:
             self.groups.append(Group(name, start, start + n))
 
+    def _interval_function(self):
+        """One interval in SX: w = (r_k, r_k+1, rdot_k, rdot_k+1, vec Z (nz, d+1)) ->
+        [collocation residuals (nz d); end state (nz); phase increment (nq);
+        phases relative to the interval start (nq (d+1)); rdot^T sigma rdot at the
+        collocation points (d, purely kinematic only)]."""
+        m, d, h, nz = self.m, self.d, self.h, self.nz
+        w = ca.SX.sym("w", 4 * m + nz * (d + 1))
+        R0, R1, V0, V1 = w[:m], w[m:2 * m], w[2 * m:3 * m], w[3 * m:4 * m]
+        Z = ca.reshape(w[4 * m:], nz, d + 1)
+        c0, c1, c2, c3 = hermite_coefficients(R0, R1, V0, V1, h)
+        res, rates, kin = [], [], []
+        for j in range(1, d + 1):
+            s = self.tau[j] * h
+            r = c0 + s * (c1 + s * (c2 + s * c3))
+            rd = c1 + s * (2 * c2 + 3 * s * c3)
+            zdot, qdot = self.f(r, rd, Z[:, j])
+            rates.append(qdot)
+            res.append(h * zdot - sum(self.Cc[i, j] * Z[:, i] for i in range(d + 1)))
+            if self.kin_residual is not None:
+                kin.append(self.kin_residual(r, rd))
+        end = sum(self.Dc[i] * Z[:, i] for i in range(d + 1))
+        dQ = h * sum(self.Bint[l] * rates[l] for l in range(d))
+        rel = [ca.SX.zeros(self.nq)] + [h * sum(self.Aint[j, l] * rates[l] for l in range(d)) for j in range(d)]
+        out = ca.vertcat(*res, end, dQ, *rel, *kin)
+        sizes = [nz * d, nz, self.nq, self.nq * (d + 1), len(kin)]
+        self._aux_slices = np.cumsum([0] + sizes)
+        return ca.Function("interval", [w], [out])
+
+    def _aux_part(self, a, which):
+        names = ["res", "end", "dQ", "rel", "kin"]
+        i = names.index(which)
+        return a[int(self._aux_slices[i]):int(self._aux_slices[i + 1])]
+
     def _collocation(self):
         N, d, C, h = self.N, self.d, self.C, self.h
         red = self.red
+        self.interval = self._interval_function()
+        n_out = int(self._aux_slices[-1])
+        self._aux, self._aux_w, self._aux_index, self._kin_aux = [], [], [], []
         Q = ca.SX.zeros(self.nq)  # phases at the start of the current interval
         self._phase_points = []
         for c in range(C):
             for k in range(N):
+                k1 = (k + 1) % N
                 Zk = self.Z[c][k]
+                w = ca.vertcat(self.R[:, k], self.R[:, k1], self.V[:, k], self.V[:, k1], ca.vec(Zk))
+                a = ca.SX.sym(f"a_{c}_{k}", n_out)
+                self._aux.append(a)
+                self._aux_w.append(w)
+                self._aux_index.append(np.concatenate([self._pos[("R", k)], self._pos[("R", k1)], self._pos[("V", k)],
+                                                       self._pos[("V", k1)], self._pos[("Z", c, k)]]))
+                if c == 0:
+                    self._kin_aux.append(self._aux_part(a, "kin"))
+                self._add("collocation", self._aux_part(a, "res"), 0.0, 0.0)
+                rel = ca.reshape(self._aux_part(a, "rel"), self.nq, d + 1)
                 t0 = (c * N + k) * h
-                base = [self.base(k, self.tau[j] * h) for j in range(d + 1)]
-                rates = []
-                for j in range(1, d + 1):
-                    r, rd, _ = base[j]
-                    zdot, qdot = self.f(r, rd, Zk[:, j])
-                    rates.append(qdot)
-                    deriv = sum(self.Cc[i, j] * Zk[:, i] for i in range(d + 1))
-                    self._add("collocation", h * zdot - deriv, 0.0, 0.0)
-                phases = [Q] + [Q + h * sum(self.Aint[j, l] * rates[l] for l in range(d)) for j in range(d)]
                 for j in range(d + 1):
-                    r, rd, rdd = base[j]
-                    zfull = ca.vertcat(Zk[:, j], phases[j])
-                    self._points.append((c, k, j, t0 + self.tau[j] * h, r, rd, rdd, zfull))
-                    self._phase_points.append(phases[j])
-                Q = Q + h * sum(self.Bint[l] * rates[l] for l in range(d))
-                end = sum(self.Dc[i] * Zk[:, i] for i in range(d + 1))
+                    r, rd, rdd = self.base(k, self.tau[j] * h)
+                    phase = Q + rel[:, j]
+                    self._points.append((c, k, j, t0 + self.tau[j] * h, r, rd, rdd, ca.vertcat(Zk[:, j], phase)))
+                    self._phase_points.append(phase)
+                Q = Q + self._aux_part(a, "dQ")
                 if k + 1 < N:
                     nxt = self.Z[c][k + 1][:, 0]
                 elif c + 1 < C:
                     nxt = self.Z[c + 1][0][:, 0]
                 else:
                     nxt = self.Zend
-                self._add("continuity", end - nxt, 0.0, 0.0)
+                self._add("continuity", self._aux_part(a, "end") - nxt, 0.0, 0.0)
                 if k + 1 == N:
                     self._cycle_ends.append(ca.vertcat(nxt, Q))
         self.Zfull_end = self._cycle_ends[-1]
@@ -257,9 +307,7 @@ class Transcription:
         p = self.problem
         N = self.N
         if self.kinematic and self.kin_residual is not None:
-            for (c, k, j, t, r, rd, rdd, z) in self._points:
-                if c == 0 and j > 0:
-                    self._add("kinematic (rho_dot = 0)", self.kin_residual(r, rd), -KINEMATIC_BAND, KINEMATIC_BAND)
+            self._add("kinematic (rho_dot = 0)", ca.vertcat(*self._kin_aux), -KINEMATIC_BAND, KINEMATIC_BAND)
         if p.family == "dynamic":
             if p.retrace:
                 for k in range(0, N // 2 + 1):
@@ -499,11 +547,95 @@ class Transcription:
         return {"r": R, "rdot": V, "z": full, "z_end": np.concatenate([Zend, P[:, -1]])}
 
     @property
+    def derivatives(self) -> dict:
+        """:meth:`derivative_functions`, built once."""
+        if not hasattr(self, "_derivatives"):
+            self._derivatives = self.derivative_functions()
+        return self._derivatives
+
+    def derivative_functions(self) -> dict:
+        """Exact first and second derivatives assembled interval by interval.
+
+        The NLP is G(x, a) with a = A(x) the stacked interval outputs. When G and f are
+        affine in a with constant coefficients (everything but custom terms on the phases),
+        J = G_x + G_a A_x and H = L_xx + sum_k P_k^T Hess(mu_k^T A_k)(w_k) P_k with
+        mu = dL/da constant in x. One interval is differentiated symbolically (in SX), its
+        derivative functions are mapped over the intervals and the results scattered into
+        the sparse Jacobian and Hessian (in MX): building takes a fraction of a second
+        instead of the seconds CasADi needs for the whole inlined graph, and evaluating costs
+        the same. Returns the ``jac_g`` and ``hess_lag`` options for :func:`casadi.nlpsol`,
+        or {} when the structure does not hold (CasADi's own derivatives are then used).
+        """
+        x, a, G, f = self.x, self.aux, self._G, self._f
+        ng, nx = G.numel(), x.numel()
+        lam_f = ca.SX.sym("lam_f")
+        lam_g = ca.SX.sym("lam_g", ng)
+        L = lam_f * f + ca.dot(lam_g, G)
+        mu = ca.gradient(L, a)
+        Gx, Ga, Lxx = ca.jacobian(G, x), ca.jacobian(G, a), ca.hessian(L, x)[0]
+        xa = ca.vertcat(x, a)
+        if (ca.jacobian(mu, xa).nnz() or ca.depends_on(Ga, xa) or ca.depends_on(Gx, a)
+                or ca.depends_on(Lxx, a)):
+            return {}
+        nint = len(self._aux_w)
+        w = ca.SX.sym("w", self.interval.size1_in(0))
+        out = self.interval(w)
+        n_out, nw = out.numel(), w.numel()
+        Jw = ca.jacobian(out, w)
+        mu_w = ca.SX.sym("mu", n_out)
+        Hw = ca.hessian(ca.dot(mu_w, out), w)[0]
+        J_int = ca.Function("J_int", [w], [ca.vertcat(*Jw.nonzeros())])
+        H_int = ca.Function("H_int", [w, mu_w], [ca.vertcat(*Hw.nonzeros())])
+        idx = np.array(self._aux_index)  # (nint, nw) positions of each interval's w in x
+
+        # Jacobian: A_x from the mapped interval Jacobians (aux rows are disjoint)
+        jr, jc = (np.array(v) for v in Jw.sparsity().get_triplet())
+        ax_rows = (np.arange(nint)[:, None] * n_out + jr[None, :]).ravel()
+        ax_cols = idx[:, jc].ravel()
+        ax_sp = ca.Sparsity.triplet(n_out * nint, nx, ax_rows.tolist(), ax_cols.tolist())
+        order = np.argsort(ax_cols * (n_out * nint) + ax_rows, kind="stable")  # column-major
+        # Hessian: interval blocks mapped to x, upper triangle kept, duplicates summed
+        hr, hc = (np.array(v) for v in Hw.sparsity().get_triplet())
+        bx_r, bx_c = idx[:, hr].ravel(), idx[:, hc].ravel()
+        keep_b = np.flatnonzero(bx_r <= bx_c)
+        Lxx_triu = ca.triu(Lxx)
+        rr, rc = (np.array(v, dtype=int) for v in Lxx_triu.sparsity().get_triplet())
+        rows = np.concatenate([bx_r[keep_b], rr])
+        cols = np.concatenate([bx_c[keep_b], rc])
+        keys, inv = np.unique(cols * nx + rows, return_inverse=True)
+        h_sp = ca.Sparsity.triplet(nx, nx, (keys % nx).tolist(), (keys // nx).tolist())
+        S = ca.DM(ca.Sparsity.triplet(keys.size, rows.size, inv.tolist(), list(range(rows.size))), 1.0)
+
+        xm = ca.MX.sym("x", nx)
+        pm = ca.MX.sym("p", 0, 1)
+        lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+        W = ca.reshape(xm[idx.ravel().tolist()], nw, nint)
+        g_fn = ca.Function("g", [x], [self.nlp["g"]])
+        Gx_fn = ca.Function("Gx", [x], [Gx])
+        Ga_dm = ca.DM(ca.Function("Ga", [], [Ga])()["o0"])
+        mu_fn = ca.Function("mu", [lam_f, lam_g], [mu])
+        Lxx_fn = ca.Function("Lxx", [x, lam_f, lam_g], [ca.vertcat(*Lxx_triu.nonzeros())])
+
+        Jnz = ca.vec(J_int.map(nint)(W))
+        A_x = ca.MX(ax_sp, Jnz[order.tolist()])
+        J = Gx_fn(xm) + ca.mtimes(Ga_dm, A_x)
+        MU = ca.reshape(mu_fn(lfm, lgm), n_out, nint)
+        Hnz = ca.vec(H_int.map(nint)(W, MU))
+        entries = ca.vertcat(Hnz[keep_b.tolist()], Lxx_fn(xm, lfm, lgm))
+        H = ca.MX(h_sp, ca.mtimes(S, entries))
+        return {
+            "jac_g": ca.Function("jac_g", [xm, pm], [g_fn(xm), J], ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [H], ["x", "p", "lam_f", "lam_g"],
+                                    ["triu_hess_gamma_x_x"]),
+        }
+
+    @property
     def phase_function(self) -> ca.Function:
         """x -> phases at every path point and at the end, (nq, C N (d+1) + 1)."""
         if not hasattr(self, "_phase_fn"):
-            cols = self._phase_points + [self.Zfull_end[self.nz:]]
-            self._phase_fn = ca.Function("phases", [self.x], [ca.horzcat(*cols)])
+            cols = ca.horzcat(*self._phase_points, self.Zfull_end[self.nz:])
+            inner = ca.Function("phases_aux", [self.x, self.aux], [cols])
+            self._phase_fn = ca.Function("phases", [self.x], [inner(self.x, self._A)])
         return self._phase_fn
 
 
