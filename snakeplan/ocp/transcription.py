@@ -582,10 +582,7 @@ class Transcription:
         out = self.interval(w)
         n_out, nw = out.numel(), w.numel()
         Jw = ca.jacobian(out, w)
-        mu_w = ca.SX.sym("mu", n_out)
-        Hw = ca.hessian(ca.dot(mu_w, out), w)[0]
         J_int = ca.Function("J_int", [w], [ca.vertcat(*Jw.nonzeros())])
-        H_int = ca.Function("H_int", [w, mu_w], [ca.vertcat(*Hw.nonzeros())])
         idx = np.array(self._aux_index)  # (nint, nw) positions of each interval's w in x
 
         # Jacobian: A_x from the mapped interval Jacobians (aux rows are disjoint)
@@ -594,17 +591,38 @@ class Transcription:
         ax_cols = idx[:, jc].ravel()
         ax_sp = ca.Sparsity.triplet(n_out * nint, nx, ax_rows.tolist(), ax_cols.tolist())
         order = np.argsort(ax_cols * (n_out * nint) + ax_rows, kind="stable")  # column-major
-        # Hessian: interval blocks mapped to x, upper triangle kept, duplicates summed
-        hr, hc = (np.array(v) for v in Hw.sparsity().get_triplet())
-        bx_r, bx_c = idx[:, hr].ravel(), idx[:, hc].ravel()
-        keep_b = np.flatnonzero(bx_r <= bx_c)
+        # Hessian, point by point: the interval's only non-linearity is phi(p_j) at its
+        # collocation points, p_j = (r, rdot, z)(tau_j) = T_j w with constant T_j, so
+        # Hess_w = sum_j T_j^T Hess(nu_j^T phi)(p_j) T_j; the T_j coefficients go into the
+        # constant scatter matrix S, and only the small point Hessian is evaluated
+        Hp_fn, Hp_sp, T, M = self._point_hessian()
+        n_pts = self.d * nint
+        hr, hc = (np.array(v) for v in Hp_sp.get_triplet())
+        rows, cols, ents, coefs = [], [], [], []
+        n_hp = hr.size
+        for j in range(self.d):
+            Tj = T[j]
+            for e in range(n_hp):
+                us, vs = np.flatnonzero(Tj[hr[e]]), np.flatnonzero(Tj[hc[e]])
+                for u in us:
+                    for v in vs:
+                        xr, xc = idx[:, u], idx[:, v]
+                        keep = np.flatnonzero(xr <= xc)
+                        rows.append(xr[keep])
+                        cols.append(xc[keep])
+                        ents.append((j * nint + keep) * n_hp + e)
+                        coefs.append(np.full(keep.size, Tj[hr[e], u] * Tj[hc[e], v]))
         Lxx_triu = ca.triu(Lxx)
         rr, rc = (np.array(v, dtype=int) for v in Lxx_triu.sparsity().get_triplet())
-        rows = np.concatenate([bx_r[keep_b], rr])
-        cols = np.concatenate([bx_c[keep_b], rc])
+        rows = np.concatenate(rows + [rr])
+        cols = np.concatenate(cols + [rc])
+        ents = np.concatenate(ents + [n_pts * n_hp + np.arange(rr.size)])
+        coefs = np.concatenate(coefs + [np.ones(rr.size)])
         keys, inv = np.unique(cols * nx + rows, return_inverse=True)
         h_sp = ca.Sparsity.triplet(nx, nx, (keys % nx).tolist(), (keys // nx).tolist())
-        S = ca.DM(ca.Sparsity.triplet(keys.size, rows.size, inv.tolist(), list(range(rows.size))), 1.0)
+        # (DM.triplet places each value at its own (row, col); DM(sparsity, values) would
+        # take the values in sorted column-major order instead)
+        S = ca.DM.triplet(inv.tolist(), ents.tolist(), ca.DM(coefs), keys.size, n_pts * n_hp + rr.size)
 
         xm = ca.MX.sym("x", nx)
         pm = ca.MX.sym("p", 0, 1)
@@ -620,14 +638,52 @@ class Transcription:
         A_x = ca.MX(ax_sp, Jnz[order.tolist()])
         J = Gx_fn(xm) + ca.mtimes(Ga_dm, A_x)
         MU = ca.reshape(mu_fn(lfm, lgm), n_out, nint)
-        Hnz = ca.vec(H_int.map(nint)(W, MU))
-        entries = ca.vertcat(Hnz[keep_b.tolist()], Lxx_fn(xm, lfm, lgm))
-        H = ca.MX(h_sp, ca.mtimes(S, entries))
+        pts = ca.horzcat(*[ca.mtimes(ca.DM(T[j]), W) for j in range(self.d)])
+        nus = ca.horzcat(*[ca.mtimes(ca.DM(M[j]), MU) for j in range(self.d)])
+        Hnz = ca.vec(Hp_fn.map(n_pts)(pts, nus))
+        H = ca.MX(h_sp, ca.mtimes(S, ca.vertcat(Hnz, Lxx_fn(xm, lfm, lgm))))
         return {
             "jac_g": ca.Function("jac_g", [xm, pm], [g_fn(xm), J], ["x", "p"], ["g", "jac_g_x"]),
             "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [H], ["x", "p", "lam_f", "lam_g"],
                                     ["triu_hess_gamma_x_x"]),
         }
+
+    def _point_hessian(self):
+        """The point function phi(p) = (zdot, qdot, rdot^T sigma rdot) of p = (r, rdot, z):
+        (Function (p, nu) -> nonzeros of Hess(nu^T phi), their sparsity, T_j with p_j = T_j w,
+        M_j with nu_j = M_j mu)."""
+        m, nz, nq, d, h = self.m, self.nz, self.nq, self.d, self.h
+        p = ca.SX.sym("p", 2 * m + nz)
+        zdot, qdot = self.f(p[:m], p[m:2 * m], p[2 * m:])
+        kin = [self.kin_residual(p[:m], p[m:2 * m])] if self.kin_residual is not None else []
+        phi = ca.vertcat(zdot, qdot, *kin)
+        nu = ca.SX.sym("nu", phi.numel())
+        Hp = ca.hessian(ca.dot(nu, phi), p)[0]
+        Hp_fn = ca.Function("point_hessian", [p, nu], [ca.vertcat(*Hp.nonzeros())])
+        # the linear maps w -> p_j and mu -> nu_j
+        w = ca.SX.sym("w", self.interval.size1_in(0))
+        R0, R1, V0, V1 = w[:m], w[m:2 * m], w[2 * m:3 * m], w[3 * m:4 * m]
+        Z = ca.reshape(w[4 * m:], nz, d + 1)
+        c0, c1, c2, c3 = hermite_coefficients(R0, R1, V0, V1, h)
+        T = []
+        for j in range(1, d + 1):
+            s = self.tau[j] * h
+            pj = ca.vertcat(c0 + s * (c1 + s * (c2 + s * c3)), c1 + s * (2 * c2 + 3 * s * c3), Z[:, j])
+            T.append(np.array(ca.Function("T", [w], [ca.jacobian(pj, w)])(np.zeros(w.numel())).full()))
+        sl = self._aux_slices
+        n_out = int(sl[-1])
+        M = []
+        for l in range(d):
+            Ml = np.zeros((phi.numel(), n_out))
+            Ml[:nz, sl[0] + l * nz:sl[0] + (l + 1) * nz] = h * np.eye(nz)  # res_l = h zdot_l - ...
+            Ml[nz:nz + nq, sl[2]:sl[3]] += h * self.Bint[l] * np.eye(nq)  # dQ
+            for jj in range(1, d + 1):  # rel column jj (column 0 is zero)
+                start = sl[3] + jj * nq
+                Ml[nz:nz + nq, start:start + nq] += h * self.Aint[jj - 1, l] * np.eye(nq)
+            if kin:
+                Ml[nz + nq, sl[4] + l] = 1.0
+            M.append(Ml)
+        return Hp_fn, Hp.sparsity(), T, M
 
     @property
     def phase_function(self) -> ca.Function:
