@@ -8,6 +8,7 @@ and never re-derive anything.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,10 +23,19 @@ def _points(system, r) -> np.ndarray:
     return r
 
 
+_MAPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
 def _map(fn, r: np.ndarray) -> np.ndarray:
-    """Evaluate (the first output of) a CasADi Function of r at n points: (n, rows, cols)."""
+    """Evaluate (the first output of) a CasADi Function of r at n points: (n, rows, cols).
+
+    Maps are cached per function and size: building one costs more than evaluating it at a
+    few points, and tracing curves evaluates one point at a time."""
     n = r.shape[0]
-    out = fn.map(n)(r.T)
+    maps = _MAPS.setdefault(fn, {})
+    if n not in maps:
+        maps[n] = fn.map(n)
+    out = maps[n](r.T)
     out = np.array((out[0] if isinstance(out, tuple) else out).full())
     rows, cols = fn.size1_out(0), fn.size2_out(0)
     return out.reshape(rows, n, cols).transpose(1, 0, 2)
@@ -93,8 +103,12 @@ def kinematic_directions(system, r) -> np.ndarray:
     ``out[:, j]`` is field j (j = 0: root with +sqrt(Delta_rho), 1: with -sqrt); NaN where
     Delta_rho < 0. Each field is defined up to sign; the first non-zero component is made
     positive-oriented consistently by choosing the better-conditioned of the two formulas.
+    The directions are those of sigma_rdot_rdot = Sigma_bar / h (h > 0), which is ~20x
+    cheaper to evaluate than Sigma_bar with its quadrature of ln h.
     """
-    S = sigma_bar(system, r)
+    red = _require_planar_momentum(system, "kinematic directions")
+    S = _map(red.sigma_rdot_rdot, _points(system, r))
+    S = 0.5 * (S + np.transpose(S, (0, 2, 1)))
     s11, s12, s22 = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
     d = s12**2 - s11 * s22
     root = np.sqrt(np.where(d >= 0, d, np.nan))

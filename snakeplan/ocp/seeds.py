@@ -18,10 +18,13 @@ import numpy as np
 
 from ..errors import SnakeplanError
 from ..gaits import FourierGait, Gait
-from ..simulate import check_regular, evaluate, line_integral_A
+from ..simulate import evaluate
 
 #: Harmonics kept when a polygonal shape is smoothed into a Fourier gait.
 HARMONICS = 6
+
+#: Seeds whose sampled regularity of K falls below this are skipped.
+SEED_REGULARITY = 1e-3
 
 
 def _polygon_gait(vertices, period, name) -> FourierGait:
@@ -67,80 +70,77 @@ def candidate_shapes(problem, m: int) -> list[Gait]:
     return out
 
 
-def _trace(system, p0, v0, length, steps=24):
-    """RK4 along the rho_dot = 0 direction field closest to v0 (keeping the direction
-    continuous) for arc length ``length``; None where the fields do not exist."""
+def _trace(system, P0, V0, length, steps=24):
+    """RK4 along the rho_dot = 0 direction field closest to V0, for a batch of K starts
+    (P0, V0 of shape (K, 2)), keeping each direction continuous, for arc lengths ``length``
+    (K,). Returns points (K, steps + 1, 2); a row is NaN where the fields do not exist."""
     from ..analysis import kinematic_directions
 
-    pts = [np.asarray(p0, dtype=float)]
-    prev = np.asarray(v0, dtype=float) / np.linalg.norm(v0)
-    hstep = length / steps
+    P = [np.asarray(P0, dtype=float)]
+    prev = np.asarray(V0, dtype=float)
+    prev = prev / np.linalg.norm(prev, axis=1, keepdims=True)
+    hstep = (np.asarray(length, dtype=float) / steps)[:, None]
 
-    def field(p):
-        V = kinematic_directions(system, p)[0]
-        if np.any(np.isnan(V)):
-            return None
-        dots = V @ prev
-        j = int(np.argmax(np.abs(dots)))
-        return V[j] * np.sign(dots[j])
+    def field(X):
+        V = kinematic_directions(system, X)  # (K, 2 fields, 2)
+        dots = np.einsum("kfi,ki->kf", V, prev)
+        j = np.nanargmax(np.abs(np.nan_to_num(dots, nan=-1.0)), axis=1)
+        pick = V[np.arange(len(X)), j]
+        return pick * np.sign(dots[np.arange(len(X)), j])[:, None]
 
     for _ in range(steps):
-        p = pts[-1]
-        k1 = field(p)
-        k2 = None if k1 is None else field(p + 0.5 * hstep * k1)
-        k3 = None if k2 is None else field(p + 0.5 * hstep * k2)
-        k4 = None if k3 is None else field(p + hstep * k3)
-        if k4 is None:
-            return None
+        X = P[-1]
+        k1 = field(X)
+        k2 = field(X + 0.5 * hstep * k1)
+        k3 = field(X + 0.5 * hstep * k2)
+        k4 = field(X + hstep * k3)
         step = (k1 + 2 * k2 + 2 * k3 + k4) / 6
-        prev = step / np.linalg.norm(step)
-        pts.append(p + hstep * step)
-    return np.array(pts)
-
-
-def _field_loop(system, origin, legs, length):
-    """A loop of integral curves from ``origin``: each leg is a signed direction (2,) to
-    start along; returns the vertices or None."""
-    pts = [np.asarray(origin, dtype=float)]
-    for v in legs:
-        seg = _trace(system, pts[-1], v, length)
-        if seg is None:
-            return None
-        pts.extend(seg[1:])
-    return np.array(pts)
+        prev = step / np.linalg.norm(step, axis=1, keepdims=True)
+        P.append(X + hstep * step)
+    return np.stack(P, axis=1)
 
 
 def kinematic_candidates(problem, system) -> list[Gait]:
     """Closed curves made of the rho_dot = 0 integral curves, as the paper builds its purely
     kinematic polygons: loops A, B, -A, -B and figure-eights of a loop and its mirror image
-    (A, B the two null directions at the loop's origin)."""
+    (A, B the two null directions at the loop's origin), traced in one batch."""
     from ..analysis import kinematic_directions
 
     if system.m != 2 or system.reduced.n_p != 1:
         return []
     lo, hi = problem.limits.alpha
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    origins = np.array([[mid, mid], [mid + 0.3 * half, mid], [mid, mid + 0.3 * half]])
+    dirs = kinematic_directions(system, origins)
+    shapes = {"loop": "A B -A -B", "eight-A": "A B -A -B A -B -A B", "eight-B": "B A -B -A B -A -B A"}
     out = []
-    for origin in ([mid, mid], [mid + 0.3 * half, mid], [mid, mid + 0.3 * half]):
-        V = kinematic_directions(system, origin)[0]
-        if np.any(np.isnan(V)):
+    for label, word in shapes.items():
+        starts, legs, lengths, names = [], [], [], []
+        for o, V in zip(origins, dirs):
+            if np.any(np.isnan(V)):
+                continue
+            A, B = V[0], V[1]
+            table = {"A": A, "-A": -A, "B": B, "-B": -B}
+            for size in (0.35, 0.6):
+                L = size * half
+                starts.append(o - (0.5 * L * (A + B) if label == "loop" else 0.0))
+                legs.append([table[t] for t in word.split()])
+                lengths.append(L)
+                names.append(f"kinematic-{label}-{size:g}")
+        if not starts:
             continue
-        A, B = V[0], V[1]
-        for size in (0.35, 0.6):
-            L = size * half
-            shapes = {
-                "loop": [A, B, -A, -B],
-                "eight-A": [A, B, -A, -B, A, -B, -A, B],
-                "eight-B": [B, A, -B, -A, B, -A, -B, A],
-            }
-            for label, legs in shapes.items():
-                start = np.asarray(origin) - (0.5 * L * (A + B) if label == "loop" else 0.0)
-                verts = _field_loop(system, start, legs, L)
-                if verts is None or np.any(verts < lo) or np.any(verts > hi):
-                    continue
-                for rev in (False, True):
-                    v = verts[::-1] if rev else verts
-                    out.append(_polygon_gait(v, problem.period, f"kinematic-{label}-{size:g}{'-rev' if rev else ''}"))
+        P = np.array(starts)
+        verts = [P[:, None, :]]
+        for leg in range(len(legs[0])):
+            seg = _trace(system, P, np.array([lg[leg] for lg in legs]), np.array(lengths))
+            verts.append(seg[:, 1:])
+            P = seg[:, -1]
+        verts = np.concatenate(verts, axis=1)
+        for v, name in zip(verts, names):
+            if np.any(np.isnan(v)) or np.any(v < lo) or np.any(v > hi):
+                continue
+            out.append(_polygon_gait(v, problem.period, name))
+            out.append(_polygon_gait(v[::-1], problem.period, f"{name}-rev"))
     return out
 
 
@@ -148,7 +148,12 @@ def _score(problem, system, gait) -> float:
     """How far the gait moves the robot along the objective's direction (larger is better)."""
     i, s = problem.objective.direction
     if problem.family == "kinematic":
-        phase = line_integral_A(system, gait, np.linspace(0.0, gait.period, 201))[-1]
+        # I_GEO of a periodic curve: the rectangle rule on a uniform grid is spectrally
+        # accurate, and far cheaper than an integrator per candidate
+        t = np.arange(400) * gait.period / 400
+        R, RD, _ = gait.sample(t)
+        A = np.array(system.reduced.mapped("A", t.size)(R.T).full()).reshape(3, t.size, system.m)
+        phase = -np.einsum("itj,tj->i", A, RD) * gait.period / t.size
         return s * float(phase[i])
     motion = evaluate(system, gait, cycles=problem.cycles, rho0=problem.rho0, samples_per_cycle=100)
     if problem.objective.target is not None:
@@ -176,8 +181,11 @@ def best_seed(problem, system) -> Gait | None:
     shapes = shapes or candidate_shapes(problem, system.m)
     for gait in shapes:
         gait = _fits_rates(problem, gait)
+        t = np.arange(400) * gait.period / 400
+        reg = np.array(system.reduced.mapped("regularity", t.size)(gait.r(t).T).full()).ravel()
+        if not np.all(reg > SEED_REGULARITY):  # keep well away from singular configurations
+            continue
         try:
-            check_regular(system, gait, gait.period)
             score = _score(problem, system, gait)
         except SnakeplanError:
             continue
