@@ -582,21 +582,43 @@ class Transcription:
         out = self.interval(w)
         n_out, nw = out.numel(), w.numel()
         Jw = ca.jacobian(out, w)
-        J_int = ca.Function("J_int", [w], [ca.vertcat(*Jw.nonzeros())])
         idx = np.array(self._aux_index)  # (nint, nw) positions of each interval's w in x
 
-        # Jacobian: A_x from the mapped interval Jacobians (aux rows are disjoint)
-        jr, jc = (np.array(v) for v in Jw.sparsity().get_triplet())
-        ax_rows = (np.arange(nint)[:, None] * n_out + jr[None, :]).ravel()
-        ax_cols = idx[:, jc].ravel()
-        ax_sp = ca.Sparsity.triplet(n_out * nint, nx, ax_rows.tolist(), ax_cols.tolist())
-        order = np.argsort(ax_cols * (n_out * nint) + ax_rows, kind="stable")  # column-major
+        # Jacobian, point by point as well: d out / d w = sum_j M_j^T Jphi(p_j) T_j + K with
+        # K constant (the collocation and continuity terms linear in Z)
+        Hp_fn, Hp_sp, T, M = self._point_hessian()
+        Jp_fn, Jp_sp = self._point_jacobian()
+        n_pts = self.d * nint
+        K = self._constant_jacobian(Jw, w, Jp_fn, Jp_sp, T, M)
+        jr_, jc_ = (np.array(v) for v in Jp_sp.get_triplet())
+        n_jp = jr_.size
+        a_rows, a_cols, a_ents, a_coefs = [], [], [], []
+        for j in range(self.d):
+            Mt, Tj = M[j].T, T[j]
+            for e in range(n_jp):
+                os_, us = np.flatnonzero(Mt[:, jr_[e]]), np.flatnonzero(Tj[jc_[e]])
+                for o in os_:
+                    for u in us:
+                        a_rows.append(np.arange(nint) * n_out + o)
+                        a_cols.append(idx[:, u])
+                        a_ents.append((j * nint + np.arange(nint)) * n_jp + e)
+                        a_coefs.append(np.full(nint, Mt[o, jr_[e]] * Tj[jc_[e], u]))
+        kr, kc = np.nonzero(K)
+        for o, u in zip(kr, kc):  # the constant part multiplies a trailing 1
+            a_rows.append(np.arange(nint) * n_out + o)
+            a_cols.append(idx[:, u])
+            a_ents.append(np.full(nint, n_pts * n_jp))
+            a_coefs.append(np.full(nint, K[o, u]))
+        a_rows, a_cols = np.concatenate(a_rows), np.concatenate(a_cols)
+        a_ents, a_coefs = np.concatenate(a_ents), np.concatenate(a_coefs)
+        n_ax = n_out * nint
+        akeys, ainv = np.unique(a_cols * n_ax + a_rows, return_inverse=True)
+        ax_sp = ca.Sparsity.triplet(n_ax, nx, (akeys % n_ax).tolist(), (akeys // n_ax).tolist())
+        SJ = ca.DM.triplet(ainv.tolist(), a_ents.tolist(), ca.DM(a_coefs), akeys.size, n_pts * n_jp + 1)
         # Hessian, point by point: the interval's only non-linearity is phi(p_j) at its
         # collocation points, p_j = (r, rdot, z)(tau_j) = T_j w with constant T_j, so
         # Hess_w = sum_j T_j^T Hess(nu_j^T phi)(p_j) T_j; the T_j coefficients go into the
         # constant scatter matrix S, and only the small point Hessian is evaluated
-        Hp_fn, Hp_sp, T, M = self._point_hessian()
-        n_pts = self.d * nint
         hr, hc = (np.array(v) for v in Hp_sp.get_triplet())
         rows, cols, ents, coefs = [], [], [], []
         n_hp = hr.size
@@ -634,11 +656,11 @@ class Transcription:
         mu_fn = ca.Function("mu", [lam_f, lam_g], [mu])
         Lxx_fn = ca.Function("Lxx", [x, lam_f, lam_g], [ca.vertcat(*Lxx_triu.nonzeros())])
 
-        Jnz = ca.vec(J_int.map(nint)(W))
-        A_x = ca.MX(ax_sp, Jnz[order.tolist()])
+        pts = ca.horzcat(*[ca.mtimes(ca.DM(T[j]), W) for j in range(self.d)])
+        Jnz = ca.vec(Jp_fn.map(n_pts)(pts))
+        A_x = ca.MX(ax_sp, ca.mtimes(SJ, ca.vertcat(Jnz, 1.0)))
         J = Gx_fn(xm) + ca.mtimes(Ga_dm, A_x)
         MU = ca.reshape(mu_fn(lfm, lgm), n_out, nint)
-        pts = ca.horzcat(*[ca.mtimes(ca.DM(T[j]), W) for j in range(self.d)])
         nus = ca.horzcat(*[ca.mtimes(ca.DM(M[j]), MU) for j in range(self.d)])
         Hnz = ca.vec(Hp_fn.map(n_pts)(pts, nus))
         H = ca.MX(h_sp, ca.mtimes(S, ca.vertcat(Hnz, Lxx_fn(xm, lfm, lgm))))
@@ -648,15 +670,42 @@ class Transcription:
                                     ["triu_hess_gamma_x_x"]),
         }
 
+    def _point_function(self):
+        m, nz = self.m, self.nz
+        p = ca.SX.sym("p", 2 * m + nz)
+        zdot, qdot = self.f(p[:m], p[m:2 * m], p[2 * m:])
+        kin = [self.kin_residual(p[:m], p[m:2 * m])] if self.kin_residual is not None else []
+        return p, ca.vertcat(zdot, qdot, *kin)
+
+    def _point_jacobian(self):
+        """(Function p -> nonzeros of d phi / d p, their sparsity)."""
+        p, phi = self._point_function()
+        Jp = ca.jacobian(phi, p)
+        return ca.Function("point_jacobian", [p], [ca.vertcat(*Jp.nonzeros())]), Jp.sparsity()
+
+    def _constant_jacobian(self, Jw, w, Jp_fn, Jp_sp, T, M) -> np.ndarray:
+        """K = d out / d w - sum_j M_j^T Jphi(p_j) T_j, which is constant; checked at two points."""
+        J_fn = ca.Function("J_interval", [w], [Jw])
+        rng = np.random.default_rng(7)
+        Ks = []
+        for _ in range(2):
+            w0 = 0.3 * rng.standard_normal(w.numel())
+            Jfull = np.array(J_fn(w0).full())
+            nonlin = sum(M[j].T @ np.array(ca.DM(Jp_sp, Jp_fn(T[j] @ w0)).full()) @ T[j] for j in range(self.d))
+            Ks.append(Jfull - nonlin)
+        if np.max(np.abs(Ks[0] - Ks[1])) > 1e-9 * max(1.0, np.max(np.abs(Ks[0]))):
+            raise RuntimeError("interval Jacobian decomposition failed: the linear part is not constant")
+        K = Ks[0]
+        K[np.abs(K) < 1e-14] = 0.0
+        return K
+
     def _point_hessian(self):
         """The point function phi(p) = (zdot, qdot, rdot^T sigma rdot) of p = (r, rdot, z):
         (Function (p, nu) -> nonzeros of Hess(nu^T phi), their sparsity, T_j with p_j = T_j w,
         M_j with nu_j = M_j mu)."""
         m, nz, nq, d, h = self.m, self.nz, self.nq, self.d, self.h
-        p = ca.SX.sym("p", 2 * m + nz)
-        zdot, qdot = self.f(p[:m], p[m:2 * m], p[2 * m:])
-        kin = [self.kin_residual(p[:m], p[m:2 * m])] if self.kin_residual is not None else []
-        phi = ca.vertcat(zdot, qdot, *kin)
+        p, phi = self._point_function()
+        kin = [True] if self.kin_residual is not None else []
         nu = ca.SX.sym("nu", phi.numel())
         Hp = ca.hessian(ca.dot(nu, phi), p)[0]
         Hp_fn = ca.Function("point_hessian", [p, nu], [ca.vertcat(*Hp.nonzeros())])
