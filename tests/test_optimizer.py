@@ -240,3 +240,20 @@ def test_steady_gait_repeats_every_cycle():
     assert abs(m.rho[n, 0] - m.rho[0, 0]) <= tol and abs(m.rho[-1, 0] - m.rho[0, 0]) <= 2 * tol
     one = m.pose[n]
     assert np.max(np.abs(sp.lie.compose(one, one) - m.pose[-1])) <= 2e-3 * np.max(np.abs(one))
+
+
+def test_singularity_margin_is_kept_on_the_dense_curve():
+    """With a joint box that contains the singular configurations (+-pi/2, -+pi/2), the
+    keep-out radius (from analysis.singular_configurations, not typed in) holds."""
+    margin = 0.3
+    p = Problem(family="kinodynamic", objective=Objective(maximize="y", effort=0.05), intervals=N,
+                limits=Limits(alpha=(-1.9, 1.9), alpha_dot=(-2.0, 2.0), singularity_margin=margin))
+    s = solve(p)
+    assert s.success, s.return_status
+    t = np.linspace(0, s.period, 8001)
+    r = s.to_gait().r(t)
+    sing = np.array([[math.pi / 2, -math.pi / 2], [-math.pi / 2, math.pi / 2]])
+    dist = np.min(np.linalg.norm(r[:, None, :] - sing[None, :, :], axis=2))
+    # held at 8 points per interval with the radius inflated for the chords: measured 2.9e-4 short
+    assert dist >= margin - 5e-4
+    assert s.most_violated() == []

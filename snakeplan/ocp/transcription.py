@@ -40,6 +40,9 @@ _INF = math.inf
 #: most T * KINEMATIC_BAND ~ 6e-7 to rho per cycle, below the collocation error (~1e-5).
 KINEMATIC_BAND = 1e-7
 
+#: Times per interval at which the keep-out from singular configurations is imposed.
+KEEP_OUT_POINTS = 8
+
 
 def collocation_coefficients(d: int, scheme: str):
     """(tau (d+1,), C (d+1, d+1), D (d+1,), B (d+1,)) for Lagrange collocation.
@@ -202,8 +205,11 @@ class Transcription:
     def base(self, k, s):
         """Symbolic (r, rdot, rddot) on interval k at local time s (s), exact Hermite cubic."""
         N = self.N
-        c0, c1, c2, c3 = hermite_coefficients(self.R[:, k], self.R[:, (k + 1) % N], self.V[:, k],
-                                              self.V[:, (k + 1) % N], self.h)
+        cache = self.__dict__.setdefault("_hermite", {})
+        if k not in cache:  # the coefficients are shared by every point of the interval
+            cache[k] = hermite_coefficients(self.R[:, k], self.R[:, (k + 1) % N], self.V[:, k],
+                                            self.V[:, (k + 1) % N], self.h)
+        c0, c1, c2, c3 = cache[k]
         r = c0 + s * (c1 + s * (c2 + s * c3))
         rd = c1 + s * (2 * c2 + 3 * s * c3)
         rdd = 2 * c2 + 6 * s * c3
@@ -348,11 +354,17 @@ class Transcription:
         margin = float(lim.singularity_margin)
         self.singular_points = self._relevant_singular_points(margin)
         if margin > 0 and self.singular_points.size:
-            for (c, k, j, t, r, rd, rdd, z) in self._points:
-                if c:
-                    continue
-                for s in self.singular_points:
-                    self._add("singularity margin", ca.sumsqr(r - s), margin**2, _INF)
+            # the keep-out is non-convex, so it is held at KEEP_OUT_POINTS times per interval
+            # (the base is known there exactly, without dynamics). Between two of them a chord
+            # of length c <= h |rdot|max / KEEP_OUT_POINTS comes at most c^2 / (8 margin)
+            # closer, so the radius imposed is inflated by that much
+            chord = h * max(abs(v) for v in lim.alpha_dot) * math.sqrt(self.m) / KEEP_OUT_POINTS
+            radius = margin + chord**2 / (8 * margin)
+            for k in range(self.N):
+                for s_ in np.arange(KEEP_OUT_POINTS) / KEEP_OUT_POINTS * h:
+                    r, _, _ = self.base(k, s_)
+                    for s in self.singular_points:
+                        self._add("singularity margin", ca.sumsqr(r - s), radius**2, _INF)
 
     def _relevant_singular_points(self, margin):
         """Singular configurations (and their 2 pi images) within ``margin`` of the box."""
