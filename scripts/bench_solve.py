@@ -141,7 +141,7 @@ def main(argv=None):
             row(f"N={n}", build, sol)
     if args.skip_baseline:
         return 0
-    print(f"baseline: Fourier(3) + SLSQP (<= {args.baseline_iterations} iterations) + solve_ivp, kinematic-x")
+    print(f"baseline: Fourier(4) + SLSQP (<= {args.baseline_iterations} iterations) + solve_ivp, kinematic-x")
     wall, res, x, rho_res = baseline(Problem(family="kinematic", objective=OBJECTIVE), args.baseline_iterations)
     build, sol = results["kinematic"]
     print(f"  SLSQP: {wall:.1f} s, {res.nit} iterations, status {res.status} ({res.message}), x/cycle {x:+.4f} m, "
