@@ -222,13 +222,15 @@ def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[
         out = fn.map(n)(r.T)
         phi = np.array(out[0].full()).reshape(-1, n).T / typical
         J = np.array(out[1].full()).reshape(-1, n, system.m).transpose(1, 0, 2) / typical
-        for i in np.flatnonzero(np.max(np.abs(phi), axis=1) < tol):
-            if any(np.max(np.abs(r[i] - f)) < 1e-6 for f in found):
-                continue
-            sv = np.linalg.svd(J[i], compute_uv=False)
-            rank = int(np.sum(sv > 1e-8 * max(sv.max(initial=0.0), 1e-300)))
-            found.append(r[i])
-            dims.append(system.m - rank)
+        ok = np.flatnonzero(np.max(np.abs(phi), axis=1) < tol)
+        # merge points closer than ~1e-6 rad (vectorised: thousands of seeds on a fine grid)
+        _, first = np.unique(np.round(r[ok] / 1e-6).astype(np.int64), axis=0, return_index=True)
+        ok = ok[np.sort(first)]
+        if ok.size:
+            sv = np.linalg.svd(J[ok], compute_uv=False)
+            ranks = np.sum(sv > 1e-8 * np.maximum(sv.max(axis=1, keepdims=True), 1e-300), axis=1)
+            found = list(r[ok])
+            dims = [int(system.m - k) for k in ranks]
     order = np.lexsort(np.array(found).T[::-1]) if found else []
     result = [SingularConfiguration(tuple(float(v) for v in found[i]), dims[i]) for i in order]
     cache[key] = result

@@ -257,3 +257,18 @@ def test_singularity_margin_is_kept_on_the_dense_curve():
     # held at 8 points per interval with the radius inflated for the chords: measured 2.9e-4 short
     assert dist >= margin - 5e-4
     assert s.most_violated() == []
+
+
+def test_keep_out_from_a_curve_of_singular_configurations():
+    """The wheeled snake is singular on the whole line alpha1 = -alpha2 (all axles concurrent);
+    a gait optimized in a box that reaches within 0.14 rad of it keeps the 0.2 rad margin."""
+    margin = 0.2
+    p = Problem(system="wheeled_three_link_snake", family="kinematic", intervals=30,
+                objective=Objective(maximize="x", effort=0.05),
+                limits=Limits(alpha=(-0.2, 1.2), alpha_dot=(-2, 2), singularity_margin=margin),
+                guess=sp.ExpressionGait(("0.6 + 0.3*sin(t)", "0.6 + 0.3*cos(t)")))
+    s = solve(p)
+    assert s.success, s.return_status
+    r = s.to_gait().r(np.linspace(0, s.period, 4001))
+    assert np.min(np.abs(r[:, 0] + r[:, 1]) / math.sqrt(2)) >= margin - 5e-4
+    assert s.displacement.x > 1.0
