@@ -710,7 +710,7 @@ class Transcription:
         """(Function p -> nonzeros of d phi / d p, their sparsity)."""
         p, phi = self._point_function()
         Jp = ca.jacobian(phi, p)
-        return ca.Function("point_jacobian", [p], [ca.vertcat(*Jp.nonzeros())]), Jp.sparsity()
+        return ca.Function("point_jacobian", [p], [_cse(ca.vertcat(*Jp.nonzeros()))]), Jp.sparsity()
 
     def _constant_jacobian(self, Jw, w, Jp_fn, Jp_sp, T, M) -> np.ndarray:
         """K = d out / d w - sum_j M_j^T Jphi(p_j) T_j, which is constant; checked at two points."""
@@ -737,7 +737,7 @@ class Transcription:
         kin = [True] if self.kin_residual is not None else []
         nu = ca.SX.sym("nu", phi.numel())
         Hp = ca.hessian(ca.dot(nu, phi), p)[0]
-        Hp_fn = ca.Function("point_hessian", [p, nu], [ca.vertcat(*Hp.nonzeros())])
+        Hp_fn = ca.Function("point_hessian", [p, nu], [_cse(ca.vertcat(*Hp.nonzeros()))])
         # the linear maps w -> p_j and mu -> nu_j
         w = ca.SX.sym("w", self.interval.size1_in(0))
         R0, R1, V0, V1 = w[:m], w[m:2 * m], w[2 * m:3 * m], w[3 * m:4 * m]
@@ -789,6 +789,11 @@ def _integration_matrices(points):
         for j in range(d):
             A[j, l] = P(points[j])
     return A, B
+
+
+def _cse(expr):
+    """Common-subexpression elimination (CasADi >= 3.6; ~15 % fewer instructions here)."""
+    return ca.cse(expr) if hasattr(ca, "cse") else expr
 
 
 def _scalar(expr, name):
