@@ -272,3 +272,10 @@ def test_keep_out_from_a_curve_of_singular_configurations():
     r = s.to_gait().r(np.linspace(0, s.period, 4001))
     assert np.min(np.abs(r[:, 0] + r[:, 1]) / math.sqrt(2)) >= margin - 5e-4
     assert s.displacement.x > 1.0
+
+
+def test_an_invalid_ipopt_option_is_a_failed_solution_not_a_crash():
+    s = solve(Problem(family="kinodynamic", objective=SMOOTH, intervals=12, solver={"linear_solver": "nonexistent"}))
+    assert not s.success
+    assert s.return_status == "Invalid_Option"
+    assert s.iterations == 0

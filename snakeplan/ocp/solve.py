@@ -223,23 +223,27 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
         options.setdefault("warm_start_bound_push", 1e-9)
         options.setdefault("warm_start_mult_bound_push", 1e-9)
     t_build = time.perf_counter()
-    if callback is None:
-        key = (structure_key(problem), tuple(sorted((k, repr(v)) for k, v in options.items())))
-        S = _remember(_SOLVERS, key, lambda: _solver(tr, options))
-    else:  # the iteration callback is bound when IPOPT is created
-        S = _solver(tr, options, _Progress(tr.x.numel(), tr.nlp["g"].numel(), callback))
-    t0 = time.perf_counter()
+    t0 = t_build
     try:
+        if callback is None:
+            key = (structure_key(problem), tuple(sorted((k, repr(v)) for k, v in options.items())))
+            S = _remember(_SOLVERS, key, lambda: _solver(tr, options))
+        else:  # the iteration callback is bound when IPOPT is created
+            S = _solver(tr, options, _Progress(tr.x.numel(), tr.nlp["g"].numel(), callback))
+        t0 = time.perf_counter()
         res = S(**args)
         stats = S.stats()
     except RuntimeError as exc:
         # IPOPT threw (e.g. an evaluation error at the first iterate): report it as data
         res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(tr.nlp["g"].numel()),
                "lam_x": ca.DM.zeros(x0.size), "lam_g": ca.DM.zeros(tr.nlp["g"].numel())}
-        stats = {"success": False, "return_status": f"Exception: {str(exc).splitlines()[-1]}", "iter_count": 0}
+        text = str(exc)
+        status = "Invalid_Option" if "Invalid options" in text or "Unknown option" in text else "Exception"
+        stats = {"success": False, "return_status": status, "iter_count": 0, "message": text.splitlines()[-1]}
     t1 = time.perf_counter()
-    if stats.get("return_status") in ("Not_Enough_Degrees_Of_Freedom", "Invalid_Problem_Definition"):
-        stats["iter_count"] = 0  # IPOPT stopped before iterating; the counter is not set
+    max_iter = int({**DEFAULT_IPOPT, **options}.get("max_iter", 3000))
+    if not 0 <= int(stats.get("iter_count", 0)) <= max_iter + 1:
+        stats["iter_count"] = 0  # IPOPT stopped before iterating (e.g. Invalid_Option): the counter is unset
     fn_time = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_")) if stats else 0.0
     return Solution.from_nlp(
         problem=problem, system=system, transcription=tr,
