@@ -16,6 +16,7 @@ from .errors import (GaitNotClosedError, InputError, IntegrationError, SingularC
 from .gaits import ExpressionGait, FourierGait, Gait, HermiteGait, PiecewiseCubicGait, SplineGait
 from .mechanics import Body, Link, MixedSystem, PlanarRobot, ReducedDynamics, Wheel
 from .ocp import Limits, Objective, Problem, solve
+from .problems import load_problem
 from .simulate import Displacement, FamilyTolerances, Motion, classify, evaluate
 from .solution import Solution
 
@@ -23,5 +24,5 @@ __all__ = [
     "Body", "Displacement", "ExpressionGait", "FamilyTolerances", "FourierGait", "Gait", "GaitNotClosedError",
     "InputError", "IntegrationError", "Link", "MixedSystem", "Motion", "PlanarRobot", "ReducedDynamics",
     "SingularConfigurationError", "SnakeplanError", "SplineGait", "HermiteGait", "PiecewiseCubicGait", "Wheel", "__version__", "analysis",
-    "classify", "evaluate", "gaits", "lie", "systems", "Limits", "Objective", "Problem", "Solution", "solve",
+    "classify", "evaluate", "gaits", "lie", "systems", "Limits", "Objective", "Problem", "Solution", "load_problem", "solve",
 ]

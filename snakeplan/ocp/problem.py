@@ -42,7 +42,7 @@ class Objective:
     ----------
     maximize : str or None
         ``"x"``, ``"y"`` or ``"theta"`` (optionally prefixed ``"-"``): maximize the net
-        world-frame displacement along it (m or rad).
+        world-frame displacement along it (m or rad). Default ``"x"`` unless a target is given.
     target : (x, y, theta) or None
         Reach this net displacement instead (m, m, rad).
     target_mode : str
@@ -56,7 +56,7 @@ class Objective:
         (3e-3 at N = 40, not shrinking with N); with 0.1 the error is 2e-5 at N = 40.
     """
 
-    maximize: str | None = "x"
+    maximize: str | None = None
     target: tuple[float, float, float] | None = None
     target_mode: str = "equality"
     target_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -64,7 +64,9 @@ class Objective:
     effort: float = 0.01
 
     def __post_init__(self):
-        if (self.maximize is None) == (self.target is None):
+        if self.maximize is None and self.target is None:
+            object.__setattr__(self, "maximize", "x")  # the default objective
+        if self.maximize is not None and self.target is not None:
             raise InputError("an objective needs exactly one of 'maximize' and 'target'")
         if self.maximize is not None and self.maximize.lstrip("-") not in DIRECTIONS:
             raise InputError(f"objective maximize must be one of x, y, theta (optionally '-'), got {self.maximize!r}")

@@ -1,0 +1,1 @@
+"""The named planning problems (TOML files), installed as ``snakeplan._problems``."""

@@ -1,0 +1,218 @@
+"""Named planning problems: strict loading of ``snakeplan.problem/1`` TOML files.
+
+The named problems live in the top-level ``problems/`` folder, installed with the package as
+``snakeplan._problems``, so they load after ``pip install`` from any working directory. Any
+other path to a TOML file loads too. Loading is strict: an unknown key lists the valid keys;
+a wrong type or an out-of-range value names the file, the key and the reason.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from . import systems
+from .errors import InputError
+from .ocp.problem import FAMILIES, SCHEMES, Limits, Objective, Problem
+
+SCHEMA = "snakeplan.problem/1"
+
+#: Valid keys of every table (the top level is "").
+KEYS = {
+    "": ("schema", "name", "description", "system", "gait", "objective", "limits", "transcription", "solver"),
+    "system": ("name", "params"),
+    "gait": ("family", "period", "cycles", "rho0", "steady", "retrace", "kinodynamic_fraction"),
+    "objective": ("maximize", "target", "target_mode", "target_weights", "per_cycle", "effort"),
+    "limits": ("alpha", "alpha_dot", "alpha_ddot", "singularity_margin", "rho_max"),
+    "transcription": ("intervals", "degree", "scheme"),
+    "solver": ("starts", "seed", "ipopt"),
+}
+
+_NUMBER = "a number"
+_INT = "an integer"
+_BOOL = "true or false"
+_STR = "a string"
+_PAIR = "a pair [low, high] of numbers"
+_TRIPLE = "three numbers [x, y, theta]"
+_TABLE = "a table"
+
+#: Expected type of every leaf key.
+TYPES = {
+    "schema": _STR, "name": _STR, "description": _STR,
+    "system.name": _STR, "system.params": _TABLE,
+    "gait.family": _STR, "gait.period": _NUMBER, "gait.cycles": _INT, "gait.rho0": _NUMBER, "gait.steady": _BOOL,
+    "gait.retrace": _BOOL, "gait.kinodynamic_fraction": _NUMBER,
+    "objective.maximize": _STR, "objective.target": _TRIPLE, "objective.target_mode": _STR,
+    "objective.target_weights": _TRIPLE, "objective.per_cycle": _BOOL, "objective.effort": _NUMBER,
+    "limits.alpha": _PAIR, "limits.alpha_dot": _PAIR, "limits.alpha_ddot": _PAIR,
+    "limits.singularity_margin": _NUMBER, "limits.rho_max": _NUMBER,
+    "transcription.intervals": _INT, "transcription.degree": _INT, "transcription.scheme": _STR,
+    "solver.starts": _INT, "solver.seed": _INT, "solver.ipopt": _TABLE,
+}
+
+
+def _is(value, kind) -> bool:
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind == _NUMBER:
+        return number and math.isfinite(value)
+    if kind == _INT:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == _BOOL:
+        return isinstance(value, bool)
+    if kind == _STR:
+        return isinstance(value, str)
+    if kind == _TABLE:
+        return isinstance(value, dict)
+    n = 2 if kind == _PAIR else 3
+    return (isinstance(value, list) and len(value) == n
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
+
+
+def _packaged() -> dict[str, Path]:
+    folder = resources.files("snakeplan._problems")
+    return {Path(p.name).stem: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
+
+
+def names() -> list[str]:
+    """Names of the shipped problems."""
+    return sorted(_packaged())
+
+
+def describe() -> list[tuple[str, str]]:
+    """(name, one-line description) of every shipped problem."""
+    return [(n, load_problem(n).description) for n in names()]
+
+
+def load_problem(name_or_path) -> Problem:
+    """A named problem (``"vis-kinematic-x"``) or a problem file (any path ending in .toml)."""
+    text = str(name_or_path)
+    shipped = _packaged()
+    if text in shipped:
+        path = shipped[text]
+    elif text.endswith(".toml") or Path(text).exists():
+        path = Path(text)
+        if not path.is_file():
+            raise InputError(f"{path}: no such problem file")
+    else:
+        raise InputError(f"unknown problem {text!r}; valid: {', '.join(sorted(shipped))} (or a path to a .toml file)")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    return problem_from_dict(data, str(path), default_name=path.stem)
+
+
+def problem_from_dict(data: dict, source: str = "<problem>", default_name: str = "custom") -> Problem:
+    """Validate a problem given as data (the parsed TOML) and build the :class:`Problem`."""
+
+    def fail(key, reason):
+        return InputError(f"{source}: key {key}: {reason}")
+
+    def check_table(table: dict, prefix: str):
+        valid = KEYS[prefix]
+        for key, value in table.items():
+            dotted = f"{prefix}.{key}" if prefix else key
+            if key not in valid:
+                raise InputError(f"{source}: unknown key {dotted!r}; valid keys{' of [' + prefix + ']' if prefix else ''}: "
+                                 f"{', '.join(valid)}")
+            kind = TYPES.get(dotted)
+            if kind is None:  # a sub-table
+                if not isinstance(value, dict):
+                    raise fail(dotted, "must be a table")
+                check_table(value, key)
+            elif not _is(value, kind):
+                raise fail(dotted, f"must be {kind}, got {value!r}")
+
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: a problem file must be a TOML table")
+    check_table(data, "")
+    if data.get("schema") != SCHEMA:
+        raise fail("schema", f"must be {SCHEMA!r}, got {data.get('schema')!r}")
+    sysd = data.get("system", {})
+    if "name" not in sysd:
+        raise fail("system.name", "is required")
+    try:
+        spec = systems.spec(sysd["name"])
+    except InputError as exc:
+        raise fail("system.name", str(exc)) from None
+    params = sysd.get("params", {})
+    for k, v in params.items():
+        if not _is(v, _NUMBER):
+            raise fail(f"system.params.{k}", f"must be {_NUMBER}, got {v!r}")
+    try:
+        params = spec.resolve(params)
+    except InputError as exc:
+        bad = next((k for k in params if k not in spec.defaults()), None)
+        if bad is None:
+            bad = next((k for k, v in params.items() if not (float(v) > 0)), "")
+        raise fail(f"system.params.{bad}" if bad else "system.params", str(exc)) from None
+    gait = data.get("gait", {})
+    if gait.get("family", "kinematic") not in FAMILIES:
+        raise fail("gait.family", f"unknown family {gait['family']!r}; valid: {', '.join(FAMILIES)}")
+    tr = data.get("transcription", {})
+    if tr.get("scheme", "radau") not in SCHEMES:
+        raise fail("transcription.scheme", f"unknown scheme {tr['scheme']!r}; valid: {', '.join(SCHEMES)}")
+    solver = data.get("solver", {})
+
+    def build(table, cls, key):
+        fields = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.get(table, {}).items()}
+        try:
+            return cls(**fields)
+        except InputError as exc:
+            raise InputError(f"{source}: [{key}]: {exc}") from None
+
+    objective = build("objective", Objective, "objective")
+    limits = build("limits", Limits, "limits")
+    kwargs = dict(
+        system=spec.name, params=params, family=gait.get("family", "kinematic"),
+        period=gait.get("period", 2 * math.pi), cycles=gait.get("cycles", 1), rho0=gait.get("rho0", 0.0),
+        steady=gait.get("steady", False), retrace=gait.get("retrace", False),
+        kinodynamic_fraction=gait.get("kinodynamic_fraction", 0.1),
+        intervals=tr.get("intervals", 60), degree=tr.get("degree", 3), scheme=tr.get("scheme", "radau"),
+        objective=objective, limits=limits, starts=solver.get("starts", 0), seed=solver.get("seed", 0),
+        solver=solver.get("ipopt", {}), name=data.get("name", default_name), description=data.get("description", ""),
+    )
+    try:
+        return Problem(**kwargs)
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
+def problem_to_toml(problem: Problem) -> str:
+    """The resolved problem (defaults filled in) as a ``snakeplan.problem/1`` TOML text."""
+
+    def val(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {val(x)}" for k, x in v.items()) + " }"
+        return repr(float(v)) if isinstance(v, float) else str(v)
+
+    o, lim = problem.objective, problem.limits
+    tables = {
+        "system": {"name": problem.system, "params": dict(problem.params)},
+        "gait": {"family": problem.family, "period": problem.period, "cycles": problem.cycles, "rho0": problem.rho0,
+                 "steady": problem.steady, "retrace": problem.retrace,
+                 "kinodynamic_fraction": problem.kinodynamic_fraction},
+        "objective": {k: v for k, v in (("maximize", o.maximize), ("target", o.target), ("target_mode", o.target_mode),
+                                       ("target_weights", o.target_weights), ("per_cycle", o.per_cycle),
+                                       ("effort", o.effort)) if v is not None},
+        "limits": {k: v for k, v in (("alpha", lim.alpha), ("alpha_dot", lim.alpha_dot), ("alpha_ddot", lim.alpha_ddot),
+                                    ("singularity_margin", lim.singularity_margin), ("rho_max", lim.rho_max))
+                   if v is not None},
+        "transcription": {"intervals": problem.intervals, "degree": problem.degree, "scheme": problem.scheme},
+        "solver": {"starts": problem.starts, "seed": problem.seed, "ipopt": dict(problem.solver)},
+    }
+    lines = [f"schema = {val(SCHEMA)}", f"name = {val(problem.name)}", f"description = {val(problem.description)}"]
+    for table, items in tables.items():
+        lines.append(f"\n[{table}]")
+        lines += [f"{k} = {val(v)}" for k, v in items.items()]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,91 @@
+"""Named planning problems: they load from anywhere; bad files fail with file, key and reason."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+import snakeplan as sp
+from snakeplan import problems
+
+CONTRACT = {f"vis-{f}-{d}" for f in ("kinematic", "dynamic", "kinodynamic") for d in ("x", "y", "theta")} | {
+    "snakeboard-forward", "snakeboard-turn", "vis-parallel-park"}
+
+GOOD = '''schema = "snakeplan.problem/1"
+description = "test"
+[system]
+name = "variable_inertia_snakeboard"
+params = { m = 1.0 }
+[gait]
+family = "dynamic"
+period = 6.0
+[objective]
+maximize = "y"
+[limits]
+alpha = [-1.0, 1.0]
+alpha_dot = [-2.0, 2.0]
+'''
+
+
+def test_the_named_problems_of_the_contract_load_from_any_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert CONTRACT <= set(problems.names())
+    for name in problems.names():
+        p = sp.load_problem(name)
+        assert p.name == name and p.description
+    p = sp.load_problem("vis-kinodynamic-y")
+    assert (p.family, p.objective.maximize, p.system, p.params["L"]) == ("kinodynamic", "y",
+                                                                         "variable_inertia_snakeboard", 0.5)
+    park = sp.load_problem("vis-parallel-park")
+    assert park.objective.target == (0.0, 0.3, 0.0) and park.objective.maximize is None
+
+
+def test_every_key_is_documented():
+    readme = (Path(problems.__file__).parents[1] / "problems" / "README.md").read_text()
+    for table, keys in problems.KEYS.items():
+        for key in keys:
+            if key in problems.KEYS:  # a table
+                continue
+            label = f"`[{table}] {key}`" if table else f"`{key}`"
+            assert label in readme, label
+
+
+def test_a_problem_file_loads_from_a_path_and_round_trips(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text(GOOD)
+    p = sp.load_problem(path)
+    assert (p.name, p.family, p.period, p.params["m"], p.params["R"]) == ("mine", "dynamic", 6.0, 1.0, 1.0)
+    again = tmp_path / "again.toml"
+    again.write_text(problems.problem_to_toml(p))
+    assert sp.load_problem(again) == p
+
+
+@pytest.mark.parametrize("edit,pattern", [
+    (("[gait]", "[gait]\ncolour = 1"), r"bad.toml: unknown key 'gait.colour'; valid keys of \[gait\]: family, period"),
+    (("description", "speed = 1\ndescription"), r"unknown key 'speed'; valid keys: schema, name"),
+    (("period = 6.0", 'period = "long"'), r"bad.toml: key gait.period: must be a number, got 'long'"),
+    (("period = 6.0", "period = -1.0"), r"bad.toml: .*period must be finite and > 0"),
+    (("m = 1.0", "m = -1.0"), r"bad.toml: key system.params.m: .*must be finite and > 0"),
+    (("m = 1.0", "mass = 1.0"), r"bad.toml: key system.params.mass: unknown parameter 'mass'.*valid: m, R, L"),
+    (("alpha = [-1.0, 1.0]", "alpha = [1.0, -1.0]"), r"bad.toml: \[limits\]: limits.alpha must have low < high"),
+    (("alpha = [-1.0, 1.0]", "alpha = [1.0]"), r"bad.toml: key limits.alpha: must be a pair"),
+    (('name = "variable_inertia_snakeboard"', 'name = "skateboard"'), r"key system.name: unknown system 'skateboard'"),
+    (('family = "dynamic"', 'family = "geometric"'), r"key gait.family: unknown family 'geometric'; valid: kinematic"),
+    (('schema = "snakeplan.problem/1"', 'schema = "snakeplan.problem/2"'), r"key schema: must be 'snakeplan.problem/1'"),
+    (("[objective]", "[objective]\ntarget = [1.0, 0.0, 0.0]"), r"\[objective\]: an objective needs exactly one"),
+    (("alpha_dot = [-2.0, 2.0]", "alpha_dot = [-2.0, 2.0"), r"bad.toml: not valid TOML"),
+])
+def test_malformed_files_name_file_key_and_reason(tmp_path, edit, pattern):
+    path = tmp_path / "bad.toml"
+    path.write_text(GOOD.replace(*edit, 1))
+    with pytest.raises(sp.InputError) as exc:
+        sp.load_problem(path)
+    assert re.search(pattern, str(exc.value)), str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
+def test_unknown_problem_names_list_the_valid_ones():
+    with pytest.raises(sp.InputError, match="unknown problem 'vis-x'; valid: snakeboard-forward"):
+        sp.load_problem("vis-x")
+    with pytest.raises(sp.InputError, match="no such problem file"):
+        sp.load_problem("missing.toml")
