@@ -1,7 +1,8 @@
 """The ``snakeplan`` command line: argument parsing and dispatch only.
 
 Exit codes: 0 success; 1 a computation failed (e.g. a gait reaches a singular
-configuration); 2 a usage or input error. Errors are one line on stderr, without a
+configuration, or a solution disagrees with its re-simulation); 2 a usage or input error;
+3 the solver did not converge (the solution file is still written, marked failed). Errors are one line on stderr, without a
 traceback unless ``--debug`` is given.
 """
 
@@ -102,6 +103,107 @@ def _cmd_evaluate(args) -> int:
     return 0
 
 
+def _cmd_list(args) -> int:
+    from . import problems
+
+    rows = problems.describe()
+    width = max(len(n) for n, _ in rows)
+    for name, desc in rows:
+        print(f"{name:<{width}}  {desc}")
+    return 0
+
+
+def _overrides(items) -> dict:
+    from .problems import parse_value
+
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"--set expects KEY=VALUE (a dotted key of the problem file), got {item!r}")
+        out[key.strip()] = parse_value(value.strip())
+    return out
+
+
+def _load(args):
+    from .problems import load_problem
+
+    overrides = _overrides(getattr(args, "set", None))
+    if getattr(args, "intervals", None) is not None:
+        overrides["transcription.intervals"] = args.intervals
+    if getattr(args, "starts", None) is not None:
+        overrides["solver.starts"] = args.starts
+    return load_problem(args.problem, overrides)
+
+
+def _cmd_show(args) -> int:
+    from .problems import problem_to_toml
+
+    print(problem_to_toml(_load(args)), end="")
+    return 0
+
+
+class _ProgressLine:
+    """IPOPT progress: one updating line on a terminal, a plain line every 10 iterations otherwise."""
+
+    def __init__(self, stream):
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.shown = False
+
+    def __call__(self, iteration, objective):
+        if self.tty:
+            self.stream.write(f"\r  IPOPT iteration {iteration:4d}   objective {objective:+.6e}")
+            self.stream.flush()
+            self.shown = True
+        elif iteration % 10 == 0:
+            self.stream.write(f"  IPOPT iteration {iteration:4d}   objective {objective:+.6e}\n")
+
+    def close(self):
+        if self.tty and self.shown:
+            self.stream.write("\n")
+
+
+#: The NLP's predicted displacement must match the re-simulation within this (m, m, rad).
+PREDICTION_TOL = 1e-4
+
+
+def _cmd_solve(args) -> int:
+    from .ocp import solve
+
+    problem = _load(args)
+    out = args.output or f"{problem.name}.json"
+    progress = None if args.quiet else _ProgressLine(sys.stderr)
+    try:
+        sol = solve(problem, callback=progress)
+    finally:
+        if progress is not None:
+            progress.close()
+    pred = sol.predicted["displacement"]
+    try:
+        m = sol.motion
+    except SnakeplanError as exc:  # the curve cannot be re-simulated: write it, marked failed
+        sol.success = False
+        sol.save(out)
+        raise SnakeplanError(f"{problem.name}: the solution could not be re-simulated ({exc}); wrote {out}") from None
+    err = max(abs(pred[k] - v) for k, v in m.displacement.as_dict().items())
+    sol.save(out)
+    d = m.displacement
+    print(f"{problem.name}: {sol.return_status} after {sol.iterations} iterations, {sol.solve_time:.2f} s"
+          f" ({sol.starts_tried} start(s); best from {sol.start})")
+    print(f"  displacement   x = {d.x:+.6f} m   y = {d.y:+.6f} m   theta = {d.theta:+.6f} rad  (per {sol.cycles} cycle(s))")
+    print(f"  family         {m.family} (requested {problem.family}); max |rho| = {m.rho_max_abs:.3g}")
+    verdict = "agrees" if err <= PREDICTION_TOL else "DISAGREES"
+    print(f"  re-simulation  {verdict} with the NLP: max |displacement error| = {err:.2e} (tolerance {PREDICTION_TOL:g})")
+    print(f"  wrote {out}")
+    if not sol.success:
+        worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"
+        print(f"snakeplan: error: the solver did not converge ({sol.return_status}); most violated: {worst}; "
+              f"{out} is marked failed", file=sys.stderr)
+        return 3
+    return 0 if err <= PREDICTION_TOL else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="snakeplan", description="Gait planning for mixed non-holonomic locomoting robots.")
     parser.add_argument("--version", action="version", version=f"snakeplan {__version__}")
@@ -114,6 +216,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("gaits", help="list the built-in gaits (the paper's Table 1)")
     p.set_defaults(func=_cmd_gaits)
+
+    p = sub.add_parser("list", help="list the named planning problems")
+    p.set_defaults(func=_cmd_list)
+
+    for cmd, helptext, func in (("show", "print a problem with its defaults filled in", _cmd_show),
+                                ("solve", "solve a named problem (or a problem file) and write the solution", _cmd_solve)):
+        p = sub.add_parser(cmd, help=helptext)
+        p.add_argument("problem", help="a named problem (see `snakeplan list`) or a path to a .toml file")
+        p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override a key of the problem file, e.g. transcription.intervals=40 (repeatable)")
+        p.add_argument("--intervals", type=int, help="collocation intervals N (same as --set transcription.intervals=N)")
+        p.add_argument("--starts", type=int, help="extra random starts (same as --set solver.starts=K)")
+        if cmd == "solve":
+            p.add_argument("-o", "--output", help="solution file (default: NAME.json in this folder)")
+            p.add_argument("--quiet", action="store_true", help="no IPOPT progress")
+        p.set_defaults(func=func)
 
     p = sub.add_parser("evaluate", help="drive a system's base along a gait and report the motion")
     p.add_argument("gait", nargs="?", help="built-in gait name, e.g. table1-kinodynamic-1")

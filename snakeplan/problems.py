@@ -71,7 +71,13 @@ def _is(value, kind) -> bool:
 
 
 def _packaged() -> dict[str, Path]:
-    folder = resources.files("snakeplan._problems")
+    """The shipped problem files: the installed ``snakeplan._problems`` package data, or the
+    top-level ``problems/`` folder when snakeplan is imported from a source checkout (there
+    the source ``snakeplan/`` folder shadows the installed package)."""
+    try:
+        folder = resources.files("snakeplan._problems")
+    except ModuleNotFoundError:
+        folder = Path(__file__).resolve().parents[1] / "problems"
     return {Path(p.name).stem: Path(str(p)) for p in folder.iterdir() if p.name.endswith(".toml")}
 
 
@@ -85,8 +91,8 @@ def describe() -> list[tuple[str, str]]:
     return [(n, load_problem(n).description) for n in names()]
 
 
-def load_problem(name_or_path) -> Problem:
-    """A named problem (``"vis-kinematic-x"``) or a problem file (any path ending in .toml)."""
+def load_problem_data(name_or_path) -> tuple[dict, str, str]:
+    """(parsed TOML data, source path, default name) of a named problem or a problem file."""
     text = str(name_or_path)
     shipped = _packaged()
     if text in shipped:
@@ -103,7 +109,46 @@ def load_problem(name_or_path) -> Problem:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    return problem_from_dict(data, str(path), default_name=path.stem)
+    return data, str(path), path.stem
+
+
+def load_problem(name_or_path, overrides=None) -> Problem:
+    """A named problem (``"vis-kinematic-x"``) or a problem file (any path ending in .toml).
+
+    ``overrides`` maps dotted keys to values (``{"transcription.intervals": 40}``) applied to
+    the file's data before validation, as ``snakeplan solve --set KEY=VALUE`` does."""
+    data, source, stem = load_problem_data(name_or_path)
+    for key, value in (overrides or {}).items():
+        set_key(data, key, value, source)
+    return problem_from_dict(data, source, default_name=stem)
+
+
+def set_key(data: dict, dotted: str, value, source: str = "--set") -> None:
+    """Set ``data[a][b] = value`` for ``dotted = "a.b"`` (creating tables); the key must be
+    valid for its table."""
+    parts = dotted.split(".")
+    tables = [k for k in KEYS if k]
+    ok = (parts[:2] == ["system", "params"] and len(parts) == 3) or (
+        len(parts) == 2 and parts[0] in tables and parts[1] in KEYS[parts[0]]) or (
+        len(parts) == 1 and parts[0] in KEYS[""] and parts[0] not in tables)
+    if not ok:
+        prefix = parts[0] if len(parts) > 1 and parts[0] in tables else ""
+        where = f" of [{prefix}]" if prefix else ""
+        raise InputError(f"{source}: unknown key {dotted!r}; valid keys{where}: {', '.join(KEYS[prefix])}")
+    node = data
+    for t in parts[:-1]:
+        node = node.setdefault(t, {})
+        if not isinstance(node, dict):
+            raise InputError(f"{source}: key {dotted}: {t} is not a table")
+    node[parts[-1]] = value
+
+
+def parse_value(text: str):
+    """A --set VALUE as TOML (numbers, booleans, arrays, quoted strings), else a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
 
 
 def problem_from_dict(data: dict, source: str = "<problem>", default_name: str = "custom") -> Problem:

@@ -88,3 +88,42 @@ def test_console_entry_point_has_no_traceback():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+
+
+def test_list_and_show_named_problems(capsys):
+    code, out, _ = run(capsys, "list")
+    assert code == 0 and "vis-kinematic-x" in out and "snakeboard-turn" in out
+    code, out, _ = run(capsys, "show", "vis-dynamic-y", "--set", "gait.period=5.0", "--intervals", "24")
+    assert code == 0
+    assert 'family = "dynamic"' in out and "period = 5.0" in out and "intervals = 24" in out
+
+
+def test_solve_writes_a_solution_file_and_summary(capsys, tmp_path):
+    out_file = tmp_path / "kd.json"
+    code, out, err = run(capsys, "solve", "vis-kinodynamic-x", "--intervals", "40", "--quiet", "-o", str(out_file),
+                         "--set", "objective.effort=0.1")
+    assert code == 0, err
+    data = json.loads(out_file.read_text())
+    assert data["status"]["success"] is True and data["family"] == "kinodynamic"
+    assert "re-simulation  agrees" in out and "family         kinodynamic" in out
+    assert data["problem"]["transcription"]["intervals"] == 40
+
+
+def test_solve_that_does_not_converge_still_writes_its_file(capsys, tmp_path):
+    out_file = tmp_path / "fail.json"
+    code, out, err = run(capsys, "solve", "vis-kinodynamic-x", "--intervals", "12", "--quiet", "-o", str(out_file),
+                         "--set", "solver.ipopt={ max_iter = 2 }")
+    assert code == 3
+    assert "did not converge (Maximum_Iterations_Exceeded)" in err and err.count("\n") == 1
+    assert json.loads(out_file.read_text())["status"]["success"] is False
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["solve", "vis-x"], "unknown problem 'vis-x'"),
+    (["solve", "vis-kinematic-x", "--set", "gait.colour=1"], "unknown key 'gait.colour'"),
+    (["solve", "vis-kinematic-x", "--set", "limits.alpha=[1.0, -1.0]"], "low < high"),
+    (["show", "vis-kinematic-x", "--set", "noequals"], "--set expects KEY=VALUE"),
+])
+def test_problem_errors_are_one_line_exit_2(capsys, argv, needle):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and needle in err and err.count("\n") == 1

@@ -224,12 +224,14 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
         options.setdefault("warm_start_mult_bound_push", 1e-9)
     t_build = time.perf_counter()
     t0 = t_build
+    progress = None
     try:
         if callback is None:
             key = (structure_key(problem), tuple(sorted((k, repr(v)) for k, v in options.items())))
             S = _remember(_SOLVERS, key, lambda: _solver(tr, options))
-        else:  # the iteration callback is bound when IPOPT is created
-            S = _solver(tr, options, _Progress(tr.x.numel(), tr.nlp["g"].numel(), callback))
+        else:  # the iteration callback is bound when IPOPT is created; keep it alive until done
+            progress = _Progress(tr.x.numel(), tr.nlp["g"].numel(), callback)
+            S = _solver(tr, options, progress)
         t0 = time.perf_counter()
         res = S(**args)
         stats = S.stats()
