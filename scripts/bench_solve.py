@@ -1,9 +1,10 @@
 """Benchmark: solving gait NLPs with snakeplan vs. a Fourier + SLSQP + solve_ivp baseline.
 
 Prints, in one run:
-  * build time (transcription + IPOPT set-up) and solve time (iterations, wall time, share in
-    function evaluations) for kinematic-x and kinodynamic-x at N = 60;
-  * the same for N = 30, 60, 120, 240 (kinodynamic-x), to show how the cost grows with N;
+  * build time (seed search + transcription + derivative assembly) and solve time (IPOPT
+    iterations, wall time, share in function evaluations) for the named problems
+    vis-kinematic-x and vis-kinodynamic-x at N = 60;
+  * the same for N = 30, 60, 120, 240 (vis-kinodynamic-x), to show how the cost grows with N;
   * the kinematic-x goal solved the way a user would without snakeplan: a Fourier-parameterised
     gait under the same limits optimized by scipy.optimize.minimize (SLSQP) around a
     solve_ivp simulation of a hand-written numpy model, and the time ratio.
@@ -23,12 +24,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize
 
-from snakeplan.ocp import Objective, Problem, clear_caches, solve
+import snakeplan as sp
+from snakeplan.ocp import clear_caches, solve
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_evaluate import numpy_vis_rhs  # noqa: E402
 
-OBJECTIVE = Objective(maximize="x", effort=0.01)
+#: Effort weight of the baseline's objective (that of the named problem vis-kinematic-x).
+EFFORT = 0.01
 KIN_BAND = 1e-4
 
 
@@ -93,7 +96,7 @@ def baseline(problem, iterations):
         w = 2 * math.pi / T
         k = np.arange(1, K + 1)
         effort = 0.5 * np.sum((a**2 + b**2) * (k * w) ** 4)  # (1/T) integral |rddot|^2
-        return -simulate(p).y[1, -1] + OBJECTIVE.effort * effort
+        return -simulate(p).y[1, -1] + EFFORT * effort
 
     def constraints(p):
         r, rdot = gait(p)
@@ -131,18 +134,18 @@ def main(argv=None):
     print("snakeplan, variable inertia snakeboard, Radau-3, IPOPT + MUMPS (cold caches)")
     results = {}
     for fam in ("kinematic", "kinodynamic"):
-        build, sol = run(Problem(family=fam, objective=OBJECTIVE, intervals=60))
+        build, sol = run(sp.load_problem(f"vis-{fam}-x").replace(intervals=60))
         results[fam] = (build, sol)
-        row(f"{fam}-x N=60", build, sol)
+        row(f"vis-{fam}-x N=60", build, sol)
     if not args.baseline_only:
-        print("cost growth with N (kinodynamic-x):")
+        print("cost growth with N (vis-kinodynamic-x):")
         for n in (30, 60, 120, 240):
-            build, sol = run(Problem(family="kinodynamic", objective=OBJECTIVE, intervals=n))
+            build, sol = run(sp.load_problem("vis-kinodynamic-x").replace(intervals=n))
             row(f"N={n}", build, sol)
     if args.skip_baseline:
         return 0
     print(f"baseline: Fourier(4) + SLSQP (<= {args.baseline_iterations} iterations) + solve_ivp, kinematic-x")
-    wall, res, x, rho_res = baseline(Problem(family="kinematic", objective=OBJECTIVE), args.baseline_iterations)
+    wall, res, x, rho_res = baseline(sp.load_problem("vis-kinematic-x"), args.baseline_iterations)
     build, sol = results["kinematic"]
     print(f"  SLSQP: {wall:.1f} s, {res.nit} iterations, status {res.status} ({res.message}), x/cycle {x:+.4f} m, "
           f"max |p| at the 24 samples {rho_res:.1e}")
