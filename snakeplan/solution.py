@@ -332,6 +332,9 @@ def save_json(path, data: dict) -> None:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a saved file should be like any other
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
