@@ -188,6 +188,15 @@ def _cmd_solve(args) -> int:
         raise SnakeplanError(f"{problem.name}: the solution could not be re-simulated ({exc}); wrote {out}") from None
     err = max(abs(pred[k] - v) for k, v in m.displacement.as_dict().items())
     sol.save(out)
+    report = None
+    if not args.no_verify:
+        from .solution import load_json, save_json
+        from .verify import verify
+
+        report = verify(out)
+        data = load_json(out)
+        data["verification"] = {**data.get("verification", {}), **report.as_dict()}
+        save_json(out, data)
     d = m.displacement
     print(f"{problem.name}: {sol.return_status} after {sol.iterations} iterations, {sol.solve_time:.2f} s"
           f" ({sol.starts_tried} start(s); best from {sol.start})")
@@ -195,13 +204,39 @@ def _cmd_solve(args) -> int:
     print(f"  family         {m.family} (requested {problem.family}); max |rho| = {m.rho_max_abs:.3g}")
     verdict = "agrees" if err <= PREDICTION_TOL else "DISAGREES"
     print(f"  re-simulation  {verdict} with the NLP: max |displacement error| = {err:.2e} (tolerance {PREDICTION_TOL:g})")
+    if report is not None:
+        bad = [c.name for c in report.checks if not c.passed]
+        print(f"  verification   {'verified' if report.verified else 'FAILED: ' + ', '.join(bad)}"
+              f" ({len(report.checks)} checks, independent re-simulation incl. the full model)")
     print(f"  wrote {out}")
     if not sol.success:
         worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"
         print(f"snakeplan: error: the solver did not converge ({sol.return_status}); most violated: {worst}; "
               f"{out} is marked failed", file=sys.stderr)
         return 3
+    if report is not None and not report.verified:
+        return 1
     return 0 if err <= PREDICTION_TOL else 1
+
+
+def _cmd_verify(args) -> int:
+    from .problems import load_problem
+    from .verify import VerifyTolerances, verify
+
+    tol = VerifyTolerances.with_overrides(_params(args.tol))
+    against = load_problem(args.against) if args.against else None
+    worst_code = 0
+    for path in args.files:
+        report = verify(path, against=against, tol=tol)
+        state = "verified" if report.verified else "FAILED"
+        print(f"{path}: {state}{'' if report.converged else ' (the solver had not converged)'}")
+        for line in report.lines():
+            print(line)
+        code = 0 if report.verified else 1
+        if not report.converged:
+            code = max(code, 3)
+        worst_code = max(worst_code, code)
+    return worst_code
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -231,7 +266,15 @@ def build_parser() -> argparse.ArgumentParser:
         if cmd == "solve":
             p.add_argument("-o", "--output", help="solution file (default: NAME.json in this folder)")
             p.add_argument("--quiet", action="store_true", help="no IPOPT progress")
+            p.add_argument("--no-verify", action="store_true", help="skip the independent verification")
         p.set_defaults(func=func)
+
+    p = sub.add_parser("verify", help="check solution files by independent re-simulation (exit 0 verified, "
+                                      "1 failed, 2 input error, 3 solver not converged)")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("--against", metavar="PROBLEM", help="also check the file is not stale for this problem")
+    p.add_argument("--tol", action="append", metavar="NAME=VALUE", help="override a named tolerance (repeatable)")
+    p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("evaluate", help="drive a system's base along a gait and report the motion")
     p.add_argument("gait", nargs="?", help="built-in gait name, e.g. table1-kinodynamic-1")

@@ -106,13 +106,17 @@ def test_solve_writes_a_solution_file_and_summary(capsys, tmp_path):
     data = json.loads(out_file.read_text())
     assert data["status"]["success"] is True and data["family"] == "kinodynamic"
     assert "re-simulation  agrees" in out and "family         kinodynamic" in out
+    assert "verification   verified" in out
+    assert data["verification"]["verified"] is True
+    assert {c["name"] for c in data["verification"]["checks"]} >= {"models", "family", "limits"}
+    assert data["verification"]["tolerances"]["models"] == 1e-7
     assert data["problem"]["transcription"]["intervals"] == 40
 
 
 def test_solve_that_does_not_converge_still_writes_its_file(capsys, tmp_path):
     out_file = tmp_path / "fail.json"
     code, out, err = run(capsys, "solve", "vis-kinodynamic-x", "--intervals", "12", "--quiet", "-o", str(out_file),
-                         "--set", "solver.ipopt={ max_iter = 2 }")
+                         "--set", "solver.ipopt={ max_iter = 2 }", "--no-verify")
     assert code == 3
     assert "did not converge (Maximum_Iterations_Exceeded)" in err and err.count("\n") == 1
     assert json.loads(out_file.read_text())["status"]["success"] is False
