@@ -53,7 +53,7 @@ class VerifyTolerances:
     displacement: float = 1e-4  # stored vs re-simulated net displacement
     phases: float = 1e-4        # stored vs re-simulated I_GEO, I_DYN
     samples: float = 1e-4       # stored vs re-simulated samples (pose, rho, base)
-    models: float = 1e-7        # reduced vs full model pose
+    models: float = 1e-6        # reduced vs full model pose (DOP853 at 1e-11: ~1e-7 over 3 m)
 
     @classmethod
     def with_overrides(cls, items: dict) -> "VerifyTolerances":

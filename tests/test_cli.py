@@ -109,7 +109,7 @@ def test_solve_writes_a_solution_file_and_summary(capsys, tmp_path):
     assert "verification   verified" in out
     assert data["verification"]["verified"] is True
     assert {c["name"] for c in data["verification"]["checks"]} >= {"models", "family", "limits"}
-    assert data["verification"]["tolerances"]["models"] == 1e-7
+    assert data["verification"]["tolerances"]["models"] == 1e-6
     assert data["problem"]["transcription"]["intervals"] == 40
 
 
