@@ -22,7 +22,7 @@ SCHEMA = "snakeplan.problem/1"
 #: Valid keys of every table (the top level is "").
 KEYS = {
     "": ("schema", "name", "description", "system", "gait", "objective", "limits", "transcription", "solver"),
-    "system": ("name", "params"),
+    "system": ("name", "params", "robot"),
     "gait": ("family", "period", "cycles", "rho0", "steady", "retrace", "kinodynamic_fraction"),
     "objective": ("maximize", "target", "target_mode", "target_weights", "per_cycle", "effort"),
     "limits": ("alpha", "alpha_dot", "alpha_ddot", "singularity_margin", "rho_max"),
@@ -41,7 +41,7 @@ _TABLE = "a table"
 #: Expected type of every leaf key.
 TYPES = {
     "schema": _STR, "name": _STR, "description": _STR,
-    "system.name": _STR, "system.params": _TABLE,
+    "system.name": _STR, "system.params": _TABLE, "system.robot": _TABLE,
     "gait.family": _STR, "gait.period": _NUMBER, "gait.cycles": _INT, "gait.rho0": _NUMBER, "gait.steady": _BOOL,
     "gait.retrace": _BOOL, "gait.kinodynamic_fraction": _NUMBER,
     "objective.maximize": _STR, "objective.target": _TRIPLE, "objective.target_mode": _STR,
@@ -180,21 +180,34 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
     sysd = data.get("system", {})
     if "name" not in sysd:
         raise fail("system.name", "is required")
-    try:
-        spec = systems.spec(sysd["name"])
-    except InputError as exc:
-        raise fail("system.name", str(exc)) from None
-    params = sysd.get("params", {})
-    for k, v in params.items():
-        if not _is(v, _NUMBER):
-            raise fail(f"system.params.{k}", f"must be {_NUMBER}, got {v!r}")
-    try:
-        params = spec.resolve(params)
-    except InputError as exc:
-        bad = next((k for k in params if k not in spec.defaults()), None)
-        if bad is None:
-            bad = next((k for k, v in params.items() if not (float(v) > 0)), "")
-        raise fail(f"system.params.{bad}" if bad else "system.params", str(exc)) from None
+    robot = sysd.get("robot")
+    if robot is not None:
+        from .systems.custom import robot_from_data
+
+        if "params" in sysd:
+            raise fail("system.params", "a robot defined in the file takes its parameters in system.robot.params")
+        try:
+            system = robot_from_data(sysd["name"], robot, source=source)
+        except InputError as exc:
+            raise InputError(str(exc)) from None
+        sys_name, params = sysd["name"], dict(system.params)
+    else:
+        try:
+            spec = systems.spec(sysd["name"])
+        except InputError as exc:
+            raise fail("system.name", str(exc)) from None
+        params = sysd.get("params", {})
+        for k, v in params.items():
+            if not _is(v, _NUMBER):
+                raise fail(f"system.params.{k}", f"must be {_NUMBER}, got {v!r}")
+        try:
+            params = spec.resolve(params)
+        except InputError as exc:
+            bad = next((k for k in params if k not in spec.defaults()), None)
+            if bad is None:
+                bad = next((k for k, v in params.items() if not (float(v) > 0)), "")
+            raise fail(f"system.params.{bad}" if bad else "system.params", str(exc)) from None
+        sys_name = spec.name
     gait = data.get("gait", {})
     if gait.get("family", "kinematic") not in FAMILIES:
         raise fail("gait.family", f"unknown family {gait['family']!r}; valid: {', '.join(FAMILIES)}")
@@ -213,7 +226,7 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
     objective = build("objective", Objective, "objective")
     limits = build("limits", Limits, "limits")
     kwargs = dict(
-        system=spec.name, params=params, family=gait.get("family", "kinematic"),
+        system=sys_name, params=params, robot=robot, family=gait.get("family", "kinematic"),
         period=gait.get("period", 2 * math.pi), cycles=gait.get("cycles", 1), rho0=gait.get("rho0", 0.0),
         steady=gait.get("steady", False), retrace=gait.get("retrace", False),
         kinodynamic_fraction=gait.get("kinodynamic_fraction", 0.1),
@@ -243,7 +256,8 @@ def problem_to_toml(problem: Problem) -> str:
 
     o, lim = problem.objective, problem.limits
     tables = {
-        "system": {"name": problem.system, "params": dict(problem.params)},
+        "system": ({"name": problem.system, "robot": dict(problem.robot)} if problem.robot is not None
+                   else {"name": problem.system, "params": dict(problem.params)}),
         "gait": {"family": problem.family, "period": problem.period, "cycles": problem.cycles, "rho0": problem.rho0,
                  "steady": problem.steady, "retrace": problem.retrace,
                  "kinodynamic_fraction": problem.kinodynamic_fraction},

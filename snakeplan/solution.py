@@ -39,7 +39,8 @@ def problem_to_dict(problem) -> dict:
     """The resolved problem as plain data (custom constraint/cost functions by name only)."""
     d = {
         "name": problem.name, "description": problem.description,
-        "system": {"name": problem.system, "params": dict(problem.params)},
+        "system": {"name": problem.system, "params": dict(problem.params),
+                   **({"robot": problem.robot} if problem.robot is not None else {})},
         "gait": {"family": problem.family, "period": problem.period, "cycles": problem.cycles,
                  "rho0": problem.rho0, "steady": problem.steady, "retrace": problem.retrace,
                  "kinodynamic_fraction": problem.kinodynamic_fraction},
@@ -234,7 +235,8 @@ class Solution:
             "snakeplan_version": __version__,
             "problem": prob,
             "problem_sha256": problem_sha256(prob),
-            "system": {"name": self.system.name, "params": dict(self.system.params)},
+            "system": {"name": self.system.name, "params": dict(self.system.params),
+                       **({"robot": self.problem.robot} if self.problem.robot is not None else {})},
             "status": {"success": self.success, "return_status": self.return_status, "iterations": self.iterations,
                        "solve_time_s": self.solve_time, "start": self.start},
             "objective": self.objective,
@@ -271,7 +273,6 @@ class Solution:
     @classmethod
     def load(cls, path) -> "Solution":
         """Read a solution file (rebuilding the system from its name and parameters)."""
-        from . import systems
         from .ocp.problem import Limits, Objective, Problem
         from .ocp.solve import layout_key
 
@@ -282,7 +283,8 @@ class Solution:
             lim = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p["limits"].items()}
             g, tr = p["gait"], p["transcription"]
             problem = Problem(
-                system=p["system"]["name"], params=p["system"]["params"], family=g["family"], period=g["period"],
+                system=p["system"]["name"], params=p["system"]["params"], robot=p["system"].get("robot"),
+                family=g["family"], period=g["period"],
                 cycles=g["cycles"], rho0=g["rho0"], steady=g["steady"], retrace=g["retrace"],
                 kinodynamic_fraction=g["kinodynamic_fraction"], intervals=tr["intervals"], degree=tr["degree"],
                 scheme=tr["scheme"], objective=Objective(**obj), limits=Limits(**lim),
@@ -290,7 +292,7 @@ class Solution:
                 name=p["name"], description=p["description"],
             )
             col = data["collocation"]
-            system = systems.get(data["system"]["name"], data["system"]["params"])
+            system = problem.build_system()
             st = data["status"]
             return cls(problem, system, layout=layout_key(problem), r=col["r"], rdot=col["rdot"],
                        states={k: np.asarray(v, dtype=float) for k, v in col["states"].items()},

@@ -174,7 +174,13 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
     try:
         prob, col, smp = data["problem"], data["collocation"], data["samples"]
         T, C = float(data["period"]), int(data["cycles"])
-        system = systems.get(data["system"]["name"], data["system"]["params"])
+        sysd = data["system"]
+        if sysd.get("robot") is not None:
+            from .systems.custom import robot_from_data
+
+            system = robot_from_data(sysd["name"], sysd["robot"], source=str(path))
+        else:
+            system = systems.get(sysd["name"], sysd["params"])
         rho0 = float(prob["gait"]["rho0"])
         fam_req = data["requested_family"]
         lim = prob["limits"]

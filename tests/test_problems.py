@@ -9,7 +9,7 @@ import snakeplan as sp
 from snakeplan import problems
 
 CONTRACT = {f"vis-{f}-{d}" for f in ("kinematic", "dynamic", "kinodynamic") for d in ("x", "y", "theta")} | {
-    "snakeboard-forward", "snakeboard-turn", "vis-parallel-park"}
+    "snakeboard-forward", "snakeboard-turn", "vis-parallel-park", "custom-unequal-snake-x"}
 
 GOOD = '''schema = "snakeplan.problem/1"
 description = "test"
@@ -85,7 +85,36 @@ def test_malformed_files_name_file_key_and_reason(tmp_path, edit, pattern):
 
 
 def test_unknown_problem_names_list_the_valid_ones():
-    with pytest.raises(sp.InputError, match="unknown problem 'vis-x'; valid: snakeboard-forward"):
+    with pytest.raises(sp.InputError, match="unknown problem .vis-x.; valid: custom-unequal-snake-x, snakeboard-forward"):
         sp.load_problem("vis-x")
     with pytest.raises(sp.InputError, match="no such problem file"):
         sp.load_problem("missing.toml")
+
+
+def test_a_robot_defined_in_the_file_is_built_from_bodies_and_wheels():
+    p = sp.load_problem("custom-unequal-snake-x")
+    system = p.build_system()
+    assert system.kind == "mixed (l - k = 1)" and system.has_full_model
+    assert system.reduced.scaled  # wheels at the point masses: an integrating factor exists
+    b = system.blocks_at([0.3, -0.2])
+    # the centre-link inertia term is the sum of the tips' m |p|^2 + j
+    import math
+    L, R1, R2, a1, a2 = 0.4, 1.0, 0.8, 0.3, -0.2
+    I33 = 1.5 * ((L + R1 * math.cos(a1)) ** 2 + (R1 * math.sin(a1)) ** 2) + 1.5 + \
+        0.8 * ((L + R2 * math.cos(a2)) ** 2 + (R2 * math.sin(a2)) ** 2) + 0.512
+    assert abs(b["I"][2, 2] - I33) <= 1e-12
+
+
+@pytest.mark.parametrize("edit,pattern", [
+    (('heading = "alpha1" }', 'heading = "alpha1", grip = 1 }'), r"bad.toml: key system.robot: unknown key system.robot.wheels\[0\].grip"),
+    (('orientation = "alpha1"', 'orientation = "beta1"'), r"bad.toml: key system.robot: .*unknown name 'beta1'"),
+    (("mass = 1.5", "mass = -1.5"), r"bad.toml: key system.robot: system.robot.bodies\[0\].mass must be a number >= 0"),
+])
+def test_malformed_robot_tables_name_file_key_and_reason(tmp_path, edit, pattern):
+    text = (Path(problems.__file__).parents[1] / "problems" / "custom-unequal-snake-x.toml").read_text()
+    assert edit[0] in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(*edit, 1))
+    with pytest.raises(sp.InputError) as exc:
+        sp.load_problem(path)
+    assert re.search(pattern, str(exc.value)), str(exc.value)

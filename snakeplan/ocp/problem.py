@@ -157,6 +157,9 @@ class Problem:
     ----------
     system, params : str, mapping
         Registry name of the system and its parameters (defaults filled in when solving).
+    robot : mapping or None
+        A robot in the planar builder's data form (see :mod:`snakeplan.systems.custom`);
+        then ``system`` is its name.
     family : str
         Requested gait family: ``kinematic``, ``dynamic``, ``kinodynamic`` or ``free``.
     period : float
@@ -192,6 +195,7 @@ class Problem:
 
     system: str = "variable_inertia_snakeboard"
     params: Mapping[str, float] = field(default_factory=dict)
+    robot: Mapping | None = None
     family: str = "kinematic"
     period: float = 2 * math.pi
     cycles: int = 1
@@ -238,6 +242,15 @@ class Problem:
             raise InputError("rho0 must be finite")
         object.__setattr__(self, "params", dict(self.params))
         object.__setattr__(self, "solver", dict(self.solver))
+
+    def build_system(self):
+        """The system this problem is about: a built-in, or the robot given as data."""
+        from .. import systems
+        from ..systems.custom import robot_from_data
+
+        if self.robot is not None:
+            return robot_from_data(self.system, dict(self.robot), source=self.name)
+        return systems.get(self.system, self.params)
 
     def replace(self, **changes) -> "Problem":
         """A copy with the given fields changed (validated again)."""

@@ -6,6 +6,7 @@ the iterations, the time, the last iterate and the most violated named constrain
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections import OrderedDict
@@ -13,7 +14,6 @@ from collections import OrderedDict
 import casadi as ca
 import numpy as np
 
-from .. import systems
 from ..errors import SnakeplanError
 from ..gaits import FourierGait, Gait
 from ..simulate import check_regular
@@ -81,7 +81,7 @@ def solve(problem: Problem, callback=None):
         Always returned; ``success`` is False when IPOPT did not converge.
     """
 
-    system = systems.get(problem.system, problem.params)
+    system = problem.build_system()
     tr = _transcription(problem, system)
     starts = _starting_points(problem, system, tr)
     best = None
@@ -109,7 +109,8 @@ def clear_caches() -> None:
 
 def structure_key(problem) -> tuple:
     """Everything that shapes the NLP (not the guess, the starts or the names)."""
-    return (problem.system, tuple(sorted(problem.params.items())), problem.family, float(problem.period),
+    robot = json.dumps(problem.robot, sort_keys=True) if problem.robot is not None else None
+    return (problem.system, tuple(sorted(problem.params.items())), robot, problem.family, float(problem.period),
             problem.cycles, problem.intervals, problem.degree, problem.scheme, problem.objective, problem.limits,
             float(problem.rho0), problem.steady, problem.retrace, float(problem.kinodynamic_fraction),
             problem.constraints, problem.costs)
@@ -168,7 +169,9 @@ def _starting_points(problem, system, tr):
 
 def layout_key(problem) -> tuple:
     """What must match for a previous solution's iterate (and multipliers) to be reused."""
-    return (problem.system, tuple(sorted(problem.params.items())), problem.family, problem.intervals,
+    return (problem.system, tuple(sorted(problem.params.items())),
+            json.dumps(problem.robot, sort_keys=True) if problem.robot is not None else None, problem.family,
+            problem.intervals,
             problem.degree, problem.scheme, problem.cycles, problem.retrace, problem.steady,
             problem.objective.target_mode if problem.objective.target is not None else "max",
             len(problem.constraints))
