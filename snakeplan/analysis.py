@@ -237,6 +237,35 @@ def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[
     return result
 
 
+def keep_out_points(system, margin: float, lo: float, hi: float) -> np.ndarray:
+    """Singular configurations (and their 2 pi images) within ``margin`` of the box
+    [lo, hi]^m, as points (n, m) whose discs of radius ``margin`` make the keep-out region.
+
+    Isolated points are kept as found. Where the singular set is a curve (e.g. the
+    snakeboard's phi = +-pi/2, the wheeled snake's alpha1 = -alpha2), it is re-sampled on a
+    seed grid fine enough that the discs around the samples cover a tube of radius
+    >= 0.97 margin around the curve, and thinned to about margin / 4 apart."""
+    found = singular_configurations(system)
+    curves = margin > 0 and any(sc.dimension > 0 for sc in found)
+    if curves:
+        width = max(b[1] - b[0] for b in system.base_bounds)
+        found = singular_configurations(system, grid=int(min(256, np.ceil(width / (margin / 2)) + 1)))
+    shifts = np.array(np.meshgrid(*[[-2 * np.pi, 0.0, 2 * np.pi]] * system.m)).T.reshape(-1, system.m)
+    pts: list[np.ndarray] = []
+    for sc in found:
+        for s in np.array(sc.r) + shifts:
+            gap = np.maximum(0.0, np.maximum(lo - s, s - hi))
+            if np.linalg.norm(gap) < margin and not any(np.allclose(s, q) for q in pts):
+                pts.append(s)
+    if curves and len(pts) > 1:
+        keep: list[np.ndarray] = []
+        for q in pts:
+            if all(np.linalg.norm(q - k) >= margin / 4 for k in keep):
+                keep.append(q)
+        pts = keep
+    return np.array(pts).reshape(-1, system.m)
+
+
 def base_grid(system, n: int = 101, bounds=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A regular grid over the base box (2-D bases): (R1, R2, points (n*n, 2))."""
     if system.m != 2:

@@ -211,15 +211,12 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
     rep.add("limits", max(excess, 0.0), tol.limits)
     margin = float(lim.get("singularity_margin", 0.0))
     if margin > 0:
-        from .analysis import singular_configurations
+        from .analysis import keep_out_points
 
-        pts = [np.array(s.r) for s in singular_configurations(system, grid=int(min(256, 2 * math.pi / (margin / 2) + 1)))]
-        shifts = [np.array(v) for v in np.array(np.meshgrid(*[[-2 * math.pi, 0, 2 * math.pi]] * system.m)).T.reshape(-1, system.m)]
-        d = math.inf
-        for s in pts:
-            for sh in shifts:
-                d = min(d, float(np.min(np.linalg.norm(Rd - (s + sh), axis=1))))
-        rep.add("singularity margin", max(margin - d, 0.0), tol.margin, detail=f"closest {d:.4f} rad")
+        pts = keep_out_points(system, margin, float(np.min(Rd)), float(np.max(Rd)))
+        d = min((float(np.min(np.linalg.norm(Rd - s, axis=1))) for s in pts), default=math.inf)
+        rep.add("singularity margin", max(margin - d, 0.0), tol.margin,
+                detail=f"closest {d:.4f} rad" if math.isfinite(d) else "none within the margin of the curve")
 
     # the independent re-simulation
     red_sol = _reduced_ivp(system, gait, C * T, rho0)

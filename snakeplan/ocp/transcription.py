@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
-from ..analysis import singular_configurations
+from ..analysis import keep_out_points
 from ..errors import InputError
 from ..gaits import HermiteGait, hermite_coefficients
 
@@ -352,7 +352,7 @@ class Transcription:
                 _, _, a1 = self.base(k, h)
                 self._add("acceleration limits", ca.vertcat(a0, a1), lim.alpha_ddot[0], lim.alpha_ddot[1])
         margin = float(lim.singularity_margin)
-        self.singular_points = self._relevant_singular_points(margin)
+        self.singular_points = keep_out_points(self.system, margin, *lim.alpha)
         if margin > 0 and self.singular_points.size:
             # the keep-out is non-convex, so it is held at KEEP_OUT_POINTS times per interval
             # (the base is known there exactly, without dynamics). Between two of them a chord
@@ -365,36 +365,6 @@ class Transcription:
                     r, _, _ = self.base(k, s_)
                     for s in self.singular_points:
                         self._add("singularity margin", ca.sumsqr(r - s), radius**2, _INF)
-
-    def _relevant_singular_points(self, margin):
-        """Singular configurations (and their 2 pi images) within ``margin`` of the box.
-
-        Isolated points are kept as found. Where the singular set is a curve (e.g. the
-        snakeboard's phi = +-pi/2, the wheeled snake's alpha1 = -alpha2), it is re-sampled on a
-        seed grid fine enough that discs of radius ``margin`` around the samples cover a tube
-        of radius >= 0.97 margin around the curve, then thinned to that spacing."""
-        lo, hi = self.problem.limits.alpha
-        found = singular_configurations(self.system)
-        if margin > 0 and any(sc.dimension > 0 for sc in found):
-            spacing = margin / 2
-            width = max(b[1] - b[0] for b in self.system.base_bounds)
-            found = singular_configurations(self.system, grid=int(min(256, math.ceil(width / spacing) + 1)))
-        pts = []
-        for sc in found:
-            base = np.array(sc.r)
-            for shift in np.array(np.meshgrid(*[[-2 * math.pi, 0.0, 2 * math.pi]] * self.m)).T.reshape(-1, self.m):
-                s = base + shift
-                gap = np.maximum(0.0, np.maximum(lo - s, s - hi))
-                if np.linalg.norm(gap) < margin and not any(np.allclose(s, q) for q in pts):
-                    pts.append(s)
-        pts = np.array(pts).reshape(-1, self.m)
-        if any(sc.dimension > 0 for sc in found) and len(pts) > 1:
-            keep = []
-            for q in pts:  # thin the samples of curves to about margin / 4 apart
-                if all(np.linalg.norm(q - k) >= margin / 4 for k in keep):
-                    keep.append(q)
-            pts = np.array(keep)
-        return pts
 
     def signals(self, t, r, rd, rdd, z):
         """The named symbolic signals custom constraints and costs receive."""
