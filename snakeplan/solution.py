@@ -31,6 +31,9 @@ SCHEMA = "snakeplan.solution/1"
 #: zero-area constraint at N = 60 (~1e-4) with a margin.
 SOLUTION_FAMILY_TOL = FamilyTolerances(rho=1e-4, geo=1e-3, dyn=1e-3)
 
+#: A named constraint group counts as violated above this (absolute, in its own units).
+FEASIBILITY_TOL = 1e-6
+
 #: Samples per cycle written to the file (DESIGN §5: at least 400).
 SAMPLES_PER_CYCLE = 400
 
@@ -206,7 +209,7 @@ class Solution:
 
     def most_violated(self, count: int = 3) -> list[tuple[str, float]]:
         """The named constraint groups most violated at the returned iterate."""
-        bad = sorted(((v, k) for k, v in self.violations.items() if v > 1e-6), reverse=True)
+        bad = sorted(((v, k) for k, v in self.violations.items() if v > FEASIBILITY_TOL), reverse=True)
         return [(k, v) for v, k in bad[:count]]
 
     def __repr__(self) -> str:

@@ -279,3 +279,12 @@ def test_an_invalid_ipopt_option_is_a_failed_solution_not_a_crash():
     assert not s.success
     assert s.return_status == "Invalid_Option"
     assert s.iterations == 0
+
+
+def test_a_loaded_solution_warm_starts_from_its_curve(kinodynamic_x, tmp_path):
+    """A file has no multipliers: the guess is its curve, and the solve converges quickly."""
+    path = tmp_path / "kd.json"
+    kinodynamic_x.save(path)
+    s = solve(kinodynamic_x.problem.replace(guess=Solution.load(path)))
+    assert s.success and s.start == "previous solution"
+    assert abs(s.objective - kinodynamic_x.objective) <= 1e-6

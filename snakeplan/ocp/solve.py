@@ -25,10 +25,6 @@ from .transcription import Transcription
 DEFAULT_IPOPT = {"max_iter": 500, "tol": 1e-8, "constr_viol_tol": 1e-10, "print_level": 0, "sb": "yes",
                  "mu_strategy": "adaptive"}
 
-#: A constraint group counts as violated above this (absolute, in its own units).
-FEASIBILITY_TOL = 1e-6
-
-
 def _solver(tr: Transcription, options: dict, callback=None):
     ipopt = dict(DEFAULT_IPOPT)
     ipopt.update(options)
@@ -143,7 +139,10 @@ def _starting_points(problem, system, tr):
     out = []
     g = problem.guess
     if isinstance(g, Solution):
-        same = g.layout_key == layout_key(problem)
+        # the iterate and multipliers carry over only to the same NLP layout (a loaded file has
+        # no multipliers, and limits or custom constraints can change the number of rows)
+        same = (g.layout_key == layout_key(problem) and g.x is not None and g.lam_g is not None
+                and len(g.x) == tr.x.numel() and len(g.lam_g) == tr.nlp["g"].numel())
         if same:
             out.append(("warm start", np.asarray(g.x, dtype=float), (g.lam_x, g.lam_g)))
         else:
