@@ -34,8 +34,6 @@ SOLUTION_FAMILY_TOL = FamilyTolerances(rho=1e-4, geo=1e-3, dyn=1e-3)
 #: A named constraint group counts as violated above this (absolute, in its own units).
 FEASIBILITY_TOL = 1e-6
 
-#: Samples per cycle written to the file (DESIGN §5: at least 400).
-SAMPLES_PER_CYCLE = 400
 
 
 def problem_to_dict(problem) -> dict:
@@ -219,19 +217,17 @@ class Solution:
     # -- files ---------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         prob = problem_to_dict(self.problem)
-        m = self.motion
+        m = self.motion  # simulate.SAMPLES_PER_CYCLE (400, DESIGN §5) points per cycle: the file's grid
         T, C = self.period, self.cycles
-        n = C * SAMPLES_PER_CYCLE + 1
-        t = np.linspace(0.0, C * T, n)
+        t = m.t
         smp = self.sample(t)
-        mo = _resample_motion(m, t)
         samples = {"t": t.tolist()}
         for name in self.system.base_names:
             samples[name] = smp[name].tolist()
             samples[f"{name}_dot"] = smp[f"{name}_dot"].tolist()
-        samples["rho"] = mo["rho"].tolist()
+        samples["rho"] = (m.rho[:, 0] if m.rho.shape[1] else np.zeros_like(t)).tolist()
         for i, k in enumerate(("x", "y", "theta")):
-            samples[k] = mo["pose"][:, i].tolist()
+            samples[k] = m.pose[:, i].tolist()
         pred = self.predicted
         return {
             "schema": SCHEMA,
@@ -316,12 +312,6 @@ def _lagrange_basis(tau: np.ndarray, s: np.ndarray) -> np.ndarray:
             if i != j:
                 out[:, i] *= (s[:, 0] - tau[j]) / (tau[i] - tau[j])
     return out
-
-
-def _resample_motion(motion, t) -> dict:
-    rho = np.interp(t, motion.t, motion.rho[:, 0]) if motion.rho.shape[1] else np.zeros_like(t)
-    pose = np.column_stack([np.interp(t, motion.t, motion.pose[:, i]) for i in range(3)])
-    return {"rho": rho, "pose": pose}
 
 
 def save_json(path, data: dict) -> None:
