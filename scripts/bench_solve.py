@@ -18,6 +18,7 @@ import argparse
 import math
 import os
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -26,6 +27,10 @@ from scipy.optimize import minimize
 
 import snakeplan as sp
 from snakeplan.ocp import clear_caches, solve
+
+# builds are timed from nothing: a fresh folder for the compiled derivative functions, so
+# that "build" includes compiling them (once per problem structure)
+os.environ["SNAKEPLAN_CACHE"] = tempfile.mkdtemp(prefix="snakeplan-bench-")
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_evaluate import numpy_vis_rhs  # noqa: E402
@@ -131,7 +136,7 @@ def main(argv=None):
     ap.add_argument("--baseline-only", action="store_true", help="skip the snakeplan scaling table")
     args = ap.parse_args(argv)
 
-    print("snakeplan, variable inertia snakeboard, Radau-3, IPOPT + MUMPS (cold caches)")
+    print("snakeplan, variable inertia snakeboard, Radau-3, IPOPT + MUMPS (cold caches; build includes compiling the point derivatives)")
     results = {}
     for fam in ("kinematic", "kinodynamic"):
         build, sol = run(sp.load_problem(f"vis-{fam}-x").replace(intervals=60))

@@ -19,3 +19,17 @@ def board():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_cache(tmp_path_factory):
+    """Compiled derivative functions go to a per-run folder, not the user's ~/.cache."""
+    import os
+
+    old = os.environ.get("SNAKEPLAN_CACHE")
+    os.environ["SNAKEPLAN_CACHE"] = str(tmp_path_factory.mktemp("snakeplan-cache"))
+    yield
+    if old is None:
+        os.environ.pop("SNAKEPLAN_CACHE", None)
+    else:
+        os.environ["SNAKEPLAN_CACHE"] = old

@@ -22,6 +22,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import casadi as ca
+import numpy as np
 
 from ..errors import InputError
 from ..expressions import parse_expression
@@ -242,15 +243,42 @@ class PlanarRobot:
 
         return FullModel.from_robot(self)
 
-    def drawing_functions(self):
-        """A CasADi Function r -> body-frame points for drawing: wheel contacts, wheel
-        headings, body positions, link end points (used by the plotting leaf)."""
-        r = ca.SX.sym("r", self.m)
-        outs = []
-        for w in self.wheels:
-            outs += [self.point(w.contact, r), self.scalar(w.heading, r)]
-        for b in self.bodies:
-            outs += [self.point(b.position, r)]
-        for link in self.links:
-            outs += [self.point(link.start, r), self.point(link.end, r)]
-        return ca.Function("drawing", [r], [ca.vertcat(*outs)] if outs else [ca.SX.zeros(0, 1)])
+    def drawing(self, r) -> dict:
+        """Body-frame geometry for pictures at base configurations ``r``.
+
+        Parameters
+        ----------
+        r : array_like, shape (m,) or (n, m)
+            Base configurations (rad or m).
+
+        Returns
+        -------
+        dict of numpy arrays (leading axis n):
+            ``wheel_contacts`` (n, nw, 2) m, ``wheel_headings`` (n, nw) rad,
+            ``body_positions`` (n, nb, 2) m, ``body_masses`` (nb,) kg,
+            ``links`` (n, nl, 2, 2) m (start and end points).
+        """
+        if self.__dict__.get("_drawing_fn") is None:
+            q = ca.SX.sym("r", self.m)
+            outs = []
+            for w in self.wheels:
+                outs += [self.point(w.contact, q), self.scalar(w.heading, q)]
+            for b in self.bodies:
+                outs += [self.point(b.position, q)]
+            for link in self.links:
+                outs += [self.point(link.start, q), self.point(link.end, q)]
+            self.__dict__["_drawing_fn"] = ca.Function("drawing", [q], [ca.vertcat(*outs)])
+        fn = self.__dict__["_drawing_fn"]
+        R = np.atleast_2d(np.asarray(r, dtype=float))
+        if R.shape[1] != self.m:
+            raise InputError(f"drawing needs configurations with {self.m} base values, got shape {R.shape}")
+        out = np.array(fn.map(R.shape[0])(R.T).full()).T  # (n, 3 nw + 2 nb + 4 nl)
+        nw, nb, nl = len(self.wheels), len(self.bodies), len(self.links)
+        wheels = out[:, :3 * nw].reshape(-1, nw, 3)
+        return {
+            "wheel_contacts": wheels[:, :, :2],
+            "wheel_headings": wheels[:, :, 2],
+            "body_positions": out[:, 3 * nw:3 * nw + 2 * nb].reshape(-1, nb, 2),
+            "body_masses": np.array([float(b.mass) for b in self.bodies]),
+            "links": out[:, 3 * nw + 2 * nb:].reshape(-1, nl, 2, 2),
+        }

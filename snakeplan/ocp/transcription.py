@@ -31,6 +31,7 @@ from .. import lie
 from ..analysis import keep_out_points
 from ..errors import InputError
 from ..gaits import HermiteGait, hermite_coefficients
+from .compiled import compile_functions
 
 _INF = math.inf
 
@@ -587,6 +588,8 @@ class Transcription:
         # K constant (the collocation and continuity terms linear in Z)
         Hp_fn, Hp_sp, T, M = self._point_hessian()
         Jp_fn, Jp_sp = self._point_jacobian()
+        # these two small functions are evaluated at every collocation point each iteration
+        Hp_fn, Jp_fn = compile_functions([Hp_fn, Jp_fn])
         n_pts = self.d * nint
         K = self._constant_jacobian(Jw, w, Jp_fn, Jp_sp, T, M)
         jr_, jc_ = (np.array(v) for v in Jp_sp.get_triplet())

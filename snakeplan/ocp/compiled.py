@@ -1,0 +1,98 @@
+"""Small CasADi functions compiled to machine code, cached on disk.
+
+The NLP's second derivatives are assembled from one *point* function evaluated at every
+collocation point (see :meth:`Transcription.derivative_functions`). In CasADi's virtual
+machine that function costs most of an IPOPT iteration (8.6 ms of ~20 ms for the named
+kinematic problem at N = 60); compiled with the C compiler it costs 0.7 ms. Only these few
+small functions are compiled (about 1.5 s with ``-O1``, once per machine: the shared library
+is kept under the cache folder, keyed by the SHA-256 of its C source), never the whole NLP,
+whose generated code takes minutes to compile.
+
+Set ``SNAKEPLAN_JIT=0`` to keep everything in the virtual machine; without a C compiler the
+functions are used as they are, with one warning. ``SNAKEPLAN_CACHE`` moves the cache folder
+(default ``~/.cache/snakeplan``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+
+import casadi as ca
+
+#: Compiler flags: -O1 gives nearly all of -O2's speed (0.74 vs 0.73 ms) at 3/4 of its compile time.
+CFLAGS = ("-O1", "-fPIC", "-shared")
+
+_LOADED: dict[str, dict[str, ca.Function]] = {}
+_WARNED = False
+
+
+def enabled() -> bool:
+    """Whether point functions are compiled (``SNAKEPLAN_JIT`` is not 0 and a C compiler exists)."""
+    return os.environ.get("SNAKEPLAN_JIT", "1") not in ("0", "false", "no", "off") and _compiler() is not None
+
+
+def cache_dir() -> Path:
+    """The folder of compiled libraries: ``$SNAKEPLAN_CACHE/jit`` or ``~/.cache/snakeplan/jit``."""
+    root = os.environ.get("SNAKEPLAN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "snakeplan")
+    return Path(root) / "jit"
+
+
+def _compiler() -> str | None:
+    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+
+
+def compile_functions(functions: list[ca.Function]) -> list[ca.Function]:
+    """The same functions, evaluated by compiled code (same names, inputs and outputs).
+
+    Parameters
+    ----------
+    functions : list of casadi.Function
+        SX or MX functions with distinct names.
+
+    Returns
+    -------
+    list of casadi.Function
+        ``casadi.external`` functions loaded from one shared library, or the inputs
+        themselves when compiling is disabled or fails (a warning says why, once).
+    """
+    global _WARNED
+    if not functions or not enabled():
+        return list(functions)
+    gen = ca.CodeGenerator("snakeplan_points.c", {"with_header": False})
+    for f in functions:
+        gen.add(f)
+    source = gen.dump()
+    cc = _compiler()
+    key = hashlib.sha256("\0".join([source, cc, *CFLAGS, ca.__version__]).encode()).hexdigest()[:24]
+    try:
+        lib = cache_dir() / f"points-{key}.so"
+        if not lib.exists():
+            _build(source, lib, cc)
+        if key not in _LOADED:
+            _LOADED[key] = {f.name(): ca.external(f.name(), str(lib)) for f in functions}
+        return [_LOADED[key][f.name()] for f in functions]
+    except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
+        if not _WARNED:
+            warnings.warn(f"snakeplan: compiling derivative functions failed ({exc}); using CasADi's "
+                          "virtual machine (slower; set SNAKEPLAN_JIT=0 to silence)", RuntimeWarning, stacklevel=2)
+            _WARNED = True
+        return list(functions)
+
+
+def _build(source: str, lib: Path, cc: str) -> None:
+    """Compile into a temporary file beside ``lib`` and move it into place (atomic, so
+    concurrent processes never load a half-written library)."""
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        src = Path(tmp) / "points.c"
+        src.write_text(source)
+        out = Path(tmp) / lib.name
+        subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        os.replace(out, lib)
