@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from . import __version__
@@ -173,6 +174,10 @@ def _cmd_solve(args) -> int:
 
     problem = _load(args)
     out = args.output or f"{problem.name}.json"
+    if args.plot:
+        from . import plot
+
+        plot.check_picture_path(args.plot)
     progress = None if args.quiet else _ProgressLine(sys.stderr)
     try:
         sol = solve(problem, callback=progress)
@@ -209,6 +214,9 @@ def _cmd_solve(args) -> int:
         print(f"  verification   {'verified' if report.verified else 'FAILED: ' + ', '.join(bad)}"
               f" ({len(report.checks)} checks, independent re-simulation incl. the full model)")
     print(f"  wrote {out}")
+    if args.plot:
+        plot.save_figure(plot.gait(sol.system, m, label=problem.name), args.plot)
+        print(f"  wrote {args.plot}")
     if not sol.success:
         worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"
         print(f"snakeplan: error: the solver did not converge ({sol.return_status}); most violated: {worst}; "
@@ -217,6 +225,66 @@ def _cmd_solve(args) -> int:
     if report is not None and not report.verified:
         return 1
     return 0 if err <= PREDICTION_TOL else 1
+
+
+def _plot_targets(args) -> list:
+    """(label, system, motion) for each TARGET: a solution file (its own system, re-simulated)
+    or a built-in gait name on --system with --param."""
+    from . import gaits, systems
+    from .simulate import evaluate
+    from .solution import Solution
+
+    out, system = [], None
+    for target in args.targets:
+        if target.lower().endswith(".json"):
+            sol = Solution.load(target)
+            cycles = args.cycles or sol.cycles
+            m = evaluate(sol.system, sol.to_gait(), cycles=cycles, rho0=sol.problem.rho0, full_model=args.full_model)
+            out.append((sol.problem.name, sol.system, m))
+        else:
+            gait = gaits.get(target)
+            if system is None:
+                system = systems.get(args.system, _params(args.param))
+            out.append((gait.name, system, evaluate(system, gait, cycles=args.cycles or 1, full_model=args.full_model)))
+    return out
+
+
+def _cmd_plot(args) -> int:
+    from . import gaits, plot, systems
+
+    if args.kind not in plot.KINDS:
+        raise InputError(f"unknown plot kind {args.kind!r}; valid kinds: {', '.join(plot.KINDS)}")
+    n = len(args.targets)
+    if args.kind in ("motion", "gait") and not n:
+        raise InputError(f"`plot {args.kind}` needs a TARGET: a gait name ({', '.join(gaits.names())}) "
+                         "or a solution file")
+    if args.animate and (args.kind != "motion" or n != 1):
+        raise InputError("--animate draws one motion: use it with `plot motion` and a single TARGET")
+    if args.kind == "gait" and n != 1:
+        raise InputError(f"`plot gait` draws one gait; got {n} targets")
+    stem = args.kind + (f"-{os.path.splitext(os.path.basename(args.targets[0]))[0]}" if n else "")
+    out = args.output or f"{stem}.png"
+    plot.check_picture_path(out)  # before any work: a bad name should cost nothing
+    if args.animate:
+        plot.check_picture_path(args.animate, animation=True)
+    targets = _plot_targets(args)
+    if args.kind in ("height", "gamma", "delta-rho"):
+        system = targets[0][1] if targets else systems.get(args.system, _params(args.param))
+        curves = [(label, m.r[: (m.t.size - 1) // m.cycles + 1]) for label, _, m in targets]
+        draw = {"height": plot.height, "gamma": plot.gamma, "delta-rho": plot.delta_rho}[args.kind]
+        fig = draw(system, curves=curves, **({"grid": args.grid} if args.grid else {}))
+    elif args.kind == "motion":
+        fig = plot.motion([s for _, s, _ in targets], [m for _, _, m in targets], labels=[t[0] for t in targets])
+    else:
+        label, system, m = targets[0]
+        fig = plot.gait(system, m, direction=args.direction, label=label, **({"grid": args.grid} if args.grid else {}))
+    plot.save_figure(fig, out)
+    print(f"wrote {out}")
+    if args.animate:
+        _, system, m = targets[0]
+        plot.animate(system, m, args.animate, frames=args.frames)
+        print(f"wrote {args.animate} ({args.frames} frames)")
+    return 0
 
 
 def _cmd_verify(args) -> int:
@@ -267,6 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("-o", "--output", help="solution file (default: NAME.json in this folder)")
             p.add_argument("--quiet", action="store_true", help="no IPOPT progress")
             p.add_argument("--no-verify", action="store_true", help="skip the independent verification")
+            p.add_argument("--plot", metavar="FILE.png", help="also draw the solved gait (see `snakeplan plot gait`)")
         p.set_defaults(func=func)
 
     p = sub.add_parser("verify", help="check solution files by independent re-simulation (exit 0 verified, "
@@ -275,6 +344,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--against", metavar="PROBLEM", help="also check the file is not stale for this problem")
     p.add_argument("--tol", action="append", metavar="NAME=VALUE", help="override a named tolerance (repeatable)")
     p.set_defaults(func=_cmd_verify)
+
+    p = sub.add_parser("plot", help="draw height/gamma functions, Delta_rho, a motion or a gait (PNG, SVG, PDF)")
+    p.add_argument("kind", help="height, gamma, delta-rho, motion or gait")
+    p.add_argument("targets", nargs="*", metavar="TARGET",
+                   help="built-in gait names or solution files (motion: several in a grid; height/gamma/delta-rho: "
+                        "curves drawn on top)")
+    p.add_argument("--system", default="variable_inertia_snakeboard", help="built-in system for gait names and fields")
+    p.add_argument("--param", action="append", metavar="KEY=VALUE", help="system parameter (repeatable)")
+    p.add_argument("--cycles", type=int, help="gait cycles (default 1; a solution's own count)")
+    p.add_argument("--full-model", action="store_true", help="simulate motions on the full unreduced model")
+    p.add_argument("--grid", type=int, help="points per base axis for fields")
+    p.add_argument("--direction", choices=("x", "y", "theta"), help="gait: whose height function is drawn")
+    p.add_argument("--animate", metavar="FILE.gif", help="motion: also write an animated GIF")
+    p.add_argument("--frames", type=int, default=60, help="frames of the animation (default 60)")
+    p.add_argument("-o", "--output", help="picture file (default KIND[-TARGET].png)")
+    p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("evaluate", help="drive a system's base along a gait and report the motion")
     p.add_argument("gait", nargs="?", help="built-in gait name, e.g. table1-kinodynamic-1")

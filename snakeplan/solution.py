@@ -12,13 +12,13 @@ import dataclasses
 import hashlib
 import json
 import os
-import tempfile
 from functools import cached_property
 
 import numpy as np
 
 from . import __version__
 from .errors import InputError, SnakeplanError
+from .files import atomic_path
 from .gaits import HermiteGait
 from .simulate import FamilyTolerances
 
@@ -320,21 +320,10 @@ def save_json(path, data: dict) -> None:
         text = json.dumps(data, indent=1, allow_nan=False)
     except ValueError as exc:
         raise SnakeplanError(f"refusing to write {path}: {exc} (NaN or Inf in the data)") from None
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a saved file should be like any other
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path, ".json") as tmp, open(tmp, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def load_json(path) -> dict:

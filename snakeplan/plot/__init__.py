@@ -1,0 +1,23 @@
+"""Pictures (matplotlib; a leaf: it reads results and returns figures, the core never imports it).
+
+Kinds (the ``snakeplan plot KIND`` names):
+
+``height``     the height functions F1..F3 over the base (paper Fig. 2 a-c)
+``gamma``      the gamma functions G1..G3 (Fig. 2 d-f)
+``delta-rho``  where Delta_rho < 0, and the two rho_dot = 0 direction fields (Fig. 3)
+``motion``     the robot to scale at start and end and the trace of its origin (Fig. 4)
+``gait``       a gait over the height function of its main direction, with r, rho, xi, I_GEO, I_DYN
+
+Figures are created on the Agg canvas without pyplot, so nothing needs a display.
+"""
+
+from ._common import check_picture_path, save_figure
+from .fields import delta_rho, gamma, height
+from .gait import gait, main_direction
+from .robot import animate, draw_robot, motion, world_drawing
+
+#: The plot kinds of ``snakeplan plot``.
+KINDS = ("height", "gamma", "delta-rho", "motion", "gait")
+
+__all__ = ["KINDS", "animate", "check_picture_path", "delta_rho", "draw_robot", "gait", "gamma", "height", "main_direction", "motion",
+           "save_figure", "world_drawing"]

@@ -1,0 +1,85 @@
+"""What every picture shares: figures without pyplot, axis labels, singular marks, atomic saving."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import TwoSlopeNorm
+from matplotlib.figure import Figure
+
+from ..analysis import singular_configurations
+from ..errors import InputError
+from ..files import atomic_path
+
+#: Body directions of the fiber, in the order of the paper's i = 1, 2, 3.
+DIRECTIONS = ("x", "y", "theta")
+#: Units of the body directions.
+DIRECTION_UNITS = ("m", "m", "rad")
+#: Colour scales of signed functions are clipped at this percentile of |value| over the grid:
+#: the height and gamma functions blow up at the singular configurations, and an unclipped
+#: scale would paint everything else white.
+CLIP_PERCENTILE = 95.0
+
+
+def new_figure(width: float, height: float) -> Figure:
+    """A figure on the Agg canvas (no pyplot, no global state, no display needed)."""
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def base_label(system, i: int) -> str:
+    """Axis label of base variable i, e.g. 'alpha1 (rad)'."""
+    return f"{system.base_names[i]} (rad)"
+
+
+def require_planar_base(system, what: str) -> None:
+    if system.m != 2:
+        raise InputError(f"{what} is drawn over a two-dimensional base; {system.name} has m = {system.m}")
+
+
+def signed_mesh(ax, R1, R2, Z):
+    """Shade a signed function on a grid (red > 0, blue < 0, white at 0, scale clipped at
+    CLIP_PERCENTILE) with its zero level as a black contour; returns the mesh."""
+    finite = np.abs(Z[np.isfinite(Z)])
+    vmax = float(np.percentile(finite, CLIP_PERCENTILE)) if finite.size else 1.0
+    vmax = vmax if vmax > 0 else 1.0
+    mesh = ax.pcolormesh(R1, R2, np.clip(Z, -vmax, vmax), shading="nearest", cmap="RdBu_r",
+                         norm=TwoSlopeNorm(0.0, -vmax, vmax), rasterized=True)
+    if np.nanmin(Z) < 0 < np.nanmax(Z):
+        ax.contour(R1, R2, Z, levels=[0.0], colors="k", linewidths=0.9)
+    return mesh
+
+
+def mark_singular(ax, system) -> None:
+    """Mark the singular configurations inside the axes' box (gid 'singular')."""
+    pts = np.array([s.r for s in singular_configurations(system)]).reshape(-1, system.m)
+    if pts.size:
+        ax.plot(pts[:, 0], pts[:, 1], "x", color="crimson", ms=9, mew=2.2, gid="singular",
+                label="singular configuration")
+
+
+def check_picture_path(path, animation: bool = False) -> str:
+    """The picture format of ``path`` from its suffix; an InputError naming the file when
+    the format is unknown or its folder does not exist."""
+    path = os.fspath(path)
+    suffix = os.path.splitext(path)[1].lower().lstrip(".")
+    formats = ("gif",) if animation else tuple(sorted(FigureCanvasAgg.get_supported_filetypes()))
+    if suffix not in formats:
+        raise InputError(f"{path}: unknown {'animation' if animation else 'picture'} format {suffix!r}; "
+                         f"use one of {', '.join(formats)}")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise InputError(f"{path}: folder {folder} does not exist")
+    return suffix
+
+
+def save_figure(fig: Figure, path, dpi: int = 110) -> str:
+    """Write ``fig`` to ``path`` (format from the suffix) atomically; returns the path."""
+    path = os.fspath(path)
+    suffix = check_picture_path(path)
+    with atomic_path(path, "." + suffix) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=suffix)
+    return path
