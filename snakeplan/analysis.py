@@ -72,19 +72,101 @@ def height_functions(system, r) -> np.ndarray:
     return _map(red.height, _points(system, r))[:, :, 0]
 
 
+#: ln h by composite Gauss-Legendre along the straight segment from r = 0: panels of this
+#: many nodes, each no longer than H_PANEL_FRACTION times the segment's clearance from the
+#: nearest singular configuration, where the integrand sigma_p_rdot has a pole. (The
+#: symbolic h of the reduction uses one 24-node panel: exact to ~1e-15 where gaits live, but
+#: behind a singular configuration, seen from r = 0, its error reaches 0.03 in ln h at a
+#: clearance of 0.5 rad and 1 at 0.1 rad; these panels bring that to ~1e-15 and < 3e-10.)
+H_PANEL_NODES = 24
+H_PANEL_FRACTION = 1.0
+#: A segment closer than this (rad) to a singular configuration is not used (the integrand
+#: grows like 1 / distance): the path goes around it (see :func:`integrating_factor`).
+H_MIN_CLEARANCE = 0.02
+_H_MAX_PANELS = 128
+
+
+def integrating_factor(system, r) -> np.ndarray:
+    """h(r) = exp(-integral of sigma_p_rdot . dr from 0 to r), shape (n,), accurate over the
+    whole base box (see H_PANEL_NODES).
+
+    The path is the straight segment from 0, or, where that passes within H_MIN_CLEARANCE of
+    a singular configuration, two segments through a waypoint beside it. h is path
+    independent (curl(sigma_p_rdot) = 0, checked when the system is built, and the loop
+    integral around each singular configuration vanishes: tests/test_analysis.py). NaN only
+    where neither path is resolved (r itself at a singular configuration).
+    """
+    red = _require_planar_momentum(system, "the integrating factor h")
+    pts = _points(system, r)
+    if not red.scaled:
+        return np.ones(pts.shape[0])
+    sing = np.array([s.r for s in singular_configurations(system)]).reshape(-1, system.m)
+    zero = np.zeros_like(pts)
+    ln_h, clearance = _ln_h_segments(red, sing, zero, pts)
+    bad = np.flatnonzero(clearance < H_MIN_CLEARANCE)
+    if bad.size:
+        # detour: a waypoint half-way, pushed sideways by a quarter of the segment's length
+        b = pts[bad]
+        side = 0.25 * np.column_stack([-b[:, 1], b[:, 0]])
+        way = 0.5 * b + side
+        l1, c1 = _ln_h_segments(red, sing, np.zeros_like(b), way)
+        l2, c2 = _ln_h_segments(red, sing, way, b)
+        ok = np.minimum(c1, c2) >= H_MIN_CLEARANCE
+        ln_h[bad] = np.where(ok, l1 + l2, np.nan)
+    return np.exp(ln_h)
+
+
+def _ln_h_segments(red, sing, a, b):
+    """(-integral of sigma_p_rdot . dr along the segments a_i -> b_i (n,), their clearance
+    from the singular configurations (n,)), by graded composite Gauss-Legendre."""
+    d = b - a
+    length = np.linalg.norm(d, axis=1)
+    clearance = np.full(a.shape[0], np.inf)
+    for c in sing:
+        t = np.clip(np.einsum("nj,nj->n", c - a, d) / np.maximum(length**2, 1e-300), 0.0, 1.0)
+        clearance = np.minimum(clearance, np.linalg.norm(a + t[:, None] * d - c, axis=1))
+    panels = np.clip(np.ceil(length / (H_PANEL_FRACTION * np.maximum(clearance, 1e-300))), 1, _H_MAX_PANELS)
+    x, w = np.polynomial.legendre.leggauss(H_PANEL_NODES)
+    x, w = 0.5 * (x + 1.0), 0.5 * w
+    m = a.shape[1]
+    # all quadrature nodes of all segments in one evaluation
+    groups = [(np.flatnonzero(panels == P), int(P)) for P in np.unique(panels)]
+    nodes = [((np.arange(P)[:, None] + x[None, :]) / P).ravel() for _, P in groups]
+    q = np.concatenate([(a[sel, None, :] + sn[None, :, None] * d[sel, None, :]).reshape(-1, m)
+                        for (sel, _), sn in zip(groups, nodes)])
+    S = np.array(red.sigma_p_rdot.map(q.shape[0])(q.T).full()).reshape(-1, m)  # (total nodes, m)
+    ln_h = np.empty(a.shape[0])
+    start = 0
+    for (sel, P), sn in zip(groups, nodes):
+        block = S[start:start + sel.size * sn.size].reshape(sel.size, sn.size, m)
+        start += sel.size * sn.size
+        ln_h[sel] = -np.einsum("k,nkj,nj->n", np.tile(w / P, P), block, d[sel])
+    return ln_h, clearance
+
+
 def gamma_functions(system, r) -> np.ndarray:
-    """G^i(r) = Gamma_bar^i(r), i = 1..3, shape (n, 3) (one momentum variable)."""
+    """G^i(r) = Gamma_bar^i(r) = Gamma^i(r) / h(r), i = 1..3, shape (n, 3) (one momentum
+    variable), with h from :func:`integrating_factor`."""
     red = system.reduced
     if red.n_p != 1:
         raise InputError(f"gamma functions need one momentum variable; {system.name} is {system.kind}")
-    return _map(red.Gamma_bar, _points(system, r))[:, :, 0]
+    pts = _points(system, r)
+    G = _map(red.Gamma, pts)[:, :, 0]
+    if not red.scaled:
+        return G
+    if system.m != 2:
+        return _map(red.Gamma_bar, pts)[:, :, 0]
+    return G / integrating_factor(system, pts)[:, None]
 
 
 def sigma_bar(system, r) -> np.ndarray:
-    """Sigma_bar(r), symmetric, shape (n, m, m)."""
+    """Sigma_bar(r) = h(r) sigma_rdot_rdot(r), symmetric, shape (n, m, m), with h from
+    :func:`integrating_factor`."""
     red = _require_planar_momentum(system, "Sigma_bar")
-    S = _map(red.Sigma_bar, _points(system, r))
-    return 0.5 * (S + np.transpose(S, (0, 2, 1)))
+    pts = _points(system, r)
+    S = _map(red.sigma_rdot_rdot, pts)
+    S = 0.5 * (S + np.transpose(S, (0, 2, 1)))
+    return S * integrating_factor(system, pts)[:, None, None]
 
 
 def delta_rho(system, r) -> np.ndarray:

@@ -160,3 +160,60 @@ def test_singular_configurations_of_snakeboard_are_the_lines_phi_pm_half_pi(boar
 
 def test_free_chain_has_no_singular_configurations():
     assert an.singular_configurations(sp.systems.free_three_link()) == []
+
+
+#: ln h by independent adaptive quadrature (scipy.quad, epsabs 1e-13) vs the composite rule.
+LN_H = 1e-10
+
+
+def _ln_h_along(vis, path, dpath):
+    """-integral of sigma_p_rdot . dr along a parametrized path on [0, 1] (scipy.quad)."""
+    from scipy.integrate import quad
+
+    s = vis.reduced.sigma_p_rdot
+
+    def f(t):
+        return float(np.array(s(path(t)).full()).ravel() @ dpath(t))
+
+    val, err = quad(f, 0.0, 1.0, epsabs=1e-13, epsrel=1e-13, limit=400)
+    return -val
+
+
+def test_integrating_factor_equals_the_symbolic_h_where_gaits_live(vis, rng):
+    pts = rng.uniform(-1.2, 1.2, (50, 2))
+    h_sym = np.array(vis.reduced.h.map(50)(pts.T).full()).ravel()
+    np.testing.assert_allclose(an.integrating_factor(vis, pts), h_sym, rtol=EXACT)
+
+
+def test_integrating_factor_behind_a_singular_configuration(vis):
+    """Seen from r = 0, the corner (2.6, -2.4) lies behind the singular configuration
+    (pi/2, -pi/2): the straight segment passes 0.089 rad from it. An L-shaped path (first
+    along alpha1, then alpha2) stays > 1 rad away; h is path independent, so both agree."""
+    r = np.array([2.6, -2.4])
+    L_path = _ln_h_along(vis, lambda t: np.array([min(2 * t, 1) * r[0], max(2 * t - 1, 0) * r[1]]),
+                         lambda t: np.array([2 * r[0], 0.0]) if t < 0.5 else np.array([0.0, 2 * r[1]]))
+    got = math.log(an.integrating_factor(vis, r)[0])
+    assert abs(got - L_path) < LN_H
+    # the single 24-node panel of the symbolic h is not resolved there (why analysis has its own)
+    assert abs(math.log(float(vis.reduced.h(r))) - L_path) > 1e-2
+    G = an.gamma_functions(vis, r)[0]
+    np.testing.assert_allclose(G, np.array(vis.reduced.Gamma(r).full()).ravel() / math.exp(L_path), rtol=1e-9)
+    # on the ray through the singular configuration the path goes around it, and h is the same
+    # as along the L-shaped path; at the singular configuration itself h is not defined
+    ray = np.array([1.2 * math.pi / 2, -1.2 * math.pi / 2])
+    L_ray = _ln_h_along(vis, lambda t: np.array([min(2 * t, 1) * ray[0], max(2 * t - 1, 0) * ray[1]]),
+                        lambda t: np.array([2 * ray[0], 0.0]) if t < 0.5 else np.array([0.0, 2 * ray[1]]))
+    assert abs(math.log(an.integrating_factor(vis, ray)[0]) - L_ray) < LN_H
+    assert np.isnan(an.integrating_factor(vis, [math.pi / 2, -math.pi / 2])[0])
+
+
+@pytest.mark.parametrize("radius", [0.3, 0.05])
+def test_h_is_single_valued_around_the_singular_configurations(vis, radius):
+    """The loop integral of sigma_p_rdot around each singular configuration vanishes, so h is
+    well defined behind them (and any resolved path gives it)."""
+    for c in ([math.pi / 2, -math.pi / 2], [-math.pi / 2, math.pi / 2]):
+        c = np.array(c)
+        loop = _ln_h_along(vis, lambda t: c + radius * np.array([math.cos(2 * math.pi * t), math.sin(2 * math.pi * t)]),
+                           lambda t: 2 * math.pi * radius * np.array([-math.sin(2 * math.pi * t),
+                                                                      math.cos(2 * math.pi * t)]))
+        assert abs(loop) < LN_H

@@ -205,3 +205,13 @@ def test_a_failed_solve_still_plots_and_the_file_plots_again(capsys, tmp_path):
     assert json.loads(sol.read_text())["status"]["success"] is False
     assert main(["plot", "gait", str(sol), "--grid", "11", "-o", str(tmp_path / "again.png")]) == 0
     assert "wrote" in capsys.readouterr().out
+
+
+def test_the_core_never_imports_matplotlib():
+    import subprocess
+    import sys
+
+    code = ("import sys, snakeplan, snakeplan.cli, snakeplan.verify, snakeplan.ocp, snakeplan.analysis; "
+            "print('matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr

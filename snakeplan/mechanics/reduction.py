@@ -33,8 +33,10 @@ import numpy as np
 
 from .full_model import null_basis, null_basis_1
 
-#: Gauss-Legendre nodes for the line integral of ln h (error ~ 1e-15 for gaits that keep
-#: a few tenths of a radian from the singular configurations).
+#: Gauss-Legendre nodes for the line integral of ln h along the segment from r = 0 (error
+#: ~ 1e-15 where that segment keeps > ~1 rad from the singular configurations, as it does
+#: for gaits inside the joint limits; behind a singular configuration it is not resolved,
+#: and :func:`snakeplan.analysis.integrating_factor` uses graded composite panels instead).
 H_QUADRATURE_NODES = 24
 
 #: Relative tolerance for the symbolic identities checked when the system is built.

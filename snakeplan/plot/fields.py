@@ -131,10 +131,15 @@ def delta_rho(system, *, grid: int = 81, bounds=None, seeds: int = 5, curve_leng
     return fig
 
 
+#: Colours of overlaid curves (distinct from the fields' blue and orange).
+CURVE_COLOURS = ("k", "tab:purple", "tab:green", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
+
+
 def _draw_curves(ax, curves) -> None:
-    for label, c in curves:
+    for k, (label, c) in enumerate(curves):
         c = np.asarray(c, dtype=float)
-        ax.plot(c[:, 0], c[:, 1], color="k", lw=1.8, label=label, gid="curve")
-        ax.plot(c[0, 0], c[0, 1], "o", color="k", ms=4)
+        colour = CURVE_COLOURS[k % len(CURVE_COLOURS)]
+        ax.plot(c[:, 0], c[:, 1], color=colour, lw=1.8, label=label, gid="curve")
+        ax.plot(c[0, 0], c[0, 1], "o", color=colour, ms=4)
     if curves:
         ax.legend(loc="lower left", fontsize=7)
