@@ -54,3 +54,46 @@ def world_to_body_rate(theta, gdot, lib=np):
 def wrap_angle(a):
     """Angle(s) wrapped to (-pi, pi]."""
     return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2 * np.pi)
+
+
+#: Below this |theta| the exponential and logarithm use their Taylor series (the closed forms
+#: divide by theta); the series' first omitted term is ~ theta^4 / 120 relative.
+_SMALL_ANGLE = 1e-4
+
+
+def _V(w):
+    """The 2x2 matrix V(w) with exp(v, w) = (V(w) v, w): [[a, -b], [b, a]], a = sin w / w,
+    b = (1 - cos w) / w."""
+    if abs(w) < _SMALL_ANGLE:
+        a, b = 1.0 - w * w / 6.0, w / 2.0 - w**3 / 24.0
+    else:
+        a, b = np.sin(w) / w, (1.0 - np.cos(w)) / w
+    return np.array([[a, -b], [b, a]])
+
+
+def exp(v):
+    """Group exponential of a twist ``(vx, vy, w)`` (the pose reached after unit time at
+    constant body velocity v); shape (3,) -> (3,)."""
+    v = np.asarray(v, dtype=float)
+    return np.concatenate([_V(v[2]) @ v[:2], [v[2]]])
+
+
+def log(g):
+    """Group logarithm: the twist whose exponential is the pose ``g``, with the angle taken
+    in (-pi, pi] (the principal branch); shape (3,) -> (3,)."""
+    g = np.asarray(g, dtype=float)
+    w = float(wrap_angle(g[2]))
+    return np.concatenate([np.linalg.solve(_V(w), g[:2]), [w]])
+
+
+def power(g, n):
+    """g^n for a pose g and a whole number n >= 0 (repeated group product)."""
+    out = np.zeros(3)
+    for _ in range(int(n)):
+        out = compose(out, g)
+    return out
+
+
+def root(g, n: int):
+    """The pose d with d^n = g on the principal branch: exp(log(g) / n)."""
+    return exp(log(g) / float(n))
