@@ -227,16 +227,123 @@ def _cmd_solve(args) -> int:
     return 0 if err <= PREDICTION_TOL else 1
 
 
+def _triple(text, what) -> tuple:
+    from .expressions import constant
+
+    parts = [p for p in str(text).replace(" ", "").split(",") if p]
+    try:
+        vals = tuple(constant(p) for p in parts)
+    except (InputError, ValueError):
+        raise InputError(f"{what} expects X,Y,THETA (numbers, pi allowed), got {text!r}") from None
+    if len(vals) != 3:
+        raise InputError(f"{what} expects three numbers X,Y,THETA, got {text!r}")
+    return vals
+
+
+def _cmd_plan(args) -> int:
+    from .planning import Obstacle, PlanProblem, plan, plan_to_dict
+    from .problems import load_plan_problem, load_problem
+    from .solution import save_json
+
+    if args.problem:
+        pp = load_plan_problem(args.problem, _overrides(args.set))
+    else:
+        if not args.goal:
+            raise InputError("give a planning problem (see `snakeplan list`, marked [plan]) or --goal X,Y,THETA")
+        base = load_problem(args.base, _overrides(args.set))
+        if args.system or args.param:
+            base = base.replace(system=args.system or base.system, params=_params(args.param) or {}, robot=None)
+            base.build_system()  # unknown systems and bad parameters fail here, before any solve
+        pp = PlanProblem(base=base, goal=(0.0, 0.0, 0.0), name="plan")
+    changes = {}
+    if args.goal:
+        changes["goal"] = _triple(args.goal, "--goal")
+    if args.start:
+        changes["start"] = _triple(args.start, "--start")
+    if args.families:
+        changes["families"] = tuple(f.strip() for f in args.families.split(",") if f.strip())
+    if args.max_cycles is not None:
+        changes["max_cycles"] = args.max_cycles
+    if args.obstacle:
+        changes["obstacles"] = tuple(Obstacle(*_triple(o, "--obstacle")) for o in args.obstacle)
+    if args.strategy:
+        changes["strategy"] = args.strategy
+    if args.tolerance is not None:
+        changes["tolerance"] = args.tolerance
+    pp = PlanProblem(**{**{f: getattr(pp, f) for f in pp.__dataclass_fields__}, **changes})
+    out = args.output or f"{pp.name}.json"
+    if args.plot:
+        from . import plot
+
+        plot.check_picture_path(args.plot)
+    say = None if args.quiet else (lambda line: print(f"  {line}", file=sys.stderr))
+    pl = plan(pp, progress=say)
+    data = plan_to_dict(pl)
+    save_json(out, data)
+    if not pl.success:
+        print(f"snakeplan: error: {pl.message}; wrote {out} (marked failed)", file=sys.stderr)
+        return 3
+    report = None
+    if not args.no_verify:
+        from .verify import verify
+
+        report = verify(out)
+        data["verification"] = report.as_dict()
+        save_json(out, data)
+    d = data["displacement"]
+    print(f"{pp.name}: {pl.message} ({pl.strategy}), {pl.iterations} IPOPT iterations, {pl.solve_time:.1f} s")
+    for k, ph in enumerate(data["plan"]["phases"]):
+        leg = ", ".join(f"{v:+.4f}" for v in ph["leg"])
+        print(f"  phase {k + 1}: {ph['cycles']} cycle(s) of a {ph['family']} gait, t = {ph['t_start']:.2f}-"
+              f"{ph['t_end']:.2f} s, moves ({leg})")
+    print(f"  displacement   x = {d['x']:+.6f} m   y = {d['y']:+.6f} m   theta = {d['theta']:+.6f} rad (from the start)")
+    if report is not None:
+        goal = [c for c in report.checks if c.name.startswith("goal")]
+        bad = [c.name for c in report.checks if not c.passed]
+        print(f"  verification   {'verified' if report.verified else 'FAILED: ' + ', '.join(bad)}; goal error "
+              + ", ".join(f"{c.name[6:-1]} {c.worst:.1e}" for c in goal) + f" (tolerance {pp.tolerance:g})")
+    print(f"  wrote {out}")
+    if args.plot:
+        from . import plot
+
+        plot.save_figure(plot.plan(pl.system, data), args.plot)
+        print(f"  wrote {args.plot}")
+    return 0 if report is None or report.verified else 1
+
+
+def _plan_file(path):
+    """(data, system) of a plan file (a successful one: it has a curve), else None."""
+    from .solution import load_json, system_from_data
+
+    data = load_json(path)
+    if data.get("requested_family") != "plan":
+        return None
+    if not data["status"]["success"]:
+        raise InputError(f"{path}: the plan did not reach its goal ({data['plan'].get('message', '')}); nothing to draw")
+    return data, system_from_data(data, path)
+
+
 def _plot_targets(args) -> list:
-    """(label, system, motion) for each TARGET: a solution file (its own system, re-simulated)
-    or a built-in gait name on --system with --param."""
+    """(label, system, motion) for each TARGET: a solution or plan file (its own system,
+    re-simulated) or a built-in gait name on --system with --param."""
+    import numpy as np
+
     from . import gaits, systems
+    from .gaits import HermiteGait
     from .simulate import evaluate
     from .solution import Solution
 
     out, system = [], None
     for target in args.targets:
-        if target.lower().endswith(".json"):
+        if target.lower().endswith(".json") and _plan_file(target) is not None:
+            data, psys = _plan_file(target)
+            gait = HermiteGait(np.append(data["collocation"]["grid"], data["period"]), data["collocation"]["r"],
+                               data["collocation"]["rdot"], name=data["problem"].get("name", "plan"))
+            n = sum(ph["cycles"] for ph in data["plan"]["phases"])
+            m = evaluate(psys, gait, cycles=1, full_model=args.full_model, start=tuple(data["plan"]["start"]),
+                         samples_per_cycle=400 * n)
+            out.append((gait.name, psys, m))
+        elif target.lower().endswith(".json"):
             sol = Solution.load(target)
             cycles = args.cycles or sol.cycles
             m = evaluate(sol.system, sol.to_gait(), cycles=cycles, rho0=sol.problem.rho0, full_model=args.full_model)
@@ -262,11 +369,20 @@ def _cmd_plot(args) -> int:
         raise InputError("--animate draws one motion: use it with `plot motion` and a single TARGET")
     if args.kind == "gait" and n != 1:
         raise InputError(f"`plot gait` draws one gait; got {n} targets")
+    if args.kind == "plan" and (n != 1 or not args.targets[0].lower().endswith(".json")):
+        raise InputError("`plot plan` draws one plan file (written by `snakeplan plan`)")
     stem = args.kind + (f"-{os.path.splitext(os.path.basename(args.targets[0]))[0]}" if n else "")
     out = args.output or f"{stem}.png"
     plot.check_picture_path(out)  # before any work: a bad name should cost nothing
     if args.animate:
         plot.check_picture_path(args.animate, animation=True)
+    if args.kind == "plan":
+        found = _plan_file(args.targets[0])
+        if found is None:
+            raise InputError(f"{args.targets[0]}: not a plan file (no [plan] table); try `plot motion`")
+        plot.save_figure(plot.plan(found[1], found[0]), out)
+        print(f"wrote {out}")
+        return 0
     targets = _plot_targets(args)
     if args.kind in ("height", "gamma", "delta-rho"):
         system = targets[0][1] if targets else systems.get(args.system, _params(args.param))
@@ -345,8 +461,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tol", action="append", metavar="NAME=VALUE", help="override a named tolerance (repeatable)")
     p.set_defaults(func=_cmd_verify)
 
+    p = sub.add_parser("plan", help="plan a motion from a start pose to a goal pose with a sequence of gaits "
+                                    "(exit 0 verified, 1 failed verification, 2 input error, 3 not reachable)")
+    p.add_argument("problem", nargs="?", help="a planning problem (named, marked [plan] in `snakeplan list`, "
+                                              "or a .toml file with a [goal] table)")
+    p.add_argument("--goal", metavar="X,Y,THETA", help="goal pose (m, m, rad; pi allowed, e.g. 1,0.5,pi/4)")
+    p.add_argument("--start", metavar="X,Y,THETA", help="start pose (default 0,0,0)")
+    p.add_argument("--families", metavar="F1,F2", help="allowed gait families (kinematic, dynamic, kinodynamic)")
+    p.add_argument("--max-cycles", type=int, help="most cycles of one phase (default 40)")
+    p.add_argument("--obstacle", action="append", metavar="X,Y,R", help="a disc the body origin keeps out of (repeatable)")
+    p.add_argument("--strategy", choices=("auto", "direct", "turn-move-turn"), help="phase structure (default auto)")
+    p.add_argument("--tolerance", type=float, help="allowed final pose error, m and rad (default 1e-3)")
+    p.add_argument("--system", help="built-in system (with --goal; default that of --base)")
+    p.add_argument("--param", action="append", metavar="KEY=VALUE", help="system parameter (repeatable)")
+    p.add_argument("--base", default="vis-kinodynamic-x",
+                   help="problem whose period, limits and transcription the phases use (with --goal)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the problem file")
+    p.add_argument("-o", "--output", help="plan file (default NAME.json)")
+    p.add_argument("--plot", metavar="FILE.png", help="also draw the plan")
+    p.add_argument("--quiet", action="store_true", help="no per-phase progress")
+    p.add_argument("--no-verify", action="store_true", help="skip the independent verification")
+    p.set_defaults(func=_cmd_plan)
+
     p = sub.add_parser("plot", help="draw height/gamma functions, Delta_rho, a motion or a gait (PNG, SVG, PDF)")
-    p.add_argument("kind", help="height, gamma, delta-rho, motion or gait")
+    p.add_argument("kind", help="height, gamma, delta-rho, motion, gait or plan")
     p.add_argument("targets", nargs="*", metavar="TARGET",
                    help="built-in gait names or solution files (motion: several in a grid; height/gamma/delta-rho: "
                         "curves drawn on top)")

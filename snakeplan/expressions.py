@@ -126,3 +126,12 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
         raise fail(f"{type(node).__name__} is not allowed")
 
     return walk(tree)
+
+
+def constant(text: str) -> float:
+    """The value of a constant expression such as ``"pi/4"`` or ``"-0.5"`` (same grammar)."""
+    t = ca.SX.sym("t")
+    expr = parse_expression(text, {"t": t}, what="number")
+    if ca.depends_on(ca.SX(expr), t):
+        raise InputError(f"{text!r} is not a constant")
+    return float(ca.evalf(ca.SX(expr)))

@@ -21,13 +21,14 @@ SCHEMA = "snakeplan.problem/1"
 
 #: Valid keys of every table (the top level is "").
 KEYS = {
-    "": ("schema", "name", "description", "system", "gait", "objective", "limits", "transcription", "solver"),
+    "": ("schema", "name", "description", "system", "gait", "objective", "limits", "transcription", "solver", "goal"),
     "system": ("name", "params", "robot"),
-    "gait": ("family", "period", "cycles", "rho0", "steady", "retrace", "kinodynamic_fraction"),
+    "gait": ("family", "period", "cycles", "rho0", "steady", "retrace", "kinodynamic_fraction", "rest_at"),
     "objective": ("maximize", "target", "target_mode", "target_weights", "per_cycle", "effort"),
     "limits": ("alpha", "alpha_dot", "alpha_ddot", "singularity_margin", "rho_max"),
     "transcription": ("intervals", "degree", "scheme"),
     "solver": ("starts", "seed", "ipopt"),
+    "goal": ("pose", "start", "families", "max_cycles", "tolerance", "strategy", "obstacles", "clearance", "junction"),
 }
 
 _NUMBER = "a number"
@@ -37,19 +38,25 @@ _STR = "a string"
 _PAIR = "a pair [low, high] of numbers"
 _TRIPLE = "three numbers [x, y, theta]"
 _TABLE = "a table"
+_STRINGS = "a list of strings"
+_NUMBERS = "a list of numbers"
+_DISCS = "a list of [x, y, radius] triples"
 
 #: Expected type of every leaf key.
 TYPES = {
     "schema": _STR, "name": _STR, "description": _STR,
     "system.name": _STR, "system.params": _TABLE, "system.robot": _TABLE,
     "gait.family": _STR, "gait.period": _NUMBER, "gait.cycles": _INT, "gait.rho0": _NUMBER, "gait.steady": _BOOL,
-    "gait.retrace": _BOOL, "gait.kinodynamic_fraction": _NUMBER,
+    "gait.retrace": _BOOL, "gait.kinodynamic_fraction": _NUMBER, "gait.rest_at": _NUMBERS,
     "objective.maximize": _STR, "objective.target": _TRIPLE, "objective.target_mode": _STR,
     "objective.target_weights": _TRIPLE, "objective.per_cycle": _BOOL, "objective.effort": _NUMBER,
     "limits.alpha": _PAIR, "limits.alpha_dot": _PAIR, "limits.alpha_ddot": _PAIR,
     "limits.singularity_margin": _NUMBER, "limits.rho_max": _NUMBER,
     "transcription.intervals": _INT, "transcription.degree": _INT, "transcription.scheme": _STR,
     "solver.starts": _INT, "solver.seed": _INT, "solver.ipopt": _TABLE,
+    "goal.pose": _TRIPLE, "goal.start": _TRIPLE, "goal.families": _STRINGS, "goal.max_cycles": _INT,
+    "goal.tolerance": _NUMBER, "goal.strategy": _STR, "goal.obstacles": _DISCS, "goal.clearance": _NUMBER,
+    "goal.junction": _NUMBERS,
 }
 
 
@@ -65,6 +72,12 @@ def _is(value, kind) -> bool:
         return isinstance(value, str)
     if kind == _TABLE:
         return isinstance(value, dict)
+    if kind == _STRINGS:
+        return isinstance(value, list) and all(isinstance(v, str) for v in value)
+    if kind == _NUMBERS:
+        return isinstance(value, list) and all(_is(v, _NUMBER) for v in value)
+    if kind == _DISCS:
+        return isinstance(value, list) and all(_is(v, _TRIPLE) for v in value)
     n = 2 if kind == _PAIR else 3
     return (isinstance(value, list) and len(value) == n
             and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
@@ -87,8 +100,19 @@ def names() -> list[str]:
 
 
 def describe() -> list[tuple[str, str]]:
-    """(name, one-line description) of every shipped problem."""
-    return [(n, load_problem(n).description) for n in names()]
+    """(name, one-line description) of every shipped problem; planning problems (with a
+    [goal] table, for `snakeplan plan`) are marked."""
+    out = []
+    for n in names():
+        data, _, _ = load_problem_data(n)
+        out.append((n, ("[plan] " if "goal" in data else "") + str(data.get("description", ""))))
+    return out
+
+
+def is_plan(name_or_path) -> bool:
+    """Whether a problem has a [goal] table (a motion planning problem)."""
+    data, _, _ = load_problem_data(name_or_path)
+    return isinstance(data, dict) and "goal" in data
 
 
 def load_problem_data(name_or_path) -> tuple[dict, str, str]:
@@ -120,7 +144,36 @@ def load_problem(name_or_path, overrides=None) -> Problem:
     data, source, stem = load_problem_data(name_or_path)
     for key, value in (overrides or {}).items():
         set_key(data, key, value, source)
+    if isinstance(data, dict) and "goal" in data:
+        raise InputError(f"{source}: a planning problem (it has a [goal] table): use `snakeplan plan {name_or_path}`")
     return problem_from_dict(data, source, default_name=stem)
+
+
+def load_plan_problem(name_or_path, overrides=None):
+    """A motion planning problem: a problem file with a [goal] table (see problems/README.md);
+    the other tables give the system, period, limits and transcription shared by its phases."""
+    from .planning import PlanProblem
+
+    data, source, stem = load_problem_data(name_or_path)
+    for key, value in (overrides or {}).items():
+        set_key(data, key, value, source)
+    if not isinstance(data, dict) or "goal" not in data:
+        raise InputError(f"{source}: not a planning problem (no [goal] table)")
+    goal = data.pop("goal")
+    if not isinstance(goal, dict):
+        raise InputError(f"{source}: key goal: must be a table")
+    base = problem_from_dict({**data, "goal": goal}, source, default_name=stem)  # validates [goal] too
+    if "pose" not in goal:
+        raise InputError(f"{source}: key goal.pose: is required")
+    fields = {"pose": "goal", "start": "start", "families": "families", "max_cycles": "max_cycles",
+              "tolerance": "tolerance", "strategy": "strategy", "obstacles": "obstacles", "clearance": "clearance",
+              "junction": "junction"}
+    kwargs = {fields[k]: (tuple(tuple(o) for o in v) if k == "obstacles" else tuple(v) if isinstance(v, list) else v)
+              for k, v in goal.items()}
+    try:
+        return PlanProblem(base=base, name=base.name, **kwargs)
+    except InputError as exc:
+        raise InputError(f"{source}: [goal]: {exc}") from None
 
 
 def set_key(data: dict, dotted: str, value, source: str = "--set") -> None:
@@ -229,7 +282,7 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
         system=sys_name, params=params, robot=robot, family=gait.get("family", "kinematic"),
         period=gait.get("period", 2 * math.pi), cycles=gait.get("cycles", 1), rho0=gait.get("rho0", 0.0),
         steady=gait.get("steady", False), retrace=gait.get("retrace", False),
-        kinodynamic_fraction=gait.get("kinodynamic_fraction", 0.1),
+        kinodynamic_fraction=gait.get("kinodynamic_fraction", 0.1), rest_at=gait.get("rest_at"),
         intervals=tr.get("intervals", 60), degree=tr.get("degree", 3), scheme=tr.get("scheme", "radau"),
         objective=objective, limits=limits, starts=solver.get("starts", 0), seed=solver.get("seed", 0),
         solver=solver.get("ipopt", {}), name=data.get("name", default_name), description=data.get("description", ""),
@@ -260,7 +313,8 @@ def problem_to_toml(problem: Problem) -> str:
                    else {"name": problem.system, "params": dict(problem.params)}),
         "gait": {"family": problem.family, "period": problem.period, "cycles": problem.cycles, "rho0": problem.rho0,
                  "steady": problem.steady, "retrace": problem.retrace,
-                 "kinodynamic_fraction": problem.kinodynamic_fraction},
+                 "kinodynamic_fraction": problem.kinodynamic_fraction,
+                 **({"rest_at": list(problem.rest_at)} if problem.rest_at is not None else {})},
         "objective": {k: v for k, v in (("maximize", o.maximize), ("target", o.target), ("target_mode", o.target_mode),
                                        ("target_weights", o.target_weights), ("per_cycle", o.per_cycle),
                                        ("effort", o.effort)) if v is not None},

@@ -44,6 +44,7 @@ def problem_to_dict(problem) -> dict:
                    **({"robot": problem.robot} if problem.robot is not None else {})},
         "gait": {"family": problem.family, "period": problem.period, "cycles": problem.cycles,
                  "rho0": problem.rho0, "steady": problem.steady, "retrace": problem.retrace,
+                 **({"rest_at": list(problem.rest_at)} if problem.rest_at is not None else {}),
                  "kinodynamic_fraction": problem.kinodynamic_fraction},
         "transcription": {"intervals": problem.intervals, "degree": problem.degree, "scheme": problem.scheme},
         "objective": {k: (list(v) if isinstance(v, tuple) else v)
@@ -284,7 +285,7 @@ class Solution:
             problem = Problem(
                 system=p["system"]["name"], params=p["system"]["params"], robot=p["system"].get("robot"),
                 family=g["family"], period=g["period"],
-                cycles=g["cycles"], rho0=g["rho0"], steady=g["steady"], retrace=g["retrace"],
+                cycles=g["cycles"], rho0=g["rho0"], steady=g["steady"], retrace=g["retrace"], rest_at=g.get("rest_at"),
                 kinodynamic_fraction=g["kinodynamic_fraction"], intervals=tr["intervals"], degree=tr["degree"],
                 scheme=tr["scheme"], objective=Objective(**obj), limits=Limits(**lim),
                 starts=p["solver"]["starts"], seed=p["solver"]["seed"], solver=p["solver"]["ipopt"],
@@ -324,6 +325,22 @@ def save_json(path, data: dict) -> None:
         fh.write(text)
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def system_from_data(data: dict, source="<file>"):
+    """The system a solution or plan file names (a built-in with its parameters, or the
+    robot defined in the file)."""
+    from . import systems
+
+    try:
+        sysd = data["system"]
+        if sysd.get("robot") is not None:
+            from .systems.custom import robot_from_data
+
+            return robot_from_data(sysd["name"], sysd["robot"], source=str(source))
+        return systems.get(sysd["name"], sysd["params"])
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise InputError(f"{source}: no valid system in the file ({type(exc).__name__}: {exc})") from None
 
 
 def load_json(path) -> dict:

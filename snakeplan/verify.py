@@ -27,10 +27,10 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import lie, systems
+from . import lie
 from .errors import InputError
 from .gaits import HermiteGait
-from .solution import SCHEMA, load_json, problem_sha256
+from .solution import SCHEMA, load_json, problem_sha256, system_from_data
 from .simulate import classify, FamilyTolerances
 
 #: Points per collocation interval of the dense grid for limits and margins (>= 10x nodes).
@@ -171,16 +171,15 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
     tol = tol or VerifyTolerances()
     data = load_json(path)
     rep = VerificationReport(str(path), tolerances=tol)
+    plan = data.get("plan") if data.get("requested_family") == "plan" else None
+    if plan is not None and not data.get("status", {}).get("success", False):
+        rep.converged = False
+        rep.add("goal", math.inf, 0.0, passed=False, detail=str(plan.get("message", "no plan")))
+        return rep
     try:
         prob, col, smp = data["problem"], data["collocation"], data["samples"]
         T, C = float(data["period"]), int(data["cycles"])
-        sysd = data["system"]
-        if sysd.get("robot") is not None:
-            from .systems.custom import robot_from_data
-
-            system = robot_from_data(sysd["name"], sysd["robot"], source=str(path))
-        else:
-            system = systems.get(sysd["name"], sysd["params"])
+        system = system_from_data(data, path)
         rho0 = float(prob["gait"]["rho0"])
         fam_req = data["requested_family"]
         lim = prob["limits"]
@@ -231,25 +230,10 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
     I_geo, I_dyn = red_sol.y[n_p + 4:n_p + 7, -1], red_sol.y[n_p + 7:n_p + 10, -1]
     rho_max = float(np.max(np.abs(rho))) if rho.size else 0.0
     measured = classify(rho_max, I_geo, I_dyn, FamilyTolerances(rho=tol.rho, geo=tol.geo, dyn=tol.dyn))
-    i, sgn = _direction(prob["objective"])
-    if fam_req == "kinematic":
-        worst, ok, detail = rho_max, rho_max <= tol.rho, "max |rho|"
-    elif fam_req == "dynamic":
-        worst = float(np.max(np.abs(I_geo)))
-        ok = worst <= tol.geo and float(np.max(np.abs(I_dyn))) > tol.dyn
-        detail = f"max |I_GEO|; max |I_DYN| = {np.max(np.abs(I_dyn)):.3g}"
-    elif fam_req == "kinodynamic":
-        f = float(prob["gait"]["kinodynamic_fraction"])
-        geo, dyn = sgn * I_geo[i], sgn * I_dyn[i]
-        tot = geo + dyn
-        short = max(f * tot - geo, f * tot - dyn, -tot, 0.0)
-        worst, ok = short, short <= tol.phases and abs(geo) > tol.dyn and abs(dyn) > tol.dyn
-        detail = f"I_GEO {geo:+.3g}, I_DYN {dyn:+.3g} along {['x', 'y', 'theta'][i]}"
+    if plan is not None:
+        _check_plan_phases(rep, plan, red_sol, n_p, tol)
     else:
-        worst, ok, detail = 0.0, True, "free: family as measured"
-    label_ok = data.get("family") == measured
-    rep.add("family", worst, tol.rho if fam_req == "kinematic" else tol.geo if fam_req == "dynamic" else tol.phases,
-            passed=ok and label_ok, detail=f"{detail}; measured {measured}, file says {data.get('family')}")
+        _check_family(rep, data, prob, fam_req, rho_max, I_geo, I_dyn, measured, tol)
     disp = lie.relative(np.zeros(3), pose_end)
     stored_disp = np.array([data["displacement"][k] for k in ("x", "y", "theta")], dtype=float)
     rep.add("displacement", float(np.max(np.abs(stored_disp - disp))), tol.displacement)
@@ -270,6 +254,26 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
             Pf = full.sol(tt)[:3]
             Pr = Y[n_p + 1:n_p + 4]
             rep.add("models", float(np.max(np.abs(Pf - Pr))), tol.models, detail="reduced vs full unreduced model")
+    if plan is not None:
+        start, goal = np.asarray(plan["start"], dtype=float), np.asarray(plan["goal"], dtype=float)
+        ends = {"reduced": pose_end}
+        if full_model and system.has_full_model and full.success:
+            ends["full"] = full.y[:3, -1]
+        for label, end in ends.items():
+            world = lie.compose(start, end)
+            err = max(float(np.hypot(*(world[:2] - goal[:2]))), abs(float(lie.wrap_angle(world[2] - goal[2]))))
+            rep.add(f"goal ({label} model)", err, float(plan["tolerance"]),
+                    detail=f"final pose ({world[0]:+.5f}, {world[1]:+.5f}, {world[2]:+.5f})")
+        if plan.get("obstacles"):
+            P = Y[n_p + 1:n_p + 4].T
+            c, s_ = math.cos(start[2]), math.sin(start[2])
+            wx = start[0] + c * P[:, 0] - s_ * P[:, 1]
+            wy = start[1] + s_ * P[:, 0] + c * P[:, 1]
+            gap = min(float(np.min(np.hypot(wx - ox, wy - oy) - rad)) for ox, oy, rad in plan["obstacles"])
+            rep.add("obstacles", max(-gap, 0.0), 0.0, detail=f"closest approach of the body origin {gap:+.4f} m")
+        bounds = [ph["t_start"] for ph in plan["phases"]] + [plan["phases"][-1]["t_end"]]
+        _, RDj, _ = gait.sample(np.mod(np.asarray(bounds, dtype=float), T))
+        rep.add("junctions", float(np.max(np.abs(RDj))), tol.closure, detail="phases meet at rest")
     if against is not None:
         from .solution import problem_to_dict
 
@@ -278,6 +282,49 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
         rep.add("problem", 0.0 if mine == theirs else 1.0, 0.0, passed=mine == theirs,
                 detail="up to date" if mine == theirs else "stale: the problem changed since this file was written")
     return rep
+
+
+def _check_family(rep, data, prob, fam_req, rho_max, I_geo, I_dyn, measured, tol):
+    """The family certificate of a single gait."""
+    i, sgn = _direction(prob["objective"])
+    if fam_req == "kinematic":
+        worst, ok, detail = rho_max, rho_max <= tol.rho, "max |rho|"
+    elif fam_req == "dynamic":
+        worst = float(np.max(np.abs(I_geo)))
+        ok = worst <= tol.geo and float(np.max(np.abs(I_dyn))) > tol.dyn
+        detail = f"max |I_GEO|; max |I_DYN| = {np.max(np.abs(I_dyn)):.3g}"
+    elif fam_req == "kinodynamic":
+        f = float(prob["gait"]["kinodynamic_fraction"])
+        geo, dyn = sgn * I_geo[i], sgn * I_dyn[i]
+        tot = geo + dyn
+        short = max(f * tot - geo, f * tot - dyn, -tot, 0.0)
+        worst, ok = short, short <= tol.phases and abs(geo) > tol.dyn and abs(dyn) > tol.dyn
+        detail = f"I_GEO {geo:+.3g}, I_DYN {dyn:+.3g} along {['x', 'y', 'theta'][i]}"
+    else:
+        worst, ok, detail = 0.0, True, "free: family as measured"
+    label_ok = data.get("family") == measured
+    rep.add("family", worst, tol.rho if fam_req == "kinematic" else tol.geo if fam_req == "dynamic" else tol.phases,
+            passed=ok and label_ok, detail=f"{detail}; measured {measured}, file says {data.get('family')}")
+
+
+def _check_plan_phases(rep, plan, red_sol, n_p, tol):
+    """Each phase of a plan is measured, over its own time window, to be of its family."""
+    ftol = FamilyTolerances(rho=tol.rho, geo=tol.geo, dyn=tol.dyn)
+    bad, worst = [], 0.0
+    for k, ph in enumerate(plan["phases"]):
+        t0, t1 = float(ph["t_start"]), float(ph["t_end"])
+        tt = np.linspace(t0, t1, 400 * int(ph["cycles"]) + 1)
+        Y = red_sol.sol(tt)
+        rho = float(np.max(np.abs(Y[:n_p]))) if n_p else 0.0
+        geo = Y[n_p + 4:n_p + 7, -1] - Y[n_p + 4:n_p + 7, 0]
+        dyn = Y[n_p + 7:n_p + 10, -1] - Y[n_p + 7:n_p + 10, 0]
+        measured = classify(rho, geo, dyn, ftol)
+        if ph["family"] == "kinematic":
+            worst = max(worst, rho)
+        if measured != ph["family"]:
+            bad.append(f"phase {k + 1} is {measured}, not {ph['family']}")
+    rep.add("family", worst, tol.rho, passed=not bad,
+            detail="; ".join(bad) or f"{len(plan['phases'])} phase(s) measured as planned (max |rho| of kinematic ones)")
 
 
 def _direction(objective: dict) -> tuple[int, float]:

@@ -180,6 +180,11 @@ class Problem:
     kinodynamic_fraction : float
         Kino-dynamic family: each of I_GEO and I_DYN along the main direction must be at
         least this fraction of their sum (and of the same sign).
+    rest_at : (m,) or None
+        Start (and so end) the gait at rest at this configuration (rad): r(0) = rest_at,
+        rdot(0) = 0, fixed as variable bounds. Motion plans join their phases there. The
+        purely kinematic condition is then not imposed at t = T, where rdot = 0 makes it hold
+        identically with a vanishing gradient (a degenerate constraint that stalls IPOPT).
     constraints, costs : tuple
         Custom constraints and costs (see :meth:`subject_to`, :meth:`add_cost`).
     guess : Gait, Solution or None
@@ -208,6 +213,7 @@ class Problem:
     steady: bool = False
     retrace: bool = False
     kinodynamic_fraction: float = 0.1
+    rest_at: tuple | None = None
     constraints: tuple[CustomConstraint, ...] = ()
     costs: tuple[CustomCost, ...] = ()
     guess: object = None
@@ -240,6 +246,14 @@ class Problem:
             raise InputError("limits must be Limits")
         if not math.isfinite(float(self.rho0)):
             raise InputError("rho0 must be finite")
+        if self.rest_at is not None:
+            try:
+                rest = tuple(float(v) for v in self.rest_at)
+            except (TypeError, ValueError):
+                raise InputError(f"rest_at must be a list of numbers, got {self.rest_at!r}") from None
+            if not all(math.isfinite(v) for v in rest):
+                raise InputError(f"rest_at must be finite, got {self.rest_at!r}")
+            object.__setattr__(self, "rest_at", rest)
         object.__setattr__(self, "params", dict(self.params))
         object.__setattr__(self, "solver", dict(self.solver))
 

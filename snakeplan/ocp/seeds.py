@@ -70,7 +70,7 @@ def candidate_shapes(problem, m: int) -> list[Gait]:
     return out
 
 
-def _trace(system, P0, V0, length, steps=24):
+def trace_kinematic(system, P0, V0, length, steps=24):
     """RK4 along the rho_dot = 0 direction field closest to V0, for a batch of K starts
     (P0, V0 of shape (K, 2)), keeping each direction continuous, for arc lengths ``length``
     (K,). Returns points (K, steps + 1, 2); a row is NaN where the fields do not exist."""
@@ -132,7 +132,7 @@ def kinematic_candidates(problem, system) -> list[Gait]:
         P = np.array(starts)
         verts = [P[:, None, :]]
         for leg in range(len(legs[0])):
-            seg = _trace(system, P, np.array([lg[leg] for lg in legs]), np.array(lengths))
+            seg = trace_kinematic(system, P, np.array([lg[leg] for lg in legs]), np.array(lengths))
             verts.append(seg[:, 1:])
             P = seg[:, -1]
         verts = np.concatenate(verts, axis=1)

@@ -108,7 +108,7 @@ def structure_key(problem) -> tuple:
     robot = json.dumps(problem.robot, sort_keys=True) if problem.robot is not None else None
     return (problem.system, tuple(sorted(problem.params.items())), robot, problem.family, float(problem.period),
             problem.cycles, problem.intervals, problem.degree, problem.scheme, problem.objective, problem.limits,
-            float(problem.rho0), problem.steady, problem.retrace, float(problem.kinodynamic_fraction),
+            float(problem.rho0), problem.steady, problem.retrace, float(problem.kinodynamic_fraction), problem.rest_at,
             problem.constraints, problem.costs)
 
 
@@ -171,7 +171,7 @@ def layout_key(problem) -> tuple:
     return (problem.system, tuple(sorted(problem.params.items())),
             json.dumps(problem.robot, sort_keys=True) if problem.robot is not None else None, problem.family,
             problem.intervals,
-            problem.degree, problem.scheme, problem.cycles, problem.retrace, problem.steady,
+            problem.degree, problem.scheme, problem.cycles, problem.retrace, problem.steady, problem.rest_at is not None,
             problem.objective.target_mode if problem.objective.target is not None else "max",
             len(problem.constraints))
 

@@ -147,9 +147,16 @@ class Transcription:
         z_hi = np.full((nz, d + 1), _INF)
         if not self.kinematic and lim.rho_max is not None:
             z_lo[0, :], z_hi[0, :] = -lim.rho_max, lim.rho_max
+        rest = problem.rest_at
+        if rest is not None and len(rest) != m:
+            raise InputError(f"rest_at needs {m} values for {system.name}, got {len(rest)}")
         for k in range(N):
-            add(R[:, k], lim.alpha[0], lim.alpha[1], ("R", k))
-            add(V[:, k], lim.alpha_dot[0], lim.alpha_dot[1], ("V", k))
+            if k == 0 and rest is not None:  # at rest at rest_at: fixed variables
+                add(R[:, k], np.asarray(rest), np.asarray(rest), ("R", k))
+                add(V[:, k], 0.0, 0.0, ("V", k))
+            else:
+                add(R[:, k], lim.alpha[0], lim.alpha[1], ("R", k))
+                add(V[:, k], lim.alpha_dot[0], lim.alpha_dot[1], ("V", k))
             for c in range(C):
                 lo, hi = z_lo.copy(), z_hi.copy()
                 if c == 0 and k == 0:  # g(0) = identity, rho(0) = rho0 (phases start at 0)
@@ -314,7 +321,10 @@ class Transcription:
         p = self.problem
         N = self.N
         if self.kinematic and self.kin_residual is not None:
-            self._add("kinematic (rho_dot = 0)", ca.vertcat(*self._kin_aux), -KINEMATIC_BAND, KINEMATIC_BAND)
+            kin = ca.vertcat(*self._kin_aux)
+            if p.rest_at is not None and self.tau[-1] == 1.0:
+                kin = kin[:-1]  # t = T: rdot = 0 there, the condition holds identically (degenerate)
+            self._add("kinematic (rho_dot = 0)", kin, -KINEMATIC_BAND, KINEMATIC_BAND)
         if p.family == "dynamic":
             if p.retrace:
                 for k in range(0, N // 2 + 1):

@@ -7,6 +7,7 @@ Kinds (the ``snakeplan plot KIND`` names):
 ``delta-rho``  where Delta_rho < 0, and the two rho_dot = 0 direction fields (Fig. 3)
 ``motion``     the robot to scale at start and end and the trace of its origin (Fig. 4)
 ``gait``       a gait over the height function of its main direction, with r, rho, xi, I_GEO, I_DYN
+``plan``       a motion plan: its path, the robot at phase boundaries, obstacles and goal
 
 Figures are created on the Agg canvas without pyplot, so nothing needs a display.
 """
@@ -14,10 +15,11 @@ Figures are created on the Agg canvas without pyplot, so nothing needs a display
 from ._common import check_picture_path, save_figure
 from .fields import delta_rho, gamma, height
 from .gait import gait, main_direction
+from .plan import plan
 from .robot import animate, draw_robot, motion, world_drawing
 
 #: The plot kinds of ``snakeplan plot``.
-KINDS = ("height", "gamma", "delta-rho", "motion", "gait")
+KINDS = ("height", "gamma", "delta-rho", "motion", "gait", "plan")
 
 __all__ = ["KINDS", "animate", "check_picture_path", "delta_rho", "draw_robot", "gait", "gamma", "height", "main_direction", "motion",
-           "save_figure", "world_drawing"]
+           "plan", "save_figure", "world_drawing"]

@@ -1,0 +1,71 @@
+"""Benchmark: motion planning to goals at increasing distances.
+
+Prints, for the variable inertia snakeboard (the base of the named problem vis-plan-mixed),
+the time to plan to goals along a ray at increasing distance, the number of phases and
+cycles found, the phase solves tried and the IPOPT iterations, and the time to verify each
+plan (independent re-simulation incl. the full model). The gait library (9 one-cycle
+solves per family set) is built once, first, and reported separately; the ratio column is
+each plan's time over the first goal's (how cost grows with the cycles needed).
+
+Usage: python scripts/bench_plan.py [--families kinematic,dynamic,kinodynamic] [--distances 0.5,1,2,4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import time
+
+# builds are timed from nothing: a fresh folder for the compiled derivative functions
+os.environ["SNAKEPLAN_CACHE"] = tempfile.mkdtemp(prefix="snakeplan-bench-")
+
+from snakeplan.planning import gait_library, plan, save_plan  # noqa: E402
+from snakeplan.problems import load_plan_problem  # noqa: E402
+from snakeplan.verify import verify  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--families", default="kinematic,dynamic,kinodynamic")
+    ap.add_argument("--distances", default="0.5,1,2,4", help="goal distances along the ray (m)")
+    ap.add_argument("--heading", type=float, default=math.pi / 4, help="goal heading (rad) at distance 1 m, scaled")
+    args = ap.parse_args(argv)
+    fams = tuple(f for f in args.families.split(",") if f)
+    base = load_plan_problem("vis-plan-mixed").replace(families=fams)
+    system = base.base.build_system()
+    t0 = time.perf_counter()
+    lo, hi = base.base.limits.alpha
+    import numpy as np
+
+    junction = np.full(system.m, 0.5 * (lo + hi))
+    for fam in fams:
+        gait_library(base, system, junction, fam)
+    print(f"gait library ({', '.join(fams)}): {time.perf_counter() - t0:.1f} s")
+    print(f"{'goal (x, y, theta)':<28} {'plan s':>7} {'ratio':>6} {'phases':>6} {'cycles':>6} {'solves':>6} "
+          f"{'IPOPT it':>8} {'verify s':>8}  goal error (full model)")
+    first = None
+    with tempfile.TemporaryDirectory() as tmp:
+        for dist in (float(v) for v in args.distances.split(",")):
+            goal = (dist * math.cos(math.atan2(0.5, 1.0)), dist * math.sin(math.atan2(0.5, 1.0)), args.heading * dist)
+            t1 = time.perf_counter()
+            pl = plan(base.replace(goal=goal, name=f"bench-{dist:g}"))
+            dt = time.perf_counter() - t1
+            first = first or dt
+            label = f"({goal[0]:.2f}, {goal[1]:.2f}, {goal[2]:.2f})"
+            if not pl.success:
+                print(f"{label:<28} {dt:7.1f} {dt / first:6.2f}  not reachable ({len(pl.tried)} solves)")
+                continue
+            path = os.path.join(tmp, "p.json")
+            save_plan(pl, path)
+            t2 = time.perf_counter()
+            rep = verify(path)
+            vt = time.perf_counter() - t2
+            err = next(c.worst for c in rep.checks if c.name == "goal (full model)")
+            print(f"{label:<28} {dt:7.1f} {dt / first:6.2f} {len(pl.phases):6d} {pl.cycles:6d} {len(pl.tried):6d} "
+                  f"{pl.iterations:8d} {vt:8.1f}  {err:.1e} {'verified' if rep.verified else 'NOT VERIFIED'}")
+
+
+if __name__ == "__main__":
+    main()

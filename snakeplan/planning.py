@@ -1,0 +1,587 @@
+"""Motion planning: from a start pose to a goal pose with a sequence of gaits.
+
+A plan is a sequence of phases; each phase is a whole number of cycles of one closed gait of
+an allowed family. All phases start and end at rest at one *junction* configuration
+(r = junction, rdot = 0) with rho = 0 (steady gaits), so consecutive phases join
+continuously in r, rdot and rho, and the whole plan is itself one closed base curve. A steady
+gait repeats its per-cycle displacement d exactly, so n cycles move the robot by d^n on SE(2),
+and a phase needs only a one-cycle NLP with the target d = exp(log(g) / n).
+
+Strategies:
+
+``direct``
+    one phase: the goal's n-th root per cycle, for the fewest n (and the allowed family)
+    that the limits admit;
+``turn-move-turn``
+    in the spirit of Bullo & Lewis's concatenation of kinematic motions: turn towards the
+    goal, translate along the body x axis, turn to the goal heading -- three phases, each
+    a pure displacement per cycle;
+``auto``
+    ``direct``, then ``turn-move-turn`` if no direct plan exists within ``max_cycles``.
+
+Obstacles (circles in the plane) keep the body origin out, at every collocation point of
+every cycle, with a clearance for what happens between the points; the verifier checks the
+re-simulated trace on a dense grid.
+
+What is not here: phases are solved one after another with their targets fixed by the
+strategy; a joint refinement of all phases in one NLP (trading displacement between them) is
+not implemented.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import lie
+from .errors import InputError
+from .gaits import HermiteGait
+from .ocp.problem import Objective, Problem
+from .ocp.solve import solve
+
+#: Families a plan may use.
+PLAN_FAMILIES = ("kinematic", "dynamic", "kinodynamic")
+STRATEGIES = ("auto", "direct", "turn-move-turn")
+#: Below this (m, rad) a turn or translation of turn-move-turn is skipped.
+NEGLIGIBLE = 1e-9
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A disc in the plane the body origin keeps out of: centre (x, y) (m), radius (m)."""
+
+    x: float
+    y: float
+    radius: float
+
+    def __post_init__(self):
+        if not (math.isfinite(self.x) and math.isfinite(self.y) and self.radius > 0):
+            raise InputError(f"an obstacle needs a finite centre and a positive radius, got {self}")
+
+
+@dataclass(frozen=True)
+class PlanProblem:
+    """Take the robot from ``start`` to ``goal``.
+
+    Attributes
+    ----------
+    base : Problem
+        System, period, transcription, limits, effort and solver settings shared by all
+        phases (its family, objective and cycles are set per phase).
+    goal, start : (x, y, theta)
+        World poses (m, m, rad). The goal's heading is reached modulo 2 pi.
+    families : tuple of str
+        Gait families the phases may use.
+    max_cycles : int
+        Most cycles of one phase.
+    tolerance : float
+        Allowed final pose error (m and rad), checked on the full unreduced model.
+    obstacles : tuple of Obstacle
+    clearance : float
+        Extra distance (m) from every obstacle at the collocation points.
+    junction : (m,) or None
+        The rest configuration shared by all phases (rad); default the centre of the joint box.
+    strategy : str
+        ``auto``, ``direct`` or ``turn-move-turn``.
+    """
+
+    base: Problem = field(default_factory=Problem)
+    goal: tuple = (0.0, 0.0, 0.0)
+    start: tuple = (0.0, 0.0, 0.0)
+    families: tuple = PLAN_FAMILIES
+    max_cycles: int = 40
+    tolerance: float = 1e-3
+    obstacles: tuple = ()
+    clearance: float = 0.05
+    junction: tuple | None = None
+    strategy: str = "auto"
+    name: str = "plan"
+
+    def __post_init__(self):
+        for key in ("goal", "start"):
+            v = getattr(self, key)
+            try:
+                v = tuple(float(a) for a in v)
+            except (TypeError, ValueError):
+                raise InputError(f"plan {key} must be three numbers (x, y, theta), got {v!r}") from None
+            if len(v) != 3 or not all(math.isfinite(a) for a in v):
+                raise InputError(f"plan {key} must be three finite numbers (x, y, theta), got {v!r}")
+            object.__setattr__(self, key, v)
+        fams = tuple(self.families)
+        bad = [f for f in fams if f not in PLAN_FAMILIES]
+        if bad or not fams:
+            raise InputError(f"unknown plan families {bad or fams}; valid: {', '.join(PLAN_FAMILIES)}")
+        object.__setattr__(self, "families", fams)
+        if self.strategy not in STRATEGIES:
+            raise InputError(f"unknown plan strategy {self.strategy!r}; valid: {', '.join(STRATEGIES)}")
+        if int(self.max_cycles) < 1:
+            raise InputError(f"max_cycles must be >= 1, got {self.max_cycles}")
+        if not self.tolerance > 0:
+            raise InputError(f"plan tolerance must be > 0, got {self.tolerance}")
+        object.__setattr__(self, "obstacles", tuple(o if isinstance(o, Obstacle) else Obstacle(*o)
+                                                    for o in self.obstacles))
+
+    def replace(self, **changes) -> "PlanProblem":
+        return replace(self, **changes)
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """The goal relative to the start, start^-1 goal (3,)."""
+        return lie.relative(np.array(self.start), np.array(self.goal))
+
+
+@dataclass
+class PlanPhase:
+    """One phase: ``cycles`` repetitions of the gait of ``solution``, moving the robot by
+    ``leg`` (its target, relative to the phase's start), starting at time ``t_start`` (s)
+    from world pose ``pose_start``."""
+
+    family: str
+    cycles: int
+    leg: np.ndarray
+    solution: object
+    t_start: float
+    pose_start: np.ndarray
+
+
+@dataclass
+class Plan:
+    """The result of :func:`plan`: phases, or ``success = False`` with the reason."""
+
+    problem: PlanProblem
+    system: object
+    phases: list
+    success: bool
+    message: str
+    strategy: str
+    solve_time: float
+    iterations: int
+    tried: list = field(default_factory=list)
+
+    @property
+    def cycles(self) -> int:
+        return sum(p.cycles for p in self.phases)
+
+    @property
+    def duration(self) -> float:
+        return sum(p.cycles * p.solution.period for p in self.phases)
+
+    @property
+    def predicted_final(self) -> np.ndarray:
+        """start * leg_1 * leg_2 ...: the pose the phases' targets compose to."""
+        g = np.array(self.problem.start)
+        for p in self.phases:
+            g = lie.compose(g, p.leg)
+        return g
+
+    def to_gait(self) -> HermiteGait:
+        """The whole plan as one closed base curve (each phase's knots repeated per cycle)."""
+        if not self.phases:
+            raise InputError("an unsuccessful plan has no curve")
+        breaks, R, V = [], [], []
+        t0 = 0.0
+        for p in self.phases:
+            s = p.solution
+            for _ in range(p.cycles):
+                breaks.append(t0 + s.t_knots)
+                R.append(s.r)
+                V.append(s.rdot)
+                t0 += s.period
+        return HermiteGait(np.append(np.concatenate(breaks), t0), np.vstack(R), np.vstack(V),
+                           name=f"{self.problem.name}-plan")
+
+    def motion(self, full_model: bool = False):
+        """The re-simulated motion of the whole plan from the start pose."""
+        from .simulate import evaluate
+
+        return evaluate(self.system, self.to_gait(), cycles=1, rho0=0.0, full_model=full_model,
+                        start=self.problem.start, samples_per_cycle=400 * max(self.cycles, 1))
+
+    def goal_error(self, motion) -> float:
+        """max(|position error| (m), |heading error mod 2 pi| (rad)) of a motion's final pose."""
+        end, goal = motion.pose[-1], np.array(self.problem.goal)
+        return float(max(np.hypot(*(end[:2] - goal[:2])), abs(lie.wrap_angle(end[2] - goal[2]))))
+
+
+def plan(pp: PlanProblem, progress=None) -> Plan:
+    """Plan a motion from ``pp.start`` to ``pp.goal`` (see the module docstring).
+
+    Parameters
+    ----------
+    pp : PlanProblem
+    progress : callable, optional
+        Called with one line of text per phase solve.
+
+    Returns
+    -------
+    Plan
+        ``success`` is False, with a message naming what was tried, when no plan within
+        ``max_cycles`` per phase satisfies the limits.
+    """
+    system = pp.base.build_system()
+    junction = _junction(pp, system)
+    t0 = time.perf_counter()
+    tried: list = []
+    iterations = [0]
+
+    def log(msg):
+        tried.append(msg)
+        if progress is not None:
+            progress(msg)
+
+    g = pp.displacement
+    result = None
+    if pp.strategy in ("auto", "direct"):
+        result = _chain(pp, system, junction, [g], log, iterations)
+        strategy = "direct"
+    if result is None and pp.strategy in ("auto", "turn-move-turn"):
+        phi1 = math.atan2(g[1], g[0]) if math.hypot(g[0], g[1]) > NEGLIGIBLE else 0.0
+        d = math.hypot(g[0], g[1])
+        phi2 = float(lie.wrap_angle(g[2] - phi1))
+        legs = [np.array(v) for v in ([0, 0, phi1], [d, 0, 0], [0, 0, phi2]) if np.max(np.abs(v)) > NEGLIGIBLE]
+        result = _chain(pp, system, junction, legs, log, iterations)
+        strategy = "turn-move-turn"
+    elapsed = time.perf_counter() - t0
+    if result is None:
+        fams = ", ".join(pp.families)
+        msg = (f"goal ({', '.join(f'{v:g}' for v in pp.goal)}) from ({', '.join(f'{v:g}' for v in pp.start)}) "
+               f"is not reachable with {fams} gaits in at most {pp.max_cycles} cycles per phase under these "
+               f"limits (tried {len(tried)} phase solves)")
+        return Plan(pp, system, [], False, msg, pp.strategy, elapsed, iterations[0], tried)
+    return Plan(pp, system, result, True, f"{len(result)} phase(s), {sum(p.cycles for p in result)} cycles",
+                strategy, elapsed, iterations[0], tried)
+
+
+def _junction(pp, system) -> np.ndarray:
+    if pp.junction is not None:
+        j = np.asarray(pp.junction, dtype=float)
+        if j.shape != (system.m,):
+            raise InputError(f"plan junction needs {system.m} values, got {pp.junction!r}")
+        return j
+    lo, hi = pp.base.limits.alpha
+    return np.full(system.m, 0.5 * (lo + hi))
+
+
+def _chain(pp, system, junction, legs, log, iterations):
+    """Solve the legs one after another (each the fewest cycles it admits); None if one fails.
+    Each leg may use an equal share of the plan's tolerance (checked over its n cycles)."""
+    phases, pose, t = [], np.array(pp.start), 0.0
+    tol = 0.5 * pp.tolerance / len(legs)
+    for leg in legs:
+        found = _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations)
+        if found is None:
+            return None
+        fam, n, sol = found
+        phases.append(PlanPhase(fam, n, np.asarray(leg, dtype=float), sol, t, pose.copy()))
+        pose = lie.compose(pose, leg)
+        t += n * sol.period
+    return phases
+
+
+#: Effort weight per family (that of the named problems). Purely kinematic motions are small
+#: (0.03-0.16 m per cycle here), and with the dynamic families' 0.05 the effort term
+#: outweighs them: the seeds ranked by objective then favour, and IPOPT converges to, the
+#: motionless curve (measured: maximize y and theta both gave 1e-11).
+FAMILY_EFFORT = {"kinematic": 0.01, "dynamic": 0.05, "kinodynamic": 0.05}
+
+#: Cycle counts tried for a leg grow by this factor from the library's lower bound, at most
+#: MAX_TRIES per family: when a family fails at n, 1.6 n and 2.6 n, the obstacle is the mix of
+#: directions, not the distance (measured: the snakeboard's direct plan to (1.5, 0.5, pi/2)
+#: tried 13 counts per family, 39 solves and 440 s, before turn-move-turn found 3 cycles).
+GROWTH = 1.6
+MAX_TRIES = 3
+#: Families are searched in this order (the most capable first).
+SEARCH_ORDER = ("kinodynamic", "dynamic", "kinematic")
+
+_LIBRARY: dict = {}
+
+
+def gait_library(pp, system, junction, family) -> dict:
+    """The planner's gait library for a family under the plan's limits: for each body
+    direction x, y, theta, (the most a one-cycle gait moves along it, a guess for phases
+    along it that starts at rest at the junction). Cached per base problem, family, junction.
+
+    The capability comes from the unconstrained one-cycle optimum ("maximize d", as the
+    named problems), so it bounds what a gait tied to the junction can do; it sets where the
+    search for a leg's cycle count starts. The guesses: for purely kinematic gaits the
+    traced polygon through the junction that moves farthest along d (:func:
+    `junction_kinematic_seeds`); otherwise the optimum itself, moved to start at the
+    junction at rest (:func:`_rest_start`). (Maximizing d with the junction imposed stalls at
+    the motionless curve: it satisfies the junction, and its gradient vanishes.)
+    """
+    from .ocp.solve import structure_key
+    from .simulate import evaluate
+
+    key = (structure_key(pp.base), family, tuple(np.round(junction, 12)))
+    if key in _LIBRARY:
+        return _LIBRARY[key]
+    seeds = junction_kinematic_seeds(system, junction, pp.base.limits, pp.base.period) if family == "kinematic" else []
+    moves = [evaluate(system, g).displacement.as_array() for g in seeds]
+    lib = {}
+    for i, d in enumerate(("x", "y", "theta")):
+        # (purely dynamic optima are found retraced, as the named problems do; steady ones stall)
+        free = pp.base.replace(family=family, cycles=1, rho0=0.0, steady=family == "kinodynamic",
+                               retrace=family == "dynamic",
+                               objective=Objective(maximize=d, effort=FAMILY_EFFORT[family]),
+                               name=f"{pp.name}-library-{family}-{d}")
+        sol = solve(free)
+        cap = abs(float(sol.motion.displacement.as_array()[i])) if sol.success else 0.0
+        if seeds:
+            k = int(np.argmax([abs(v[i]) for v in moves]))
+            guess = seeds[k] if moves[k][i] >= 0 else _reversed(seeds[k])
+        else:
+            guess = _rest_start(sol.to_gait(), junction, pp.base.intervals)
+        lib[d] = (cap, guess)
+    _LIBRARY[key] = lib
+    return lib
+
+
+def _rest_start(gait, junction, knots: int) -> HermiteGait:
+    """A guess at rest at the junction: the closed curve shifted so that its point nearest
+    the junction lands on it, restarted there, and time-warped with
+    phi(t) = t - T/(2 pi) sin(2 pi t / T) so that it starts and ends with zero rate."""
+    T = gait.period
+    ts = np.linspace(0.0, T, 400, endpoint=False)
+    r, _, _ = gait.sample(ts)
+    k = int(np.argmin(np.linalg.norm(r - junction, axis=1)))
+    shift, t_star = junction - r[k], ts[k]
+    t = np.linspace(0.0, T, knots + 1)
+    phi = t - T / (2 * np.pi) * np.sin(2 * np.pi * t / T)
+    dphi = 1.0 - np.cos(2 * np.pi * t / T)
+    rr, rd, _ = gait.sample(np.mod(t_star + phi[:-1], T))
+    return HermiteGait(t, rr + shift, rd * dphi[:-1, None], name=f"{gait.name}-at-rest")
+
+
+def _phase_problem(pp, system, junction, family, cycles, objective, name) -> Problem:
+    """``cycles`` cycles of a closed gait of ``family``, from rest at the junction with
+    rho = 0 to rest with rho = 0 (so that phases join continuously in r, rdot and rho)."""
+    prob = pp.base.replace(family=family, cycles=cycles, rho0=0.0, steady=False, retrace=False,
+                           objective=objective, name=name, rest_at=tuple(float(v) for v in junction))
+    if family != "kinematic" and system.reduced.n_p == 1:
+        prob = prob.subject_to(lambda s: s.rho == 0.0, name="rho = 0 at the end of the phase", where="end")
+    return prob
+
+
+def junction_kinematic_seeds(system, junction, limits, period) -> list:
+    """Purely kinematic closed curves through the junction, at rest there and at every
+    corner: the paper's polygons of rho_dot = 0 integral curves (loops A B -A -B and
+    figure-eights, A and B the two null directions at the junction), each leg traced along
+    its field and traversed from rest to rest, so the corners cost no momentum."""
+    from .analysis import kinematic_directions
+    from .ocp.seeds import trace_kinematic
+
+    if system.m != 2 or system.reduced.n_p != 1:
+        return []
+    dirs = kinematic_directions(system, junction[None, :])[0]
+    if np.any(np.isnan(dirs)):
+        return []
+    lo, hi = limits.alpha
+    half = 0.5 * (hi - lo)
+    A, B = dirs
+    table = {"A": A, "-A": -A, "B": B, "-B": -B}
+    words = {"loop": "A B -A -B", "loop-rev": "B A -B -A", "eight-A": "A B -A -B -A B A -B",
+             "eight-B": "B A -B -A -B A B -A"}
+    out = []
+    for label, word in words.items():
+        for size in (0.25, 0.45):
+            legs, P = [], junction.copy()
+            for t in word.split():
+                seg = trace_kinematic(system, P[None, :], table[t][None, :], np.array([size * half]))[0]
+                legs.append(seg)
+                P = seg[-1]
+            if any(np.any(np.isnan(seg)) or np.any(seg < lo) or np.any(seg > hi) for seg in legs):
+                continue
+            legs[-1][-1] = junction  # close the last corner exactly (the traced legs miss by ~1e-3)
+            out.append(_rest_to_rest(legs, period, f"junction-{label}-{size:g}"))
+    return out
+
+
+def _rest_to_rest(legs, period, name) -> HermiteGait:
+    """A Hermite curve through the traced legs (each (s + 1, 2)), equal time per leg, at rest
+    at every corner, with central-difference rates inside the legs."""
+    dt = period / len(legs) / (legs[0].shape[0] - 1)
+    R, V = [], []
+    for seg in legs:
+        rates = np.zeros_like(seg)
+        rates[1:-1] = (seg[2:] - seg[:-2]) / (2 * dt)
+        R.append(seg[:-1])
+        V.append(rates[:-1])
+    R, V = np.vstack(R), np.vstack(V)
+    return HermiteGait(np.arange(R.shape[0] + 1) * dt, R, V, name=name)
+
+
+def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
+    """(family, n, Solution) with the fewest cycles n found for this leg over the allowed
+    families. Each family's search starts at the lower bound its gait library gives,
+    n >= max_i |log(leg)_i| / capability_i, and grows n by GROWTH up to max_cycles (or to
+    one less than the best family so far)."""
+    best = None
+    v = lie.log(leg)
+    # the most capable families first: once one needs n cycles, the others only try fewer
+    for fam in sorted(pp.families, key=SEARCH_ORDER.index):
+        if best is not None and best[1] == 1:
+            break  # nothing beats one cycle
+        lib = gait_library(pp, system, junction, fam)
+        caps = np.array([lib[d][0] for d in ("x", "y", "theta")])
+        need = np.abs(v)
+        if np.any((need > NEGLIGIBLE) & (caps <= NEGLIGIBLE)):
+            log(f"{fam:<11} cannot move along {', '.join(d for d, a, c in zip(('x', 'y', 'theta'), need, caps) if a > NEGLIGIBLE and c <= NEGLIGIBLE)}")
+            continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            n = max(1, int(math.ceil(np.max(np.where(need > NEGLIGIBLE, need / caps, 0.0)) - 1e-9)))
+        limit = pp.max_cycles if best is None else best[1] - 1
+        if n > limit:
+            log(f"{fam:<11} needs >= {n} cycles (library: {', '.join(f'{c:.3g}' for c in caps)} per cycle; "
+                f"{'limit ' + str(pp.max_cycles) if best is None else best[0] + ' needs ' + str(best[1])})")
+            continue
+        # the guess: the library gait of the most demanding direction, reversed for negative legs
+        i = int(np.argmax(np.where(caps > 0, need / np.maximum(caps, 1e-300), 0.0)))
+        guess = lib[("x", "y", "theta")[i]][1]
+        if v[i] < 0:
+            guess = _reversed(guess)
+        for _ in range(MAX_TRIES):
+            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, guess, log, iterations)
+            if sol is not None:
+                best = (fam, n, sol)
+                break
+            n = max(n + 1, int(math.ceil(GROWTH * n)))
+            if n > limit:
+                break
+    return best
+
+
+def _reversed(gait) -> HermiteGait:
+    """The same closed Hermite curve traversed backwards, exactly (same knots, mirrored in
+    time; rates change sign): its geometric phase changes sign."""
+    T, b = gait.period, gait.breaks
+    r, rd, _ = gait.sample(np.mod(b[::-1][:-1], T))
+    return HermiteGait(T - b[::-1], r, -rd, name=f"{gait.name}-reversed")
+
+
+def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations):
+    """A phase of n cycles of ``family`` that moves the robot by ``leg``.
+
+    Purely kinematic gaits repeat exactly (rho = 0), so one cycle with the per-cycle target
+    leg^(1/n) is solved; gaits with momentum are solved over all n cycles with the target on
+    the last (rho need only return to 0 at the phase's end). Obstacles are kept out along all
+    n cycles. Accepted when n re-simulated cycles reach the leg within ``tol``."""
+    from .simulate import evaluate
+    from .solution import SOLUTION_FAMILY_TOL
+
+    per_cycle = family == "kinematic"
+    C = 1 if per_cycle else n
+    target = lie.root(leg, n) if per_cycle else leg
+    obj = Objective(target=tuple(float(v) for v in target), target_mode="equality", effort=FAMILY_EFFORT[family])
+    prob = _phase_problem(pp, system, junction, family, C, obj, f"{pp.name}-{family}-{n}").replace(guess=guess)
+    for k, ob in enumerate(pp.obstacles):
+        W = pose.copy()
+        for c in range(n // C):
+            prob = prob.subject_to(_keep_out(W, ob, pp.clearance), name=f"obstacle {k + 1}", where="path")
+            W = lie.compose(W, target)
+    sol = solve(prob)
+    iterations[0] += sol.iterations
+    ok, why = sol.success, sol.return_status
+    if ok:
+        m = evaluate(system, sol.to_gait(), cycles=n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
+        end = m.displacement.as_array()
+        err = float(max(np.hypot(*(end[:2] - leg[:2])), abs(lie.wrap_angle(end[2] - leg[2]))))
+        ok = err <= tol and m.family == family
+        why = f"{sol.iterations} it, {n}-cycle error {err:.1e}, measured {m.family}"
+    log(f"{family:<11} n = {n:3d}  target ({', '.join(f'{v:+.4f}' for v in target)})"
+        f"{' per cycle' if per_cycle else ''}: {'ok' if ok else 'no'} ({why})")
+    return sol if ok else None
+
+
+def _keep_out(W, ob, clearance):
+    """Path constraint: the body origin, at world pose W * (x, y, theta), stays outside the disc."""
+    c, s = math.cos(W[2]), math.sin(W[2])
+    r2 = (ob.radius + clearance) ** 2
+
+    def fn(sig):
+        wx = W[0] + c * sig.x - s * sig.y
+        wy = W[1] + s * sig.x + c * sig.y
+        return (wx - ob.x) ** 2 + (wy - ob.y) ** 2 >= r2
+
+    return fn
+
+
+# -- the plan file ------------------------------------------------------------------------
+def plan_problem_to_dict(pp: PlanProblem) -> dict:
+    """The plan problem as plain data: the base problem and its ``goal`` table."""
+    from .solution import problem_to_dict
+
+    d = problem_to_dict(pp.base)
+    d["name"] = pp.name
+    d["goal"] = {"pose": list(pp.goal), "start": list(pp.start), "families": list(pp.families),
+                 "max_cycles": int(pp.max_cycles), "tolerance": float(pp.tolerance), "strategy": pp.strategy,
+                 "obstacles": [[o.x, o.y, o.radius] for o in pp.obstacles], "clearance": float(pp.clearance),
+                 "junction": None if pp.junction is None else [float(v) for v in pp.junction]}
+    return d
+
+
+def plan_to_dict(pl: Plan) -> dict:
+    """A plan in the solution format (DESIGN §5): the whole plan is one closed base curve
+    (collocation = its Hermite knots), sampled and re-simulated from g(0) = identity; the
+    ``plan`` table adds the start and goal poses and the phases. An unsuccessful plan has no
+    curve: status, message and what was tried."""
+    from . import __version__
+    from .solution import SCHEMA, problem_sha256
+
+    pp = pl.problem
+    prob = plan_problem_to_dict(pp)
+    plan_tab = {"goal": list(pp.goal), "start": list(pp.start), "tolerance": float(pp.tolerance),
+                "strategy": pl.strategy, "message": pl.message, "tried": list(pl.tried),
+                "obstacles": [[o.x, o.y, o.radius] for o in pp.obstacles], "clearance": float(pp.clearance),
+                "phases": []}
+    out = {"schema": SCHEMA, "snakeplan_version": __version__, "problem": prob, "problem_sha256": problem_sha256(prob),
+           "system": {"name": pl.system.name, "params": dict(pl.system.params),
+                      **({"robot": pp.base.robot} if pp.base.robot is not None else {})},
+           "status": {"success": pl.success, "return_status": "Solve_Succeeded" if pl.success else "Not_Reachable",
+                      "iterations": pl.iterations, "solve_time_s": pl.solve_time, "start": pl.strategy},
+           "requested_family": "plan", "plan": plan_tab}
+    if not pl.success:
+        return out
+    from .simulate import evaluate
+    from .solution import SOLUTION_FAMILY_TOL
+
+    gait = pl.to_gait()
+    m = evaluate(pl.system, gait, cycles=1, rho0=0.0, samples_per_cycle=400 * pl.cycles,
+                 family_tol=SOLUTION_FAMILY_TOL)
+    R, RD, _ = gait.sample(np.mod(m.t, gait.period))
+    samples = {"t": m.t.tolist()}
+    for j, nm in enumerate(pl.system.base_names):
+        samples[nm] = R[:, j].tolist()
+        samples[f"{nm}_dot"] = RD[:, j].tolist()
+    samples["rho"] = (m.rho[:, 0] if m.rho.shape[1] else np.zeros_like(m.t)).tolist()
+    for i, k in enumerate(("x", "y", "theta")):
+        samples[k] = m.pose[:, i].tolist()
+    for p in pl.phases:
+        s = p.solution
+        plan_tab["phases"].append({"family": p.family, "cycles": p.cycles, "period": s.period,
+                                   "t_start": p.t_start, "t_end": p.t_start + p.cycles * s.period,
+                                   "leg": p.leg.tolist(), "pose_start": p.pose_start.tolist(),
+                                   "iterations": s.iterations, "return_status": s.return_status})
+    rel = lie.relative(np.array(pp.start), pl.predicted_final)
+    out.update({
+        "objective": float(sum(p.solution.objective for p in pl.phases)),
+        "period": gait.period, "cycles": 1, "family": m.family,
+        "phases": {"I_geo": m.I_geo.tolist(), "I_dyn": m.I_dyn.tolist()},
+        "displacement": m.displacement.as_dict(), "rho_max_abs": m.rho_max_abs,
+        "predicted": {"displacement": dict(zip(("x", "y", "theta"), rel.tolist()))},
+        "violations": {},
+        "collocation": {"form": "closed cubic Hermite base (the phases' knots, each repeated per cycle)",
+                        "grid": gait.breaks[:-1].tolist(), "base_names": list(pl.system.base_names),
+                        "r": gait.knot_r.tolist(), "rdot": gait.knot_rdot.tolist()},
+        "samples": samples,
+    })
+    return out
+
+
+def save_plan(pl: Plan, path) -> None:
+    """Write the plan file atomically (NaN/Inf refused)."""
+    from .solution import save_json
+
+    save_json(path, plan_to_dict(pl))

@@ -1,0 +1,71 @@
+"""A motion plan in the plane: the path of the body origin, the robot at the start, at every
+phase boundary and at the goal, the obstacles and the goal pose."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import lie
+from ._common import new_figure
+from .robot import draw_robot, robot_size
+
+#: Colours of consecutive phases.
+PHASE_COLOURS = ("tab:green", "tab:blue", "tab:purple", "tab:orange", "tab:brown")
+
+
+def plan(system, data: dict):
+    """Draw a plan file's contents (``planning.plan_to_dict``: samples from g(0) = identity,
+    the ``plan`` table with start, goal, phases and obstacles).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes: the trace per phase (gid ``phase-k``), the robot at each phase boundary
+        (tags ``boundary-k``), obstacles (gid ``obstacle``), the goal (gid ``goal``).
+    """
+    pl = data["plan"]
+    smp = data["samples"]
+    start = np.asarray(pl["start"], dtype=float)
+    t = np.asarray(smp["t"], dtype=float)
+    rel = np.column_stack([smp["x"], smp["y"], smp["theta"]])
+    world = np.array([lie.compose(start, g) for g in rel])
+    R = np.column_stack([smp[n] for n in system.base_names])
+    fig = new_figure(7.5, 6.5)
+    ax = fig.subplots()
+    size = robot_size(system, R[0])
+    bounds = [ph["t_start"] for ph in pl["phases"]] + [pl["phases"][-1]["t_end"]]
+    for k, ph in enumerate(pl["phases"]):
+        sel = (t >= ph["t_start"] - 1e-12) & (t <= ph["t_end"] + 1e-12)
+        ax.plot(world[sel, 0], world[sel, 1], color=PHASE_COLOURS[k % len(PHASE_COLOURS)], lw=1.6, gid=f"phase-{k + 1}",
+                label=f"phase {k + 1}: {ph['cycles']} x {ph['family']}")
+    for k, tb in enumerate(bounds):
+        i = int(np.argmin(np.abs(t - tb)))
+        last = k == len(bounds) - 1
+        draw_robot(ax, system, R[i], world[i], color="k" if last else "0.45", alpha=1.0 if last else 0.6,
+                   size=size, tag=f"boundary-{k}")
+    for ox, oy, rad in pl.get("obstacles", []):
+        ax.add_patch(_disc(ox, oy, rad))
+    goal = np.asarray(pl["goal"], dtype=float)
+    L = 0.6 * size
+    ax.annotate("", xy=(goal[0] + L * math.cos(goal[2]), goal[1] + L * math.sin(goal[2])), xytext=goal[:2],
+                arrowprops={"arrowstyle": "->", "color": "crimson", "lw": 2})
+    ax.plot(goal[0], goal[1], "*", color="crimson", ms=14, gid="goal", label="goal")
+    end = world[-1]
+    err = max(math.hypot(*(end[:2] - goal[:2])), abs(float(lie.wrap_angle(end[2] - goal[2]))))
+    ax.set_title(f"{data['problem'].get('name', 'plan')}: {len(pl['phases'])} phase(s), "
+                 f"{sum(p['cycles'] for p in pl['phases'])} cycles, {t[-1]:.1f} s; final pose error {err:.1e}",
+                 fontsize=9)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def _disc(x, y, r):
+    from matplotlib.patches import Circle
+
+    return Circle((x, y), r, color="0.5", alpha=0.5, gid="obstacle")

@@ -1,0 +1,136 @@
+"""Motion planning: plans reach their goals on the full unreduced model, kinematic-only plans
+stay kinematic, unreachable goals are reported as such. The SE(2) exponential, logarithm and
+roots the planner composes phases with are exact. (Obstacles: docs/planning.md; an obstacle
+test is not in the suite yet -- see the issue's notes.)"""
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from snakeplan import lie
+from snakeplan.cli import main
+from snakeplan.planning import plan, plan_to_dict, save_plan
+from snakeplan.problems import load_plan_problem
+from snakeplan.verify import verify
+
+#: exp, log, power and root are closed forms: exact up to round-off.
+GROUP = 1e-12
+#: max |rho| along a purely kinematic plan: collocation-error scale (the band is held at the
+#: collocation points), two orders below any purely dynamic gait of Table 1 (>= 0.3).
+KINEMATIC_RHO = 5e-3
+
+
+def test_se2_exp_log_and_roots_are_inverse(rng):
+    for _ in range(20):
+        g = np.array([*rng.normal(size=2), rng.uniform(-3.1, 3.1)])
+        np.testing.assert_allclose(lie.exp(lie.log(g)), g, atol=GROUP)
+        for n in (1, 2, 7):
+            np.testing.assert_allclose(lie.power(lie.root(g, n), n), g, atol=GROUP)
+    # constant body velocity (1, 0, w) for unit time is an arc of radius 1/w
+    w = 0.8
+    np.testing.assert_allclose(lie.exp([1.0, 0.0, w]), [math.sin(w) / w, (1 - math.cos(w)) / w, w], atol=GROUP)
+    # the small-angle series agrees with the closed form where it takes over (the closed
+    # form's cancellation in 1 - cos w costs ~ eps / w ~ 2e-12 there)
+    w, v = 0.99e-4, np.array([0.3, -0.2])
+    a, b = math.sin(w) / w, (1 - math.cos(w)) / w
+    np.testing.assert_allclose(lie.exp([*v, w])[:2], [a * v[0] - b * v[1], b * v[0] + a * v[1]], atol=1e-11)
+    np.testing.assert_allclose(lie.log([0.5, 0.0, 0.0]), [0.5, 0.0, 0.0], atol=GROUP)
+
+
+#: The tests plan at N = 40 (the named problem uses 60; tests/test_named_problems.py plans it).
+FAST = {"transcription.intervals": 40}
+
+
+@pytest.fixture(scope="module")
+def mixed(tmp_path_factory):
+    """The named plan to (1, 0.5, pi/4), here from a start pose away from the origin."""
+    pp = load_plan_problem("vis-plan-mixed", FAST).replace(start=(0.2, -0.1, 0.3))
+    pl = plan(pp)
+    path = tmp_path_factory.mktemp("plan") / "mixed.json"
+    save_plan(pl, path)
+    return pp, pl, path
+
+
+def test_mixed_goal_is_reached_on_the_full_model(mixed):
+    pp, pl, path = mixed
+    assert pl.success, pl.message
+    # the phases' targets compose to the goal exactly; the re-simulation reaches it in tolerance
+    np.testing.assert_allclose(pl.predicted_final, pp.goal, atol=GROUP)
+    rep = verify(path)
+    assert rep.verified, rep.lines()
+    checks = {c.name: c for c in rep.checks}
+    for model in ("reduced", "full"):
+        assert checks[f"goal ({model} model)"].worst <= pp.tolerance
+    assert checks["models"].worst <= 1e-6 and checks["junctions"].passed
+    data = json.loads(path.read_text())
+    assert data["requested_family"] == "plan" and data["cycles"] == 1
+    assert data["period"] == pytest.approx(sum(p["cycles"] for p in data["plan"]["phases"]) * 2 * math.pi)
+    # fewest cycles: with every family allowed one phase of one or two kino-dynamic or dynamic
+    # cycles (purely kinematic gaits would need > 140: 0.0034 rad per cycle at most)
+    assert len(pl.phases) == 1 and pl.cycles <= 2 and pl.phases[0].family in ("kinodynamic", "dynamic")
+
+
+def test_kinematic_only_plan_stays_kinematic(tmp_path):
+    pp = load_plan_problem("vis-plan-mixed", FAST).replace(goal=(0.3, 0.1, 0.0), families=("kinematic",))
+    pl = plan(pp)
+    assert pl.success, pl.message
+    assert all(p.family == "kinematic" for p in pl.phases)
+    # purely kinematic gaits move little: 0.156 m per cycle at most along x under these limits
+    assert pl.cycles >= 2
+    path = tmp_path / "kin.json"
+    save_plan(pl, path)
+    rep = verify(path)
+    assert rep.verified, rep.lines()
+    data = json.loads(path.read_text())
+    # measured kinematic: the dynamic phase is below the family tolerance (1e-3) and rho stays
+    # at the collocation error's scale, against 0.3 - 14 for the Table 1 dynamic gaits
+    assert max(abs(v) for v in data["phases"]["I_dyn"]) <= 1e-3
+    assert data["rho_max_abs"] < KINEMATIC_RHO
+    full = pl.motion(full_model=True)
+    assert pl.goal_error(full) <= pp.tolerance
+
+
+def test_an_unreachable_goal_is_reported_not_planned(tmp_path, capsys):
+    pp = load_plan_problem("vis-plan-mixed", FAST).replace(goal=(5.0, 0.0, 0.0), families=("kinematic",),
+                                                           max_cycles=3)
+    pl = plan(pp)
+    assert not pl.success and not pl.phases
+    assert "not reachable with kinematic gaits in at most 3 cycles" in pl.message
+    # 5 m at <= 0.156 m per cycle (the gait library's capability along x)
+    needs = [int(re.search(r"needs >= (\d+) cycles", t).group(1)) for t in pl.tried if "needs >=" in t]
+    assert needs and min(needs) >= 30
+    data = plan_to_dict(pl)
+    assert data["status"] == {**data["status"], "success": False, "return_status": "Not_Reachable"}
+    out = tmp_path / "far.json"
+    code = main(["plan", "vis-plan-mixed", "--goal", "5,0,0", "--families", "kinematic", "--max-cycles", "3",
+                 "--set", "transcription.intervals=40", "--quiet", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 3 and "not reachable" in err and err.count("\n") == 1
+    assert json.loads(out.read_text())["status"]["success"] is False
+    assert main(["verify", str(out)]) == 3
+
+
+def test_plan_problem_files_are_checked_strictly(tmp_path):
+    bad = tmp_path / "bad.toml"
+    text = (
+        'schema = "snakeplan.problem/1"\n[system]\nname = "variable_inertia_snakeboard"\n'
+        '[goal]\npose = [1.0, 0.0, 0.0]\n'
+    )
+    bad.write_text(text + "colour = 3\n")
+    with pytest.raises(Exception, match=r"bad.toml: unknown key 'goal.colour'; valid keys of \[goal\]: pose"):
+        load_plan_problem(bad)
+    bad.write_text(text + "obstacles = [[1.0, 2.0]]\n")
+    with pytest.raises(Exception, match=r"key goal.obstacles: must be a list of \[x, y, radius\] triples"):
+        load_plan_problem(bad)
+    bad.write_text(text + 'families = ["kinematic", "wiggle"]\n')
+    with pytest.raises(Exception, match="unknown plan families"):
+        load_plan_problem(bad)
+    bad.write_text(text)
+    assert load_plan_problem(bad).goal == (1.0, 0.0, 0.0)
+    with pytest.raises(Exception, match="a planning problem .* use `snakeplan plan"):
+        from snakeplan.problems import load_problem
+
+        load_problem(bad)
