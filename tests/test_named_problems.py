@@ -30,12 +30,13 @@ def test_named_problem_solves_and_verifies(name, tmp_path, capsys):
 @pytest.mark.parametrize("name", PLAN_PROBLEMS)
 def test_named_plan_problem_reaches_its_goal_and_verifies(name, tmp_path, capsys):
     out = tmp_path / f"{name}.json"
-    code = main(["plan", name, "--quiet", "-o", str(out)])
+    # at N = 40, as tests/test_planning.py (a plan builds a 9-solve gait library first)
+    code = main(["plan", name, "--quiet", "-o", str(out), "--set", "transcription.intervals=40"])
     summary = capsys.readouterr()
     assert code == 0, summary.out + summary.err
     data = json.loads(out.read_text())
     assert data["status"]["success"] and data["verification"]["verified"]
-    pp = problems.load_plan_problem(name)
+    pp = problems.load_plan_problem(name, {"transcription.intervals": 40})
     goal_checks = {c["name"]: c["worst"] for c in data["verification"]["checks"] if c["name"].startswith("goal")}
     assert set(goal_checks) == {"goal (reduced model)", "goal (full model)"}
     assert max(goal_checks.values()) <= pp.tolerance

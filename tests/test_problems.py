@@ -31,7 +31,7 @@ def test_the_named_problems_of_the_contract_load_from_any_directory(tmp_path, mo
     monkeypatch.chdir(tmp_path)
     assert CONTRACT <= set(problems.names())
     for name in problems.names():
-        p = sp.load_problem(name)
+        p = problems.load_plan_problem(name).base if problems.is_plan(name) else sp.load_problem(name)
         assert p.name == name and p.description
     p = sp.load_problem("vis-kinodynamic-y")
     assert (p.family, p.objective.maximize, p.system, p.params["L"]) == ("kinodynamic", "y",
