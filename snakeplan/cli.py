@@ -270,7 +270,7 @@ def _cmd_plan(args) -> int:
         changes["strategy"] = args.strategy
     if args.tolerance is not None:
         changes["tolerance"] = args.tolerance
-    pp = PlanProblem(**{**{f: getattr(pp, f) for f in pp.__dataclass_fields__}, **changes})
+    pp = pp.replace(**changes)
     out = args.output or f"{pp.name}.json"
     if args.plot:
         from . import plot
@@ -335,8 +335,9 @@ def _plot_targets(args) -> list:
 
     out, system = [], None
     for target in args.targets:
-        if target.lower().endswith(".json") and _plan_file(target) is not None:
-            data, psys = _plan_file(target)
+        found = _plan_file(target) if target.lower().endswith(".json") else None
+        if found is not None:
+            data, psys = found
             gait = HermiteGait(np.append(data["collocation"]["grid"], data["period"]), data["collocation"]["r"],
                                data["collocation"]["rdot"], name=data["problem"].get("name", "plan"))
             n = sum(ph["cycles"] for ph in data["plan"]["phases"])

@@ -51,6 +51,12 @@ def world_to_body_rate(theta, gdot, lib=np):
     return (c * gdot[0] + s * gdot[1], -s * gdot[0] + c * gdot[1], gdot[2])
 
 
+def pose_error(g, h) -> float:
+    """max(distance between the positions (m), |heading difference| wrapped to (-pi, pi] (rad))."""
+    g, h = np.asarray(g, dtype=float), np.asarray(h, dtype=float)
+    return float(max(np.hypot(g[0] - h[0], g[1] - h[1]), abs(float(wrap_angle(g[2] - h[2])))))
+
+
 def wrap_angle(a):
     """Angle(s) wrapped to (-pi, pi]."""
     return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2 * np.pi)

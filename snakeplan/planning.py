@@ -193,17 +193,19 @@ class Plan:
         return HermiteGait(np.append(np.concatenate(breaks), t0), np.vstack(R), np.vstack(V),
                            name=f"{self.problem.name}-plan")
 
-    def motion(self, full_model: bool = False):
-        """The re-simulated motion of the whole plan from the start pose."""
+    def motion(self, full_model: bool = False, start=None):
+        """The re-simulated motion of the whole plan (400 samples per gait cycle), from the
+        start pose (or ``start``), classified with the solution files' family tolerances."""
         from .simulate import evaluate
+        from .solution import SOLUTION_FAMILY_TOL
 
         return evaluate(self.system, self.to_gait(), cycles=1, rho0=0.0, full_model=full_model,
-                        start=self.problem.start, samples_per_cycle=400 * max(self.cycles, 1))
+                        start=self.problem.start if start is None else start,
+                        samples_per_cycle=400 * max(self.cycles, 1), family_tol=SOLUTION_FAMILY_TOL)
 
     def goal_error(self, motion) -> float:
         """max(|position error| (m), |heading error mod 2 pi| (rad)) of a motion's final pose."""
-        end, goal = motion.pose[-1], np.array(self.problem.goal)
-        return float(max(np.hypot(*(end[:2] - goal[:2])), abs(lie.wrap_angle(end[2] - goal[2]))))
+        return lie.pose_error(motion.pose[-1], self.problem.goal)
 
 
 def plan(pp: PlanProblem, progress=None) -> Plan:
@@ -249,7 +251,7 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
         fams = ", ".join(pp.families)
         msg = (f"goal ({', '.join(f'{v:g}' for v in pp.goal)}) from ({', '.join(f'{v:g}' for v in pp.start)}) "
                f"is not reachable with {fams} gaits in at most {pp.max_cycles} cycles per phase under these "
-               f"limits (tried {len(tried)} phase solves)")
+               f"limits ({sum(' n = ' in t for t in tried)} phase solves tried; plan.tried says why)")
         return Plan(pp, system, [], False, msg, pp.strategy, elapsed, iterations[0], tried)
     return Plan(pp, system, result, True, f"{len(result)} phase(s), {sum(p.cycles for p in result)} cycles",
                 strategy, elapsed, iterations[0], tried)
@@ -486,8 +488,7 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, it
     ok, why = sol.success, sol.return_status
     if ok:
         m = evaluate(system, sol.to_gait(), cycles=n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
-        end = m.displacement.as_array()
-        err = float(max(np.hypot(*(end[:2] - leg[:2])), abs(lie.wrap_angle(end[2] - leg[2]))))
+        err = lie.pose_error(m.displacement.as_array(), leg)
         ok = err <= tol and m.family == family
         why = f"{sol.iterations} it, {n}-cycle error {err:.1e}, measured {m.family}"
     log(f"{family:<11} n = {n:3d}  target ({', '.join(f'{v:+.4f}' for v in target)})"
@@ -544,12 +545,8 @@ def plan_to_dict(pl: Plan) -> dict:
            "requested_family": "plan", "plan": plan_tab}
     if not pl.success:
         return out
-    from .simulate import evaluate
-    from .solution import SOLUTION_FAMILY_TOL
-
     gait = pl.to_gait()
-    m = evaluate(pl.system, gait, cycles=1, rho0=0.0, samples_per_cycle=400 * pl.cycles,
-                 family_tol=SOLUTION_FAMILY_TOL)
+    m = pl.motion(start=(0.0, 0.0, 0.0))  # the file's samples start from g(0) = identity
     R, RD, _ = gait.sample(np.mod(m.t, gait.period))
     samples = {"t": m.t.tolist()}
     for j, nm in enumerate(pl.system.base_names):

@@ -159,16 +159,13 @@ def load_plan_problem(name_or_path, overrides=None):
         set_key(data, key, value, source)
     if not isinstance(data, dict) or "goal" not in data:
         raise InputError(f"{source}: not a planning problem (no [goal] table)")
-    goal = data.pop("goal")
-    if not isinstance(goal, dict):
-        raise InputError(f"{source}: key goal: must be a table")
-    base = problem_from_dict({**data, "goal": goal}, source, default_name=stem)  # validates [goal] too
+    base = problem_from_dict(data, source, default_name=stem)  # validates the [goal] table's keys and types
+    goal = data["goal"]
     if "pose" not in goal:
         raise InputError(f"{source}: key goal.pose: is required")
-    fields = {"pose": "goal", "start": "start", "families": "families", "max_cycles": "max_cycles",
-              "tolerance": "tolerance", "strategy": "strategy", "obstacles": "obstacles", "clearance": "clearance",
-              "junction": "junction"}
-    kwargs = {fields[k]: (tuple(tuple(o) for o in v) if k == "obstacles" else tuple(v) if isinstance(v, list) else v)
+    # the table's keys are PlanProblem's fields, except pose (the goal pose)
+    kwargs = {("goal" if k == "pose" else k): (tuple(tuple(o) for o in v) if k == "obstacles"
+                                               else tuple(v) if isinstance(v, list) else v)
               for k, v in goal.items()}
     try:
         return PlanProblem(base=base, name=base.name, **kwargs)

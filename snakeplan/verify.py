@@ -261,7 +261,7 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
             ends["full"] = full.y[:3, -1]
         for label, end in ends.items():
             world = lie.compose(start, end)
-            err = max(float(np.hypot(*(world[:2] - goal[:2]))), abs(float(lie.wrap_angle(world[2] - goal[2]))))
+            err = lie.pose_error(world, goal)
             rep.add(f"goal ({label} model)", err, float(plan["tolerance"]),
                     detail=f"final pose ({world[0]:+.5f}, {world[1]:+.5f}, {world[2]:+.5f})")
         if plan.get("obstacles"):

@@ -53,7 +53,7 @@ def plan(system, data: dict):
                 arrowprops={"arrowstyle": "->", "color": "crimson", "lw": 2})
     ax.plot(goal[0], goal[1], "*", color="crimson", ms=14, gid="goal", label="goal")
     end = world[-1]
-    err = max(math.hypot(*(end[:2] - goal[:2])), abs(float(lie.wrap_angle(end[2] - goal[2]))))
+    err = lie.pose_error(end, goal)
     ax.set_title(f"{data['problem'].get('name', 'plan')}: {len(pl['phases'])} phase(s), "
                  f"{sum(p['cycles'] for p in pl['phases'])} cycles, {t[-1]:.1f} s; final pose error {err:.1e}",
                  fontsize=9)
