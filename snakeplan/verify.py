@@ -145,7 +145,24 @@ def _rhs_function(system, gait, full: bool):
         rho_dot, eta_dot, xi, xg, xd = red.path_rhs(r, rd, y[:n_p], y[n_p])
         ydot = ca.vertcat(rho_dot, eta_dot, *lie.body_to_world_rate(y[n_p + 3], xi, ca), xg, xd)
     F = ca.Function("ydot", [t, y], [ydot])
-    return lambda tt, yy: np.array(F(tt, yy).full()).ravel()
+    # a FunctionBuffer call skips the per-call numpy -> DM conversions (~90 -> ~13 us a call;
+    # solve_ivp makes ~15 000 calls per model and cycle at these tolerances)
+    if not hasattr(F, "buffer"):  # CasADi older than the low-overhead call interface
+        return lambda tt, yy: np.array(F(tt, yy).full()).ravel()
+    buf, call = F.buffer()
+    t_in, y_in, out = np.zeros(1), np.zeros(y.numel()), np.zeros(ydot.numel())
+    buf.set_arg(0, memoryview(t_in))
+    buf.set_arg(1, memoryview(y_in))
+    buf.set_res(0, memoryview(out))
+
+    def rhs(tt, yy):
+        t_in[0] = tt
+        y_in[:] = yy
+        call()
+        return out.copy()
+
+    rhs.buffer = buf  # keep the buffer alive as long as the right-hand side
+    return rhs
 
 
 def _reduced_ivp(system, gait, t_end, rho0):
