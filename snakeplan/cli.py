@@ -240,6 +240,64 @@ def _triple(text, what) -> tuple:
     return vals
 
 
+def _sweep_line(ev) -> str:
+    row = ev.row
+    values = ", ".join(f"{k.split('.')[-1]}={row[k]}" for k in row if "." in k)
+    if row["status"] == "failed":
+        what = f"FAILED ({row['return_status']})"
+    else:
+        motion = f", {row['motion']:+.5g}" if row.get("motion") is not None else ""
+        what = f"{row['status']} {row.get('family')}{motion} ({row.get('iterations')} it, {row.get('start')})"
+    if ev.resumed:
+        what = f"{what}; finished before, skipped"
+    eta = f", ~{ev.remaining:.0f} s left" if ev.remaining is not None and ev.done < ev.total else ""
+    tag = "retry" if ev.retry else f"{ev.done:>{len(str(ev.total))}}/{ev.total}"
+    return f"[{tag}] {row['point']} {values}: {what} | {ev.failures} failed | {ev.elapsed:.0f} s{eta}"
+
+
+def _cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+
+    if not args.vary:
+        raise InputError("give at least one --vary KEY=START:STOP:COUNT or KEY=v1,v2,...")
+    if args.workers is not None and args.workers < 0:
+        raise InputError(f"--workers must be >= 0 (0: serial, without Dask), got {args.workers}")
+    overrides = _overrides(args.set)
+    if args.intervals is not None:
+        overrides["transcription.intervals"] = args.intervals
+    out = args.output or f"{os.path.splitext(os.path.basename(args.problem))[0]}-sweep"
+    if args.plot:
+        from . import plot
+
+        plot.check_picture_path(args.plot)
+
+    def progress(ev):
+        if not args.quiet:
+            print(_sweep_line(ev), file=sys.stderr, flush=True)
+
+    res = run_sweep(args.problem, args.vary, out, workers=args.workers, scheduler=args.scheduler,
+                    overrides=overrides, continuation=not args.no_continuation, verify=not args.no_verify,
+                    jit=args.jit, retry=not args.no_retry, progress=progress)
+    count = {s: sum(r["status"] == s for r in res.rows) for s in ("solved", "unverified", "failed")}
+    where = f"{res.workers} Dask worker(s)" if res.workers else "this process (serial)"
+    print(f"sweep of {res.grid.size} points over {', '.join(res.grid.keys)} on {where}: {count['solved']} solved, "
+          f"{count['unverified']} unverified, {count['failed']} failed; {len(res.skipped)} finished before; "
+          f"{res.iterations} IPOPT iterations; {res.wall_time:.1f} s")
+    print(f"  wrote {res.table} and {len(res.rows)} point files under {res.directory / 'points'}")
+    from . import plot
+    from .sweep import load_sweep
+
+    picture = args.plot or str(res.directory / "sweep.png")
+    plot.save_figure(plot.sweep(*load_sweep(res.directory)), picture)
+    print(f"  wrote {picture}")
+    if count["failed"]:
+        bad = ", ".join(r["point"] for r in res.rows if r["status"] == "failed")
+        print(f"snakeplan: error: {count['failed']} point(s) not solved ({bad}); recorded as failed in {res.table}",
+              file=sys.stderr)
+        return 3
+    return 1 if count["unverified"] else 0
+
+
 def _cmd_plan(args) -> int:
     from .planning import Obstacle, PlanProblem, plan, plan_to_dict
     from .problems import load_plan_problem, load_problem
@@ -372,11 +430,19 @@ def _cmd_plot(args) -> int:
         raise InputError(f"`plot gait` draws one gait; got {n} targets")
     if args.kind == "plan" and (n != 1 or not args.targets[0].lower().endswith(".json")):
         raise InputError("`plot plan` draws one plan file (written by `snakeplan plan`)")
-    stem = args.kind + (f"-{os.path.splitext(os.path.basename(args.targets[0]))[0]}" if n else "")
+    if args.kind == "sweep" and n != 1:
+        raise InputError("`plot sweep` draws one sweep folder (written by `snakeplan sweep`)")
+    stem = args.kind + (f"-{os.path.splitext(os.path.basename(os.path.normpath(args.targets[0])))[0]}" if n else "")
     out = args.output or f"{stem}.png"
     plot.check_picture_path(out)  # before any work: a bad name should cost nothing
     if args.animate:
         plot.check_picture_path(args.animate, animation=True)
+    if args.kind == "sweep":
+        from .sweep import load_sweep
+
+        plot.save_figure(plot.sweep(*load_sweep(args.targets[0])), out)
+        print(f"wrote {out}")
+        return 0
     if args.kind == "plan":
         found = _plan_file(args.targets[0])
         if found is None:
@@ -484,8 +550,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-verify", action="store_true", help="skip the independent verification")
     p.set_defaults(func=_cmd_plan)
 
-    p = sub.add_parser("plot", help="draw height/gamma functions, Delta_rho, a motion or a gait (PNG, SVG, PDF)")
-    p.add_argument("kind", help="height, gamma, delta-rho, motion, gait or plan")
+    p = sub.add_parser("sweep", help="solve a problem over a grid of parameter or limit values, warm-starting "
+                                     "each point from its neighbour, on Dask (exit 0 all solved, 1 some unverified, "
+                                     "2 input error, 3 some failed)")
+    p.add_argument("problem", help="a named problem (see `snakeplan list`) or a path to a .toml file")
+    p.add_argument("--vary", action="append", metavar="KEY=START:STOP:COUNT",
+                   help="a dotted key of the problem file and its values: START:STOP:COUNT or v1,v2,... "
+                        "(repeatable: a Cartesian grid; e.g. system.params.L=0.3:0.9:7, limits.alpha_dot=1,2,3)")
+    p.add_argument("--workers", type=int, help="processes of a local Dask cluster (default: CPU count; 0: serial)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://HOST:8786")
+    p.add_argument("-o", "--output", metavar="DIR", help="sweep folder (default NAME-sweep); rerun to resume")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the problem file")
+    p.add_argument("--intervals", type=int, help="collocation intervals N of every point")
+    p.add_argument("--no-continuation", action="store_true", help="start every point cold")
+    p.add_argument("--no-retry", action="store_true", help="do not retry failed points")
+    p.add_argument("--no-verify", action="store_true", help="skip the independent verification of each point")
+    p.add_argument("--jit", action="store_true", help="compile each point's derivatives (pays off for long solves)")
+    p.add_argument("--plot", metavar="FILE.png", help="picture of the sweep (default DIR/sweep.png)")
+    p.add_argument("--quiet", action="store_true", help="no per-point progress")
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("plot", help="draw height/gamma functions, Delta_rho, a motion, a gait, a plan or a sweep "
+                                    "(PNG, SVG, PDF)")
+    p.add_argument("kind", help="height, gamma, delta-rho, motion, gait, plan or sweep")
     p.add_argument("targets", nargs="*", metavar="TARGET",
                    help="built-in gait names or solution files (motion: several in a grid; height/gamma/delta-rho: "
                         "curves drawn on top)")

@@ -273,10 +273,14 @@ class Solution:
     @classmethod
     def load(cls, path) -> "Solution":
         """Read a solution file (rebuilding the system from its name and parameters)."""
+        return cls.from_data(load_json(path), path)
+
+    @classmethod
+    def from_data(cls, data: dict, path="<solution data>") -> "Solution":
+        """A solution from the data of a solution file (``path`` names it in errors)."""
         from .ocp.problem import Limits, Objective, Problem
         from .ocp.solve import layout_key
 
-        data = load_json(path)
         try:
             p = data["problem"]
             obj = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p["objective"].items()}
@@ -343,8 +347,9 @@ def system_from_data(data: dict, source="<file>"):
         raise InputError(f"{source}: no valid system in the file ({type(exc).__name__}: {exc})") from None
 
 
-def load_json(path) -> dict:
-    """Read a solution JSON; a truncated or foreign file is an InputError naming it."""
+def load_json(path, schema: str = SCHEMA) -> dict:
+    """Read a JSON file of the given schema (default: a solution file); a truncated or
+    foreign file is an InputError naming it."""
     try:
         with open(path) as fh:
             data = json.load(fh, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(f"{c} not allowed")))
@@ -352,9 +357,9 @@ def load_json(path) -> dict:
         raise InputError(f"{path}: no such file") from None
     except (json.JSONDecodeError, ValueError) as exc:
         raise InputError(f"{path}: not valid JSON ({exc})") from None
-    schema = data.get("schema") if isinstance(data, dict) else None
-    if schema != SCHEMA:
-        raise InputError(f"{path}: schema {schema!r} is not {SCHEMA!r}")
+    found = data.get("schema") if isinstance(data, dict) else None
+    if found != schema:
+        raise InputError(f"{path}: schema {found!r} is not {schema!r}")
     return data
 
 

@@ -21,6 +21,7 @@ import shutil
 import subprocess
 import tempfile
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
@@ -29,12 +30,27 @@ import casadi as ca
 CFLAGS = ("-O1", "-fPIC", "-shared")
 
 _LOADED: dict[str, dict[str, ca.Function]] = {}
+_OVERRIDE: list[bool] = []
 _WARNED = False
 
 
 def enabled() -> bool:
-    """Whether point functions are compiled (``SNAKEPLAN_JIT`` is not 0 and a C compiler exists)."""
-    return os.environ.get("SNAKEPLAN_JIT", "1") not in ("0", "false", "no", "off") and _compiler() is not None
+    """Whether point functions are compiled: inside :func:`jit` as it says, else unless
+    ``SNAKEPLAN_JIT`` is 0; never without a C compiler."""
+    wanted = _OVERRIDE[-1] if _OVERRIDE else os.environ.get("SNAKEPLAN_JIT", "1") not in ("0", "false", "no", "off")
+    return wanted and _compiler() is not None
+
+
+@contextmanager
+def jit(flag: bool):
+    """Compile (True) or not (False) the point functions of NLPs built inside the block,
+    whatever ``SNAKEPLAN_JIT`` says. Sweeps turn compiling off: each parameter value is a new
+    NLP structure, and its ~1.4 s compile costs more than a warm start's iterations save."""
+    _OVERRIDE.append(bool(flag))
+    try:
+        yield
+    finally:
+        _OVERRIDE.pop()
 
 
 def cache_dir() -> Path:

@@ -8,6 +8,7 @@ Kinds (the ``snakeplan plot KIND`` names):
 ``motion``     the robot to scale at start and end and the trace of its origin (Fig. 4)
 ``gait``       a gait over the height function of its main direction, with r, rho, xi, I_GEO, I_DYN
 ``plan``       a motion plan: its path, the robot at phase boundaries, obstacles and goal
+``sweep``      a sweep: the objective's measure over the grid, family markers, failed points
 
 Figures are created on the Agg canvas without pyplot, so nothing needs a display.
 """
@@ -17,9 +18,10 @@ from .fields import delta_rho, gamma, height
 from .gait import gait, main_direction
 from .plan import plan
 from .robot import animate, draw_robot, motion, world_drawing
+from .sweep import sweep
 
 #: The plot kinds of ``snakeplan plot``.
-KINDS = ("height", "gamma", "delta-rho", "motion", "gait", "plan")
+KINDS = ("height", "gamma", "delta-rho", "motion", "gait", "plan", "sweep")
 
 __all__ = ["KINDS", "animate", "check_picture_path", "delta_rho", "draw_robot", "gait", "gamma", "height", "main_direction", "motion",
-           "plan", "save_figure", "world_drawing"]
+           "plan", "save_figure", "sweep", "world_drawing"]
