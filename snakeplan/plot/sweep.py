@@ -100,7 +100,7 @@ def _heat(fig, ax, ax0, ax1, rows, label):
     ax.set_xlabel(ax0["key"])
     ax.set_ylabel(ax1["key"])
     if seen:
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.25, 1.0))
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=4, frameon=False)
 
 
 def sweep(manifest: dict, rows: list[dict]):
