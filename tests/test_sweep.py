@@ -246,3 +246,13 @@ def test_bad_sweeps_fail_before_any_work_and_lose_nothing(serial, tmp_path, caps
     assert code == 2 and "planning problem" in capsys.readouterr().err
     manifest = json.loads((serial.directory / "sweep.json").read_text())
     assert manifest["axes"] == [{"key": "system.params.L", "values": [0.4, 0.5, 0.6, 0.7]}]
+
+
+def test_the_parquet_table_holds_the_csv_rows(serial):
+    pq = pytest.importorskip("pyarrow.parquet")
+    table = pq.read_table(serial.directory / "sweep.parquet").to_pylist()
+    csv_rows = read_table(serial.table)
+    assert [r["point"] for r in table] == [r["point"] for r in csv_rows]
+    for a, b in zip(table, csv_rows):
+        assert a["system.params.L"] == b["system.params.L"] and a["status"] == b["status"]
+        assert a["iterations"] == b["iterations"] and abs(a["motion"] - b["motion"]) <= 1e-12
