@@ -418,7 +418,7 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
         source_of[pid] = pid if rows[pid]["status"] != "failed" else source_of.get(parent[pid])
         report(pid, resumed=True)
 
-    executor = _Executor(os.cpu_count() or 1 if workers is None else int(workers), scheduler, client)
+    executor = _Executor((os.cpu_count() or 1) if workers is None else int(workers), scheduler, client)
     result.workers = executor.workers
     try:
         jobs = []
