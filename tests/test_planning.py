@@ -12,7 +12,7 @@ import pytest
 
 from snakeplan import lie
 from snakeplan.cli import main
-from snakeplan.planning import plan, plan_to_dict, save_plan
+from snakeplan.planning import Obstacle, plan, plan_to_dict, save_plan
 from snakeplan.problems import load_plan_problem
 from snakeplan.verify import verify
 
@@ -71,6 +71,33 @@ def test_mixed_goal_is_reached_on_the_full_model(mixed):
     # fewest cycles: with every family allowed one phase of one or two kino-dynamic or dynamic
     # cycles (purely kinematic gaits would need > 140: 0.0034 rad per cycle at most)
     assert len(pl.phases) == 1 and pl.cycles <= 2 and pl.phases[0].family in ("kinodynamic", "dynamic")
+
+
+def test_an_obstacle_in_the_way_is_kept_out_on_the_dense_trace(mixed, tmp_path):
+    pp, free, _ = mixed
+    # a disc of 0.15 m centred 5 cm beyond the free plan's farthest swing along x: the free
+    # trace runs 0.1 m deep into it
+    W = free.motion(start=pp.start).pose
+    k = int(np.argmax(W[:, 0]))
+    ob = Obstacle(float(W[k, 0]) + 0.05, float(W[k, 1]), 0.15)
+
+    def gap(pose):
+        return float(np.min(np.hypot(pose[:, 0] - ob.x, pose[:, 1] - ob.y) - ob.radius))
+
+    assert gap(W) < -0.09
+    pl = plan(pp.replace(obstacles=(ob,)))
+    assert pl.success, pl.message
+    path = tmp_path / "around.json"
+    save_plan(pl, path)
+    rep = verify(path)
+    assert rep.verified, rep.lines()
+    assert {c.name for c in rep.checks} >= {"obstacles", "goal (full model)"}
+    # independently, on the full unreduced model's dense trace: outside the disc, and hugging
+    # the keep-out (clearance 0.05 m at the collocation points; measured 0.048 m), so the
+    # constraint did the work
+    full = pl.motion(full_model=True, start=pp.start)
+    assert 0.0 < gap(full.pose) <= pp.clearance + 0.01
+    assert pl.goal_error(full) <= pp.tolerance
 
 
 def test_kinematic_only_plan_stays_kinematic(tmp_path):
