@@ -365,14 +365,16 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
     grid = SweepGrid(axes)
 
     # every point problem is built (strictly validated) before anything is solved or written
-    tasks = {}
+    tasks, labels = {}, set()
     for index in grid.indices():
         pid = grid.point_id(index)
         values = grid.values(index)
         task = {"id": pid, "index": index, "values": values, "problem": point_data(data, values, source),
                 "source": source, "name": name, "verify": bool(verify), "jit": bool(jit), "retry": bool(retry)}
         try:
-            build_problem(task).build_system()
+            prob = build_problem(task)
+            prob.build_system()
+            labels.add(_motion_label(prob))
         except InputError as exc:
             where = ", ".join(f"{k} = {v!r}" for k, v in values.items())
             raise InputError(f"sweep point {pid} ({where}): {exc}") from None
@@ -384,7 +386,8 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
         "problem": {"source": source, "name": name, "data": data},
         "axes": [{"key": a.key, "values": list(a.values)} for a in axes],
         "settings": {"continuation": bool(continuation), "verify": bool(verify), "retry": bool(retry)},
-        "motion": _motion_label(build_problem(tasks[grid.point_id(grid.centre)])),
+        # what the table's motion column measures (each point along its own objective)
+        "motion": labels.pop() if len(labels) == 1 else "net displacement along each point's objective (m or rad)",
         "points": grid.size,
     }
     manifest["sha256"] = _sha({k: manifest[k] for k in ("problem", "axes", "settings")})
