@@ -326,6 +326,8 @@ def _cmd_plan(args) -> int:
         changes["obstacles"] = tuple(Obstacle(*_triple(o, "--obstacle")) for o in args.obstacle)
     if args.strategy:
         changes["strategy"] = args.strategy
+    if args.keep_out:
+        changes["keep_out"] = args.keep_out
     if args.tolerance is not None:
         changes["tolerance"] = args.tolerance
     pp = pp.replace(**changes)
@@ -538,6 +540,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-cycles", type=int, help="most cycles of one phase (default 40)")
     p.add_argument("--obstacle", action="append", metavar="X,Y,R", help="a disc the body origin keeps out of (repeatable)")
     p.add_argument("--strategy", choices=("auto", "direct", "turn-move-turn"), help="phase structure (default auto)")
+    p.add_argument("--keep-out", choices=("origin", "wheels"),
+                   help="what keeps out of the obstacles: the body origin (default) or also every wheel")
     p.add_argument("--tolerance", type=float, help="allowed final pose error, m and rad (default 1e-3)")
     p.add_argument("--system", help="built-in system (with --goal; default that of --base)")
     p.add_argument("--param", action="append", metavar="KEY=VALUE", help="system parameter (repeatable)")

@@ -19,9 +19,9 @@ Strategies:
 ``auto``
     ``direct``, then ``turn-move-turn`` if no direct plan exists within ``max_cycles``.
 
-Obstacles (circles in the plane) keep the body origin out, at every collocation point of
-every cycle, with a clearance for what happens between the points; the verifier checks the
-re-simulated trace on a dense grid.
+Obstacles (circles in the plane) keep the body origin out (``keep_out = "wheels"``: and
+every wheel's contact point), at every collocation point of every cycle, with a clearance for
+what happens between the points; the verifier checks the re-simulated trace on a dense grid.
 
 What is not here: phases are solved one after another with their targets fixed by the
 strategy; a joint refinement of all phases in one NLP (trading displacement between them) is
@@ -45,6 +45,9 @@ from .ocp.solve import solve
 #: Families a plan may use.
 PLAN_FAMILIES = ("kinematic", "dynamic", "kinodynamic")
 STRATEGIES = ("auto", "direct", "turn-move-turn")
+#: What keeps out of the obstacles: the body origin, or the body origin and every wheel's
+#: contact point.
+KEEP_OUT = ("origin", "wheels")
 #: Below this (m, rad) a turn or translation of turn-move-turn is skipped.
 NEGLIGIBLE = 1e-9
 
@@ -82,6 +85,9 @@ class PlanProblem:
     obstacles : tuple of Obstacle
     clearance : float
         Extra distance (m) from every obstacle at the collocation points.
+    keep_out : str
+        ``origin``: the body origin keeps out of the obstacles; ``wheels``: the body origin
+        and every wheel's contact point (systems built from bodies and wheels).
     junction : (m,) or None
         The rest configuration shared by all phases (rad); default the centre of the joint box.
     strategy : str
@@ -98,6 +104,7 @@ class PlanProblem:
     clearance: float = 0.05
     junction: tuple | None = None
     strategy: str = "auto"
+    keep_out: str = "origin"
     name: str = "plan"
 
     def __post_init__(self):
@@ -117,6 +124,8 @@ class PlanProblem:
         object.__setattr__(self, "families", fams)
         if self.strategy not in STRATEGIES:
             raise InputError(f"unknown plan strategy {self.strategy!r}; valid: {', '.join(STRATEGIES)}")
+        if self.keep_out not in KEEP_OUT:
+            raise InputError(f"unknown plan keep_out {self.keep_out!r}; valid: {', '.join(KEEP_OUT)}")
         if int(self.max_cycles) < 1:
             raise InputError(f"max_cycles must be >= 1, got {self.max_cycles}")
         if not self.tolerance > 0:
@@ -224,6 +233,8 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
         ``max_cycles`` per phase satisfies the limits.
     """
     system = pp.base.build_system()
+    if pp.keep_out == "wheels" and pp.obstacles and system.robot is None:
+        raise InputError(f"keep_out = 'wheels' needs a system built from bodies and wheels; {system.name} has none")
     junction = _junction(pp, system)
     t0 = time.perf_counter()
     tried: list = []
@@ -481,7 +492,8 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, it
     for k, ob in enumerate(pp.obstacles):
         W = pose.copy()
         for c in range(n // C):
-            prob = prob.subject_to(_keep_out(W, ob, pp.clearance), name=f"obstacle {k + 1}", where="path")
+            prob = prob.subject_to(_keep_out(W, ob, pp.clearance, system if pp.keep_out == "wheels" else None),
+                                   name=f"obstacle {k + 1}", where="path")
             W = lie.compose(W, target)
     sol = solve(prob)
     iterations[0] += sol.iterations
@@ -496,15 +508,27 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, it
     return sol if ok else None
 
 
-def _keep_out(W, ob, clearance):
-    """Path constraint: the body origin, at world pose W * (x, y, theta), stays outside the disc."""
+def _keep_out(W, ob, clearance, wheels_of=None):
+    """Path constraint: the body origin, at world pose W * (x, y, theta), stays outside the
+    disc (grown by the clearance); with ``wheels_of`` (a system built from bodies and wheels)
+    every wheel's contact point c_w(r) too."""
+    import casadi as ca
+
     c, s = math.cos(W[2]), math.sin(W[2])
     r2 = (ob.radius + clearance) ** 2
 
     def fn(sig):
         wx = W[0] + c * sig.x - s * sig.y
         wy = W[1] + s * sig.x + c * sig.y
-        return (wx - ob.x) ** 2 + (wy - ob.y) ** 2 >= r2
+        points = [(wx, wy)]
+        if wheels_of is not None:
+            robot = wheels_of.robot
+            th = W[2] + sig.theta
+            for w in robot.wheels:
+                cw = robot.point(w.contact, sig.r, f"wheel {w.name!r} contact")
+                points.append((wx + ca.cos(th) * cw[0] - ca.sin(th) * cw[1],
+                               wy + ca.sin(th) * cw[0] + ca.cos(th) * cw[1]))
+        return ca.vertcat(*[(px - ob.x) ** 2 + (py - ob.y) ** 2 for px, py in points]) >= r2
 
     return fn
 
@@ -519,7 +543,7 @@ def plan_problem_to_dict(pp: PlanProblem) -> dict:
     d["goal"] = {"pose": list(pp.goal), "start": list(pp.start), "families": list(pp.families),
                  "max_cycles": int(pp.max_cycles), "tolerance": float(pp.tolerance), "strategy": pp.strategy,
                  "obstacles": [[o.x, o.y, o.radius] for o in pp.obstacles], "clearance": float(pp.clearance),
-                 "junction": None if pp.junction is None else [float(v) for v in pp.junction]}
+                 "keep_out": pp.keep_out, "junction": None if pp.junction is None else [float(v) for v in pp.junction]}
     return d
 
 
@@ -536,7 +560,7 @@ def plan_to_dict(pl: Plan) -> dict:
     plan_tab = {"goal": list(pp.goal), "start": list(pp.start), "tolerance": float(pp.tolerance),
                 "strategy": pl.strategy, "message": pl.message, "tried": list(pl.tried),
                 "obstacles": [[o.x, o.y, o.radius] for o in pp.obstacles], "clearance": float(pp.clearance),
-                "phases": []}
+                "keep_out": pp.keep_out, "phases": []}
     out = {"schema": SCHEMA, "snakeplan_version": __version__, "problem": prob, "problem_sha256": problem_sha256(prob),
            "system": {"name": pl.system.name, "params": dict(pl.system.params),
                       **({"robot": pp.base.robot} if pp.base.robot is not None else {})},

@@ -28,7 +28,8 @@ KEYS = {
     "limits": ("alpha", "alpha_dot", "alpha_ddot", "singularity_margin", "rho_max"),
     "transcription": ("intervals", "degree", "scheme"),
     "solver": ("starts", "seed", "ipopt"),
-    "goal": ("pose", "start", "families", "max_cycles", "tolerance", "strategy", "obstacles", "clearance", "junction"),
+    "goal": ("pose", "start", "families", "max_cycles", "tolerance", "strategy", "obstacles", "clearance", "junction",
+             "keep_out"),
 }
 
 _NUMBER = "a number"
@@ -56,7 +57,7 @@ TYPES = {
     "solver.starts": _INT, "solver.seed": _INT, "solver.ipopt": _TABLE,
     "goal.pose": _TRIPLE, "goal.start": _TRIPLE, "goal.families": _STRINGS, "goal.max_cycles": _INT,
     "goal.tolerance": _NUMBER, "goal.strategy": _STR, "goal.obstacles": _DISCS, "goal.clearance": _NUMBER,
-    "goal.junction": _NUMBERS,
+    "goal.junction": _NUMBERS, "goal.keep_out": _STR,
 }
 
 

@@ -286,8 +286,19 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
             c, s_ = math.cos(start[2]), math.sin(start[2])
             wx = start[0] + c * P[:, 0] - s_ * P[:, 1]
             wy = start[1] + s_ * P[:, 0] + c * P[:, 1]
-            gap = min(float(np.min(np.hypot(wx - ox, wy - oy) - rad)) for ox, oy, rad in plan["obstacles"])
-            rep.add("obstacles", max(-gap, 0.0), 0.0, detail=f"closest approach of the body origin {gap:+.4f} m")
+            points, what = [(wx, wy)], "the body origin"
+            if plan.get("keep_out") == "wheels" and system.robot is not None:
+                # the wheel contact points in the world: origin + Rot(start theta + theta) c_w(r)
+                Rt, _, _ = gait.sample(np.mod(tt, T))
+                Cw = system.robot.drawing(Rt)["wheel_contacts"]  # (n, nw, 2), body frame
+                th = start[2] + P[:, 2]
+                for j in range(Cw.shape[1]):
+                    points.append((wx + np.cos(th) * Cw[:, j, 0] - np.sin(th) * Cw[:, j, 1],
+                                   wy + np.sin(th) * Cw[:, j, 0] + np.cos(th) * Cw[:, j, 1]))
+                what = f"the body origin and {Cw.shape[1]} wheels"
+            gap = min(float(np.min(np.hypot(px - ox, py - oy) - rad))
+                      for ox, oy, rad in plan["obstacles"] for px, py in points)
+            rep.add("obstacles", max(-gap, 0.0), 0.0, detail=f"closest approach of {what} {gap:+.4f} m")
         bounds = [ph["t_start"] for ph in plan["phases"]] + [plan["phases"][-1]["t_end"]]
         _, RDj, _ = gait.sample(np.mod(np.asarray(bounds, dtype=float), T))
         rep.add("junctions", float(np.max(np.abs(RDj))), tol.closure, detail="phases meet at rest")

@@ -100,6 +100,46 @@ def test_an_obstacle_in_the_way_is_kept_out_on_the_dense_trace(mixed, tmp_path):
     assert pl.goal_error(full) <= pp.tolerance
 
 
+def _wheel_traces(pl, motion):
+    """World positions (n, 2) of each wheel's contact point along a motion of a plan."""
+    Cw = pl.system.robot.drawing(motion.r)["wheel_contacts"]
+    x, y, th = motion.pose.T
+    return [np.column_stack([x + np.cos(th) * Cw[:, j, 0] - np.sin(th) * Cw[:, j, 1],
+                             y + np.sin(th) * Cw[:, j, 0] + np.cos(th) * Cw[:, j, 1]]) for j in range(Cw.shape[1])]
+
+
+def test_wheels_keep_out_when_asked(mixed, tmp_path):
+    pp, free, _ = mixed
+    # a disc of 0.1 m beside the swing of the free plan's rear wheel (1.5 m from the body
+    # origin), which the body origin passes 0.41 m away from
+    ob = Obstacle(-0.188, -0.435, 0.1)
+
+    def gap(points):
+        return float(np.min(np.hypot(points[:, 0] - ob.x, points[:, 1] - ob.y) - ob.radius))
+
+    m = free.motion(start=pp.start)
+    assert gap(m.pose) > 0.3  # so keeping the origin out changes nothing
+    assert min(gap(w) for w in _wheel_traces(free, m)) < -0.05  # but a wheel runs through it
+    pl = plan(pp.replace(obstacles=(ob,), keep_out="wheels"))
+    assert pl.success, pl.message
+    path = tmp_path / "wheels.json"
+    save_plan(pl, path)
+    rep = verify(path)
+    assert rep.verified, rep.lines()
+    assert "2 wheels" in next(c.detail for c in rep.checks if c.name == "obstacles")
+    full = pl.motion(full_model=True, start=pp.start)  # independently, on the full model
+    worst = min(gap(full.pose), *(gap(w) for w in _wheel_traces(pl, full)))
+    assert 0.0 < worst <= pp.clearance + 0.01  # measured 0.047: the wheel hugs the keep-out
+    assert pl.goal_error(full) <= pp.tolerance
+    # the free plan's file, checked for wheels, fails: the check is not vacuous
+    data = plan_to_dict(free)
+    data["plan"].update(obstacles=[[ob.x, ob.y, ob.radius]], keep_out="wheels")
+    bad = tmp_path / "free-wheels.json"
+    bad.write_text(json.dumps(data))
+    checks = {c.name: c for c in verify(bad).checks}
+    assert not checks["obstacles"].passed and checks["obstacles"].worst > 0.05
+
+
 def test_kinematic_only_plan_stays_kinematic(tmp_path):
     pp = load_plan_problem("vis-plan-mixed", FAST).replace(goal=(0.3, 0.1, 0.0), families=("kinematic",))
     pl = plan(pp)
