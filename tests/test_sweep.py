@@ -142,6 +142,31 @@ def test_an_existing_dask_scheduler_is_used(tmp_path):
     assert res.workers == 1 and res.rows[0]["status"] == "solved" and res.rows[0]["verified"] is None
 
 
+def _boom(x):
+    raise RuntimeError(f"worker lost at {x}")
+
+
+def _echo(x):
+    return {"got": x}
+
+
+def test_a_job_whose_parent_crashed_still_runs_cold(tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    from snakeplan.sweep.run import _Executor
+
+    with LocalCluster(n_workers=1, processes=False, dashboard_address=None, silence_logs=40) as cluster, \
+            Client(cluster) as client:
+        ex = _Executor(1, None, client)
+        out = dict(ex.run([("a", _boom, [1]), ("b", _echo, [("result-of", "a")]), ("c", _echo, [("result-of", "b")]),
+                           ("d", _echo, [2])]))
+        ex.close()  # a client it did not make stays open
+        assert client.status == "running"
+    assert "RuntimeError: worker lost at 1" in out["a"]["error"]
+    assert out["b"] == {"got": None}  # continued cold, not failed with its parent
+    assert out["c"] == {"got": {"got": None}} and out["d"] == {"got": 2}
+
+
 def test_an_interrupted_sweep_resumes_without_resolving(serial, tmp_path):
     folder = tmp_path / "sweep"
     seen = []

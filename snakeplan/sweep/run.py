@@ -281,8 +281,9 @@ class _Executor:
 
     def run(self, jobs):
         """Run ``jobs``, a list of (pid, fn, args) in dependency order where an argument
-        ``("result-of", pid)`` stands for an earlier job's result. Yields (pid, result); a
-        job that raised yields ``{"error": message}``."""
+        ``("result-of", pid)`` stands for an earlier job's result. Yields (pid, result) as
+        jobs finish. On Dask a job that raised (e.g. its worker died twice) yields
+        ``{"error": message}`` and the jobs continuing from it get None instead of its result."""
         if self.client is None:
             needed = {a[1] for _, _, args in jobs for a in args if _is_ref(a)}
             done = {}
@@ -294,20 +295,37 @@ class _Executor:
             return
         from dask.distributed import as_completed
 
+        # a job is submitted once the job it continues from has finished, with that job's
+        # future if it succeeded and None (a cold start) if it raised: a dependency on a
+        # failed future would fail the child too
         tag = uuid.uuid4().hex[:8]
-        futures, names = {}, {}
-        for pid, fn, args in jobs:
-            fut = self.client.submit(fn, *[futures[a[1]] if _is_ref(a) else a for a in args],
+        waiting, names, futures = {}, {}, {}
+        ready = []
+        for job in jobs:
+            refs = [a[1] for a in job[2] if _is_ref(a)]
+            (waiting.setdefault(refs[0], []) if refs else ready).append(job)
+        queue = as_completed()
+
+        def submit(job, parent=None):
+            pid, fn, args = job
+            fut = self.client.submit(fn, *[parent if _is_ref(a) else a for a in args],
                                      key=f"snakeplan-{pid}-{tag}", pure=False, retries=1)
-            futures[pid] = fut
-            names[fut.key] = pid
+            names[fut.key], futures[pid] = pid, fut
+            queue.add(fut)
+
+        for job in ready:
+            submit(job)
         try:
-            for fut in as_completed(list(futures.values())):
+            for fut in queue:
+                pid = names[fut.key]
                 try:
-                    res = fut.result()
+                    res, ok = fut.result(), True
                 except Exception as exc:  # a worker died twice, or the task could not be shipped
-                    res = {"error": f"{type(exc).__name__}: {exc}"}
-                yield names[fut.key], res
+                    res, ok = {"error": f"{type(exc).__name__}: {exc}"}, False
+                for job in waiting.pop(pid, []):
+                    submit(job, fut if ok else None)
+                futures.pop(pid, None)
+                yield pid, res
         finally:
             for fut in futures.values():
                 fut.cancel()
