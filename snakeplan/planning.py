@@ -274,8 +274,8 @@ def _junction(pp, system) -> np.ndarray:
         if j.shape != (system.m,):
             raise InputError(f"plan junction needs {system.m} values, got {pp.junction!r}")
         return j
-    lo, hi = pp.base.limits.alpha
-    return np.full(system.m, 0.5 * (lo + hi))
+    lo, hi = pp.base.limits.bounds("alpha", system.m)
+    return 0.5 * (lo + hi)
 
 
 def _chain(pp, system, junction, legs, log, iterations):
@@ -391,8 +391,8 @@ def junction_kinematic_seeds(system, junction, limits, period) -> list:
     dirs = kinematic_directions(system, junction[None, :])[0]
     if np.any(np.isnan(dirs)):
         return []
-    lo, hi = limits.alpha
-    half = 0.5 * (hi - lo)
+    lo, hi = limits.bounds("alpha", system.m)
+    half = float(np.min(0.5 * (hi - lo)))  # leg lengths: the narrower joint's half box
     A, B = dirs
     table = {"A": A, "-A": -A, "B": B, "-B": -B}
     words = {"loop": "A B -A -B", "loop-rev": "B A -B -A", "eight-A": "A B -A -B -A B A -B",

@@ -37,6 +37,7 @@ _INT = "an integer"
 _BOOL = "true or false"
 _STR = "a string"
 _PAIR = "a pair [low, high] of numbers"
+_BOX = "a pair [low, high] of numbers, or one such pair per base variable"
 _TRIPLE = "three numbers [x, y, theta]"
 _TABLE = "a table"
 _STRINGS = "a list of strings"
@@ -51,7 +52,7 @@ TYPES = {
     "gait.retrace": _BOOL, "gait.kinodynamic_fraction": _NUMBER, "gait.rest_at": _NUMBERS,
     "objective.maximize": _STR, "objective.target": _TRIPLE, "objective.target_mode": _STR,
     "objective.target_weights": _TRIPLE, "objective.per_cycle": _BOOL, "objective.effort": _NUMBER,
-    "limits.alpha": _PAIR, "limits.alpha_dot": _PAIR, "limits.alpha_ddot": _PAIR,
+    "limits.alpha": _BOX, "limits.alpha_dot": _BOX, "limits.alpha_ddot": _BOX,
     "limits.singularity_margin": _NUMBER, "limits.rho_max": _NUMBER,
     "transcription.intervals": _INT, "transcription.degree": _INT, "transcription.scheme": _STR,
     "solver.starts": _INT, "solver.seed": _INT, "solver.ipopt": _TABLE,
@@ -79,6 +80,8 @@ def _is(value, kind) -> bool:
         return isinstance(value, list) and all(_is(v, _NUMBER) for v in value)
     if kind == _DISCS:
         return isinstance(value, list) and all(_is(v, _TRIPLE) for v in value)
+    if kind == _BOX:
+        return _is(value, _PAIR) or (isinstance(value, list) and bool(value) and all(_is(v, _PAIR) for v in value))
     n = 2 if kind == _PAIR else 3
     return (isinstance(value, list) and len(value) == n
             and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))

@@ -117,6 +117,17 @@ def _hermite_from(col: dict, period: float) -> HermiteGait:
     return HermiteGait(breaks, r, rd, name="stored-curve")
 
 
+def box_bounds(box, m: int, what: str):
+    """(low (m,), high (m,)) of a stored box: one [low, high] for every base variable, or
+    one pair per base variable."""
+    a = np.asarray(box, dtype=float)
+    if a.ndim == 1 and a.shape == (2,):
+        return np.full(m, a[0]), np.full(m, a[1])
+    if a.shape != (m, 2):
+        raise InputError(f"{what}: expected [low, high] or {m} such pairs, got {box!r}")
+    return a[:, 0], a[:, 1]
+
+
 def _finite(obj) -> bool:
     if isinstance(obj, dict):
         return all(_finite(v) for v in obj.values())
@@ -220,10 +231,12 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
     n_int = len(col["grid"])
     td = np.linspace(0.0, T, n_int * DENSE_PER_INTERVAL + 1)
     Rd, RDd, RDDd = gait.sample(td)
-    excess = max(float(np.max(Rd - lim["alpha"][1])), float(np.max(lim["alpha"][0] - Rd)),
-                 float(np.max(RDd - lim["alpha_dot"][1])), float(np.max(lim["alpha_dot"][0] - RDd)))
-    if lim.get("alpha_ddot"):
-        excess = max(excess, float(np.max(RDDd - lim["alpha_ddot"][1])), float(np.max(lim["alpha_ddot"][0] - RDDd)))
+    m = len(names)
+    excess = -math.inf
+    for key, values in (("alpha", Rd), ("alpha_dot", RDd), ("alpha_ddot", RDDd)):
+        if lim.get(key):  # one [low, high] for every base variable, or one per base variable
+            lo, hi = box_bounds(lim[key], m, f"{path}: limits.{key}")
+            excess = max(excess, float(np.max(values - hi)), float(np.max(lo - values)))
     rep.add("limits", max(excess, 0.0), tol.limits)
     margin = float(lim.get("singularity_margin", 0.0))
     if margin > 0:

@@ -10,7 +10,9 @@ import pytest
 
 import snakeplan as sp
 from snakeplan.ocp import Limits, Objective, Problem, solve
+from snakeplan.errors import InputError
 from snakeplan.solution import SOLUTION_FAMILY_TOL, Solution
+from snakeplan.verify import verify
 
 #: Intervals of the test problems (accuracy ~1e-5 on the displacement, solves in seconds).
 N = 40
@@ -288,3 +290,25 @@ def test_a_loaded_solution_warm_starts_from_its_curve(kinodynamic_x, tmp_path):
     s = solve(kinodynamic_x.problem.replace(guess=Solution.load(path)))
     assert s.success and s.start == "previous solution"
     assert abs(s.objective - kinodynamic_x.objective) <= 1e-6
+
+
+def test_per_joint_boxes_hold_on_the_dense_grid(tmp_path):
+    # alpha2 gets its own, narrower and off-centre, joint box and a slower rate box
+    lim = Limits(alpha=((-1.2, 1.2), (-0.5, 0.7)), alpha_dot=((-2.0, 2.0), (-1.0, 1.0)))
+    sol = solve(Problem(family="kinodynamic", intervals=30, limits=lim))
+    assert sol.success and sol.family == "kinodynamic"
+    smp = sol.sample(np.linspace(0.0, sol.period, 4001))
+    # held on the whole curve (Bernstein bounds), and active: the optimum uses the box
+    assert -0.5 - 1e-9 <= smp["alpha2"].min() and smp["alpha2"].max() <= 0.7 + 1e-9
+    assert smp["alpha2"].max() >= 0.7 - 1e-6
+    assert np.max(np.abs(smp["alpha2_dot"])) <= 1.0 + 1e-9
+    assert np.max(np.abs(smp["alpha1_dot"])) > 1.5  # joint 1 keeps its own, wider rate box
+    path = tmp_path / "boxes.json"
+    sol.save(path)
+    assert verify(path).verified
+    loaded = Solution.load(path)
+    assert loaded.problem.limits.alpha == ((-1.2, 1.2), (-0.5, 0.7))
+    with pytest.raises(InputError, match="3 boxes; the system has 2 base variables"):
+        Problem(limits=Limits(alpha=((-1, 1),) * 3)).build_system()
+    with pytest.raises(InputError, match=r"limits.alpha\[1\] must have low < high"):
+        Limits(alpha=((-1, 1), (1, -1)))

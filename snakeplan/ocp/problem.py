@@ -13,6 +13,8 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from ..errors import InputError
 
 FAMILIES = ("kinematic", "dynamic", "kinodynamic", "free")
@@ -94,18 +96,28 @@ class Objective:
         return i, (1.0 if self.target[i] >= 0 else -1.0)
 
 
+def _box(value, what: str):
+    """A box: one (low, high) pair for every base variable, or one pair per base variable."""
+    if value is None:
+        return None
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, (list, tuple)) for v in value):
+        return tuple(_pair(v, f"{what}[{i}]") for i, v in enumerate(value))
+    return _pair(value, what)
+
+
 @dataclass(frozen=True)
 class Limits:
     """Limits on the base curve and the momentum.
 
     Attributes
     ----------
-    alpha : (low, high)
-        Box on every base variable (rad), held on the whole curve.
-    alpha_dot : (low, high)
-        Box on every base rate (rad/s), held on the whole curve.
-    alpha_ddot : (low, high) or None
-        Box on every base acceleration (rad/s^2), held on the whole curve.
+    alpha : (low, high) or ((low, high), ...)
+        Box on the base variables (rad), held on the whole curve: one pair for every base
+        variable, or one pair per base variable (in the system's base order).
+    alpha_dot : (low, high) or ((low, high), ...)
+        Box on the base rates (rad/s), likewise.
+    alpha_ddot : (low, high), ((low, high), ...) or None
+        Box on the base accelerations (rad/s^2), likewise.
     singularity_margin : float
         Keep-out radius (rad) around the system's singular configurations, >= 0.
     rho_max : float or None
@@ -119,15 +131,32 @@ class Limits:
     rho_max: float | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "alpha", _pair(self.alpha, "limits.alpha"))
-        object.__setattr__(self, "alpha_dot", _pair(self.alpha_dot, "limits.alpha_dot"))
-        object.__setattr__(self, "alpha_ddot", _pair(self.alpha_ddot, "limits.alpha_ddot"))
+        object.__setattr__(self, "alpha", _box(self.alpha, "limits.alpha"))
+        object.__setattr__(self, "alpha_dot", _box(self.alpha_dot, "limits.alpha_dot"))
+        object.__setattr__(self, "alpha_ddot", _box(self.alpha_ddot, "limits.alpha_ddot"))
         if self.alpha is None or self.alpha_dot is None:
             raise InputError("limits.alpha and limits.alpha_dot are required: maximizing motion needs limits")
         if not (float(self.singularity_margin) >= 0.0):
             raise InputError(f"limits.singularity_margin must be >= 0, got {self.singularity_margin!r}")
         if self.rho_max is not None and not (float(self.rho_max) > 0.0):
             raise InputError(f"limits.rho_max must be > 0, got {self.rho_max!r}")
+
+    def bounds(self, key: str, m: int):
+        """(low, high), each of shape (m,), of the box ``key`` (alpha, alpha_dot or
+        alpha_ddot) for a base of m variables; None for an unset alpha_ddot."""
+        return box_bounds(getattr(self, key), m, f"limits.{key}")
+
+
+def box_bounds(box, m: int, what: str = "box"):
+    """(low (m,), high (m,)) of a box given as one pair or as one pair per base variable."""
+    if box is None:
+        return None
+    a = np.asarray(box, dtype=float)
+    if a.ndim == 1:
+        return np.full(m, a[0]), np.full(m, a[1])
+    if a.shape[0] != m:
+        raise InputError(f"{what} gives {a.shape[0]} boxes; the system has {m} base variables")
+    return a[:, 0].copy(), a[:, 1].copy()
 
 
 @dataclass(frozen=True)
@@ -263,8 +292,15 @@ class Problem:
         from ..systems.custom import robot_from_data
 
         if self.robot is not None:
-            return robot_from_data(self.system, dict(self.robot), source=self.name)
-        return systems.get(self.system, self.params)
+            system = robot_from_data(self.system, dict(self.robot), source=self.name)
+        else:
+            system = systems.get(self.system, self.params)
+        for key in ("alpha", "alpha_dot", "alpha_ddot"):  # per-joint boxes must match the base
+            try:
+                self.limits.bounds(key, system.m)
+            except InputError as exc:
+                raise InputError(f"problem {self.name}: {exc}") from None
+        return system
 
     def replace(self, **changes) -> "Problem":
         """A copy with the given fields changed (validated again)."""

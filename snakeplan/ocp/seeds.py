@@ -40,13 +40,12 @@ def _polygon_gait(vertices, period, name) -> FourierGait:
 
 def candidate_shapes(problem, m: int) -> list[Gait]:
     """Closed curves inside the joint box, for a two-dimensional base."""
-    lo, hi = problem.limits.alpha
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    if m != 2:
+        return []
+    lo, hi = problem.limits.bounds("alpha", m)
+    c, half = 0.5 * (lo + hi), 0.5 * (hi - lo)  # (2,): the box's centre and half widths
     T = problem.period
     out = []
-    if m != 2:
-        return out
-    c = np.array([mid, mid])
     for size in (0.45, 0.8):
         a = size * half
         diamond = c + a * np.array([[1, 0], [0, 1], [-1, 0], [0, -1]])
@@ -64,9 +63,9 @@ def candidate_shapes(problem, m: int) -> list[Gait]:
             a = size * half
             for sgn in (1, -1):
                 # retraced arcs: both joints functions of one periodic signal (zero area)
-                out.append(FourierGait([mid + sgn * 0.3 * a, mid - sgn * 0.3 * a],
-                                       [[0.0, -0.3 * a], [0.0, -0.3 * a]],
-                                       [[a, 0.0], [sgn * a, 0.0]], T, name=f"arc-{size:g}-{sgn:+d}"))
+                out.append(FourierGait([c[0] + sgn * 0.3 * a[0], c[1] - sgn * 0.3 * a[1]],
+                                       [[0.0, -0.3 * a[0]], [0.0, -0.3 * a[1]]],
+                                       [[a[0], 0.0], [sgn * a[1], 0.0]], T, name=f"arc-{size:g}-{sgn:+d}"))
     return out
 
 
@@ -108,9 +107,9 @@ def kinematic_candidates(problem, system) -> list[Gait]:
 
     if system.m != 2 or system.reduced.n_p != 1:
         return []
-    lo, hi = problem.limits.alpha
+    lo, hi = problem.limits.bounds("alpha", 2)
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    origins = np.array([[mid, mid], [mid + 0.3 * half, mid], [mid, mid + 0.3 * half]])
+    origins = np.array([mid, mid + [0.3 * half[0], 0.0], mid + [0.0, 0.3 * half[1]]])
     dirs = kinematic_directions(system, origins)
     shapes = {"loop": "A B -A -B", "eight-A": "A B -A -B A -B -A B", "eight-B": "B A -B -A B -A -B A"}
     out = []
@@ -122,7 +121,7 @@ def kinematic_candidates(problem, system) -> list[Gait]:
             A, B = V[0], V[1]
             table = {"A": A, "-A": -A, "B": B, "-B": -B}
             for size in (0.35, 0.6):
-                L = size * half
+                L = size * float(np.min(half))  # an arc length: the narrower joint's half box
                 starts.append(o - (0.5 * L * (A + B) if label == "loop" else 0.0))
                 legs.append([table[t] for t in word.split()])
                 lengths.append(L)
@@ -165,7 +164,7 @@ def _fits_rates(problem, gait) -> Gait:
     """Slow the curve's rates into 90 % of the rate box by scaling it about its mean."""
     t = np.linspace(0.0, gait.period, 400)
     vmax = float(np.max(np.abs(gait.rdot(t))))
-    vlim = min(abs(v) for v in problem.limits.alpha_dot)
+    vlim = float(np.min(np.abs(problem.limits.alpha_dot)))
     if vmax <= 0.9 * vlim or not isinstance(gait, FourierGait):
         return gait
     f = 0.9 * vlim / vmax

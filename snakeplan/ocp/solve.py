@@ -37,25 +37,25 @@ def _solver(tr: Transcription, options: dict, callback=None):
 def default_guess(problem: Problem, system, seed: int | None = None) -> Gait:
     """A Fourier seed inside the joint box: a loop of radius 35 % of the box around its centre
     (seed None) or a seeded random two-harmonic curve."""
-    lo, hi = problem.limits.alpha
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     m = system.m
+    lo, hi = problem.limits.bounds("alpha", m)
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)  # (m,)
     if seed is None:
         cos = np.zeros((m, 2))
         sin = np.zeros((m, 2))
-        cos[0, 0] = 0.35 * half
+        cos[0, 0] = 0.35 * half[0]
         if m > 1:
-            sin[1, 0] = 0.35 * half
-        mean = np.full(m, mid)
+            sin[1, 0] = 0.35 * half[1]
+        mean = mid.copy()
     else:
         rng = np.random.default_rng(seed)
         mean = mid + 0.2 * half * rng.uniform(-1, 1, m)
-        cos = 0.3 * half * rng.uniform(-1, 1, (m, 2)) * [1.0, 0.5]
-        sin = 0.3 * half * rng.uniform(-1, 1, (m, 2)) * [1.0, 0.5]
+        cos = 0.3 * half[:, None] * rng.uniform(-1, 1, (m, 2)) * [1.0, 0.5]
+        sin = 0.3 * half[:, None] * rng.uniform(-1, 1, (m, 2)) * [1.0, 0.5]
     # keep the guess inside the rate box too: scale the rates down if needed
     g = FourierGait(mean, cos, sin, problem.period, name="fourier-seed")
     vmax = np.max(np.abs(g.rdot(np.linspace(0, problem.period, 200))))
-    vlim = min(abs(v) for v in problem.limits.alpha_dot)
+    vlim = float(np.min(np.abs(problem.limits.alpha_dot)))
     if vmax > 0.9 * vlim:
         f = 0.9 * vlim / vmax
         g = FourierGait(mean, cos * f, sin * f, problem.period, name="fourier-seed")

@@ -150,13 +150,15 @@ class Transcription:
         rest = problem.rest_at
         if rest is not None and len(rest) != m:
             raise InputError(f"rest_at needs {m} values for {system.name}, got {len(rest)}")
+        a_lo, a_hi = lim.bounds("alpha", m)
+        v_lo, v_hi = lim.bounds("alpha_dot", m)
         for k in range(N):
             if k == 0 and rest is not None:  # at rest at rest_at: fixed variables
                 add(R[:, k], np.asarray(rest), np.asarray(rest), ("R", k))
                 add(V[:, k], 0.0, 0.0, ("V", k))
             else:
-                add(R[:, k], lim.alpha[0], lim.alpha[1], ("R", k))
-                add(V[:, k], lim.alpha_dot[0], lim.alpha_dot[1], ("V", k))
+                add(R[:, k], a_lo, a_hi, ("R", k))
+                add(V[:, k], v_lo, v_hi, ("V", k))
             for c in range(C):
                 lo, hi = z_lo.copy(), z_hi.copy()
                 if c == 0 and k == 0:  # g(0) = identity, rho(0) = rho0 (phases start at 0)
@@ -348,28 +350,29 @@ class Transcription:
     def _limits(self):
         lim = self.problem.limits
         N, h = self.N, self.h
-        lo, hi = lim.alpha
-        vlo, vhi = lim.alpha_dot
+        lo, hi = lim.bounds("alpha", self.m)
+        vlo, vhi = lim.bounds("alpha_dot", self.m)
+        acc = lim.bounds("alpha_ddot", self.m)
         for k in range(N):
             k1 = (k + 1) % N
             R0, R1, V0, V1 = self.R[:, k], self.R[:, k1], self.V[:, k], self.V[:, k1]
             # Bernstein control points of the cubic r (the end points are knots, bounded as
             # variables) and of the quadratic rdot
             P = self._bernstein_points(k)
-            self._add("joint limits", ca.vertcat(P[1], P[2]), lo, hi)
+            self._add("joint limits", ca.vertcat(P[1], P[2]), np.tile(lo, 2), np.tile(hi, 2))
             self._add("rate limits", 3 * (R1 - R0) / h - V0 - V1, vlo, vhi)
-            if lim.alpha_ddot is not None:
+            if acc is not None:
                 _, _, a0 = self.base(k, 0.0)
                 _, _, a1 = self.base(k, h)
-                self._add("acceleration limits", ca.vertcat(a0, a1), lim.alpha_ddot[0], lim.alpha_ddot[1])
+                self._add("acceleration limits", ca.vertcat(a0, a1), np.tile(acc[0], 2), np.tile(acc[1], 2))
         margin = float(lim.singularity_margin)
-        self.singular_points = keep_out_points(self.system, margin, *lim.alpha)
+        self.singular_points = keep_out_points(self.system, margin, float(np.min(lo)), float(np.max(hi)))
         if margin > 0 and self.singular_points.size:
             # the keep-out is non-convex, so it is held at KEEP_OUT_POINTS times per interval
             # (the base is known there exactly, without dynamics). Between two of them a chord
             # of length c <= h |rdot|max / KEEP_OUT_POINTS comes at most c^2 / (8 margin)
             # closer, so the radius imposed is inflated by that much
-            chord = h * max(abs(v) for v in lim.alpha_dot) * math.sqrt(self.m) / KEEP_OUT_POINTS
+            chord = h * float(np.max(np.abs(np.concatenate([vlo, vhi])))) * math.sqrt(self.m) / KEEP_OUT_POINTS
             radius = margin + chord**2 / (8 * margin)
             for k in range(self.N):
                 for s_ in np.arange(KEEP_OUT_POINTS) / KEEP_OUT_POINTS * h:

@@ -28,11 +28,11 @@ def point_data(base: dict, values: dict, source: str) -> dict:
     A number given for a ``[low, high]`` key (``limits.alpha``, ``limits.alpha_dot``,
     ``limits.alpha_ddot``) sets the symmetric box ``[-|v|, |v|]``.
     """
-    from ..problems import TYPES, _PAIR, set_key
+    from ..problems import _BOX, TYPES, set_key
 
     data = copy.deepcopy(base)
     for key, value in values.items():
-        if TYPES.get(key) == _PAIR and isinstance(value, (int, float)) and not isinstance(value, bool):
+        if TYPES.get(key) == _BOX and isinstance(value, (int, float)) and not isinstance(value, bool):
             value = [-abs(float(value)), abs(float(value))]
         set_key(data, key, value, source=f"{source}: --vary")
     return data
