@@ -288,8 +288,11 @@ def _cmd_sweep(args) -> int:
     from .sweep import load_sweep
 
     picture = args.plot or str(res.directory / "sweep.png")
-    plot.save_figure(plot.sweep(*load_sweep(res.directory)), picture)
-    print(f"  wrote {picture}")
+    try:
+        plot.save_figure(plot.sweep(*load_sweep(res.directory)), picture)
+        print(f"  wrote {picture}")
+    except (InputError, SnakeplanError) as exc:  # the sweep's results and exit code stand
+        print(f"snakeplan: warning: no picture of the sweep ({exc})", file=sys.stderr)
     if count["failed"]:
         bad = ", ".join(r["point"] for r in res.rows if r["status"] == "failed")
         print(f"snakeplan: error: {count['failed']} point(s) not solved ({bad}); recorded as failed in {res.table}",

@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,6 +45,8 @@ def test_vary_ranges_lists_and_errors():
     assert parse_vary("objective.maximize=x,y,theta").values == ("x", "y", "theta")
     assert parse_vary("gait.steady=true,false").values == (True, False)
     assert parse_vary("gait.period=6.5").values == (6.5,)
+    assert parse_vary("transcription.intervals=20:40:3").values == (20, 30, 40)  # integers stay integers
+    assert all(isinstance(v, int) for v in parse_vary("transcription.intervals=20:40:3").values)
     for bad, reason in (("L", "expects KEY="), ("a.b=1:2", "START:STOP:COUNT"), ("a.b=1:2:x", "integer COUNT"),
                         ("a.b=1:2:0", "COUNT >= 1"), ("a.b=1,1", "repeated")):
         with pytest.raises(InputError, match=reason):
@@ -281,3 +284,42 @@ def test_the_parquet_table_holds_the_csv_rows(serial):
     for a, b in zip(table, csv_rows):
         assert a["system.params.L"] == b["system.params.L"] and a["status"] == b["status"]
         assert a["iterations"] == b["iterations"] and abs(a["motion"] - b["motion"]) <= 1e-12
+
+
+def test_a_point_without_a_writable_iterate_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
+    # a period of 1 us makes IPOPT throw (NaN objective): the point is recorded, not the end
+    folder = tmp_path / "nan"
+    code = main(["sweep", "vis-kinodynamic-x", "--vary", "gait.period=1e-6,6.283185307179586", "--intervals", "16",
+                 "--workers", "0", "--no-verify", "-o", str(folder), "--quiet"])
+    assert code == 3 and "recorded as failed" in capsys.readouterr().err
+    bad, ok = read_table(folder / "sweep.csv")
+    assert bad["status"] == "failed" and bad["return_status"] == "Exception"
+    assert ok["status"] == "solved" and ok["verified"] is None  # --no-verify
+    assert load_json(folder / bad["file"])["status"]["success"] is False
+
+
+def test_crashed_points_are_solved_again_and_the_identity_ignores_the_path(serial, tmp_path):
+    from snakeplan.problems import load_problem_data
+    from snakeplan.sweep.run import CRASHED, _crashed, _Folder
+
+    folder = _Folder(tmp_path / "f")
+    folder.points.mkdir(parents=True)
+    task = {"id": "p0000", "index": (0,), "values": {"a.b": 1}, "sha256": "abc"}
+    folder.write(task, _crashed(task, "worker lost"))
+    assert (folder.points / "p0000.failed.json").exists()
+    assert folder.finished("p0000", "abc") is None  # a lost worker is not the point's result
+    assert _crashed(task, "x")["return_status"] == CRASHED
+    # the shipped problem named by its file's absolute path is the same sweep: nothing to solve
+    _, source, _ = load_problem_data(PROBLEM)
+    again = run_sweep(str(Path(source).resolve()), VARY, serial.directory, overrides=SETTINGS, workers=0)
+    assert again.solved == [] and len(again.skipped) == 4
+
+
+def test_unusable_folders_and_schedulers_are_one_line_errors(tmp_path, capsys):
+    afile = tmp_path / "a-file"
+    afile.write_text("x")
+    for extra in (["-o", str(afile)], ["-o", str(tmp_path / "out"), "--scheduler", "bogus"]):
+        code = main(["sweep", PROBLEM, "--vary", "system.params.L=0.5", *extra, "--quiet"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and err[0].startswith("snakeplan: error:"), err
+    assert afile.read_text() == "x"

@@ -71,6 +71,8 @@ def parse_vary(text: str) -> Axis:
 
     >>> parse_vary("system.params.L=0.3:0.9:4").values
     (0.3, 0.5, 0.7, 0.9)
+    >>> parse_vary("transcription.intervals=20:40:3").values
+    (20, 30, 40)
     >>> parse_vary("objective.maximize=x,theta").values
     ('x', 'theta')
     """
@@ -91,6 +93,8 @@ def parse_vary(text: str) -> Axis:
         if count < 1 or not (math.isfinite(start) and math.isfinite(stop)):
             raise InputError(f"--vary {key}: a range needs finite ends and COUNT >= 1, got {spec!r}")
         values = tuple(_round(v) for v in (np.linspace(start, stop, count) if count > 1 else [start]))
+        if all(v == int(v) for v in values) and start == int(start) and stop == int(stop):
+            values = tuple(int(v) for v in values)  # 20:40:3 -> 20, 30, 40 for integer keys (intervals)
     else:
         values = tuple(parse_value(p.strip()) for p in spec.split(",") if p.strip())
     return Axis(key, values)

@@ -79,6 +79,17 @@ def _measure(problem, data: dict | None) -> dict:
     return out
 
 
+def _finite_or_none(obj):
+    """The same data with every NaN or infinite float replaced by None."""
+    if isinstance(obj, dict):
+        return {k: _finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite_or_none(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
 def solve_point(task: dict, warm: dict | None = None) -> dict:
     """Solve, retry and verify one point.
 
@@ -114,7 +125,8 @@ def solve_point(task: dict, warm: dict | None = None) -> dict:
 
     tries = []
     if warm is not None:
-        tries.append((f"warm start from {warm['id']}", lambda: problem.replace(guess=_warm_guess(warm))))
+        # the warm attempt is the continuation alone: random starts would replace its result
+        tries.append((f"warm start from {warm['id']}", lambda: problem.replace(guess=_warm_guess(warm), starts=0)))
     else:
         tries.append(("cold start", lambda: problem))
     if task.get("retry", True) and (warm is not None or problem.starts < RETRY_STARTS):
@@ -160,6 +172,11 @@ def solve_point(task: dict, warm: dict | None = None) -> dict:
         if not verified:
             message = "verification failed: " + ", ".join(c.name for c in report.checks if not c.passed)
 
+    if data is not None:
+        # IPOPT's NaN objective after an exception, or an infinite worst of a re-simulation
+        # that failed, would make the file unwritable: they are recorded as missing (null)
+        data["objective"] = _finite_or_none(data.get("objective"))
+        data["verification"] = _finite_or_none(data.get("verification", {}))
     success = sol is not None and sol.success
     if sol is not None and not success and not message:
         worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"

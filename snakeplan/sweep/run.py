@@ -44,6 +44,11 @@ SCHEMA = "snakeplan.sweep/1"
 POINT_SCHEMA = "snakeplan.sweep-point/1"  # the record of a point with no solution to write
 MANIFEST, TABLE, PARQUET, POINTS = "sweep.json", "sweep.csv", "sweep.parquet", "points"
 FINISHED = ("solved", "unverified", "failed")
+#: The table is rewritten after every this many solved points (and at the end).
+TABLE_EVERY = 10
+#: The return status of a point whose task raised (its worker died twice): recorded, but not
+#: finished, so a rerun solves it again.
+CRASHED = "Worker_Error"
 
 
 @dataclass
@@ -156,17 +161,21 @@ class _Folder:
         from ..solution import load_json, save_json
 
         path = self.dir / MANIFEST
-        if path.exists():
-            old = load_json(path, SCHEMA)
-            if old.get("sha256") != manifest["sha256"]:
-                what = ", ".join(a["key"] for a in old.get("axes", [])) or "unknown axes"
-                raise InputError(f"{self.dir}: holds a different sweep ({old.get('problem', {}).get('name', '?')} "
-                                 f"over {what}); give another -o folder or delete this one")
-            return
-        if self.dir.exists() and any(self.dir.iterdir()):
-            raise InputError(f"{self.dir}: exists and is not a sweep folder (no {MANIFEST}); give an empty "
-                             "or new folder")
-        self.points.mkdir(parents=True, exist_ok=True)
+        try:
+            if path.exists():
+                old = load_json(path, SCHEMA)
+                if old.get("sha256") != manifest["sha256"]:
+                    what = ", ".join(a["key"] for a in old.get("axes", [])) or "unknown axes"
+                    raise InputError(f"{self.dir}: holds a different sweep ({old.get('problem', {}).get('name', '?')}"
+                                     f" over {what}); give another -o folder or delete this one")
+                self.points.mkdir(exist_ok=True)  # a resumed folder whose points/ was deleted
+                return
+            if self.dir.exists() and (not self.dir.is_dir() or any(self.dir.iterdir())):
+                raise InputError(f"{self.dir}: exists and is not a sweep folder (no {MANIFEST}); give an empty "
+                                 "or new folder")
+            self.points.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"{self.dir}: cannot use as the sweep folder ({exc.strerror or exc})") from None
         save_json(path, manifest)
 
     def finished(self, pid: str, sha: str):
@@ -177,7 +186,9 @@ class _Folder:
             if path.exists():
                 block = (load_json(path, schema) if schema else load_json(path)).get("sweep", {})
                 row = block.get("row", {})
-                if block.get("sha256") == sha and row.get("status") in FINISHED:
+                # a worker that died is not the point's result: solve it again
+                if block.get("sha256") == sha and row.get("status") in FINISHED \
+                        and row.get("return_status") != CRASHED:
                     return row, block
                 return None  # made from another point problem, or never finished: solve again
         return None
@@ -210,11 +221,19 @@ class _Folder:
                 w = result["warm"]
                 np.savez(fh, x=np.asarray(w["x"]), lam_x=np.asarray(w["lam_x"]), lam_g=np.asarray(w["lam_g"]))
         if sol is not None:
-            save_json(self.solution(pid), {**sol, "sweep": block})
-            if self.record(pid).exists():
-                self.record(pid).unlink()
-        else:
+            try:
+                save_json(self.solution(pid), {**sol, "sweep": block})
+            except SnakeplanError as exc:  # NaN/Inf in the last iterate: keep the record, not the file
+                row = {**row, "file": "", "message": f"{row.get('message') or ''} (no solution file: {exc})".strip()}
+                block["row"] = row
+                sol = None
+            else:
+                self.record(pid).unlink(missing_ok=True)
+        if sol is None:
             save_json(self.record(pid), {"schema": POINT_SCHEMA, "sweep": block})
+            self.solution(pid).unlink(missing_ok=True)  # an older file of this point is not its result
+            if not own:
+                self.iterate(pid).unlink(missing_ok=True)
         return row
 
 
@@ -264,6 +283,9 @@ class _Executor:
                     client = Client(scheduler, timeout="20s")
                 except (OSError, TimeoutError) as exc:
                     raise SnakeplanError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from None
+                except (ValueError, TypeError) as exc:
+                    raise InputError(f"--scheduler {scheduler!r} is not a Dask scheduler address "
+                                     f"(tcp://HOST:PORT): {exc}") from None
             else:
                 # one single-threaded process per worker: CasADi and IPOPT hold the GIL
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
@@ -271,7 +293,7 @@ class _Executor:
                 client = Client(self.cluster)
             self.own = True
         self.client = client
-        self.workers = len(client.scheduler_info().get("workers", {}))
+        self.workers = max(len(client.nthreads()), 1)
 
     def close(self):
         if self.own:
@@ -333,7 +355,7 @@ class _Executor:
 
 def _crashed(task: dict, message: str) -> dict:
     return {"id": task["id"], "index": list(task["index"]), "values": task["values"], "status": "failed",
-            "return_status": "Worker_Error", "message": message, "attempts": [], "iterations": 0,
+            "return_status": CRASHED, "message": message, "attempts": [], "iterations": 0,
             "solve_time": 0.0, "wall_time": 0.0, "solution": None, "warm": None}
 
 
@@ -408,7 +430,9 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
         "motion": labels.pop() if len(labels) == 1 else "net displacement along each point's objective (m or rad)",
         "points": grid.size,
     }
-    manifest["sha256"] = _sha({k: manifest[k] for k in ("problem", "axes", "settings")})
+    # the identity: what was solved, not where the problem file was read from
+    manifest["sha256"] = _sha({"problem": {"name": name, "data": data}, "axes": manifest["axes"],
+                               "settings": manifest["settings"]})
     folder = _Folder(directory)
     folder.open(manifest)
 
@@ -443,13 +467,14 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
     result.workers = executor.workers
     try:
         jobs = []
+        skipped = set(result.skipped)
         for pid in order:
-            if pid in result.skipped:
+            if pid in skipped:
                 continue
             par = parent[pid] if continuation else None
             if par is None:
                 arg = None
-            elif par in result.skipped:
+            elif par in skipped:
                 src = source_of.get(par)
                 arg = {"warm": folder.warm(src) if src else None}
             else:
@@ -462,10 +487,13 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
             blocks[pid] = {"attempts": res["attempts"], "neighbours_tried": []}
             source_of[pid] = pid if res["status"] != "failed" else source_of.get(parent[pid])
             result.solved.append(pid)
+            if len(result.solved) % TABLE_EVERY == 0:  # long sweeps: a current table even if killed
+                write_table(folder.dir / TABLE, [rows[grid.point_id(ix)] for ix in grid.indices()], grid.keys)
             report(pid)
 
-        # a point still failed: retry from each solved neighbour it has not continued from yet
-        if retry and continuation:
+        # a point still failed: retry from each solved neighbour it has not continued from
+        # yet, again while a round solves something (a solved point is a new neighbour)
+        while retry and continuation:
             jobs, tried = [], {}
             for index in grid.indices():
                 pid = grid.point_id(index)
@@ -480,18 +508,24 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
                 if fresh:
                     tried[pid] = sorted(used) + fresh
                     jobs.append((pid, _retry, [tasks[pid], [folder.warm(n) for n in fresh]]))
+            healed = 0
             for pid, res in executor.run(jobs):
-                if "error" in res:
+                crashed = "error" in res
+                if crashed:  # the neighbours were not tried: do not record them as tried
                     res = _crashed(tasks[pid], res["error"])
+                    tried[pid] = blocks.get(pid, {}).get("neighbours_tried", [])
                 res = _merge(blocks.get(pid, {}).get("attempts", []), res)
                 rows[pid] = folder.write(tasks[pid], res, neighbours_tried=tried[pid])
                 blocks[pid] = {"attempts": res["attempts"], "neighbours_tried": tried[pid]}
+                healed += res["status"] != "failed"
                 report(pid, retried=True)
+            if not healed:
+                break
     finally:
-        executor.close()
         result.rows = [rows[grid.point_id(ix)] for ix in grid.indices()]
-        write_table(folder.dir / TABLE, result.rows, grid.keys)
-        write_parquet(folder.dir / PARQUET, result.rows, grid.keys)
+        write_table(folder.dir / TABLE, result.rows, grid.keys)  # before the cluster goes: an interrupt
+        write_parquet(folder.dir / PARQUET, result.rows, grid.keys)  # while closing loses nothing
+        executor.close()
         result.wall_time = time.perf_counter() - t_start
     return result
 

@@ -15,7 +15,7 @@ from ..files import atomic_path
 
 #: Result columns (after ``point`` and the varied keys) and their meaning.
 RESULT_COLUMNS = {
-    "status": "solved (converged and verified), unverified, failed, or pending",
+    "status": "solved (converged and verified, or converged with --no-verify), unverified, failed, or pending",
     "return_status": "IPOPT's return status of the kept attempt",
     "verified": "independent verification passed (empty: not verified)",
     "family": "measured gait family (kinematic, dynamic, kinodynamic, ...)",
