@@ -29,6 +29,7 @@ import logging
 import os
 import time
 import uuid
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -307,11 +308,16 @@ class _Executor:
         jobs finish. On Dask a job that raised (e.g. its worker died twice) yields
         ``{"error": message}`` and the jobs continuing from it get None instead of its result."""
         if self.client is None:
-            needed = {a[1] for _, _, args in jobs for a in args if _is_ref(a)}
+            waiting = Counter(a[1] for _, _, args in jobs for a in args if _is_ref(a))
             done = {}
             for pid, fn, args in jobs:
                 res = fn(*[done[a[1]] if _is_ref(a) else a for a in args])
-                if pid in needed:  # keep a result only while a later job continues from it
+                for a in args:  # keep a result only while a later job continues from it
+                    if _is_ref(a):
+                        waiting[a[1]] -= 1
+                        if not waiting[a[1]]:
+                            done.pop(a[1], None)
+                if waiting[pid]:
                     done[pid] = res
                 yield pid, res
             return
