@@ -246,8 +246,15 @@ def test_the_sweep_picture_marks_families_and_failures(serial, tmp_path):
                      "motion": "m", "problem": {"name": "t"}}
     grid_rows = [{"point": f"p{k:04d}", "status": "failed" if k == 4 else "solved", "family": "dynamic",
                   "motion": float(k)} for k in range(6)]
-    gids = [ln.get_gid() for ln in plot.sweep(grid_manifest, grid_rows).axes[0].get_lines()]
+    fig = plot.sweep(grid_manifest, grid_rows)
+    gids = [ln.get_gid() for ln in fig.axes[0].get_lines()]
     assert gids.count("failed") == 1 and sum(g.startswith("point:") for g in gids) == 5
+    # the heat map's cell (column i of a.b, row j of c.d) holds point k = 3 i + j (C order)
+    cells = np.ma.getdata(fig.axes[0].collections[0].get_array()).reshape(3, 2)
+    mask = np.ma.getmaskarray(fig.axes[0].collections[0].get_array()).reshape(3, 2)
+    for k in range(6):
+        i, j = divmod(k, 3)
+        assert mask[j, i] if k == 4 else cells[j, i] == float(k)
 
 
 def test_bad_sweeps_fail_before_any_work_and_lose_nothing(serial, tmp_path, capsys):
