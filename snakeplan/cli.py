@@ -126,15 +126,28 @@ def _overrides(items) -> dict:
     return out
 
 
-def _load(args):
-    from .problems import load_problem
-
+def _problem_overrides(args) -> dict:
+    """The changes to the problem file that --set, --intervals and --starts ask for."""
     overrides = _overrides(getattr(args, "set", None))
     if getattr(args, "intervals", None) is not None:
         overrides["transcription.intervals"] = args.intervals
     if getattr(args, "starts", None) is not None:
         overrides["solver.starts"] = args.starts
-    return load_problem(args.problem, overrides)
+    return overrides
+
+
+def _add_problem_arguments(p) -> None:
+    """PROBLEM, --set and --intervals: how show, solve and sweep name and change a problem."""
+    p.add_argument("problem", help="a named problem (see `snakeplan list`) or a path to a .toml file")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a key of the problem file, e.g. transcription.intervals=40 (repeatable)")
+    p.add_argument("--intervals", type=int, help="collocation intervals N (same as --set transcription.intervals=N)")
+
+
+def _load(args):
+    from .problems import load_problem
+
+    return load_problem(args.problem, _problem_overrides(args))
 
 
 def _cmd_show(args) -> int:
@@ -262,9 +275,6 @@ def _cmd_sweep(args) -> int:
         raise InputError("give at least one --vary KEY=START:STOP:COUNT or KEY=v1,v2,...")
     if args.workers is not None and args.workers < 0:
         raise InputError(f"--workers must be >= 0 (0: serial, without Dask), got {args.workers}")
-    overrides = _overrides(args.set)
-    if args.intervals is not None:
-        overrides["transcription.intervals"] = args.intervals
     out = args.output or f"{os.path.splitext(os.path.basename(args.problem))[0]}-sweep"
     if args.plot:
         from . import plot
@@ -276,7 +286,7 @@ def _cmd_sweep(args) -> int:
             print(_sweep_line(ev), file=sys.stderr, flush=True)
 
     res = run_sweep(args.problem, args.vary, out, workers=args.workers, scheduler=args.scheduler,
-                    overrides=overrides, continuation=not args.no_continuation, verify=not args.no_verify,
+                    overrides=_problem_overrides(args), continuation=not args.no_continuation, verify=not args.no_verify,
                     jit=args.jit, retry=not args.no_retry, progress=progress)
     count = {s: sum(r["status"] == s for r in res.rows) for s in ("solved", "unverified", "failed")}
     where = f"{res.workers} Dask worker(s)" if res.workers else "this process (serial)"
@@ -514,10 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
     for cmd, helptext, func in (("show", "print a problem with its defaults filled in", _cmd_show),
                                 ("solve", "solve a named problem (or a problem file) and write the solution", _cmd_solve)):
         p = sub.add_parser(cmd, help=helptext)
-        p.add_argument("problem", help="a named problem (see `snakeplan list`) or a path to a .toml file")
-        p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                       help="override a key of the problem file, e.g. transcription.intervals=40 (repeatable)")
-        p.add_argument("--intervals", type=int, help="collocation intervals N (same as --set transcription.intervals=N)")
+        _add_problem_arguments(p)
         p.add_argument("--starts", type=int, help="extra random starts (same as --set solver.starts=K)")
         if cmd == "solve":
             p.add_argument("-o", "--output", help="solution file (default: NAME.json in this folder)")
@@ -560,15 +567,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="solve a problem over a grid of parameter or limit values, warm-starting "
                                      "each point from its neighbour, on Dask (exit 0 all solved, 1 some unverified, "
                                      "2 input error, 3 some failed)")
-    p.add_argument("problem", help="a named problem (see `snakeplan list`) or a path to a .toml file")
+    _add_problem_arguments(p)
     p.add_argument("--vary", action="append", metavar="KEY=START:STOP:COUNT",
                    help="a dotted key of the problem file and its values: START:STOP:COUNT or v1,v2,... "
                         "(repeatable: a Cartesian grid; e.g. system.params.L=0.3:0.9:7, limits.alpha_dot=1,2,3)")
     p.add_argument("--workers", type=int, help="processes of a local Dask cluster (default: CPU count; 0: serial)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://HOST:8786")
     p.add_argument("-o", "--output", metavar="DIR", help="sweep folder (default NAME-sweep); rerun to resume")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the problem file")
-    p.add_argument("--intervals", type=int, help="collocation intervals N of every point")
     p.add_argument("--no-continuation", action="store_true", help="start every point cold")
     p.add_argument("--no-retry", action="store_true", help="do not retry failed points")
     p.add_argument("--no-verify", action="store_true", help="skip the independent verification of each point")

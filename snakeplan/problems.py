@@ -119,8 +119,9 @@ def is_plan(name_or_path) -> bool:
     return isinstance(data, dict) and "goal" in data
 
 
-def load_problem_data(name_or_path) -> tuple[dict, str, str]:
-    """(parsed TOML data, source path, default name) of a named problem or a problem file."""
+def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
+    """(parsed TOML data, source path, default name) of a named problem or a problem file,
+    with ``overrides`` ({dotted key: value}, as ``--set``) applied to the data."""
     text = str(name_or_path)
     shipped = _packaged()
     if text in shipped:
@@ -137,6 +138,8 @@ def load_problem_data(name_or_path) -> tuple[dict, str, str]:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    for key, value in (overrides or {}).items():
+        set_key(data, key, value, str(path))
     return data, str(path), path.stem
 
 
@@ -145,9 +148,7 @@ def load_problem(name_or_path, overrides=None) -> Problem:
 
     ``overrides`` maps dotted keys to values (``{"transcription.intervals": 40}``) applied to
     the file's data before validation, as ``snakeplan solve --set KEY=VALUE`` does."""
-    data, source, stem = load_problem_data(name_or_path)
-    for key, value in (overrides or {}).items():
-        set_key(data, key, value, source)
+    data, source, stem = load_problem_data(name_or_path, overrides)
     if isinstance(data, dict) and "goal" in data:
         raise InputError(f"{source}: a planning problem (it has a [goal] table): use `snakeplan plan {name_or_path}`")
     return problem_from_dict(data, source, default_name=stem)
@@ -158,9 +159,7 @@ def load_plan_problem(name_or_path, overrides=None):
     the other tables give the system, period, limits and transcription shared by its phases."""
     from .planning import PlanProblem
 
-    data, source, stem = load_problem_data(name_or_path)
-    for key, value in (overrides or {}).items():
-        set_key(data, key, value, source)
+    data, source, stem = load_problem_data(name_or_path, overrides)
     if not isinstance(data, dict) or "goal" not in data:
         raise InputError(f"{source}: not a planning problem (no [goal] table)")
     base = problem_from_dict(data, source, default_name=stem)  # validates the [goal] table's keys and types

@@ -295,19 +295,13 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
             rep.add(f"goal ({label} model)", err, float(plan["tolerance"]),
                     detail=f"final pose ({world[0]:+.5f}, {world[1]:+.5f}, {world[2]:+.5f})")
         if plan.get("obstacles"):
-            P = Y[n_p + 1:n_p + 4].T
-            c, s_ = math.cos(start[2]), math.sin(start[2])
-            wx = start[0] + c * P[:, 0] - s_ * P[:, 1]
-            wy = start[1] + s_ * P[:, 0] + c * P[:, 1]
-            points, what = [(wx, wy)], "the body origin"
+            world = lie.compose(start, Y[n_p + 1:n_p + 4])  # (3, n): the body frame on the dense grid
+            points, what = [world[:2]], "the body origin"
             if plan.get("keep_out") == "wheels" and system.robot is not None:
-                # the wheel contact points in the world: origin + Rot(start theta + theta) c_w(r)
+                # the wheel contact points c_w(r), body frame, placed by the body's world pose
                 Rt, _, _ = gait.sample(np.mod(tt, T))
-                Cw = system.robot.drawing(Rt)["wheel_contacts"]  # (n, nw, 2), body frame
-                th = start[2] + P[:, 2]
-                for j in range(Cw.shape[1]):
-                    points.append((wx + np.cos(th) * Cw[:, j, 0] - np.sin(th) * Cw[:, j, 1],
-                                   wy + np.sin(th) * Cw[:, j, 0] + np.cos(th) * Cw[:, j, 1]))
+                Cw = system.robot.drawing(Rt)["wheel_contacts"]  # (n, nw, 2)
+                points += [lie.compose(world, (Cw[:, j, 0], Cw[:, j, 1], 0.0))[:2] for j in range(Cw.shape[1])]
                 what = f"the body origin and {Cw.shape[1]} wheels"
             gap = min(float(np.min(np.hypot(px - ox, py - oy) - rad))
                       for ox, oy, rad in plan["obstacles"] for px, py in points)

@@ -159,14 +159,13 @@ def solve_point(task: dict, warm: dict | None = None) -> dict:
             message = f"the solution could not be re-simulated ({exc})"
             sol.success = False
     if data is not None and sol.success and task.get("verify", True):
-        from ..solution import load_json, save_json
+        from ..solution import save_json
         from ..verify import verify
 
         with tempfile.TemporaryDirectory(prefix="snakeplan-point-") as tmp:
             path = Path(tmp) / f"{task['id']}.json"
-            save_json(path, data)
+            save_json(path, data)  # verify reads the file, as it would any solution file
             report = verify(path)
-            data = load_json(path)
         data["verification"] = {**data.get("verification", {}), **report.as_dict()}
         verified = report.verified
         if not verified:

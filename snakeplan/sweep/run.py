@@ -23,8 +23,6 @@ so both give the same results.
 from __future__ import annotations
 
 import copy
-import hashlib
-import json
 import logging
 import os
 import time
@@ -37,6 +35,7 @@ import numpy as np
 
 from ..errors import InputError, SnakeplanError
 from ..files import atomic_path
+from ..solution import problem_sha256
 from .grid import Axis, SweepGrid, parse_vary
 from .point import build_problem, point_data, solve_point
 from .table import pending_row, row_from_result, write_parquet, write_table
@@ -110,10 +109,6 @@ class SweepResult:
         return self.directory / TABLE
 
 
-def _sha(obj) -> str:
-    return hashlib.sha256(json.dumps(obj, sort_keys=True, allow_nan=False).encode()).hexdigest()
-
-
 def _base_data(problem, overrides=None):
     """(data, source, name) of a named problem, a problem file or problem data (a dict),
     with ``overrides`` ({dotted key: value}) applied."""
@@ -121,10 +116,10 @@ def _base_data(problem, overrides=None):
 
     if isinstance(problem, dict):
         data, source, name = copy.deepcopy(problem), "<problem data>", str(problem.get("name", "custom"))
+        for key, value in (overrides or {}).items():
+            set_key(data, key, value, source)
     else:
-        data, source, name = load_problem_data(problem)
-    for key, value in (overrides or {}).items():
-        set_key(data, key, value, source)
+        data, source, name = load_problem_data(problem, overrides)
     if "goal" in data:
         raise InputError(f"{source}: a planning problem (it has a [goal] table); sweeps solve gait problems")
     return data, source, str(data.get("name", name))
@@ -424,7 +419,7 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
         except InputError as exc:
             where = ", ".join(f"{k} = {v!r}" for k, v in values.items())
             raise InputError(f"sweep point {pid} ({where}): {exc}") from None
-        task["sha256"] = _sha(task["problem"])
+        task["sha256"] = problem_sha256(task["problem"])
         tasks[pid] = task
 
     manifest = {
@@ -437,8 +432,8 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
         "points": grid.size,
     }
     # the identity: what was solved, not where the problem file was read from
-    manifest["sha256"] = _sha({"problem": {"name": name, "data": data}, "axes": manifest["axes"],
-                               "settings": manifest["settings"]})
+    manifest["sha256"] = problem_sha256({"problem": {"name": name, "data": data}, "axes": manifest["axes"],
+                                         "settings": manifest["settings"]})
     folder = _Folder(directory)
     folder.open(manifest)
 
