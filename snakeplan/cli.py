@@ -341,6 +341,8 @@ def _cmd_plan(args) -> int:
         changes["strategy"] = args.strategy
     if args.keep_out:
         changes["keep_out"] = args.keep_out
+    if args.no_refine:
+        changes["refine"] = False
     if args.tolerance is not None:
         changes["tolerance"] = args.tolerance
     pp = pp.replace(**changes)
@@ -364,7 +366,13 @@ def _cmd_plan(args) -> int:
         data["verification"] = report.as_dict()
         save_json(out, data)
     d = data["displacement"]
-    print(f"{pp.name}: {pl.message} ({pl.strategy}), {pl.iterations} IPOPT iterations, {pl.solve_time:.1f} s")
+    how = pl.strategy
+    rec = pl.refinement
+    if rec is not None:
+        how += (f", refined jointly: {rec['cycles_before']} -> {rec['cycles_after']} cycles, effort "
+                f"{rec['effort_before']:.3g} -> {rec['effort_after']:.3g}" if rec["accepted"]
+                else ", joint refinement found nothing better")
+    print(f"{pp.name}: {pl.message} ({how}), {pl.iterations} IPOPT iterations, {pl.solve_time:.1f} s")
     for k, ph in enumerate(data["plan"]["phases"]):
         leg = ", ".join(f"{v:+.4f}" for v in ph["leg"])
         print(f"  phase {k + 1}: {ph['cycles']} cycle(s) of a {ph['family']} gait, t = {ph['t_start']:.2f}-"
@@ -553,6 +561,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep-out", choices=("origin", "wheels"),
                    help="what keeps out of the obstacles: the body origin (default) or also every wheel")
     p.add_argument("--tolerance", type=float, help="allowed final pose error, m and rad (default 1e-3)")
+    p.add_argument("--no-refine", action="store_true",
+                   help="keep the phases as solved one after another (no joint refinement in one NLP)")
     p.add_argument("--system", help="built-in system (with --goal; default that of --base)")
     p.add_argument("--param", action="append", metavar="KEY=VALUE", help="system parameter (repeatable)")
     p.add_argument("--base", default="vis-kinodynamic-x",

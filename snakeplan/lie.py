@@ -2,7 +2,8 @@
 
 Conventions (DESIGN §3): the body velocity is xi = g^-1 g_dot,
 ``xi1 = cos(th) xdot + sin(th) ydot``, ``xi2 = -sin(th) xdot + cos(th) ydot``, ``xi3 = thdot``.
-All functions accept numpy arrays; :func:`body_to_world_rate` also accepts CasADi expressions.
+All functions accept numpy arrays; :func:`compose` and :func:`body_to_world_rate` also accept
+CasADi expressions.
 """
 
 from __future__ import annotations
@@ -10,11 +11,15 @@ from __future__ import annotations
 import numpy as np
 
 
-def compose(g, h):
-    """Group product g h of two poses, each ``(x, y, theta)``; shapes (3,) -> (3,)."""
-    x, y, th = g
-    c, s = np.cos(th), np.sin(th)
-    return np.array([x + c * h[0] - s * h[1], y + s * h[0] + c * h[1], th + h[2]])
+def compose(g, h, lib=np):
+    """Group product g h of two poses, each ``(x, y, theta)``; shapes (3,) -> (3,).
+
+    ``lib`` is ``numpy`` (an array) or ``casadi`` (a 3 x 1 expression, for poses that are
+    NLP expressions)."""
+    x, y, th = g[0], g[1], g[2]
+    c, s = lib.cos(th), lib.sin(th)
+    out = [x + c * h[0] - s * h[1], y + s * h[0] + c * h[1], th + h[2]]
+    return np.array(out) if lib is np else lib.vertcat(*out)
 
 
 def inverse(g):

@@ -23,9 +23,13 @@ Obstacles (circles in the plane) keep the body origin out (``keep_out = "wheels"
 every wheel's contact point), at every collocation point of every cycle, with a clearance for
 what happens between the points; the verifier checks the re-simulated trace on a dense grid.
 
-What is not here: phases are solved one after another with their targets fixed by the
-strategy; a joint refinement of all phases in one NLP (trading displacement between them) is
-not implemented.
+Joint refinement (``refine = True``, the default): the strategies solve the phases one after
+another, each with its leg fixed; a plan of two or more phases is then refined in one NLP
+(:mod:`snakeplan.ocp.multiphase`) in which only the composition of the legs must equal the
+goal, so displacement is traded between the phases for the least total effort, and a phase's
+cycles are removed while the others can take up its motion (fewer cycles first, then less
+effort). A refinement is kept only if it re-simulates to the goal and to the phases' families
+as the sequential plan was required to; otherwise the sequential plan stands.
 """
 
 from __future__ import annotations
@@ -92,6 +96,9 @@ class PlanProblem:
         The rest configuration shared by all phases (rad); default the centre of the joint box.
     strategy : str
         ``auto``, ``direct`` or ``turn-move-turn``.
+    refine : bool
+        Refine a plan of several phases jointly in one NLP (least total effort, then fewer
+        cycles; see the module docstring).
     """
 
     base: Problem = field(default_factory=Problem)
@@ -105,6 +112,7 @@ class PlanProblem:
     junction: tuple | None = None
     strategy: str = "auto"
     keep_out: str = "origin"
+    refine: bool = True
     name: str = "plan"
 
     def __post_init__(self):
@@ -169,6 +177,11 @@ class Plan:
     solve_time: float
     iterations: int
     tried: list = field(default_factory=list)
+    #: What the joint refinement did (None when it did not run): the sequential plan's effort
+    #: and cycles (effort_before, cycles_before), the effort after the joint solve at those
+    #: cycles (effort_same_cycles), the final effort and cycles, joint solves, IPOPT
+    #: iterations, time (s), and whether a refinement was kept (accepted).
+    refinement: dict | None = None
 
     @property
     def cycles(self) -> int:
@@ -257,6 +270,9 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
         legs = [np.array(v) for v in ([0, 0, phi1], [d, 0, 0], [0, 0, phi2]) if np.max(np.abs(v)) > NEGLIGIBLE]
         result = _chain(pp, system, junction, legs, log, iterations)
         strategy = "turn-move-turn"
+    refinement = None
+    if result is not None and pp.refine and len(result) > 1:
+        result, refinement = _refine(pp, system, junction, result, log, iterations)
     elapsed = time.perf_counter() - t0
     if result is None:
         fams = ", ".join(pp.families)
@@ -265,7 +281,7 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
                f"limits ({sum(' n = ' in t for t in tried)} phase solves tried; plan.tried says why)")
         return Plan(pp, system, [], False, msg, pp.strategy, elapsed, iterations[0], tried)
     return Plan(pp, system, result, True, f"{len(result)} phase(s), {sum(p.cycles for p in result)} cycles",
-                strategy, elapsed, iterations[0], tried)
+                strategy, elapsed, iterations[0], tried, refinement)
 
 
 def _junction(pp, system) -> np.ndarray:
@@ -508,6 +524,109 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, it
     return sol if ok else None
 
 
+#: At most this many joint solves try a plan with one cycle fewer (each takes one cycle from
+#: one phase, the longest first; a phase of one cycle is dropped).
+MAX_REDUCTIONS = 4
+
+
+def _refine(pp, system, junction, phases, log, iterations):
+    """Refine a sequential plan in one NLP: the least total effort with only the composed
+    displacement fixed, then one cycle fewer at a time while a joint solve still reaches the
+    goal. Returns (phases, record); the sequential phases stand if no joint solve succeeds."""
+    t0 = time.perf_counter()
+    record = {"effort_before": _effort(phases), "cycles_before": sum(p.cycles for p in phases),
+              "solves": 0, "iterations": 0, "accepted": False}
+    best = _joint(pp, system, junction, [(p.family, p.cycles, p.solution) for p in phases], log, record)
+    # the trade alone, at the sequential plan's cycles
+    record["effort_same_cycles"] = None if best is None else _effort(best)
+    tries = 0
+    improved = best is not None
+    while improved and tries < MAX_REDUCTIONS:
+        improved = False
+        for i in sorted(range(len(best)), key=lambda i: -best[i].cycles):
+            items = [(p.family, p.cycles, p.solution) for p in best]
+            fam, n, sol = items[i]
+            if n == 1 and len(items) == 1:
+                continue
+            if n == 1:
+                del items[i]
+            else:
+                items[i] = (fam, n - 1, sol)
+            tries += 1
+            fewer = _joint(pp, system, junction, items, log, record)
+            if fewer is not None:
+                best, improved = fewer, True
+                break
+            if tries >= MAX_REDUCTIONS:
+                break
+    iterations[0] += record["iterations"]
+    record["time_s"] = time.perf_counter() - t0
+    if best is None:
+        record.update(effort_after=record["effort_before"], cycles_after=record["cycles_before"])
+        return phases, record
+    record.update(accepted=True, effort_after=_effort(best), cycles_after=sum(p.cycles for p in best))
+    return best, record
+
+
+def _effort(phases) -> float:
+    """The plan's total effort: each phase's cycles times its per-cycle effort term
+    (the phase NLPs' objective; their targets are constraints)."""
+    return float(sum(p.cycles / p.solution.cycles * p.solution.objective for p in phases))
+
+
+def _joint(pp, system, junction, items, log, record):
+    """One joint solve of the phases ``items`` = [(family, cycles, Solution to start from)];
+    the refined PlanPhases, or None unless IPOPT converged and every phase, re-simulated,
+    is of its family and the phases compose to the goal within half the plan's tolerance."""
+    from .ocp.multiphase import JointNLP, JointPhase
+    from .ocp.solve import _transcription
+    from .simulate import evaluate
+    from .solution import SOLUTION_FAMILY_TOL, Solution
+
+    specs, guess = [], []
+    for i, (fam, n, sol) in enumerate(items):
+        C = 1 if fam == "kinematic" else n  # as _solve_phase: purely kinematic cycles repeat exactly
+        # no target term (weights 0): the joint NLP constrains the composition; the target keeps
+        # the kino-dynamic constraint's direction that of the sequential leg
+        obj = Objective(target=sol.problem.objective.target, target_mode="least_squares",
+                        target_weights=(0.0, 0.0, 0.0), effort=FAMILY_EFFORT[fam])
+        prob = _phase_problem(pp, system, junction, fam, C, obj, f"{pp.name}-joint-{i + 1}-{fam}-{n}")
+        specs.append(JointPhase(prob, n // C))
+        tr = _transcription(prob, system)
+        same = sol.x is not None and sol.cycles == C and len(sol.x) == tr.x.numel()
+        guess.append(sol.x if same else tr.guess_from_gait(sol.to_gait()))
+    nlp = JointNLP(specs, system, pp.start, pp.displacement, guess,
+                   obstacles=[(o.x, o.y, o.radius) for o in pp.obstacles], clearance=pp.clearance,
+                   wheels=pp.keep_out == "wheels" and bool(pp.obstacles))
+    res = nlp.solve(pp.base.solver)
+    record["solves"] += 1
+    record["iterations"] += res.iterations
+    label = " + ".join(f"{n} {fam}" for fam, n, _ in items)
+    if not res.success:
+        log(f"joint       {label}: no ({res.return_status}, {res.iterations} it)")
+        return None
+    phases, pose, t, moved = [], np.array(pp.start), 0.0, np.zeros(3)
+    for i, ((fam, n, _), spec, tr) in enumerate(zip(items, specs, nlp.trs)):
+        sol = Solution.from_nlp(problem=spec.problem, system=system, transcription=tr, x=res.x[i],
+                                objective=res.phase_objective[i], g=res.g[i], lam_x=res.lam_x[i],
+                                lam_g=res.lam_g[i], success=True, return_status=res.return_status,
+                                iterations=res.iterations, solve_time=res.solve_time, build_time=res.build_time,
+                                function_time=0.0, start="joint refinement")
+        m = evaluate(system, sol.to_gait(), cycles=n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
+        if m.family != fam:
+            log(f"joint       {label}: no (phase {i + 1} measured {m.family})")
+            return None
+        moved = lie.compose(moved, m.displacement.as_array())
+        phases.append(PlanPhase(fam, n, res.legs[i], sol, t, pose.copy()))
+        pose = lie.compose(pose, res.legs[i])
+        t += n * sol.period
+    err = lie.pose_error(moved, pp.displacement)
+    ok = err <= 0.5 * pp.tolerance
+    log(f"joint       {label}: {'ok' if ok else 'no'} ({res.iterations} it, {res.solve_time:.1f} s, "
+        f"effort {res.objective:.4g}, error {err:.1e})")
+    return phases if ok else None
+
+
 def _keep_out(W, ob, clearance, wheels_of=None):
     """Path constraint: the body origin, at world pose W * (x, y, theta), stays outside the
     disc (grown by the clearance); with ``wheels_of`` (a system built from bodies and wheels)
@@ -543,7 +662,8 @@ def plan_problem_to_dict(pp: PlanProblem) -> dict:
     d["goal"] = {"pose": list(pp.goal), "start": list(pp.start), "families": list(pp.families),
                  "max_cycles": int(pp.max_cycles), "tolerance": float(pp.tolerance), "strategy": pp.strategy,
                  "obstacles": [[o.x, o.y, o.radius] for o in pp.obstacles], "clearance": float(pp.clearance),
-                 "keep_out": pp.keep_out, "junction": None if pp.junction is None else [float(v) for v in pp.junction]}
+                 "keep_out": pp.keep_out, "refine": bool(pp.refine),
+                 "junction": None if pp.junction is None else [float(v) for v in pp.junction]}
     return d
 
 
@@ -560,7 +680,7 @@ def plan_to_dict(pl: Plan) -> dict:
     plan_tab = {"goal": list(pp.goal), "start": list(pp.start), "tolerance": float(pp.tolerance),
                 "strategy": pl.strategy, "message": pl.message, "tried": list(pl.tried),
                 "obstacles": [[o.x, o.y, o.radius] for o in pp.obstacles], "clearance": float(pp.clearance),
-                "keep_out": pp.keep_out, "phases": []}
+                "keep_out": pp.keep_out, "refinement": pl.refinement, "phases": []}
     out = {"schema": SCHEMA, "snakeplan_version": __version__, "problem": prob, "problem_sha256": problem_sha256(prob),
            "system": {"name": pl.system.name, "params": dict(pl.system.params),
                       **({"robot": pp.base.robot} if pp.base.robot is not None else {})},

@@ -29,7 +29,7 @@ KEYS = {
     "transcription": ("intervals", "degree", "scheme"),
     "solver": ("starts", "seed", "ipopt"),
     "goal": ("pose", "start", "families", "max_cycles", "tolerance", "strategy", "obstacles", "clearance", "junction",
-             "keep_out"),
+             "keep_out", "refine"),
 }
 
 _NUMBER = "a number"
@@ -58,7 +58,7 @@ TYPES = {
     "solver.starts": _INT, "solver.seed": _INT, "solver.ipopt": _TABLE,
     "goal.pose": _TRIPLE, "goal.start": _TRIPLE, "goal.families": _STRINGS, "goal.max_cycles": _INT,
     "goal.tolerance": _NUMBER, "goal.strategy": _STR, "goal.obstacles": _DISCS, "goal.clearance": _NUMBER,
-    "goal.junction": _NUMBERS, "goal.keep_out": _STR,
+    "goal.junction": _NUMBERS, "goal.keep_out": _STR, "goal.refine": _BOOL,
 }
 
 

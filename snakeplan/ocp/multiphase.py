@@ -1,0 +1,224 @@
+"""One NLP for a sequence of phases joined by their poses: the planner's joint refinement.
+
+Each phase is a gait transcription of its own (:mod:`snakeplan.ocp.transcription`) that
+starts and ends at rest at the plan's junction with rho = 0, so consecutive phases already
+join continuously in r, rdot and rho. What couples them is where they go on SE(2):
+
+* the phases' displacements compose to the goal, D_1 D_2 ... D_P = start^-1 goal, where a
+  phase transcribed over C cycles and repeated q times moves the robot by D = d^q with d its
+  transcribed displacement (purely kinematic phases: one cycle repeated n times, as it
+  repeats exactly; phases with momentum: all n cycles, q = 1);
+* with obstacles, every collocation point of every phase, placed at the world pose
+  start D_1 ... D_(i-1) d^j the phases before it reached, keeps out of every disc.
+
+The objective is the plan's total effort, the sum over phases of its cycles times its
+per-cycle effort, so the optimizer may trade displacement between the phases.
+
+Derivatives: each phase keeps its exact interval-by-interval Jacobian and Hessian
+(:meth:`Transcription.derivative_functions`); the coupling rows touch only the phases' poses,
+so CasADi differentiates them directly in SX. The joint Jacobian is the phases' blocks on the
+diagonal over the coupling rows, the Hessian the phases' diagonal blocks plus the coupling's.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .. import lie
+from .solve import DEFAULT_IPOPT, _transcription
+
+
+@dataclass(frozen=True)
+class JointPhase:
+    """One phase of a joint NLP: ``problem`` is its own gait problem (cycles C, at rest at the
+    junction), repeated ``repeats`` times."""
+
+    problem: object
+    repeats: int = 1
+
+    @property
+    def cycles(self) -> int:
+        """Gait cycles the phase takes in the plan."""
+        return int(self.problem.cycles) * int(self.repeats)
+
+
+@dataclass
+class JointResult:
+    """The outcome of :meth:`JointNLP.solve`: IPOPT's status, and per phase the decision
+    vector, the constraint values and multipliers of its own rows, its per-cycle objective
+    and its displacement D_i (3,)."""
+
+    success: bool
+    return_status: str
+    iterations: int
+    solve_time: float
+    build_time: float
+    objective: float
+    x: list
+    g: list
+    lam_x: list
+    lam_g: list
+    phase_objective: list
+    legs: list
+    coupling_violation: float
+
+
+class JointNLP:
+    """The joint NLP of a sequence of phases.
+
+    Parameters
+    ----------
+    phases : sequence of JointPhase
+    system : System
+        The (built) system all phases use.
+    start : (3,)
+        World start pose (m, m, rad).
+    displacement : (3,)
+        The goal relative to the start, start^-1 goal; its heading is met modulo 2 pi (the
+        representative nearest to the guess's heading).
+    guess : sequence of (n_i,) arrays
+        A decision vector per phase (e.g. the phases solved one after another).
+    obstacles : sequence of (x, y, radius)
+        Discs (m) the trace keeps out of, grown by ``clearance`` (m).
+    wheels : bool
+        Keep every wheel's contact point out too (systems built from bodies and wheels).
+    """
+
+    def __init__(self, phases, system, start, displacement, guess, obstacles=(), clearance=0.0, wheels=False):
+        t0 = time.perf_counter()
+        self.phases = list(phases)
+        self.system = system
+        self.trs = [_transcription(ph.problem, system) for ph in self.phases]
+        self.guess = [np.clip(np.asarray(x, dtype=float), tr.lbx, tr.ubx) for x, tr in zip(guess, self.trs)]
+        self.sizes = [tr.x.numel() for tr in self.trs]
+        X = ca.vertcat(*[tr.x for tr in self.trs])
+        # where each phase goes: d its transcribed displacement, D = d^repeats
+        self._legs = []
+        for ph, tr in zip(self.phases, self.trs):
+            d = self._pose(tr, tr.state_at_cycle_end(tr.C - 1))
+            D = d
+            for _ in range(ph.repeats - 1):
+                D = lie.compose(D, d, ca)
+            self._legs.append((d, D))
+        total = self._legs[0][1]
+        for _, D in self._legs[1:]:
+            total = lie.compose(total, D, ca)
+        target = np.asarray(displacement, dtype=float).copy()
+        heading = float(ca.Function("heading", [X], [total[2]])(np.concatenate(self.guess)))
+        target[2] += 2 * math.pi * round((heading - target[2]) / (2 * math.pi))
+        self.target = target
+        rows, lb, ub = [total - ca.DM(target)], [np.zeros(3)], [np.zeros(3)]
+        self.n_goal_rows = 3
+        r2s = [(float(o[2]) + clearance) ** 2 for o in obstacles]
+        W = ca.DM(np.asarray(start, dtype=float))
+        for (d, D), ph, tr in zip(self._legs, self.phases, self.trs):
+            Wq = W
+            for _ in range(ph.repeats):
+                for (_c, _k, _j, _t, r, _rd, _rdd, z) in tr._points:
+                    pose = lie.compose(Wq, self._pose(tr, z), ca)
+                    pts = [pose[:2]]
+                    if wheels:
+                        robot = system.robot
+                        for w in robot.wheels:
+                            cw = robot.point(w.contact, r, f"wheel {w.name!r} contact")
+                            pts.append(lie.compose(pose, ca.vertcat(cw[0], cw[1], 0.0), ca)[:2])
+                    for o, r2 in zip(obstacles, r2s):
+                        for p in pts:
+                            rows.append((p[0] - float(o[0])) ** 2 + (p[1] - float(o[1])) ** 2)
+                            lb.append(np.array([r2]))
+                            ub.append(np.array([np.inf]))
+                Wq = lie.compose(Wq, d, ca)
+            W = lie.compose(W, D, ca)
+        self.coupling = ca.vertcat(*rows)
+        self.weights = [float(ph.cycles) / tr.C for ph, tr in zip(self.phases, self.trs)]  # f_i is per cycle
+        f = sum(w * tr.nlp["f"] for w, tr in zip(self.weights, self.trs))
+        g = ca.vertcat(*[tr.nlp["g"] for tr in self.trs], self.coupling)
+        self.nlp = {"x": X, "f": f, "g": g}
+        self.lbx = np.concatenate([tr.lbx for tr in self.trs])
+        self.ubx = np.concatenate([tr.ubx for tr in self.trs])
+        self.lbg = np.concatenate([tr.lbg for tr in self.trs] + lb)
+        self.ubg = np.concatenate([tr.ubg for tr in self.trs] + ub)
+        self._X = X
+        self.derivatives = self._derivatives()
+        self.build_time = time.perf_counter() - t0
+
+    @staticmethod
+    def _pose(tr, z):
+        i = tr._idx
+        return ca.vertcat(z[i["x"]], z[i["y"]], z[i["theta"]])
+
+    def _derivatives(self) -> dict:
+        """Block-diagonal phase derivatives plus the coupling's (see the module docstring);
+        {} (CasADi's own) if a phase has none."""
+        per = [tr.derivatives for tr in self.trs]
+        if not all(per):
+            return {}
+        X, c = self._X, self.coupling
+        nc = c.numel()
+        lam_c = ca.SX.sym("lam_c", nc)
+        Jc = ca.Function("Jc", [X], [ca.jacobian(c, X)])
+        Hc = ca.Function("Hc", [X, lam_c], [ca.triu(ca.hessian(ca.dot(lam_c, c), X)[0])])
+        c_fn = ca.Function("c", [X], [c])
+        ngs = [tr.nlp["g"].numel() for tr in self.trs]
+        xm = ca.MX.sym("x", X.numel())
+        pm = ca.MX.sym("p", 0, 1)
+        lfm = ca.MX.sym("lam_f")
+        lgm = ca.MX.sym("lam_g", sum(ngs) + nc)
+        xs = ca.vertsplit(xm, np.cumsum([0] + self.sizes).tolist())
+        lgs = ca.vertsplit(lgm, np.cumsum([0] + ngs + [nc]).tolist())
+        gs, Js, Hs = [], [], []
+        for i, (d, xi) in enumerate(zip(per, xs)):
+            gi, Ji = d["jac_g"](xi, pm)
+            gs.append(gi)
+            Js.append(Ji)
+            Hs.append(d["hess_lag"](xi, pm, self.weights[i] * lfm, lgs[i]))
+        J = ca.vertcat(ca.diagcat(*Js), Jc(xm))
+        H = ca.diagcat(*Hs) + Hc(xm, lgs[-1])
+        return {
+            "jac_g": ca.Function("jac_g", [xm, pm], [ca.vertcat(*gs, c_fn(xm)), J], ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [H], ["x", "p", "lam_f", "lam_g"],
+                                    ["triu_hess_gamma_x_x"]),
+        }
+
+    def solve(self, options=None) -> JointResult:
+        """Solve from the guess with IPOPT (the gait solver's defaults, updated by ``options``)."""
+        ipopt = {**DEFAULT_IPOPT, **(options or {})}
+        S = ca.nlpsol("joint_plan", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False, **self.derivatives})
+        x0 = np.concatenate(self.guess)
+        t0 = time.perf_counter()
+        try:
+            res = S(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+            stats = S.stats()
+        except RuntimeError as exc:  # an evaluation error at the first iterate: data, not a crash
+            n_g = self.lbg.size
+            res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(n_g), "lam_x": ca.DM.zeros(x0.size),
+                   "lam_g": ca.DM.zeros(n_g)}
+            stats = {"success": False, "return_status": "Exception", "iter_count": 0, "message": str(exc)}
+        elapsed = time.perf_counter() - t0
+        x = np.array(res["x"].full()).ravel()
+        g = np.array(res["g"].full()).ravel()
+        lam_x = np.array(res["lam_x"].full()).ravel()
+        lam_g = np.array(res["lam_g"].full()).ravel()
+        xb = np.cumsum([0] + self.sizes)
+        gb = np.cumsum([0] + [tr.nlp["g"].numel() for tr in self.trs])
+        legs = ca.Function("legs", [self._X], [ca.horzcat(*[D for _, D in self._legs])])(x)
+        per_f = [float(ca.Function("f", [tr.x], [tr.nlp["f"]])(x[xb[i]:xb[i + 1]])) for i, tr in enumerate(self.trs)]
+        gc = g[gb[-1]:]
+        lb, ub = self.lbg[gb[-1]:], self.ubg[gb[-1]:]
+        viol = float(np.max(np.maximum(np.maximum(lb - gc, gc - ub), 0.0), initial=0.0))
+        status = str(stats.get("return_status", "unknown"))
+        return JointResult(
+            success=bool(stats.get("success", False)) and status == "Solve_Succeeded" and np.isfinite(float(res["f"])),
+            return_status=status, iterations=int(stats.get("iter_count", 0)), solve_time=elapsed,
+            build_time=self.build_time, objective=float(res["f"]),
+            x=[x[xb[i]:xb[i + 1]] for i in range(len(self.trs))],
+            g=[g[gb[i]:gb[i + 1]] for i in range(len(self.trs))],
+            lam_x=[lam_x[xb[i]:xb[i + 1]] for i in range(len(self.trs))],
+            lam_g=[lam_g[gb[i]:gb[i + 1]] for i in range(len(self.trs))],
+            phase_objective=per_f, legs=[np.array(legs.full())[:, i] for i in range(len(self.trs))],
+            coupling_violation=viol)

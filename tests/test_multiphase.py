@@ -1,0 +1,91 @@
+"""The joint multi-phase NLP: its assembled derivatives equal CasADi's own, and its coupling
+rows are the SE(2) composition of the phases and the keep-out placed at the right poses."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import snakeplan as sp
+from snakeplan import lie
+from snakeplan.ocp import Objective, Problem
+from snakeplan.ocp.multiphase import JointNLP, JointPhase
+from snakeplan.ocp.solve import _transcription, default_guess
+
+#: The assembled derivatives are the same sums of the same terms: round-off only.
+EXACT = 1e-12
+START, GOAL = (0.2, -0.1, 0.3), (1.0, 0.5, math.pi / 4)
+
+
+def _phase(family, cycles, name):
+    obj = Objective(target=(0.1, 0.0, 0.0), target_mode="least_squares", target_weights=(0.0, 0.0, 0.0), effort=0.05)
+    p = Problem(family=family, objective=obj, intervals=8, cycles=cycles, rest_at=(0.0, 0.0), name=name)
+    if family != "kinematic":
+        p = p.subject_to(lambda s: s.rho == 0.0, name="rho = 0 at the end", where="end")
+    return p
+
+
+@pytest.fixture(scope="module")
+def joint():
+    """A kino-dynamic phase of 2 cycles, then a kinematic cycle repeated 3 times, with an
+    obstacle kept out by the origin and the wheels."""
+    system = sp.systems.get("variable_inertia_snakeboard")
+    phases = [JointPhase(_phase("kinodynamic", 2, "a"), 1), JointPhase(_phase("kinematic", 1, "b"), 3)]
+    guesses = []
+    for ph in phases:
+        tr = _transcription(ph.problem, system)
+        guesses.append(tr.guess_from_gait(default_guess(ph.problem, system, seed=3)))
+    nlp = JointNLP(phases, system, START, lie.relative(np.array(START), np.array(GOAL)), guesses,
+                   obstacles=[(0.5, 0.2, 0.1)], clearance=0.05, wheels=True)
+    return system, phases, nlp
+
+
+def test_joint_derivatives_equal_casadi_derivatives(joint, rng):
+    _, _, nlp = joint
+    d = nlp.derivatives
+    assert set(d) == {"jac_g", "hess_lag"}
+    X, g, f = nlp.nlp["x"], nlp.nlp["g"], nlp.nlp["f"]
+    x0 = np.clip(np.concatenate(nlp.guess), nlp.lbx, nlp.ubx) + 0.01 * rng.normal(size=X.numel())
+    lam = rng.normal(size=g.numel())
+    gv, J = d["jac_g"](x0, [])
+    assert float(ca.mmax(ca.fabs(gv - ca.Function("g", [X], [g])(x0)))) <= EXACT
+    J_ref = ca.Function("J", [X], [ca.jacobian(g, X)])(x0)
+    assert float(ca.mmax(ca.fabs(ca.densify(J) - ca.densify(J_ref)))) <= EXACT * 10
+    H_ref = ca.Function("H", [X], [ca.triu(ca.hessian(0.7 * f + ca.dot(ca.DM(lam), g), X)[0])])(x0)
+    H = d["hess_lag"](x0, [], 0.7, lam)
+    scale = float(ca.mmax(ca.fabs(H_ref)))
+    assert float(ca.mmax(ca.fabs(ca.densify(H) - ca.densify(H_ref)))) <= EXACT * max(1.0, scale)
+
+
+def test_coupling_rows_are_the_composed_poses(joint):
+    """The goal rows are D_a D_b^3 - start^-1 goal with the phases' own end poses, and each
+    keep-out row the squared distance of a point placed at start D_a (d_b)^j."""
+    system, phases, nlp = joint
+    x0 = np.concatenate(nlp.guess)
+    ends = []
+    for tr, x in zip(nlp.trs, nlp.guess):
+        z_end = tr.unpack(x)["z_end"]
+        ends.append(np.array([z_end[tr._idx[k]] for k in ("x", "y", "theta")]))
+    D_a, d_b = ends
+    total = lie.compose(D_a, lie.power(d_b, 3))
+    goal_rel = lie.relative(np.array(START), np.array(GOAL))
+    rows = np.array(ca.Function("c", [nlp.nlp["x"]], [nlp.coupling])(x0).full()).ravel()
+    np.testing.assert_allclose(rows[:3] + nlp.target, total, atol=EXACT)
+    # the heading target is the goal's, up to a whole turn
+    turns = (nlp.target[2] - goal_rel[2]) / (2 * math.pi)
+    np.testing.assert_allclose(nlp.target[:2], goal_rel[:2], atol=EXACT)
+    assert abs(turns - round(turns)) <= EXACT
+    # the last keep-out row of the origin in phase b, repeat j = 2: the last point of its cycle
+    tr_b = nlp.trs[1]
+    parts = tr_b.unpack(nlp.guess[1])
+    z_last = parts["z"][0, -1, -1]
+    pose_last = np.array([z_last[tr_b._idx[k]] for k in ("x", "y", "theta")])
+    W = lie.compose(lie.compose(np.array(START), D_a), lie.power(d_b, 2))
+    p = lie.compose(W, pose_last)
+    n_wheels = len(system.robot.wheels)
+    origin_rows = rows[3:][:: 1 + n_wheels]
+    assert origin_rows[-1] == pytest.approx((p[0] - 0.5) ** 2 + (p[1] - 0.2) ** 2, abs=EXACT)
+    n_pts = sum(len(tr._points) * ph.repeats for tr, ph in zip(nlp.trs, phases))
+    assert rows.size == 3 + n_pts * (1 + n_wheels)
+    np.testing.assert_allclose(nlp.lbg[-n_pts * (1 + n_wheels):], (0.1 + 0.05) ** 2)
