@@ -28,6 +28,11 @@ ATOL = 1e-12
 #: integrator's error level; 1e-14 keeps it within 1e-9 of the reduced model over 3 cycles.
 FULL_RTOL = 1e-14
 FULL_ATOL = 1e-14
+#: 1e-14 is ~50 ulp of the states: CVODES can fail its error test where the base's
+#: acceleration jumps (the knots of a C^1 Hermite curve; measured: a 2-cycle plan to
+#: (0, 0.5, 0) failed at a knot with h = 2e-9). The default then retries with these, in order
+#: (that plan: 1e-13 agrees with the reduced model to 2e-8); Motion.tolerance says which held.
+FULL_FALLBACK_TOL = (1e-13, 1e-12)
 
 #: Output samples per cycle.
 SAMPLES_PER_CYCLE = 400
@@ -125,6 +130,8 @@ class Motion:
     constraint_residual : float
         Full model only: max |omega(q) qdot| along the motion (0 for the reduced model,
         where the constraints hold by construction).
+    tolerance : float
+        The integrator's relative (= absolute) tolerance that held.
     """
 
     system: str
@@ -146,6 +153,7 @@ class Motion:
     family: str
     family_tol: FamilyTolerances = field(default=DEFAULT_FAMILY_TOL)
     constraint_residual: float = 0.0
+    tolerance: float | None = None
 
     @property
     def I_geo(self) -> np.ndarray:
@@ -275,8 +283,15 @@ def evaluate(system, gait, cycles: int = 1, rho0=0.0, *, full_model: bool = Fals
     if full_model:
         if not system.has_full_model:
             raise InputError(f"system {system.name} has no full model (it was not built from bodies and wheels)")
-        return _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol or FULL_RTOL, atol or FULL_ATOL,
-                              family_tol)
+        if rtol is not None or atol is not None:
+            return _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol or FULL_RTOL, atol or FULL_ATOL,
+                                  family_tol)
+        for k, tol in enumerate((FULL_RTOL, *FULL_FALLBACK_TOL)):
+            try:
+                return _evaluate_full(system, gait, cycles, rho0, start, t_grid, tol, tol, family_tol)
+            except IntegrationError:
+                if k == len(FULL_FALLBACK_TOL):
+                    raise
     return _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol or RTOL, atol or ATOL, family_tol)
 
 
@@ -353,7 +368,7 @@ def _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol, atol, fam
     pose_t = X[:, n_p + 1:n_p + 4]
     I_geo_t, I_dyn_t = X[:, n_p + 4:n_p + 7], X[:, n_p + 7:n_p + 10]
     return _motion(system, gait, "reduced", cycles, t_grid, R, RD, rho_t, p_t, xi_t, pose_t, I_geo_t,
-                   I_dyn_t, start, family_tol, 0.0)
+                   I_dyn_t, start, family_tol, 0.0, rtol)
 
 
 def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol):
@@ -379,7 +394,7 @@ def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family
     resid = np.array(fm.constraint_residual.map(n)(Q.T, QD.T).full())
     cres = float(np.max(np.abs(resid))) if resid.size else 0.0
     return _motion(system, gait, "full", cycles, t_grid, R, RD, rho_t, p_t, xi_t, X[:, :3], I_geo_t, I_dyn_t,
-                   start, family_tol, cres)
+                   start, family_tol, cres, rtol)
 
 
 def line_integral_A(system, gait, t_grid, rtol: float = RTOL, atol: float = ATOL) -> np.ndarray:
@@ -389,7 +404,7 @@ def line_integral_A(system, gait, t_grid, rtol: float = RTOL, atol: float = ATOL
 
 
 def _motion(system, gait, model, cycles, t, R, RD, rho_t, p_t, xi_t, pose_t, I_geo_t, I_dyn_t, start,
-            family_tol, cres) -> Motion:
+            family_tol, cres, tol) -> Motion:
     disp = lie.relative(start, pose_t[-1])
     rho_max = float(np.max(np.abs(rho_t))) if rho_t.size else 0.0
     fam = classify(rho_max, I_geo_t[-1], I_dyn_t[-1], family_tol)
@@ -397,5 +412,5 @@ def _motion(system, gait, model, cycles, t, R, RD, rho_t, p_t, xi_t, pose_t, I_g
         system=system.name, gait=gait.name, model=model, cycles=cycles, period=gait.period, t=t, r=R, rdot=RD,
         rho=rho_t, p=p_t, xi=xi_t, pose=pose_t, I_geo_t=I_geo_t, I_dyn_t=I_dyn_t,
         displacement=Displacement(*map(float, disp)), rho_max_abs=rho_max, family=fam, family_tol=family_tol,
-        constraint_residual=cres,
+        constraint_residual=cres, tolerance=float(tol),
     )

@@ -129,3 +129,47 @@ def test_summary_has_the_contract_keys(table1_motions):
     assert len(s["phases"]["I_geo"]) == 3 and len(s["phases"]["I_dyn"]) == 3
     assert s["family"] == "kinodynamic"
     assert s["rho_max_abs"] == pytest.approx(0.2848119442, abs=1e-8)
+
+
+def _knot_jump_gait():
+    """A stored plan curve whose acceleration jumps at every knot (tests/data)."""
+    import json
+    from pathlib import Path
+
+    d = json.loads((Path(__file__).parent / "data" / "knot_jump_gait.json").read_text())
+    gait = sp.HermiteGait(np.append(d["grid"], d["period"]), np.array(d["r"]), np.array(d["rdot"]))
+    return sp.systems.get(d["system"]["name"], **d["system"]["params"]), gait
+
+
+def test_full_model_evaluates_a_curve_with_acceleration_jumps():
+    """At the default tolerances the full model re-simulates the stored plan curve (CVODES at
+    1e-14 failed its error test at a knot there; the default then retries at 1e-13, 1e-12)
+    and agrees with the reduced model."""
+    system, gait = _knot_jump_gait()
+    red = sp.evaluate(system, gait)
+    full = sp.evaluate(system, gait, full_model=True)
+    assert full.tolerance in (1e-14, 1e-13, 1e-12)
+    assert np.max(np.abs(full.pose - red.pose)) <= 1e-6  # measured 2.1e-8 at 1e-13
+    assert full.displacement.y == pytest.approx(0.5, abs=1e-3)  # the plan's goal (0, 0.5, 0)
+
+
+def test_full_model_falls_back_only_from_its_default_tolerance(monkeypatch):
+    """A failure at FULL_RTOL is retried at the fallback tolerances, in order; tolerances the
+    caller gives are used as given, and their failure is reported."""
+    from snakeplan import simulate
+    from snakeplan.errors import IntegrationError
+
+    system, gait = _knot_jump_gait()
+    real, tried = simulate._evaluate_full, []
+
+    def flaky(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol):
+        tried.append(rtol)
+        if rtol < 5e-14:
+            raise IntegrationError("full: the integrator failed (forced)")
+        return real(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol)
+
+    monkeypatch.setattr(simulate, "_evaluate_full", flaky)
+    m = sp.evaluate(system, gait, full_model=True)
+    assert tried == [simulate.FULL_RTOL, 1e-13] and m.tolerance == 1e-13
+    with pytest.raises(IntegrationError, match="forced"):
+        sp.evaluate(system, gait, full_model=True, rtol=1e-14, atol=1e-14)
