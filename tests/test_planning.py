@@ -73,6 +73,24 @@ def test_mixed_goal_is_reached_on_the_full_model(mixed):
     assert len(pl.phases) == 1 and pl.cycles <= 2 and pl.phases[0].family in ("kinodynamic", "dynamic")
 
 
+@pytest.mark.parametrize("goal,axis", [((1.0, 0.0, 0.0), 0), ((-0.5, 0.0, 0.0), 0), ((0.0, -0.3, 0.0), 1),
+                                       ((0.0, 0.0, 0.5), 2)])
+def test_goals_along_each_direction_are_reached_on_the_full_model(mixed, goal, axis):
+    """Pure goals along x (both ways), y and theta from the origin, any family (the gait
+    library is the mixed plan's, built by the fixture): measured 1-2 kino-dynamic cycles each."""
+    pp = mixed[0].replace(start=(0.0, 0.0, 0.0), goal=goal)
+    pl = plan(pp)
+    assert pl.success, pl.message
+    np.testing.assert_allclose(pl.predicted_final, goal, atol=1e-8)
+    full = pl.motion(full_model=True)
+    assert pl.goal_error(full) <= pp.tolerance
+    # the motion is along the goal's axis, with its sign, and the others stay at the tolerance
+    d = full.displacement.as_array()
+    assert math.copysign(1.0, d[axis]) == math.copysign(1.0, goal[axis])
+    assert np.all(np.abs(np.delete(d - goal, axis)) <= pp.tolerance)
+    assert all(p.family in ("kinodynamic", "dynamic") for p in pl.phases) and pl.cycles <= 2
+
+
 def test_an_obstacle_in_the_way_is_kept_out_on_the_dense_trace(mixed, tmp_path):
     pp, free, _ = mixed
     # a disc of 0.15 m centred 5 cm beyond the free plan's farthest swing along x: the free
