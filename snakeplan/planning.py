@@ -633,21 +633,18 @@ def _keep_out(W, ob, clearance, wheels_of=None):
     every wheel's contact point c_w(r) too."""
     import casadi as ca
 
-    c, s = math.cos(W[2]), math.sin(W[2])
     r2 = (ob.radius + clearance) ** 2
+    W = ca.DM(np.asarray(W, dtype=float))
 
     def fn(sig):
-        wx = W[0] + c * sig.x - s * sig.y
-        wy = W[1] + s * sig.x + c * sig.y
-        points = [(wx, wy)]
+        pose = lie.compose(W, ca.vertcat(sig.x, sig.y, sig.theta), ca)
+        points = [pose[:2]]
         if wheels_of is not None:
             robot = wheels_of.robot
-            th = W[2] + sig.theta
             for w in robot.wheels:
                 cw = robot.point(w.contact, sig.r, f"wheel {w.name!r} contact")
-                points.append((wx + ca.cos(th) * cw[0] - ca.sin(th) * cw[1],
-                               wy + ca.sin(th) * cw[0] + ca.cos(th) * cw[1]))
-        return ca.vertcat(*[(px - ob.x) ** 2 + (py - ob.y) ** 2 for px, py in points]) >= r2
+                points.append(lie.compose(pose, ca.vertcat(cw[0], cw[1], 0.0), ca)[:2])
+        return ca.vertcat(*[(p[0] - ob.x) ** 2 + (p[1] - ob.y) ** 2 for p in points]) >= r2
 
     return fn
 
