@@ -5,9 +5,12 @@ the time to plan to goals along a ray at increasing distance, the number of phas
 cycles found, the phase solves tried and the IPOPT iterations, and the time to verify each
 plan (independent re-simulation incl. the full model). The gait library (9 one-cycle
 solves per family set) is built once, first, and reported separately; the ratio column is
-each plan's time over the first goal's (how cost grows with the cycles needed).
+each plan's time over the first goal's (how cost grows with the cycles needed). With
+``--strategy turn-move-turn`` the plans have three phases and the joint refinement runs: the
+"refined" column gives the cycles before -> after and the time it took.
 
 Usage: python scripts/bench_plan.py [--families kinematic,dynamic,kinodynamic] [--distances 0.5,1,2,4]
+                                    [--strategy auto|direct|turn-move-turn] [--intervals N]
 """
 
 from __future__ import annotations
@@ -31,9 +34,12 @@ def main(argv=None):
     ap.add_argument("--families", default="kinematic,dynamic,kinodynamic")
     ap.add_argument("--distances", default="0.5,1,2,4", help="goal distances along the ray (m)")
     ap.add_argument("--heading", type=float, default=math.pi / 4, help="goal heading (rad) at distance 1 m, scaled")
+    ap.add_argument("--strategy", default="auto", choices=("auto", "direct", "turn-move-turn"))
+    ap.add_argument("--intervals", type=int, default=None, help="collocation intervals (default the problem's, 60)")
     args = ap.parse_args(argv)
     fams = tuple(f for f in args.families.split(",") if f)
-    base = load_plan_problem("vis-plan-mixed").replace(families=fams)
+    over = {"transcription.intervals": args.intervals} if args.intervals else None
+    base = load_plan_problem("vis-plan-mixed", over).replace(families=fams, strategy=args.strategy)
     system = base.base.build_system()
     t0 = time.perf_counter()
     lo, hi = base.base.limits.alpha
@@ -44,7 +50,7 @@ def main(argv=None):
         gait_library(base, system, junction, fam)
     print(f"gait library ({', '.join(fams)}): {time.perf_counter() - t0:.1f} s")
     print(f"{'goal (x, y, theta)':<28} {'plan s':>7} {'ratio':>6} {'phases':>6} {'cycles':>6} {'solves':>6} "
-          f"{'IPOPT it':>8} {'verify s':>8}  goal error (full model)")
+          f"{'IPOPT it':>8} {'verify s':>8} {'refined':>14}  goal error (full model)")
     first = None
     with tempfile.TemporaryDirectory() as tmp:
         for dist in (float(v) for v in args.distances.split(",")):
@@ -63,8 +69,12 @@ def main(argv=None):
             rep = verify(path)
             vt = time.perf_counter() - t2
             err = next(c.worst for c in rep.checks if c.name == "goal (full model)")
-            print(f"{label:<28} {dt:7.1f} {dt / first:6.2f} {len(pl.phases):6d} {pl.cycles:6d} {len(pl.tried):6d} "
-                  f"{pl.iterations:8d} {vt:8.1f}  {err:.1e} {'verified' if rep.verified else 'NOT VERIFIED'}")
+            solves = sum((" n = " in t) or t.startswith("joint") for t in pl.tried)  # phase and joint solves
+            rec = pl.refinement
+            refined = "-" if rec is None else f"{rec['cycles_before']}->{rec['cycles_after']} {rec['time_s']:.0f}s"
+            print(f"{label:<28} {dt:7.1f} {dt / first:6.2f} {len(pl.phases):6d} {pl.cycles:6d} {solves:6d} "
+                  f"{pl.iterations:8d} {vt:8.1f} {refined:>14}  {err:.1e} "
+                  f"{'verified' if rep.verified else 'NOT VERIFIED'}")
 
 
 if __name__ == "__main__":
