@@ -184,7 +184,8 @@ def test_joint_refinement_trades_motion_between_phases_and_removes_cycles(tmp_pa
     one NLP, where only the composition of the legs is fixed, the same three cycles cost
     less than half the effort (measured 1.21 against 3.87: the legs changed, since each
     sequential phase was already the least effort for its own leg), and the phases then share
-    the motion until one kino-dynamic cycle reaches the goal."""
+    the motion until one kino-dynamic cycle reaches the goal. With a disc on that cycle's
+    trace, the refinement goes around it."""
     pp = load_plan_problem("snakeboard-plan", FAST)
     pl = plan(pp)
     assert pl.success, pl.message
@@ -207,6 +208,22 @@ def test_joint_refinement_trades_motion_between_phases_and_removes_cycles(tmp_pa
     # without refinement the plan stays as solved one phase after another
     seq = plan(pp.replace(refine=False, strategy="turn-move-turn"))
     assert seq.success and seq.refinement is None and len(seq.phases) == seq.cycles == 3
+    # a disc of 0.1 m centred on the refined trace where it passes nearest (0.75, 0.25): the
+    # joint NLP places each phase's points at the poses its own earlier phases reach, so the
+    # refined plan must go around it (measured: 3 -> 2 cycles, 0.0497 m clear, clearance 0.05)
+    W = pl.motion().pose
+    k = int(np.argmin(np.hypot(W[:, 0] - 0.75, W[:, 1] - 0.25)))
+    ob = Obstacle(float(W[k, 0]), float(W[k, 1]), 0.1)
+    around = plan(pp.replace(obstacles=(ob,)))
+    assert around.success and around.refinement["accepted"], around.message
+    assert around.refinement["cycles_after"] < around.refinement["cycles_before"]
+    full = around.motion(full_model=True).pose
+    gap = float(np.min(np.hypot(full[:, 0] - ob.x, full[:, 1] - ob.y) - ob.radius))
+    assert 0.0 < gap <= pp.clearance + 0.01
+    path = tmp_path / "refined-around.json"
+    save_plan(around, path)
+    rep = verify(path)
+    assert rep.verified, rep.lines()
 
 
 def test_an_unreachable_goal_is_reported_not_planned(tmp_path, capsys):
