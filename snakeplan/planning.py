@@ -268,7 +268,10 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
         d = math.hypot(g[0], g[1])
         phi2 = float(lie.wrap_angle(g[2] - phi1))
         legs = [np.array(v) for v in ([0, 0, phi1], [d, 0, 0], [0, 0, phi2]) if np.max(np.abs(v)) > NEGLIGIBLE]
-        result = _chain(pp, system, junction, legs, log, iterations)
+        if pp.strategy == "auto" and len(legs) == 1 and lie.pose_error(legs[0], g) <= NEGLIGIBLE:
+            log("turn-move-turn is the direct leg here (a pure turn or a move along the heading): not repeated")
+        else:
+            result = _chain(pp, system, junction, legs, log, iterations)
         strategy = "turn-move-turn"
     refinement = None
     if result is not None and pp.refine and len(result) > 1:
@@ -339,7 +342,9 @@ def gait_library(pp, system, junction, family) -> dict:
     traced polygon through the junction that moves farthest along d (:func:
     `junction_kinematic_seeds`); otherwise the optimum itself, moved to start at the
     junction at rest (:func:`_rest_start`). (Maximizing d with the junction imposed stalls at
-    the motionless curve: it satisfies the junction, and its gradient vanishes.)
+    the motionless curve: it satisfies the junction, and its gradient vanishes.) Key
+    ``"seeds"``: the traced polygons, both ways round, with their one-cycle displacements
+    (purely kinematic families; empty otherwise).
     """
     from .ocp.solve import structure_key
     from .simulate import evaluate
@@ -364,6 +369,11 @@ def gait_library(pp, system, junction, family) -> dict:
         else:
             guess = _rest_start(sol.to_gait(), junction, pp.base.intervals)
         lib[d] = (cap, guess)
+    # every traced polygon both ways round with its measured one-cycle displacement: purely
+    # kinematic phases start from those nearest their per-cycle target (see _fewest_cycles)
+    both = seeds + [_reversed(g) for g in seeds]
+    lib["seeds"] = [(g, mv) for g, mv in zip(both, moves + [evaluate(system, g).displacement.as_array()
+                                                           for g in both[len(seeds):]])]
     _LIBRARY[key] = lib
     return lib
 
@@ -472,7 +482,13 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
         if v[i] < 0:
             guess = _reversed(guess)
         for _ in range(MAX_TRIES):
-            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, guess, log, iterations)
+            guesses = [guess]
+            if fam == "kinematic" and lib["seeds"]:
+                guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
+            for g in guesses:
+                sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, iterations)
+                if sol is not None:
+                    break
             if sol is not None:
                 best = (fam, n, sol)
                 break
@@ -480,6 +496,21 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
             if n > limit:
                 break
     return best
+
+
+#: Purely kinematic phases try this many traced polygons at each cycle count, nearest their
+#: per-cycle target first. Which polygon converges is not predictable (measured: (0.3, 0, 0)
+#: in 4 cycles at N = 40 from the 16 polygons: 7 converge to a verified kinematic phase, 9
+#: fail or measure kino-dynamic; the one moving farthest along x, the only guess before,
+#: reaches the iteration limit, the nearest converges in 124 iterations).
+KINEMATIC_GUESSES = 3
+
+
+def _nearest_seeds(seeds, target, k: int) -> list:
+    """The k gaits of ``seeds`` = [(gait, one-cycle displacement (3,))] whose displacement
+    is nearest ``target`` (Euclidean in (x, y, theta): m and rad, both of order 0.1 here)."""
+    dist = [float(np.linalg.norm(np.asarray(mv) - np.asarray(target))) for _, mv in seeds]
+    return [seeds[i][0] for i in np.argsort(dist, kind="stable")[:k]]
 
 
 def _reversed(gait) -> HermiteGait:

@@ -178,6 +178,22 @@ def test_kinematic_only_plan_stays_kinematic(tmp_path):
     assert pl.goal_error(full) <= pp.tolerance
 
 
+@pytest.mark.parametrize("goal,axis", [((0.3, 0.0, 0.0), 0), ((0.0, 0.1, 0.0), 1), ((0.0, 0.0, 0.01), 2)])
+def test_kinematic_goals_along_each_direction(goal, axis):
+    """Purely kinematic plans along x, y and theta (N = 40): each phase starts from the traced
+    junction polygons nearest its per-cycle target (measured: 2, 2 and 3 cycles; before, the
+    x goal was not reachable in 40 cycles from the single farthest-moving polygon)."""
+    pp = load_plan_problem("vis-plan-mixed", FAST).replace(goal=goal, families=("kinematic",))
+    pl = plan(pp)
+    assert pl.success, pl.message
+    assert all(p.family == "kinematic" for p in pl.phases) and pl.cycles <= 4
+    full = pl.motion(full_model=True)
+    assert pl.goal_error(full) <= pp.tolerance
+    assert full.rho_max_abs < KINEMATIC_RHO
+    d = full.displacement.as_array()
+    assert math.copysign(1.0, d[axis]) == math.copysign(1.0, goal[axis])
+
+
 def test_joint_refinement_trades_motion_between_phases_and_removes_cycles(tmp_path):
     """The snakeboard to (1.5, 0.5, pi/2): its gaits cannot move along y alone, so the
     sequential planner turns, translates and turns (three phases of one cycle). Refined in
