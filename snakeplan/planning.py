@@ -41,7 +41,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import lie
-from .errors import InputError
+from .errors import InputError, SnakeplanError
 from .gaits import HermiteGait
 from .ocp.problem import Objective, Problem
 from .ocp.solve import solve
@@ -600,15 +600,27 @@ def _refine(pp, system, junction, phases, log, iterations):
 
 
 def _effort(phases) -> float:
-    """The plan's total effort: each phase's cycles times its per-cycle effort term
-    (the phase NLPs' objective; their targets are constraints)."""
-    return float(sum(p.cycles / p.solution.cycles * p.solution.objective for p in phases))
+    """The plan's total effort: each phase's cycles times its per-cycle effort term (the phase
+    NLPs' objective: their targets are constraints, and every transcribed cycle follows the
+    same base curve, whose effort is integrated over one period)."""
+    return float(sum(p.cycles * p.solution.objective for p in phases))
 
 
 def _joint(pp, system, junction, items, log, record):
     """One joint solve of the phases ``items`` = [(family, cycles, Solution to start from)];
     the refined PlanPhases, or None unless IPOPT converged and every phase, re-simulated,
     is of its family and the phases compose to the goal within half the plan's tolerance."""
+    label = " + ".join(f"{n} {fam}" for fam, n, _ in items)
+    try:
+        return _joint_solve(pp, system, junction, items, label, log, record)
+    except (RuntimeError, SnakeplanError) as exc:
+        # a failed refinement is not a failed plan: the sequential phases stand
+        log(f"joint       {label}: no ({type(exc).__name__}: {str(exc).splitlines()[-1] if str(exc) else ''})")
+        return None
+
+
+def _joint_solve(pp, system, junction, items, label, log, record):
+    """Build and solve one joint NLP (see :func:`_joint`), and check its phases."""
     from .ocp.multiphase import JointNLP, JointPhase
     from .ocp.solve import _transcription
     from .simulate import evaluate
@@ -632,7 +644,6 @@ def _joint(pp, system, junction, items, log, record):
     res = nlp.solve(pp.base.solver)
     record["solves"] += 1
     record["iterations"] += res.iterations
-    label = " + ".join(f"{n} {fam}" for fam, n, _ in items)
     if not res.success:
         log(f"joint       {label}: no ({res.return_status}, {res.iterations} it)")
         return None

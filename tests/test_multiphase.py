@@ -89,3 +89,42 @@ def test_coupling_rows_are_the_composed_poses(joint):
     n_pts = sum(len(tr._points) * ph.repeats for tr, ph in zip(nlp.trs, phases))
     assert rows.size == 3 + n_pts * (1 + n_wheels)
     np.testing.assert_allclose(nlp.lbg[-n_pts * (1 + n_wheels):], (0.1 + 0.05) ** 2)
+
+
+def test_objective_is_cycles_times_per_cycle_effort(joint):
+    """Every cycle of a phase follows the same base curve, so a phase of n cycles weighs n
+    whether its cycles are transcribed (kino-dynamic, C = 2) or repeated (kinematic, 3 x 1);
+    checked against (effort / T) * integral |rddot|^2 dt of the phases' curves by Gauss
+    quadrature."""
+    system, phases, nlp = joint
+    assert nlp.weights == [2.0, 3.0]
+    x0 = np.concatenate(nlp.guess)
+    f = float(ca.Function("f", [nlp.nlp["x"]], [nlp.nlp["f"]])(x0))
+    total = 0.0
+    for ph, tr, x in zip(phases, nlp.trs, nlp.guess):
+        parts = tr.unpack(x)
+        T = ph.problem.period
+        gait = sp.HermiteGait(np.append(tr.knot_times, T), parts["r"], parts["rdot"])
+        # 3-point Gauss-Legendre on every knot interval: exact for the quadratic |rddot|^2
+        u, w = np.polynomial.legendre.leggauss(3)
+        a, b = gait.breaks[:-1, None], gait.breaks[1:, None]
+        t = (0.5 * (a + b) + 0.5 * (b - a) * u).ravel()
+        _, _, rdd = gait.sample(t)
+        integral = float(np.sum((0.5 * (b - a) * w).ravel() * np.sum(rdd**2, axis=1)))
+        per_cycle = ph.problem.objective.effort / T * integral
+        total += ph.cycles * per_cycle
+    assert f == pytest.approx(total, rel=EXACT)
+
+
+def test_phases_of_the_same_structure_get_their_own_variables():
+    """The two turns of a turn-move-turn plan can be the same problem: the joint NLP must not
+    reuse one cached transcription (its symbols would appear twice in x)."""
+    system = sp.systems.get("variable_inertia_snakeboard")
+    p = _phase("kinematic", 1, "turn")
+    guess = _transcription(p, system).guess_from_gait(default_guess(p, system, seed=1))
+    nlp = JointNLP([JointPhase(p, 2), JointPhase(p, 2)], system, START, (0.0, 0.0, 0.2), [guess, guess])
+    assert nlp.trs[0] is not nlp.trs[1]
+    X = nlp.nlp["x"]
+    assert X.numel() == 2 * guess.size
+    assert ca.depends_on(nlp.coupling, nlp.trs[0].x) and ca.depends_on(nlp.coupling, nlp.trs[1].x)
+    ca.Function("x", [X], [X])  # CasADi refuses inputs that repeat a symbol ("not independent")

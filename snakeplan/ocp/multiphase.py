@@ -12,7 +12,8 @@ join continuously in r, rdot and rho. What couples them is where they go on SE(2
   start D_1 ... D_(i-1) d^j the phases before it reached, keeps out of every disc.
 
 The objective is the plan's total effort, the sum over phases of its cycles times its
-per-cycle effort, so the optimizer may trade displacement between the phases.
+per-cycle effort (every cycle of a phase follows the same base curve), so the optimizer may
+trade displacement between the phases.
 
 Derivatives: each phase keeps its exact interval-by-interval Jacobian and Hessian
 (:meth:`Transcription.derivative_functions`); the coupling rows touch only the phases' poses,
@@ -31,6 +32,7 @@ import numpy as np
 
 from .. import lie
 from .solve import DEFAULT_IPOPT, _transcription
+from .transcription import Transcription
 
 
 @dataclass(frozen=True)
@@ -93,7 +95,14 @@ class JointNLP:
         t0 = time.perf_counter()
         self.phases = list(phases)
         self.system = system
-        self.trs = [_transcription(ph.problem, system) for ph in self.phases]
+        # a transcription is cached by structure, and two phases of the same structure (the two
+        # turns of a turn-move-turn plan) must not share one: its symbols would appear twice in x
+        self.trs = []
+        for ph in self.phases:
+            tr = _transcription(ph.problem, system)
+            if any(tr is t for t in self.trs):
+                tr = Transcription(ph.problem, system)
+            self.trs.append(tr)
         self.guess = [np.clip(np.asarray(x, dtype=float), tr.lbx, tr.ubx) for x, tr in zip(guess, self.trs)]
         self.sizes = [tr.x.numel() for tr in self.trs]
         X = ca.vertcat(*[tr.x for tr in self.trs])
@@ -135,7 +144,9 @@ class JointNLP:
                 Wq = lie.compose(Wq, d, ca)
             W = lie.compose(W, D, ca)
         self.coupling = ca.vertcat(*rows)
-        self.weights = [float(ph.cycles) / tr.C for ph, tr in zip(self.phases, self.trs)]  # f_i is per cycle
+        # f_i is one cycle's effort (the C transcribed cycles share one base curve), so a phase
+        # of n cycles weighs n, however many of them are transcribed
+        self.weights = [float(ph.cycles) for ph in self.phases]
         f = sum(w * tr.nlp["f"] for w, tr in zip(self.weights, self.trs))
         g = ca.vertcat(*[tr.nlp["g"] for tr in self.trs], self.coupling)
         self.nlp = {"x": X, "f": f, "g": g}
@@ -188,13 +199,13 @@ class JointNLP:
     def solve(self, options=None) -> JointResult:
         """Solve from the guess with IPOPT (the gait solver's defaults, updated by ``options``)."""
         ipopt = {**DEFAULT_IPOPT, **(options or {})}
-        S = ca.nlpsol("joint_plan", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False, **self.derivatives})
         x0 = np.concatenate(self.guess)
         t0 = time.perf_counter()
         try:
+            S = ca.nlpsol("joint_plan", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False, **self.derivatives})
             res = S(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
             stats = S.stats()
-        except RuntimeError as exc:  # an evaluation error at the first iterate: data, not a crash
+        except RuntimeError as exc:  # a bad option or an evaluation error at the first iterate: data
             n_g = self.lbg.size
             res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(n_g), "lam_x": ca.DM.zeros(x0.size),
                    "lam_g": ca.DM.zeros(n_g)}
