@@ -570,12 +570,15 @@ def _refine(pp, system, junction, phases, log, iterations):
     best = _joint(pp, system, junction, [(p.family, p.cycles, p.solution) for p in phases], log, record)
     # the trade alone, at the sequential plan's cycles
     record["effort_same_cycles"] = None if best is None else _effort(best)
+    # fewer cycles, from the joint plan (or the sequential one if the joint solve failed: with
+    # fewer cycles less collocation error accumulates)
+    current = best if best is not None else phases
     tries = 0
-    improved = best is not None
+    improved = True
     while improved and tries < MAX_REDUCTIONS:
         improved = False
-        for i in sorted(range(len(best)), key=lambda i: -best[i].cycles):
-            items = [(p.family, p.cycles, p.solution) for p in best]
+        for i in sorted(range(len(current)), key=lambda i: -current[i].cycles):
+            items = [(p.family, p.cycles, p.solution) for p in current]
             fam, n, sol = items[i]
             if n == 1 and len(items) == 1:
                 continue
@@ -586,7 +589,8 @@ def _refine(pp, system, junction, phases, log, iterations):
             tries += 1
             fewer = _joint(pp, system, junction, items, log, record)
             if fewer is not None:
-                best, improved = fewer, True
+                best = current = fewer
+                improved = True
                 break
             if tries >= MAX_REDUCTIONS:
                 break
@@ -663,6 +667,12 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         pose = lie.compose(pose, res.legs[i])
         t += n * sol.period
     err = lie.pose_error(moved, pp.displacement)
+    if err <= 0.5 * pp.tolerance:
+        # and the whole plan in one re-simulation, as verify does: a phase ends with rho = 0 only
+        # to the collocation error, and what is left carries into the next phase (measured: a
+        # 5-cycle plan whose phases composed to 3e-4 missed by 1.5e-3 in one piece)
+        whole = Plan(pp, system, phases, True, "", "", 0.0, 0)
+        err = max(err, whole.goal_error(whole.motion()))
     ok = err <= 0.5 * pp.tolerance
     log(f"joint       {label}: {'ok' if ok else 'no'} ({res.iterations} it, {res.solve_time:.1f} s, "
         f"effort {res.objective:.4g}, error {err:.1e})")

@@ -212,6 +212,8 @@ def test_joint_refinement_trades_motion_between_phases_and_removes_cycles(tmp_pa
     assert any(t.startswith("joint") for t in pl.tried)
     # the refined legs compose to the goal (the NLP's equality, to IPOPT's tolerance)
     np.testing.assert_allclose(pl.predicted_final, pp.goal, atol=1e-8)
+    # accepted only if the whole plan, re-simulated in one piece, is within half the tolerance
+    assert pl.goal_error(pl.motion()) <= 0.5 * pp.tolerance
     full = pl.motion(full_model=True)
     assert pl.goal_error(full) <= pp.tolerance
     path = tmp_path / "refined.json"
