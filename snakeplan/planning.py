@@ -685,17 +685,14 @@ def _keep_out(W, ob, clearance, wheels_of=None):
     every wheel's contact point c_w(r) too."""
     import casadi as ca
 
+    from .ocp.multiphase import keep_out_points
+
     r2 = (ob.radius + clearance) ** 2
     W = ca.DM(np.asarray(W, dtype=float))
+    robot = wheels_of.robot if wheels_of is not None else None
 
     def fn(sig):
-        pose = lie.compose(W, ca.vertcat(sig.x, sig.y, sig.theta), ca)
-        points = [pose[:2]]
-        if wheels_of is not None:
-            robot = wheels_of.robot
-            for w in robot.wheels:
-                cw = robot.point(w.contact, sig.r, f"wheel {w.name!r} contact")
-                points.append(lie.compose(pose, ca.vertcat(cw[0], cw[1], 0.0), ca)[:2])
+        points = keep_out_points(lie.compose(W, ca.vertcat(sig.x, sig.y, sig.theta), ca), sig.r, robot)
         return ca.vertcat(*[(p[0] - ob.x) ** 2 + (p[1] - ob.y) ** 2 for p in points]) >= r2
 
     return fn

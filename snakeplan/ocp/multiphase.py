@@ -35,6 +35,18 @@ from .solve import DEFAULT_IPOPT, _transcription
 from .transcription import Transcription
 
 
+def keep_out_points(pose, r, robot=None) -> list:
+    """The points that keep out of obstacles, as 2 x 1 CasADi expressions in the world frame:
+    the body origin at ``pose`` (3 x 1), and with ``robot`` (a system's bodies-and-wheels
+    description) every wheel's contact point c_w(r), placed by the body pose."""
+    points = [pose[:2]]
+    if robot is not None:
+        for w in robot.wheels:
+            cw = robot.point(w.contact, r, f"wheel {w.name!r} contact")
+            points.append(lie.compose(pose, ca.vertcat(cw[0], cw[1], 0.0), ca)[:2])
+    return points
+
+
 @dataclass(frozen=True)
 class JointPhase:
     """One phase of a joint NLP: ``problem`` is its own gait problem (cycles C, at rest at the
@@ -67,7 +79,6 @@ class JointResult:
     lam_g: list
     phase_objective: list
     legs: list
-    coupling_violation: float
 
 
 class JointNLP:
@@ -94,7 +105,6 @@ class JointNLP:
     def __init__(self, phases, system, start, displacement, guess, obstacles=(), clearance=0.0, wheels=False):
         t0 = time.perf_counter()
         self.phases = list(phases)
-        self.system = system
         # a transcription is cached by structure, and two phases of the same structure (the two
         # turns of a turn-move-turn plan) must not share one: its symbols would appear twice in x
         self.trs = []
@@ -122,20 +132,14 @@ class JointNLP:
         target[2] += 2 * math.pi * round((heading - target[2]) / (2 * math.pi))
         self.target = target
         rows, lb, ub = [total - ca.DM(target)], [np.zeros(3)], [np.zeros(3)]
-        self.n_goal_rows = 3
         r2s = [(float(o[2]) + clearance) ** 2 for o in obstacles]
         W = ca.DM(np.asarray(start, dtype=float))
         for (d, D), ph, tr in zip(self._legs, self.phases, self.trs):
             Wq = W
             for _ in range(ph.repeats):
                 for (_c, _k, _j, _t, r, _rd, _rdd, z) in tr._points:
-                    pose = lie.compose(Wq, self._pose(tr, z), ca)
-                    pts = [pose[:2]]
-                    if wheels:
-                        robot = system.robot
-                        for w in robot.wheels:
-                            cw = robot.point(w.contact, r, f"wheel {w.name!r} contact")
-                            pts.append(lie.compose(pose, ca.vertcat(cw[0], cw[1], 0.0), ca)[:2])
+                    pts = keep_out_points(lie.compose(Wq, self._pose(tr, z), ca), r,
+                                          system.robot if wheels else None)
                     for o, r2 in zip(obstacles, r2s):
                         for p in pts:
                             rows.append((p[0] - float(o[0])) ** 2 + (p[1] - float(o[1])) ** 2)
@@ -219,9 +223,6 @@ class JointNLP:
         gb = np.cumsum([0] + [tr.nlp["g"].numel() for tr in self.trs])
         legs = ca.Function("legs", [self._X], [ca.horzcat(*[D for _, D in self._legs])])(x)
         per_f = [float(ca.Function("f", [tr.x], [tr.nlp["f"]])(x[xb[i]:xb[i + 1]])) for i, tr in enumerate(self.trs)]
-        gc = g[gb[-1]:]
-        lb, ub = self.lbg[gb[-1]:], self.ubg[gb[-1]:]
-        viol = float(np.max(np.maximum(np.maximum(lb - gc, gc - ub), 0.0), initial=0.0))
         status = str(stats.get("return_status", "unknown"))
         return JointResult(
             success=bool(stats.get("success", False)) and status == "Solve_Succeeded" and np.isfinite(float(res["f"])),
@@ -231,5 +232,4 @@ class JointNLP:
             g=[g[gb[i]:gb[i + 1]] for i in range(len(self.trs))],
             lam_x=[lam_x[xb[i]:xb[i + 1]] for i in range(len(self.trs))],
             lam_g=[lam_g[gb[i]:gb[i + 1]] for i in range(len(self.trs))],
-            phase_objective=per_f, legs=[np.array(legs.full())[:, i] for i in range(len(self.trs))],
-            coupling_violation=viol)
+            phase_objective=per_f, legs=[np.array(legs.full())[:, i] for i in range(len(self.trs))])
