@@ -1,18 +1,32 @@
-"""Exceptions raised by snakeplan.
+"""Exceptions raised by snakeplan, and the exit code each one means.
 
-Every error a user can cause derives from :class:`SnakeplanError`, so that the CLI can
-turn it into one line on stderr and exit code 2 without a traceback.
+Every error a user can cause derives from :class:`SnakeplanError`, so that the CLI turns it
+into one line on stderr, without a traceback, in one place (:func:`exit_code`):
+
+* :class:`InputError` (exit 2): a file, flag or argument is wrong; the message names the
+  file, the key and the reason (:func:`input_error` builds that form);
+* :class:`OptimumError` (exit 3): the optimizer ran but its optimum is not what was asked
+  for (not converged, motionless, of another family); the message says so in words;
+* any other :class:`SnakeplanError` (exit 1): a computation failed (a singular
+  configuration, a failed integration, a solution that disagrees with its re-simulation).
 """
 
 from __future__ import annotations
 
+import difflib
+
 
 class SnakeplanError(Exception):
-    """Base class of every error snakeplan raises on purpose."""
+    """Base class of every error snakeplan raises on purpose (exit code 1)."""
 
 
 class InputError(SnakeplanError, ValueError):
-    """Bad user input: an unknown name, a malformed expression, an invalid parameter."""
+    """Bad user input: an unknown name, a malformed expression, an invalid parameter (exit 2)."""
+
+
+class OptimumError(SnakeplanError):
+    """The optimizer's result is not a usable optimum: not converged, motionless, or not of
+    the requested family (exit 3)."""
 
 
 class GaitNotClosedError(InputError):
@@ -40,7 +54,33 @@ class IntegrationError(SnakeplanError):
     """The integrator failed or produced non-finite values."""
 
 
+#: Exit codes of the CLI, by error class (the first match in this order wins).
+EXIT_CODES = ((InputError, 2), (OptimumError, 3), (SnakeplanError, 1))
+
+
+def exit_code(exc: BaseException) -> int:
+    """The CLI exit code of an error: 2 input, 3 failed optimum, 1 any other computation."""
+    for cls, code in EXIT_CODES:
+        if isinstance(exc, cls):
+            return code
+    return 1
+
+
+def input_error(source, key: str | None, reason: str) -> InputError:
+    """An :class:`InputError` in the one form every file error takes:
+    ``"SOURCE: key KEY: REASON"`` (``"SOURCE: REASON"`` without a key)."""
+    where = f"{source}: " if source else ""
+    return InputError(f"{where}key {key}: {reason}" if key else f"{where}{reason}")
+
+
+def did_you_mean(name: str, valid) -> str:
+    """``" (did you mean 'x'?)"`` for the closest valid name, or ``""``."""
+    close = difflib.get_close_matches(str(name), [str(v) for v in valid], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 def unknown_name(kind: str, name: str, valid) -> InputError:
-    """An :class:`InputError` for an unknown name that lists the valid ones."""
+    """An :class:`InputError` for an unknown name that lists the valid ones (and suggests the
+    closest one)."""
     valid = sorted(valid)
-    return InputError(f"unknown {kind} {name!r}; valid: {', '.join(valid)}")
+    return InputError(f"unknown {kind} {name!r}{did_you_mean(name, valid)}; valid: {', '.join(valid)}")

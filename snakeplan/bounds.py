@@ -1,0 +1,54 @@
+"""Bounds on every size that a file or a flag can set.
+
+A problem or solution file is untrusted input: a number in it must not be able to make
+snakeplan allocate memory or run for hours before it says anything. Each size is checked
+against its bound here, before anything is allocated, with a one-line :class:`InputError`
+naming the source, the key and the bound. The bounds are far above what any gait needs
+(the named problems use N <= 120, 1-3 cycles); they exist to refuse absurd requests at once.
+"""
+
+from __future__ import annotations
+
+from .errors import input_error
+
+#: Collocation intervals N of one cycle.
+MAX_INTERVALS = 2000
+#: Cycles of a motion (evaluate, verify, a transcribed problem).
+MAX_CYCLES = 1000
+#: Intervals the NLP transcribes in all (N times the transcribed cycles): the NLP has about
+#: 60 variables per interval at degree 3, so 20 000 intervals are ~1.2 million variables.
+MAX_TRANSCRIBED_INTERVALS = 20_000
+#: Collocation polynomial degree.
+MAX_DEGREE = 9
+#: Extra random starts of one solve.
+MAX_STARTS = 100
+#: Cycles of one phase of a motion plan.
+MAX_PLAN_CYCLES = 1000
+#: Points per axis of a picture's base-space grid.
+MAX_GRID = 1000
+#: Frames of an animation.
+MAX_FRAMES = 2000
+#: Characters, nesting depth and nodes of one expression (gait, robot geometry, --goal).
+MAX_EXPRESSION_CHARS = 10_000
+MAX_EXPRESSION_DEPTH = 64
+MAX_EXPRESSION_NODES = 5_000
+#: Bytes of a problem (TOML) or solution/plan (JSON) file read.
+MAX_FILE_BYTES = 256 * 2**20
+#: Nesting depth of a JSON document.
+MAX_JSON_DEPTH = 32
+#: Dense samples of one stored motion (400 per cycle, DESIGN §5).
+MAX_SAMPLES = 400 * MAX_CYCLES + 1
+
+
+def check_count(value, bound: int, key: str, source="", low: int = 0):
+    """``value`` as an int in ``[low, bound]``, else an InputError naming the key and the bound."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise input_error(source, key, f"must be an integer, got {value!r}")
+    if value < low:
+        raise input_error(source, key, f"must be >= {low}, got {value}")
+    if value > bound:
+        raise input_error(source, key, f"must be <= {bound} (snakeplan's bound on this size), got {value}")
+    return value
