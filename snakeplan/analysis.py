@@ -350,8 +350,11 @@ def keep_out_points(system, margin: float, lo: float, hi: float) -> np.ndarray:
 
 def base_grid(system, n: int = 101, bounds=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A regular grid over the base box (2-D bases): (R1, R2, points (n*n, 2))."""
+    from .bounds import MAX_GRID, check_count
+
     if system.m != 2:
         raise InputError(f"base grids are for two-dimensional bases; {system.name} has m = {system.m}")
+    n = check_count(n, MAX_GRID, "grid", "base grid", low=2)  # n^2 model evaluations: bounded first
     (a0, a1), (b0, b1) = bounds or system.base_bounds
     R1, R2 = np.meshgrid(np.linspace(a0, a1, n), np.linspace(b0, b1, n), indexing="xy")
     return R1, R2, np.column_stack([R1.ravel(), R2.ravel()])

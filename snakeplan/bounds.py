@@ -36,6 +36,8 @@ MAX_EXPRESSION_NODES = 5_000
 MAX_FILE_BYTES = 256 * 2**20
 #: Nesting depth of a JSON document.
 MAX_JSON_DEPTH = 32
+#: Points of one sweep grid (each is a gait solve).
+MAX_SWEEP_POINTS = 10_000
 #: Dense samples of one stored motion (400 per cycle, DESIGN §5).
 MAX_SAMPLES = 400 * MAX_CYCLES + 1
 

@@ -2,19 +2,25 @@
 
 Exit codes: 0 success; 1 a computation failed (e.g. a gait reaches a singular
 configuration, or a solution disagrees with its re-simulation); 2 a usage or input error;
-3 the solver did not converge (the solution file is still written, marked failed). Errors are one line on stderr, without a
-traceback unless ``--debug`` is given.
+3 a failed optimum: the solver did not converge, or its optimum is motionless or of another
+family (said in words; the file is still written, never over a good one); 130 / 143
+interrupted by SIGINT / SIGTERM (existing files are left as they were). Errors are one line
+on stderr, mapped to their exit code in :func:`main` alone, without a traceback unless
+``--debug`` is given.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 
 from . import __version__
-from .errors import InputError, SnakeplanError
+from .bounds import MAX_CYCLES, MAX_FRAMES, MAX_GRID, MAX_PLAN_CYCLES, check_count
+from .errors import InputError, Interrupted, OptimumError, SnakeplanError, exit_code
+from .files import check_output
 
 
 class _Parser(argparse.ArgumentParser):
@@ -74,6 +80,11 @@ def _cmd_evaluate(args) -> int:
     from . import gaits, systems
     from .simulate import evaluate
 
+    check_count(args.cycles, MAX_CYCLES, "--cycles", low=1)
+    if not math.isfinite(args.rho0):
+        raise InputError(f"--rho0 must be a finite number, got {args.rho0}")
+    if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
+        raise InputError(f"--period must be a finite number > 0, got {args.period}")
     system = systems.get(args.system, _params(args.param))
     if args.expr:
         if args.gait:
@@ -181,16 +192,61 @@ class _ProgressLine:
 #: The NLP's predicted displacement must match the re-simulation within this (m, m, rad).
 PREDICTION_TOL = 1e-4
 
+#: Below this net motion (m, rad, over the solved cycles) a gait is motionless.
+MOTIONLESS = 1e-6
+
+
+def _problem_source(name) -> str | None:
+    """The file a PROBLEM argument reads (a named problem's installed file, or the path)."""
+    from .problems import load_problem_data
+
+    return load_problem_data(name)[1]
+
+
+def _holds_success(path) -> bool:
+    """Whether ``path`` holds a solution or plan file of a successful solve."""
+    from .solution import load_json
+
+    try:
+        return bool(load_json(path)["status"]["success"])
+    except (SnakeplanError, KeyError, TypeError):
+        return False
+
+
+def _failed_target(out: str) -> str:
+    """Where a failed optimum is written: ``out``, unless that holds a successful solve,
+    which a failed one never replaces (then ``STEM.failed.json`` beside it)."""
+    if os.path.exists(out) and _holds_success(out):
+        return f"{os.path.splitext(out)[0]}.failed.json"
+    return out
+
+
+def _optimum_failure(problem, sol, m) -> str | None:
+    """Why a converged optimum is not what was asked for, in words (None if it is)."""
+    d = m.displacement.as_array()
+    if float(abs(d).max()) < MOTIONLESS:
+        return (f"the optimizer found a motionless gait (net motion {float(abs(d).max()):.1e} over {sol.cycles} "
+                f"cycle(s), family {m.family}); try extra random starts (--starts 5), a smaller objective.effort, "
+                "or wider limits")
+    if problem.family != "free" and m.family != problem.family:
+        return (f"the optimizer found a {m.family} gait, not the requested {problem.family} one; try extra "
+                "random starts (--starts 5) or another period or limits")
+    return None
+
 
 def _cmd_solve(args) -> int:
     from .ocp import solve
+    from .files import write_json
 
     problem = _load(args)
+    source = _problem_source(args.problem)
     out = args.output or f"{problem.name}.json"
+    check_output(out, suffix="json", inputs=[source], force=args.force)  # before any work
     if args.plot:
         from . import plot
 
         plot.check_picture_path(args.plot)
+        check_output(args.plot, inputs=[source, out], force=args.force)
     progress = None if args.quiet else _ProgressLine(sys.stderr)
     try:
         sol = solve(problem, callback=progress)
@@ -202,19 +258,28 @@ def _cmd_solve(args) -> int:
         m = sol.motion
     except SnakeplanError as exc:  # the curve cannot be re-simulated: write it, marked failed
         sol.success = False
-        sol.save(out)
-        raise SnakeplanError(f"{problem.name}: the solution could not be re-simulated ({exc}); wrote {out}") from None
+        target = _failed_target(out)
+        sol.save(target)
+        raise SnakeplanError(f"{problem.name}: the solution could not be re-simulated ({_one_line(exc)}); "
+                             f"wrote {target}") from None
+    failure = None
+    if not sol.success:
+        worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"
+        failure = f"the solver did not converge ({sol.return_status}); most violated: {worst}"
+    else:
+        failure = _optimum_failure(problem, sol, m)
+    if failure is not None:
+        out = _failed_target(out)
     err = max(abs(pred[k] - v) for k, v in m.displacement.as_dict().items())
-    sol.save(out)
+    data = sol.to_dict()
     report = None
+    write_json(out, data, force=args.force, inputs=[source])
     if not args.no_verify:
-        from .solution import load_json, save_json
         from .verify import verify
 
         report = verify(out)
-        data = load_json(out)
         data["verification"] = {**data.get("verification", {}), **report.as_dict()}
-        save_json(out, data)
+        write_json(out, data, force=args.force, inputs=[source])
     d = m.displacement
     print(f"{problem.name}: {sol.return_status} after {sol.iterations} iterations, {sol.solve_time:.2f} s"
           f" ({sol.starts_tried} start(s); best from {sol.start})")
@@ -228,16 +293,17 @@ def _cmd_solve(args) -> int:
               f" ({len(report.checks)} checks, independent re-simulation incl. the full model)")
     print(f"  wrote {out}")
     if args.plot:
-        plot.save_figure(plot.gait(sol.system, m, label=problem.name), args.plot)
+        plot.save_figure(plot.gait(sol.system, m, label=problem.name), args.plot, force=args.force)
         print(f"  wrote {args.plot}")
-    if not sol.success:
-        worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"
-        print(f"snakeplan: error: the solver did not converge ({sol.return_status}); most violated: {worst}; "
-              f"{out} is marked failed", file=sys.stderr)
-        return 3
+    if failure is not None:
+        raise OptimumError(f"{problem.name}: {failure}; {out} is {'marked failed' if not sol.success else 'written'}")
     if report is not None and not report.verified:
-        return 1
-    return 0 if err <= PREDICTION_TOL else 1
+        bad = ", ".join(c.name for c in report.checks if not c.passed)
+        raise SnakeplanError(f"{problem.name}: {out} failed its independent verification ({bad})")
+    if err > PREDICTION_TOL:
+        raise SnakeplanError(f"{problem.name}: the NLP's displacement disagrees with the re-simulation by {err:.1e} "
+                             f"(tolerance {PREDICTION_TOL:g}); try more intervals (--intervals)")
+    return 0
 
 
 def _triple(text, what) -> tuple:
@@ -313,8 +379,8 @@ def _cmd_sweep(args) -> int:
 
 def _cmd_plan(args) -> int:
     from .planning import Obstacle, PlanProblem, plan, plan_to_dict
+    from .files import write_json
     from .problems import load_plan_problem, load_problem
-    from .solution import save_json
 
     if args.problem:
         pp = load_plan_problem(args.problem, _overrides(args.set))
@@ -334,7 +400,7 @@ def _cmd_plan(args) -> int:
     if args.families:
         changes["families"] = tuple(f.strip() for f in args.families.split(",") if f.strip())
     if args.max_cycles is not None:
-        changes["max_cycles"] = args.max_cycles
+        changes["max_cycles"] = check_count(args.max_cycles, MAX_PLAN_CYCLES, "--max-cycles", low=1)
     if args.obstacle:
         changes["obstacles"] = tuple(Obstacle(*_triple(o, "--obstacle")) for o in args.obstacle)
     if args.strategy:
@@ -347,25 +413,29 @@ def _cmd_plan(args) -> int:
         changes["tolerance"] = args.tolerance
     pp = pp.replace(**changes)
     out = args.output or f"{pp.name}.json"
+    inputs = [_problem_source(args.problem or args.base)]
+    check_output(out, suffix="json", inputs=inputs, force=args.force)  # before any work
     if args.plot:
         from . import plot
 
         plot.check_picture_path(args.plot)
+        check_output(args.plot, inputs=inputs + [out], force=args.force)
     say = None if args.quiet else (lambda line: print(f"  {line}", file=sys.stderr))
     pl = plan(pp, progress=say)
     data = plan_to_dict(pl)
-    save_json(out, data)
     if not pl.success:
-        print(f"snakeplan: error: {pl.message}; wrote {out} (marked failed)", file=sys.stderr)
-        return 3
+        out = _failed_target(out)
+        write_json(out, data, force=args.force, inputs=inputs)
+        raise OptimumError(f"{pl.message}; wrote {out} (marked failed)")
+    write_json(out, data, force=args.force, inputs=inputs)
     report = None
     if not args.no_verify:
         from .verify import verify
 
         report = verify(out)
         data["verification"] = report.as_dict()
-        save_json(out, data)
-    d = data["displacement"]
+        write_json(out, data, force=args.force, inputs=inputs)
+    d = data.get("displacement", {"x": 0.0, "y": 0.0, "theta": 0.0})  # the empty plan stores no motion
     how = pl.strategy
     rec = pl.refinement
     if rec is not None:
@@ -384,10 +454,12 @@ def _cmd_plan(args) -> int:
         print(f"  verification   {'verified' if report.verified else 'FAILED: ' + ', '.join(bad)}; goal error "
               + ", ".join(f"{c.name[6:-1]} {c.worst:.1e}" for c in goal) + f" (tolerance {pp.tolerance:g})")
     print(f"  wrote {out}")
-    if args.plot:
+    if args.plot and not pl.phases:
+        print(f"  no picture: the plan is empty ({args.plot} not written)")
+    elif args.plot:
         from . import plot
 
-        plot.save_figure(plot.plan(pl.system, data), args.plot)
+        plot.save_figure(plot.plan(pl.system, data), args.plot, force=args.force, inputs=inputs)
         print(f"  wrote {args.plot}")
     return 0 if report is None or report.verified else 1
 
@@ -401,6 +473,8 @@ def _plan_file(path):
         return None
     if not data["status"]["success"]:
         raise InputError(f"{path}: the plan did not reach its goal ({data['plan'].get('message', '')}); nothing to draw")
+    if not data["plan"].get("phases"):
+        raise InputError(f"{path}: the plan is empty (its start is its goal); nothing to draw")
     return data, system_from_data(data, path)
 
 
@@ -458,19 +532,27 @@ def _cmd_plot(args) -> int:
     stem = args.kind + (f"-{os.path.splitext(os.path.basename(os.path.normpath(args.targets[0])))[0]}" if n else "")
     out = args.output or f"{stem}.png"
     plot.check_picture_path(out)  # before any work: a bad name should cost nothing
+    inputs = [t for t in args.targets if os.path.exists(t)]
+    check_output(out, inputs=inputs, force=args.force)
     if args.animate:
         plot.check_picture_path(args.animate, animation=True)
+        check_output(args.animate, inputs=inputs + [out], force=args.force)
+        check_count(args.frames, MAX_FRAMES, "--frames", low=1)
+    if args.grid is not None:
+        check_count(args.grid, MAX_GRID, "--grid", low=2)
+    if args.cycles is not None:
+        check_count(args.cycles, MAX_CYCLES, "--cycles", low=1)
     if args.kind == "sweep":
         from .sweep import load_sweep
 
-        plot.save_figure(plot.sweep(*load_sweep(args.targets[0])), out)
+        plot.save_figure(plot.sweep(*load_sweep(args.targets[0])), out, force=args.force, inputs=inputs)
         print(f"wrote {out}")
         return 0
     if args.kind == "plan":
         found = _plan_file(args.targets[0])
         if found is None:
             raise InputError(f"{args.targets[0]}: not a plan file (no [plan] table); try `plot motion`")
-        plot.save_figure(plot.plan(found[1], found[0]), out)
+        plot.save_figure(plot.plan(found[1], found[0]), out, force=args.force, inputs=inputs)
         print(f"wrote {out}")
         return 0
     targets = _plot_targets(args)
@@ -484,11 +566,11 @@ def _cmd_plot(args) -> int:
     else:
         label, system, m = targets[0]
         fig = plot.gait(system, m, direction=args.direction, label=label, **({"grid": args.grid} if args.grid else {}))
-    plot.save_figure(fig, out)
+    plot.save_figure(fig, out, force=args.force, inputs=inputs)
     print(f"wrote {out}")
     if args.animate:
         _, system, m = targets[0]
-        plot.animate(system, m, args.animate, frames=args.frames)
+        plot.animate(system, m, args.animate, frames=args.frames, force=args.force, inputs=inputs + [out])
         print(f"wrote {args.animate} ({args.frames} frames)")
     return 0
 
@@ -498,10 +580,19 @@ def _cmd_verify(args) -> int:
     from .verify import VerifyTolerances, verify
 
     tol = VerifyTolerances.with_overrides(_params(args.tol))
-    against = load_problem(args.against) if args.against else None
+    overrides = _problem_overrides(args)
+    if overrides and not args.against:
+        raise InputError("--set and --intervals change the problem of --against; give --against PROBLEM")
+    against = load_problem(args.against, overrides) if args.against else None
     worst_code = 0
-    for path in args.files:
-        report = verify(path, against=against, tol=tol)
+    for path in args.files:  # every file gets its own verdict, an unreadable one too
+        try:
+            report = verify(path, against=against, tol=tol)
+        except SnakeplanError as exc:
+            print(f"{path}: not verified")
+            print(f"snakeplan: error: {_one_line(exc)}", file=sys.stderr)
+            worst_code = max(worst_code, exit_code(exc))
+            continue
         state = "verified" if report.verified else "FAILED"
         print(f"{path}: {state}{'' if report.converged else ' (the solver had not converged)'}")
         for line in report.lines():
@@ -511,6 +602,10 @@ def _cmd_verify(args) -> int:
             code = max(code, 3)
         worst_code = max(worst_code, code)
     return worst_code
+
+
+_FORCE_HELP = ("replace a symbolic link or a file of another kind at an output path, or write into a device "
+               "in place (the input file and directories are never replaced)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -536,6 +631,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--starts", type=int, help="extra random starts (same as --set solver.starts=K)")
         if cmd == "solve":
             p.add_argument("-o", "--output", help="solution file (default: NAME.json in this folder)")
+            p.add_argument("--force", action="store_true", help=_FORCE_HELP)
             p.add_argument("--quiet", action="store_true", help="no IPOPT progress")
             p.add_argument("--no-verify", action="store_true", help="skip the independent verification")
             p.add_argument("--plot", metavar="FILE.png", help="also draw the solved gait (see `snakeplan plot gait`)")
@@ -545,6 +641,9 @@ def build_parser() -> argparse.ArgumentParser:
                                       "1 failed, 2 input error, 3 solver not converged)")
     p.add_argument("files", nargs="+", metavar="FILE")
     p.add_argument("--against", metavar="PROBLEM", help="also check the file is not stale for this problem")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="with --against: the overrides the file was solved with (as given to solve)")
+    p.add_argument("--intervals", type=int, help="with --against: the --intervals the file was solved with")
     p.add_argument("--tol", action="append", metavar="NAME=VALUE", help="override a named tolerance (repeatable)")
     p.set_defaults(func=_cmd_verify)
 
@@ -569,6 +668,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="problem whose period, limits and transcription the phases use (with --goal)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the problem file")
     p.add_argument("-o", "--output", help="plan file (default NAME.json)")
+    p.add_argument("--force", action="store_true", help=_FORCE_HELP)
     p.add_argument("--plot", metavar="FILE.png", help="also draw the plan")
     p.add_argument("--quiet", action="store_true", help="no per-phase progress")
     p.add_argument("--no-verify", action="store_true", help="skip the independent verification")
@@ -607,6 +707,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--animate", metavar="FILE.gif", help="motion: also write an animated GIF")
     p.add_argument("--frames", type=int, default=60, help="frames of the animation (default 60)")
     p.add_argument("-o", "--output", help="picture file (default KIND[-TARGET].png)")
+    p.add_argument("--force", action="store_true", help=_FORCE_HELP)
     p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("evaluate", help="drive a system's base along a gait and report the motion")
@@ -624,32 +725,57 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _sigterm(signum, frame):
+    raise Interrupted(signum)
+
+
 def main(argv=None) -> int:
-    """Run the CLI; returns the exit code."""
+    """Run the CLI; returns the exit code (see the module docstring)."""
+    import signal
+    import threading
+
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _sigterm)  # SIGTERM ends a command as Ctrl-C does
     try:
         args = build_parser().parse_args(argv)
         if not getattr(args, "func", None):
             build_parser().print_help()
             return 2
         return int(args.func(args))
-    except InputError as exc:
-        if debug:
-            raise
-        print(f"snakeplan: error: {exc}", file=sys.stderr)
-        return 2
     except SnakeplanError as exc:
         if debug:
             raise
-        print(f"snakeplan: error: {exc}", file=sys.stderr)
-        return 1
+        print(f"snakeplan: error: {_one_line(exc)}", file=sys.stderr)
+        return exit_code(exc)
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print("snakeplan: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"snakeplan: interrupted by {signal.Signals(signum).name}; files already there were left as they were",
+              file=sys.stderr)
+        return 128 + signum
+    except MemoryError:
+        print("snakeplan: error: out of memory", file=sys.stderr)
+        return 1
+    except Exception as exc:  # a bug: still one line, and the way to the traceback
+        if debug:
+            raise
+        print(f"snakeplan: internal error: {type(exc).__name__}: {_one_line(exc)} (rerun with --debug for the "
+              "traceback, and please report it)", file=sys.stderr)
+        return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line(exc) -> str:
+    """An error's message on one line (IPOPT and CasADi messages can span several)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    return "; ".join(lines) if lines else type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -70,6 +70,8 @@ def input_error(source, key: str | None, reason: str) -> InputError:
     """An :class:`InputError` in the one form every file error takes:
     ``"SOURCE: key KEY: REASON"`` (``"SOURCE: REASON"`` without a key)."""
     where = f"{source}: " if source else ""
+    if key and key.startswith("-"):  # a command-line flag names itself
+        return InputError(f"{where}{key}: {reason}")
     return InputError(f"{where}key {key}: {reason}" if key else f"{where}{reason}")
 
 
@@ -84,3 +86,27 @@ def unknown_name(kind: str, name: str, valid) -> InputError:
     closest one)."""
     valid = sorted(valid)
     return InputError(f"unknown {kind} {name!r}{did_you_mean(name, valid)}; valid: {', '.join(valid)}")
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived: the command stops at once and leaves every existing file
+    as it was (exit code 128 + the signal number: 130 for SIGINT, 143 for SIGTERM).
+
+    A :class:`KeyboardInterrupt`, so that no ``except Exception`` (a failed attempt that a
+    planner or a sweep would log and pass over) can swallow it.
+
+    Attributes
+    ----------
+    signum : int
+        The signal's number.
+    """
+
+    def __init__(self, signum: int):
+        import signal
+
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.signum = int(signum)
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum

@@ -1,23 +1,157 @@
-"""Atomic file writing: readers see the old file or the new one, never half of one."""
+"""Safe output files: checked before any work, written atomically, never over what they must not replace.
+
+Every file snakeplan writes goes through :func:`atomic_path`: readers see the old file or the
+new one, never half of one, and an interrupted or failed write leaves the old file as it was.
+What a path may name is decided by :func:`check_output`, which the CLI calls on ``-o`` and
+``--plot`` before any work, and again (through :func:`atomic_path`) at the moment of writing:
+
+* the folder must exist and be writable;
+* the target must be absent or a regular file, and never one of the command's input files;
+* an existing file is replaced only if it is of the kind being written (a snakeplan JSON file
+  for a solution, a picture of the same format for a picture), so that a typo in ``-o`` does
+  not destroy a problem file, a picture or a paper;
+* a symbolic link, a device file or a FIFO is refused. With ``force`` a link is replaced by
+  the new file (its target is left alone) and a device or FIFO is written in place, never
+  replaced by a rename; a directory is always refused.
+"""
 
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from contextlib import contextmanager
 
+from .errors import InputError
+
+#: Leading bytes of the picture formats snakeplan writes, to recognise a picture it may replace.
+_MAGIC = {"png": (b"\x89PNG",), "pdf": (b"%PDF",), "gif": (b"GIF87a", b"GIF89a"), "jpg": (b"\xff\xd8\xff",),
+          "jpeg": (b"\xff\xd8\xff",), "eps": (b"%!PS",), "ps": (b"%!PS",), "tif": (b"II*\x00", b"MM\x00*"),
+          "tiff": (b"II*\x00", b"MM\x00*"), "webp": (b"RIFF",)}
+#: How much of an existing file is read to decide whether it is of the kind being written.
+_SNIFF_BYTES = 4096
+
+
+def _kind_of(path: str, head: bytes) -> str:
+    """``"json"`` (a snakeplan JSON file), a picture format, or ``"other"``."""
+    text = head.lstrip()
+    if text.startswith(b"{") and b'"snakeplan.' in head:
+        return "json"
+    for fmt, magics in _MAGIC.items():
+        if any(head.startswith(m) for m in magics):
+            return fmt
+    if b"<svg" in head:
+        return "svg"
+    return "other"
+
+
+def _same_kind(kind: str, suffix: str) -> bool:
+    suffix = suffix.lower().lstrip(".")
+    if kind == "json":
+        return suffix in ("json", "")
+    if kind in ("jpg", "jpeg"):
+        return suffix in ("jpg", "jpeg")
+    if kind in ("tif", "tiff"):
+        return suffix in ("tif", "tiff")
+    if kind in ("eps", "ps"):
+        return suffix in ("eps", "ps")
+    return kind == suffix
+
+
+def check_output(path, *, suffix: str | None = None, inputs=(), force: bool = False) -> bool:
+    """Check that ``path`` may be written (see the module docstring), before any work.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to be written.
+    suffix : str, optional
+        The kind being written (``"json"``, ``"png"``, ...); default from ``path``'s suffix.
+    inputs : iterable of paths
+        The command's input files: the target must not be one of them.
+    force : bool
+        Replace a symbolic link, write into a device or FIFO, replace a file of another kind.
+
+    Returns
+    -------
+    bool
+        True when the target is a device or FIFO to be written in place (only with ``force``).
+
+    Raises
+    ------
+    InputError
+        One line naming the path and the reason.
+    """
+    path = os.fspath(path)
+    if not path:
+        raise InputError("the output path is empty")
+    suffix = (suffix if suffix is not None else os.path.splitext(path)[1]).lstrip(".")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise InputError(f"{path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"{path}: folder {folder} is not writable")
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return False
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be written ({exc.strerror})") from None
+    for inp in inputs:
+        try:
+            if inp is not None and os.path.exists(inp) and os.path.samefile(path, inp):
+                raise InputError(f"{path}: is the input file {inp}; write the output elsewhere (-o)")
+        except OSError:
+            continue
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(f"{path}: is a directory")
+    if stat.S_ISLNK(st.st_mode):
+        if not force:
+            raise InputError(f"{path}: is a symbolic link (to {os.readlink(path)}); snakeplan does not write through "
+                             "links (--force replaces the link itself)")
+        return False
+    if not stat.S_ISREG(st.st_mode):
+        if not force:
+            raise InputError(f"{path}: is not a regular file (a device, FIFO or socket); --force writes into it "
+                             "in place")
+        return True
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(_SNIFF_BYTES)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read to check what it holds ({exc.strerror})") from None
+    kind = _kind_of(path, head)
+    checked = suffix.lower() in ("json", "svg") or suffix.lower() in _MAGIC  # the kinds users name with -o
+    if checked and not _same_kind(kind, suffix) and not force:
+        what = "a snakeplan file" if kind == "json" else f"a {kind} picture" if kind != "other" else "not a snakeplan file"
+        raise InputError(f"{path}: exists and is {what}; refusing to replace it with a {suffix or 'new'} file "
+                         "(--force replaces it)")
+    return False
+
 
 @contextmanager
-def atomic_path(path, suffix: str = ""):
+def atomic_path(path, suffix: str = "", *, force: bool = False, inputs=()):
     """Yield a temporary path in ``path``'s folder; when the block succeeds the temporary
     file gets ordinary permissions (0666 & ~umask) and replaces ``path`` in one rename; when
-    it fails the temporary file is removed and ``path`` is untouched."""
+    it fails (or is interrupted) the temporary file is removed and ``path`` is untouched.
+
+    The target is checked with :func:`check_output` first (the ``force`` and ``inputs``
+    arguments are its). A device or FIFO (``force`` only) is written in place: its content
+    is copied into it after the block, and it is never replaced by a rename.
+    """
     path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
+    in_place = check_output(path, suffix=suffix or None, inputs=inputs, force=force)
+    # a device's folder (/dev) is no place for a temporary file
+    folder = tempfile.gettempdir() if in_place else os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=".tmp-snakeplan-", suffix=suffix, dir=folder)
     os.close(fd)
     try:
         yield tmp
+        if in_place:
+            with open(tmp, "rb") as src, open(path, "wb") as dst:
+                dst.write(src.read())
+            os.unlink(tmp)
+            return
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a saved file should be like any other
@@ -26,3 +160,37 @@ def atomic_path(path, suffix: str = ""):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def write_json(path, data: dict, *, force: bool = False, inputs=()) -> None:
+    """Write ``data`` as JSON atomically (see :func:`atomic_path`): floats with full
+    precision, NaN and Inf refused with an error that names the first key holding one."""
+    import json
+
+    from .errors import SnakeplanError
+
+    try:
+        text = json.dumps(data, indent=1, allow_nan=False)
+    except ValueError:
+        where = _first_non_finite(data)
+        raise SnakeplanError(f"refusing to write {path}: {where} is not a finite number (NaN or Inf)") from None
+    with atomic_path(path, ".json", force=force, inputs=inputs) as tmp, open(tmp, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _first_non_finite(data, prefix: str = "") -> str:
+    """The dotted key of the first NaN or Inf in nested data (iteratively: no recursion limit)."""
+    import math
+
+    stack = [(prefix, data)]
+    while stack:
+        key, v = stack.pop()
+        if isinstance(v, float) and not math.isfinite(v):
+            return key or "a value"
+        if isinstance(v, dict):
+            stack.extend((f"{key}.{k}" if key else str(k), x) for k, x in reversed(list(v.items())))
+        elif isinstance(v, (list, tuple)):
+            stack.extend((f"{key}[{i}]", x) for i, x in reversed(list(enumerate(v))))
+    return "a value"

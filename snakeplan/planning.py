@@ -134,12 +134,25 @@ class PlanProblem:
             raise InputError(f"unknown plan strategy {self.strategy!r}; valid: {', '.join(STRATEGIES)}")
         if self.keep_out not in KEEP_OUT:
             raise InputError(f"unknown plan keep_out {self.keep_out!r}; valid: {', '.join(KEEP_OUT)}")
-        if int(self.max_cycles) < 1:
-            raise InputError(f"max_cycles must be >= 1, got {self.max_cycles}")
-        if not self.tolerance > 0:
+        if not (math.isfinite(float(self.tolerance)) and self.tolerance > 0):
             raise InputError(f"plan tolerance must be > 0, got {self.tolerance}")
         object.__setattr__(self, "obstacles", tuple(o if isinstance(o, Obstacle) else Obstacle(*o)
                                                     for o in self.obstacles))
+        if not (math.isfinite(float(self.clearance)) and self.clearance >= 0):
+            raise InputError(f"plan clearance must be a finite number >= 0, got {self.clearance}")
+        from .bounds import MAX_PLAN_CYCLES, check_count
+
+        check_count(self.max_cycles, MAX_PLAN_CYCLES, "goal.max_cycles", low=1)
+        # the robot rests at the start and at the goal, with its origin kept out of every disc
+        # grown by the clearance: a pose inside one cannot be planned from or to
+        for key in ("start", "goal"):
+            pose = getattr(self, key)
+            for k, ob in enumerate(self.obstacles):
+                gap = math.hypot(pose[0] - ob.x, pose[1] - ob.y) - ob.radius - self.clearance
+                if gap < 0:
+                    raise InputError(f"the plan's {key} ({pose[0]:g}, {pose[1]:g}) lies inside obstacle {k + 1} "
+                                     f"(centre ({ob.x:g}, {ob.y:g}), radius {ob.radius:g} + clearance "
+                                     f"{self.clearance:g}); move it or the obstacle")
 
     def replace(self, **changes) -> "PlanProblem":
         return replace(self, **changes)
@@ -252,6 +265,10 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
     t0 = time.perf_counter()
     tried: list = []
     iterations = [0]
+    if lie.pose_error(np.array(pp.start), np.array(pp.goal)) <= pp.tolerance:
+        # nothing to do: the empty plan (no phases, no curve) reaches the goal, and verifies
+        return Plan(pp, system, [], True, "the start is the goal (within the tolerance): an empty plan",
+                    "none", time.perf_counter() - t0, 0, ["the start is the goal within the tolerance"])
 
     def log(msg):
         tried.append(msg)
@@ -626,7 +643,7 @@ def _joint(pp, system, junction, items, log, record):
 def _joint_solve(pp, system, junction, items, label, log, record):
     """Build and solve one joint NLP (see :func:`_joint`), and check its phases."""
     from .ocp.multiphase import JointNLP, JointPhase
-    from .ocp.solve import _transcription
+    from .ocp.solve import _transcription, ipopt_options
     from .simulate import evaluate
     from .solution import SOLUTION_FAMILY_TOL, Solution
 
@@ -645,7 +662,7 @@ def _joint_solve(pp, system, junction, items, label, log, record):
     nlp = JointNLP(specs, system, pp.start, pp.displacement, guess,
                    obstacles=[(o.x, o.y, o.radius) for o in pp.obstacles], clearance=pp.clearance,
                    wheels=pp.keep_out == "wheels" and bool(pp.obstacles))
-    res = nlp.solve(pp.base.solver)
+    res = nlp.solve(ipopt_options(pp.base))
     record["solves"] += 1
     record["iterations"] += res.iterations
     if not res.success:
@@ -733,7 +750,7 @@ def plan_to_dict(pl: Plan) -> dict:
            "status": {"success": pl.success, "return_status": "Solve_Succeeded" if pl.success else "Not_Reachable",
                       "iterations": pl.iterations, "solve_time_s": pl.solve_time, "start": pl.strategy},
            "requested_family": "plan", "plan": plan_tab}
-    if not pl.success:
+    if not pl.success or not pl.phases:  # failed, or the empty plan: no curve to store
         return out
     gait = pl.to_gait()
     m = pl.motion(start=(0.0, 0.0, 0.0))  # the file's samples start from g(0) = identity

@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
+from ..interrupts import watch
 from .solve import DEFAULT_IPOPT, _transcription
 from .transcription import Transcription
 
@@ -207,7 +208,8 @@ class JointNLP:
         t0 = time.perf_counter()
         try:
             S = ca.nlpsol("joint_plan", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False, **self.derivatives})
-            res = S(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+            with watch():  # Ctrl-C inside IPOPT stops the plan, not just this joint attempt
+                res = S(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
             stats = S.stats()
         except RuntimeError as exc:  # a bad option or an evaluation error at the first iterate: data
             n_g = self.lbg.size

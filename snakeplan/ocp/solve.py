@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import SnakeplanError
 from ..gaits import FourierGait, Gait
+from ..interrupts import watch
 from ..simulate import check_regular
 from .problem import Problem
 from .seeds import best_seed
@@ -24,6 +25,12 @@ from .transcription import Transcription
 #: IPOPT options unless the problem says otherwise.
 DEFAULT_IPOPT = {"max_iter": 500, "tol": 1e-8, "constr_viol_tol": 1e-10, "print_level": 0, "sb": "yes",
                  "mu_strategy": "adaptive"}
+
+def ipopt_options(problem) -> dict:
+    """The IPOPT options a problem asks for: its checked ``solver`` table (files and the CLI
+    can set only these), then the Python API's ``unchecked_ipopt``, passed as given."""
+    return {**problem.solver, **dict(getattr(problem, "unchecked_ipopt", None) or {})}
+
 
 def _solver(tr: Transcription, options: dict, callback=None):
     ipopt = dict(DEFAULT_IPOPT)
@@ -219,7 +226,7 @@ class _Progress(ca.Callback):
 def _solve_once(problem, system, tr, x0, lam, label, callback):
     from ..solution import Solution
 
-    options = dict(problem.solver)
+    options = ipopt_options(problem)
     x0 = np.clip(x0, tr.lbx, tr.ubx)
     args = {"x0": x0, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg}
     if lam is not None and lam[0] is not None:
@@ -239,7 +246,8 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
             progress = _Progress(tr.x.numel(), tr.nlp["g"].numel(), callback)
             S = _solver(tr, options, progress)
         t0 = time.perf_counter()
-        res = S(**args)
+        with watch():  # Ctrl-C inside IPOPT raises Interrupted here, not a failed optimum
+            res = S(**args)
         stats = S.stats()
     except RuntimeError as exc:
         # IPOPT threw (e.g. an evaluation error at the first iterate): report it as data

@@ -76,10 +76,12 @@ def check_picture_path(path, animation: bool = False) -> str:
     return suffix
 
 
-def save_figure(fig: Figure, path, dpi: int = 110) -> str:
-    """Write ``fig`` to ``path`` (format from the suffix) atomically; returns the path."""
+def save_figure(fig: Figure, path, dpi: int = 110, *, force: bool = False, inputs=()) -> str:
+    """Write ``fig`` to ``path`` (format from the suffix) atomically; returns the path.
+    ``force`` and ``inputs`` are those of :func:`snakeplan.files.check_output`: an existing
+    file that is not a picture of this format, a link or a device is replaced only with force."""
     path = os.fspath(path)
     suffix = check_picture_path(path)
-    with atomic_path(path, "." + suffix) as tmp:
+    with atomic_path(path, "." + suffix, force=force, inputs=inputs) as tmp:
         fig.savefig(tmp, dpi=dpi, format=suffix)
     return path

@@ -140,13 +140,16 @@ def _motion_panel(ax, system, mo, label, snapshots):
     ax.grid(alpha=0.3)
 
 
-def animate(system, mo, path, *, frames: int = 60, fps: int = 20, dpi: int = 80) -> str:
+def animate(system, mo, path, *, frames: int = 60, fps: int = 20, dpi: int = 80, force: bool = False,
+            inputs=()) -> str:
     """Write an animated GIF of a motion (pillow writer): the robot at ``frames`` evenly
-    spaced times and the trace so far. Written atomically; returns the path."""
+    spaced times and the trace so far. Written atomically (``force``, ``inputs``: see
+    :func:`snakeplan.files.check_output`); returns the path."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    if frames < 1:
-        raise InputError(f"an animation needs at least one frame, got {frames}")
+    from ..bounds import MAX_FRAMES, check_count
+
+    check_count(frames, MAX_FRAMES, "--frames", "animation", low=1)
     check_picture_path(path, animation=True)
     fig = new_figure(5.5, 5.0)
     ax = fig.subplots()
@@ -174,6 +177,6 @@ def animate(system, mo, path, *, frames: int = 60, fps: int = 20, dpi: int = 80)
         return [trace, title, *drawn]
 
     anim = FuncAnimation(fig, frame, frames=frames, blit=False)
-    with atomic_path(path, ".gif") as tmp:
+    with atomic_path(path, ".gif", force=force, inputs=inputs) as tmp:
         anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
     return str(path)

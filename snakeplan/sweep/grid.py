@@ -20,6 +20,7 @@ from itertools import product
 
 import numpy as np
 
+from ..bounds import MAX_SWEEP_POINTS
 from ..errors import InputError
 
 #: Values of a START:STOP:COUNT range are rounded to this many significant digits, so that
@@ -92,6 +93,9 @@ def parse_vary(text: str) -> Axis:
             raise InputError(f"--vary {key}: a range is START:STOP:COUNT with an integer COUNT, got {spec!r}") from None
         if count < 1 or not (math.isfinite(start) and math.isfinite(stop)):
             raise InputError(f"--vary {key}: a range needs finite ends and COUNT >= 1, got {spec!r}")
+        if count > MAX_SWEEP_POINTS:  # before np.linspace allocates it
+            raise InputError(f"--vary {key}: COUNT must be <= {MAX_SWEEP_POINTS} (the most points of a sweep), "
+                             f"got {count}")
         values = tuple(_round(v) for v in (np.linspace(start, stop, count) if count > 1 else [start]))
         if all(v == int(v) for v in values) and start == int(start) and stop == int(stop):
             values = tuple(int(v) for v in values)  # 20:40:3 -> 20, 30, 40 for integer keys (intervals)
@@ -115,7 +119,9 @@ class SweepGrid:
         if len(set(keys)) != len(keys):
             raise InputError(f"--vary: a key is given twice ({', '.join(keys)})")
         self.shape = tuple(len(a.values) for a in self.axes)
-        self.size = int(np.prod(self.shape))
+        self.size = math.prod(self.shape)
+        if self.size > MAX_SWEEP_POINTS:
+            raise InputError(f"--vary: the grid has {self.size} points; a sweep has at most {MAX_SWEEP_POINTS}")
         self._width = max(4, len(str(self.size - 1)))
         # the root: the middle of every axis (the lower middle for an even count)
         self.centre = tuple((n - 1) // 2 for n in self.shape)
