@@ -3,8 +3,25 @@
 Gaits in the paper's notation (``pi/4*(1 - sin(t) - 2*sin(t)^2)``) and robot geometry in
 problem files are strings. They are parsed with :mod:`ast` and translated node by node;
 nothing is ever passed to ``eval``. Only numbers, the names given by the caller, ``pi``
-and ``e``, the arithmetic operators and a small set of functions are allowed; ``^`` means power and binds like ``**``. Anything else is an :class:`~snakeplan.errors.InputError`
+and ``e``, the arithmetic operators and a small set of functions are allowed; ``^`` means
+power and binds like ``**``. Anything else is an :class:`~snakeplan.errors.InputError`
 that lists what is allowed.
+
+The text is untrusted (a problem file, a flag), so the parser refuses it, with one line that
+names the bound or the cause, before it can exhaust the stack, memory or float range:
+
+* more than :data:`~snakeplan.bounds.MAX_EXPRESSION_CHARS` characters (checked before
+  parsing), more than :data:`~snakeplan.bounds.MAX_EXPRESSION_DEPTH` levels of nesting or
+  more than :data:`~snakeplan.bounds.MAX_EXPRESSION_NODES` nodes (measured without
+  recursion before the translation starts);
+* arithmetic on constants that overflows, divides by zero, leaves the reals or gives an
+  infinity or a NaN (``9**9**9``, ``1/0``, ``(-8)^0.5``, ``log(0)``), and integer
+  literals too large for a float.
+
+Depth counts nesting as a reader sees it: a chain ``a + b - c + ...`` (or ``a * b / c ...``)
+is one level however long, so long sums are limited by the node bound only; the
+translation walks such a chain in a loop, so its recursion never goes deeper than the
+measured depth.
 """
 
 from __future__ import annotations
@@ -15,6 +32,7 @@ from collections.abc import Mapping
 
 import casadi as ca
 
+from .bounds import MAX_EXPRESSION_CHARS, MAX_EXPRESSION_DEPTH, MAX_EXPRESSION_NODES
 from .errors import InputError
 
 #: Functions an expression may call, by name.
@@ -46,6 +64,74 @@ _BINOPS = {
     ast.Pow: lambda a, b: a**b,
 }
 
+#: Python's left-associative binary operators by precedence level: a chain of one level
+#: (``a + b - c``) is flat, for the depth bound and for the translation's loop. ``**`` is
+#: right-associative and nests.
+_CHAIN_LEVEL = {
+    ast.Add: 0, ast.Sub: 0,
+    ast.Mult: 1, ast.Div: 1, ast.FloorDiv: 1, ast.Mod: 1, ast.MatMult: 1,
+    ast.LShift: 2, ast.RShift: 2,
+    ast.BitAnd: 3, ast.BitXor: 4, ast.BitOr: 5,
+}
+
+#: AST nodes that are not nodes of the expression (operator tokens, load contexts).
+_NOT_COUNTED = (ast.expr_context, ast.operator, ast.unaryop, ast.cmpop, ast.boolop)
+
+#: Characters of the expression quoted in a message before it is cut.
+_SHOWN_CHARS = 60
+
+
+def _shown(text: str) -> str:
+    """``text`` quoted for a one-line message; a long text is cut and its length given."""
+    if len(text) <= _SHOWN_CHARS + 20:
+        return repr(text)
+    return f"{text[:_SHOWN_CHARS] + '...'!r} ({len(text)} characters)"
+
+
+def _quoted(name: str) -> str:
+    """``repr(name)``, cut to 40 characters (an unknown name may be thousands long)."""
+    return repr(name if len(name) <= 40 else name[:37] + "...")
+
+
+def _level(node) -> int | None:
+    """The precedence level of a left-associative BinOp, else None."""
+    return _CHAIN_LEVEL.get(type(node.op)) if isinstance(node, ast.BinOp) else None
+
+
+def _measure(tree) -> tuple[int, int]:
+    """Depth and node count of ``tree``, iteratively (an untrusted tree may be deep).
+
+    The left operand of a chain link of the same precedence level stays at its parent's
+    depth, so ``a + b + c`` has depth 2 (the sum and its operands), like ``a + b``.
+    """
+    depth = nodes = 0
+    stack = [(tree, 1)]
+    while stack:
+        node, d = stack.pop()
+        nodes += 1
+        depth = max(depth, d)
+        if nodes > MAX_EXPRESSION_NODES or depth > MAX_EXPRESSION_DEPTH:
+            break  # refused anyway: stop before walking the rest of a huge tree
+        level = _level(node)
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, _NOT_COUNTED):
+                continue
+            flat = level is not None and child is node.left and _level(child) == level
+            stack.append((child, d if flat else d + 1))
+    return depth, nodes
+
+
+def _chain(node):
+    """``(first, [(link, op, operand), ...])`` of a left-associative chain ``first op operand
+    ...``, collected in a loop (a chain may have thousands of links); ``link`` is the BinOp
+    that ends with ``operand`` (its source is the chain up to there)."""
+    level, links = _level(node), []
+    while _level(node) == level:
+        links.append((node, node.op, node.right))
+        node = node.left
+    links.reverse()
+    return node, links
+
 
 def parse_expression(text: str, names: Mapping[str, object], *, what: str = "expression"):
     """Translate ``text`` into a CasADi expression.
@@ -67,10 +153,16 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
     Raises
     ------
     InputError
-        On a syntax error, an unknown name or function, or a disallowed construct.
+        On a syntax error, an unknown name or function, a disallowed construct, a text
+        beyond the bounds of :mod:`snakeplan.bounds`, or arithmetic on constants that does
+        not give a finite real number. Nothing else escapes, whatever the text.
     """
     if not isinstance(text, str):
         raise InputError(f"{what} must be a string, got {type(text).__name__}")
+    shown = _shown(text)
+    if len(text) > MAX_EXPRESSION_CHARS:
+        raise InputError(f"{what} {shown} is longer than {MAX_EXPRESSION_CHARS} characters "
+                         "(snakeplan's bound on an expression)")
     # "^" is a power, as in the paper's notation; it must bind like "**" (tighter than
     # "*" and unary minus), so it is rewritten before parsing rather than mapped from XOR.
     source = text.strip().replace("^", "**")
@@ -79,7 +171,25 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
     try:
         tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
-        raise InputError(f"{what} {text!r} is not a valid expression: {exc.msg}") from None
+        if "integer string conversion" in str(exc.msg):  # a decimal literal of > 4300 digits
+            raise InputError(f"{what} {shown}: an integer literal is too large for a float") from None
+        raise InputError(f"{what} {shown} is not a valid expression: {exc.msg}") from None
+    except ValueError as exc:  # e.g. null bytes, on some Python versions
+        raise InputError(f"{what} {shown} is not a valid expression: {exc}") from None
+    except (RecursionError, MemoryError):
+        # Python's own parser gives up on deep nesting (some thousand levels, or a long flat
+        # chain, which its tree nests); both are far beyond the bounds below.
+        raise InputError(
+            f"{what} {shown} is nested deeper than {MAX_EXPRESSION_DEPTH} levels or has more than "
+            f"{MAX_EXPRESSION_NODES} nodes (snakeplan's bounds on an expression)"
+        ) from None
+    depth, nodes = _measure(tree.body)
+    if depth > MAX_EXPRESSION_DEPTH:
+        raise InputError(f"{what} {shown} is nested deeper than {MAX_EXPRESSION_DEPTH} levels "
+                         "(snakeplan's bound on an expression)")
+    if nodes > MAX_EXPRESSION_NODES:
+        raise InputError(f"{what} {shown} has more than {MAX_EXPRESSION_NODES} nodes "
+                         "(snakeplan's bound on an expression)")
     allowed = dict(CONSTANTS)
     allowed.update(names)
 
@@ -87,25 +197,82 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
         names_list = ", ".join(sorted(allowed))
         funcs = ", ".join(sorted(FUNCTIONS))
         return InputError(
-            f"{what} {text!r}: {reason}; allowed names: {names_list}; allowed functions: {funcs}"
+            f"{what} {shown}: {reason}; allowed names: {names_list}; allowed functions: {funcs}"
         )
 
+    def segment(node) -> str:
+        # whitespace collapsed: a segment inside brackets may span lines, a message may not
+        part = " ".join((ast.get_source_segment(source, node) or type(node).__name__).split())
+        return part if len(part) <= 40 else part[:37] + "..."
+
+    def arithmetic(node, cause: str):
+        return InputError(f"{what} {shown}: {segment(node)} {cause}")
+
+    def checked(node, value, overflow: bool):
+        """``value`` if it is a finite real number or a symbolic expression that is not a
+        constant infinity or NaN (CasADi folds constants as they are built, so every
+        constant subexpression passes here). ``overflow``: an infinity means the float
+        range was left (arithmetic, a literal), not a pole (``log(0)``)."""
+        if isinstance(value, complex):
+            raise arithmetic(node, "is not a real number")
+        if isinstance(value, float):
+            bad = value if not math.isfinite(value) else None
+        elif isinstance(value, ca.SX) and value.is_constant():
+            bad = next((v for v in ca.evalf(value).nonzeros() if not math.isfinite(v)), None)
+        else:
+            return value
+        if bad is None:
+            return value
+        raise arithmetic(node, "overflows a float" if overflow and not math.isnan(bad) else f"is not finite ({bad})")
+
+    def is_zero(value) -> bool:
+        if isinstance(value, float):
+            return value == 0.0
+        return isinstance(value, ca.SX) and value.is_zero()
+
+    def apply(node, op, fn, *args):
+        """``fn(*args)``, with float errors on constants turned into InputErrors."""
+        if isinstance(op, ast.Div) and is_zero(args[1]):
+            raise arithmetic(node, "divides by zero")
+        try:
+            value = fn(*args)
+        except OverflowError:
+            raise arithmetic(node, "overflows a float") from None
+        except ZeroDivisionError:
+            cause = "raises zero to a negative power" if isinstance(op, ast.Pow) else "divides by zero"
+            raise arithmetic(node, cause) from None
+        except (ValueError, ArithmeticError, RuntimeError, NotImplementedError) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise arithmetic(node, f"cannot be evaluated ({reason[:80]})") from None
+        return checked(node, value, overflow=not isinstance(node, ast.Call))
+
+    def number(node):
+        value = node.value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            text_value = repr(value)
+            raise fail(f"constant {text_value if len(text_value) <= 43 else text_value[:40] + '...'} is not a number")
+        try:
+            value = float(value)  # an int may be too large (a long hexadecimal literal)
+        except OverflowError:
+            raise arithmetic(node, "is too large for a float") from None
+        return checked(node, value, overflow=True)  # a float literal past the range, e.g. 1e400, is inf
+
     def walk(node):
-        if isinstance(node, ast.Expression):
-            return walk(node.body)
         if isinstance(node, ast.Constant):
-            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
-                raise fail(f"constant {node.value!r} is not a number")
-            return float(node.value)
+            return number(node)
         if isinstance(node, ast.Name):
             if node.id not in allowed:
-                raise fail(f"unknown name {node.id!r}")
+                raise fail(f"unknown name {_quoted(node.id)}")
             return allowed[node.id]
         if isinstance(node, ast.BinOp):
-            op = _BINOPS.get(type(node.op))
-            if op is None:
-                raise fail(f"operator {type(node.op).__name__} is not allowed")
-            return op(walk(node.left), walk(node.right))
+            first, links = _chain(node) if _level(node) is not None else (node.left, [(node, node.op, node.right)])
+            value = walk(first)
+            for link, op, operand in links:
+                fn = _BINOPS.get(type(op))
+                if fn is None:
+                    raise fail(f"operator {type(op).__name__} is not allowed")
+                value = apply(link, op, fn, value, walk(operand))
+            return value
         if isinstance(node, ast.UnaryOp):
             if isinstance(node.op, ast.USub):
                 return -walk(node.operand)
@@ -114,24 +281,33 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
             raise fail(f"operator {type(node.op).__name__} is not allowed")
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
-                name = getattr(node.func, "id", ast.dump(node.func))
-                raise fail(f"unknown function {name!r}")
+                name = node.func.id if isinstance(node.func, ast.Name) else segment(node.func)
+                raise fail(f"unknown function {_quoted(name)}")
             if node.keywords:
                 raise fail("keyword arguments are not allowed")
             args = [walk(a) for a in node.args]
             expected = 2 if node.func.id == "atan2" else 1
             if len(args) != expected:
                 raise fail(f"{node.func.id} takes {expected} argument(s), got {len(args)}")
-            return FUNCTIONS[node.func.id](*args)
+            return apply(node, None, FUNCTIONS[node.func.id], *args)
         raise fail(f"{type(node).__name__} is not allowed")
 
-    return walk(tree)
+    return walk(tree.body)
 
 
 def constant(text: str) -> float:
-    """The value of a constant expression such as ``"pi/4"`` or ``"-0.5"`` (same grammar)."""
+    """The value of a constant expression such as ``"pi/4"`` or ``"-0.5"`` (same grammar).
+
+    Raises
+    ------
+    InputError
+        As :func:`parse_expression`, or when the expression uses ``t``.
+    """
     t = ca.SX.sym("t")
     expr = parse_expression(text, {"t": t}, what="number")
     if ca.depends_on(ca.SX(expr), t):
-        raise InputError(f"{text!r} is not a constant")
-    return float(ca.evalf(ca.SX(expr)))
+        raise InputError(f"{_shown(text)} is not a constant")
+    value = float(ca.evalf(ca.SX(expr)))
+    if not math.isfinite(value):  # parse_expression refuses these; kept as the last guard
+        raise InputError(f"number {_shown(text)} is not finite")
+    return value

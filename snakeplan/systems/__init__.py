@@ -21,9 +21,19 @@ from ..mechanics.system import MixedSystem
 from . import robots
 
 
+#: Largest value of a physical parameter (a length in m, a mass in kg, an inertia in kg m^2)
+#: a system accepts. The reduced blocks have entries of order m L^2 that are combined with
+#: inverses and constraint products, so far beyond everyday sizes they overflow or lose rank
+#: in floating point: the variable inertia snakeboard with L = 1e10, R = 1 already reads as
+#: "the 2 constraint rows have rank 1", a misleading message that does not name the
+#: parameter. 1e6 leaves two decades of margin (1e8 still builds) and is far above any robot.
+MAX_PARAMETER = 1e6
+
+
 @dataclass(frozen=True)
 class Param:
-    """A physical parameter: default, unit, meaning; values must be finite and > 0."""
+    """A physical parameter: default, unit, meaning; values must be finite, > 0 and at most
+    :data:`MAX_PARAMETER`."""
 
     name: str
     default: float
@@ -55,12 +65,24 @@ class SystemSpec:
                 v = float(value)
             except (TypeError, ValueError):
                 raise InputError(
-                    f"parameter {key} of system {self.name!r} must be a number, got {value!r}"
+                    f"parameter {key} of system {self.name!r} must be a number, got {_shown(value)}"
                 ) from None
+            except OverflowError:  # an integer beyond the float range
+                raise InputError(f"parameter {key} of system {self.name!r} is out of range "
+                                 f"(0, {MAX_PARAMETER:g}], got {_shown(value)}") from None
             if not math.isfinite(v) or v <= 0.0:
-                raise InputError(f"parameter {key} of system {self.name!r} must be finite and > 0, got {value!r}")
+                raise InputError(f"parameter {key} of system {self.name!r} must be finite and > 0, got {_shown(value)}")
+            if v > MAX_PARAMETER:
+                raise InputError(f"parameter {key} = {v:g} of system {self.name!r} is out of range "
+                                 f"(0, {MAX_PARAMETER:g}]")
             values[key] = v
         return values
+
+
+def _shown(value) -> str:
+    """``repr(value)`` cut for a one-line message (a flag or a file may hold a huge value)."""
+    text = repr(value) if not isinstance(value, int) or value.bit_length() < 64 else f"an integer of {value.bit_length()} bits"
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 _REGISTRY: dict[str, SystemSpec] = {}
