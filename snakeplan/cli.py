@@ -310,13 +310,13 @@ def _triple(text, what) -> tuple:
     from .expressions import constant
 
     parts = [p for p in str(text).replace(" ", "").split(",") if p]
+    if len(parts) != 3:
+        shown = text if len(str(text)) <= 60 else f"{str(text)[:60]}... ({len(str(text))} characters)"
+        raise InputError(f"{what} expects three numbers X,Y,THETA (pi allowed), got {shown!r}")
     try:
-        vals = tuple(constant(p) for p in parts)
-    except (InputError, ValueError):
-        raise InputError(f"{what} expects X,Y,THETA (numbers, pi allowed), got {text!r}") from None
-    if len(vals) != 3:
-        raise InputError(f"{what} expects three numbers X,Y,THETA, got {text!r}")
-    return vals
+        return tuple(constant(p) for p in parts)
+    except InputError as exc:
+        raise InputError(f"{what} expects X,Y,THETA: {exc}") from None
 
 
 def _sweep_line(ev) -> str:
