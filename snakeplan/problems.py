@@ -4,18 +4,30 @@ The named problems live in the top-level ``problems/`` folder, installed with th
 ``snakeplan._problems``, so they load after ``pip install`` from any working directory. Any
 other path to a TOML file loads too. Loading is strict: an unknown key lists the valid keys;
 a wrong type or an out-of-range value names the file, the key and the reason.
+
+A problem file is untrusted input: reading it runs no code and writes nothing. Only a
+regular file is opened (a directory, FIFO or device is refused from its ``stat``), at most
+:data:`~snakeplan.bounds.MAX_FILE_BYTES` of it, as UTF-8 text; every size is checked against
+:mod:`snakeplan.bounds` before anything is built, and the ``[solver] ipopt`` table against the
+allowlist of :mod:`snakeplan.ocp.ipopt_options` (no option may name a file or a library).
 """
 
 from __future__ import annotations
 
+import difflib
 import math
+import os
+import re
+import stat
 import tomllib
 from importlib import resources
 from pathlib import Path
 
 from . import systems
-from .errors import InputError
-from .ocp.problem import FAMILIES, SCHEMES, Limits, Objective, Problem
+from .bounds import MAX_FILE_BYTES, MAX_PLAN_CYCLES, check_count
+from .errors import InputError, did_you_mean
+from .ocp.ipopt_options import check_ipopt_options
+from .ocp.problem import FAMILIES, SCHEMES, Limits, Objective, Problem, check_period, check_sizes
 
 SCHEMA = "snakeplan.problem/1"
 
@@ -119,6 +131,67 @@ def is_plan(name_or_path) -> bool:
     return isinstance(data, dict) and "goal" in data
 
 
+def _shown(path) -> str:
+    """A path as messages show it: as is, or quoted when it holds a control character (a
+    message stays one line)."""
+    text = str(path)
+    return text if text.isprintable() else repr(text)
+
+
+def read_problem_text(path, source: str | None = None) -> str:
+    """The text of a problem file, read as untrusted input.
+
+    Only a regular file is opened: a directory, FIFO, device or socket is refused from its
+    ``stat`` (opening a FIFO would block, reading a device might never end). The size is
+    checked before reading, then at most ``MAX_FILE_BYTES + 1`` bytes are read (the file may
+    grow meanwhile). NUL bytes (a binary file) and bytes that are not UTF-8 are one-line
+    errors naming the file.
+    """
+    source = _shown(path) if source is None else source
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise InputError(f"{source}: no such problem file") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        raise InputError(f"{source}: cannot read ({getattr(exc, 'strerror', None) or exc})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(f"{source}: is a directory, not a problem file")
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{source}: not a regular file (a FIFO, device or socket): refused without opening it")
+    if st.st_size > MAX_FILE_BYTES:
+        raise InputError(f"{source}: {st.st_size} bytes is more than snakeplan reads ({MAX_FILE_BYTES} bytes)")
+    try:
+        # O_NONBLOCK: should the path have become a FIFO since the stat, the open does not
+        # wait for a writer, and the fstat below refuses it
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+        with os.fdopen(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise InputError(f"{source}: not a regular file (a FIFO, device or socket)")
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read ({exc.strerror})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise InputError(f"{source}: more than snakeplan reads ({MAX_FILE_BYTES} bytes)")
+    nul = raw.find(b"\0")
+    if nul >= 0:
+        raise InputError(f"{source}: a binary file, not TOML text (a NUL byte at offset {nul})")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{source}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") from None
+    return text.removeprefix("\ufeff")  # a byte-order mark, as some editors write
+
+
+def parse_toml(text: str, source: str) -> dict:
+    """Parsed TOML, or a one-line InputError naming ``source``."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source}: not valid TOML ({' '.join(str(exc).split())})") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise InputError(f"{source}: not valid TOML (arrays or tables nested too deeply)") from None
+
+
 def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
     """(parsed TOML data, source path, default name) of a named problem or a problem file,
     with ``overrides`` ({dotted key: value}, as ``--set``) applied to the data."""
@@ -126,21 +199,15 @@ def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
     shipped = _packaged()
     if text in shipped:
         path = shipped[text]
-    elif text.endswith(".toml") or Path(text).exists():
+    elif text.endswith(".toml") or "\0" in text or os.path.lexists(text):
         path = Path(text)
-        if not path.is_file():
-            raise InputError(f"{path}: no such problem file")
     else:
         raise InputError(f"unknown problem {text!r}; valid: {', '.join(sorted(shipped))} (or a path to a .toml file)")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    source = _shown(path)
+    data = parse_toml(read_problem_text(path, source), source)
     for key, value in (overrides or {}).items():
-        set_key(data, key, value, str(path))
-    return data, str(path), path.stem
+        set_key(data, key, value, source)
+    return data, source, path.stem
 
 
 def load_problem(name_or_path, overrides=None) -> Problem:
@@ -166,6 +233,8 @@ def load_plan_problem(name_or_path, overrides=None):
     goal = data["goal"]
     if "pose" not in goal:
         raise InputError(f"{source}: key goal.pose: is required")
+    if "max_cycles" in goal:  # before planning.py sizes any phase by it
+        check_count(goal["max_cycles"], MAX_PLAN_CYCLES, "goal.max_cycles", source, low=1)
     # the table's keys are PlanProblem's fields, except pose (the goal pose)
     kwargs = {("goal" if k == "pose" else k): (tuple(tuple(o) for o in v) if k == "obstacles"
                                                else tuple(v) if isinstance(v, list) else v)
@@ -176,18 +245,47 @@ def load_plan_problem(name_or_path, overrides=None):
         raise InputError(f"{source}: [goal]: {exc}") from None
 
 
+def _suggest(dotted: str) -> str:
+    """`` (did you mean 'a.b'?)`` for an unknown dotted key: the closest key of its table, the
+    closest table, or the table that has a key of that name (``intervals`` ->
+    ``transcription.intervals``); ``""`` when nothing is close."""
+
+    def close(name, valid):
+        found = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.6)
+        return found[0] if found else None
+
+    parts = dotted.split(".")
+    tables = [t for t in KEYS if t]
+    head, rest = parts[0], ".".join(parts[1:])
+    if len(parts) == 1:
+        guess = close(head, KEYS[""]) or next((f"{t}.{head}" for t in tables if head in KEYS[t]), None)
+    elif head in tables:
+        key = close(parts[1], KEYS[head])
+        guess = f"{head}.{key}" if key else None
+    else:
+        table = close(head, tables)
+        guess = f"{table}.{rest}" if table else None
+    return f" (did you mean {guess!r}?)" if guess else ""
+
+
 def set_key(data: dict, dotted: str, value, source: str = "--set") -> None:
     """Set ``data[a][b] = value`` for ``dotted = "a.b"`` (creating tables); the key must be
-    valid for its table."""
+    valid for its table. ``system.params.NAME`` sets one parameter and ``solver.ipopt.NAME``
+    one IPOPT option (checked against the allowlist here, so that a refused option names
+    itself)."""
     parts = dotted.split(".")
     tables = [k for k in KEYS if k]
-    ok = (parts[:2] == ["system", "params"] and len(parts) == 3) or (
+    ipopt = parts[:2] == ["solver", "ipopt"] and len(parts) == 3
+    ok = (parts[:2] == ["system", "params"] and len(parts) == 3) or ipopt or (
         len(parts) == 2 and parts[0] in tables and parts[1] in KEYS[parts[0]]) or (
         len(parts) == 1 and parts[0] in KEYS[""] and parts[0] not in tables)
     if not ok:
         prefix = parts[0] if len(parts) > 1 and parts[0] in tables else ""
         where = f" of [{prefix}]" if prefix else ""
-        raise InputError(f"{source}: unknown key {dotted!r}; valid keys{where}: {', '.join(KEYS[prefix])}")
+        raise InputError(f"{source}: unknown key {dotted!r}{_suggest(dotted)}; valid keys{where}: "
+                         f"{', '.join(KEYS[prefix])}")
+    if ipopt:
+        value = check_ipopt_options({parts[2]: value}, source)[parts[2]]
     node = data
     for t in parts[:-1]:
         node = node.setdefault(t, {})
@@ -215,8 +313,8 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
         for key, value in table.items():
             dotted = f"{prefix}.{key}" if prefix else key
             if key not in valid:
-                raise InputError(f"{source}: unknown key {dotted!r}; valid keys{' of [' + prefix + ']' if prefix else ''}: "
-                                 f"{', '.join(valid)}")
+                raise InputError(f"{source}: unknown key {dotted!r}{did_you_mean(key, valid)}; "
+                                 f"valid keys{' of [' + prefix + ']' if prefix else ''}: {', '.join(valid)}")
             kind = TYPES.get(dotted)
             if kind is None:  # a sub-table
                 if not isinstance(value, dict):
@@ -230,6 +328,15 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
     check_table(data, "")
     if data.get("schema") != SCHEMA:
         raise fail("schema", f"must be {SCHEMA!r}, got {data.get('schema')!r}")
+    gait, tr, solver = data.get("gait", {}), data.get("transcription", {}), data.get("solver", {})
+    # sizes and solver options first, under the file's key names, before anything is built
+    if "period" in gait:
+        check_period(gait["period"], "gait.period", source)
+    check_sizes(tr.get("intervals", 60), tr.get("degree", 3), gait.get("cycles", 1), solver.get("starts", 0), source,
+                keys=("transcription.intervals", "transcription.degree", "gait.cycles", "solver.starts"))
+    if solver.get("seed", 0) < 0:
+        raise fail("solver.seed", f"must be >= 0, got {solver['seed']}")
+    ipopt = check_ipopt_options(solver.get("ipopt", {}), source)
     sysd = data.get("system", {})
     if "name" not in sysd:
         raise fail("system.name", "is required")
@@ -261,13 +368,10 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
                 bad = next((k for k, v in params.items() if not (float(v) > 0)), "")
             raise fail(f"system.params.{bad}" if bad else "system.params", str(exc)) from None
         sys_name = spec.name
-    gait = data.get("gait", {})
     if gait.get("family", "kinematic") not in FAMILIES:
         raise fail("gait.family", f"unknown family {gait['family']!r}; valid: {', '.join(FAMILIES)}")
-    tr = data.get("transcription", {})
     if tr.get("scheme", "radau") not in SCHEMES:
         raise fail("transcription.scheme", f"unknown scheme {tr['scheme']!r}; valid: {', '.join(SCHEMES)}")
-    solver = data.get("solver", {})
 
     def build(table, cls, key):
         fields = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.get(table, {}).items()}
@@ -285,7 +389,7 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
         kinodynamic_fraction=gait.get("kinodynamic_fraction", 0.1), rest_at=gait.get("rest_at"),
         intervals=tr.get("intervals", 60), degree=tr.get("degree", 3), scheme=tr.get("scheme", "radau"),
         objective=objective, limits=limits, starts=solver.get("starts", 0), seed=solver.get("seed", 0),
-        solver=solver.get("ipopt", {}), name=data.get("name", default_name), description=data.get("description", ""),
+        solver=ipopt, name=data.get("name", default_name), description=data.get("description", ""),
     )
     try:
         return Problem(**kwargs)
@@ -293,18 +397,42 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
         raise InputError(f"{source}: {exc}") from None
 
 
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string. Besides what TOML requires (quote, backslash, control
+    characters), every non-printable character is escaped, so that ``snakeplan show`` never
+    writes a terminal escape sequence or a line break of a hostile name."""
+    out = []
+    for ch in text:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ch.isprintable():
+            out.append(ch)
+        else:
+            out.append(f"\\u{ord(ch):04X}" if ord(ch) <= 0xFFFF else f"\\U{ord(ch):08X}")
+    return '"' + "".join(out) + '"'
+
+
+def _toml_key(key) -> str:
+    key = str(key)
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else toml_string(key)
+
+
 def problem_to_toml(problem: Problem) -> str:
-    """The resolved problem (defaults filled in) as a ``snakeplan.problem/1`` TOML text."""
+    """The resolved problem (defaults filled in) as a ``snakeplan.problem/1`` TOML text
+    (``Problem.unchecked_ipopt`` is not written: it never goes to a file)."""
 
     def val(v):
         if isinstance(v, bool):
             return "true" if v else "false"
         if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+            return toml_string(v)
         if isinstance(v, (list, tuple)):
             return "[" + ", ".join(val(x) for x in v) + "]"
         if isinstance(v, dict):
-            return "{ " + ", ".join(f"{k} = {val(x)}" for k, x in v.items()) + " }"
+            return "{ " + ", ".join(f"{_toml_key(k)} = {val(x)}" for k, x in v.items()) + " }"
         return repr(float(v)) if isinstance(v, float) else str(v)
 
     o, lim = problem.objective, problem.limits
@@ -327,5 +455,5 @@ def problem_to_toml(problem: Problem) -> str:
     lines = [f"schema = {val(SCHEMA)}", f"name = {val(problem.name)}", f"description = {val(problem.description)}"]
     for table, items in tables.items():
         lines.append(f"\n[{table}]")
-        lines += [f"{k} = {val(v)}" for k, v in items.items()]
+        lines += [f"{_toml_key(k)} = {val(v)}" for k, v in items.items()]
     return "\n".join(lines) + "\n"

@@ -64,7 +64,7 @@ def test_a_problem_file_loads_from_a_path_and_round_trips(tmp_path):
     (("[gait]", "[gait]\ncolour = 1"), r"bad.toml: unknown key 'gait.colour'; valid keys of \[gait\]: family, period"),
     (("description", "speed = 1\ndescription"), r"unknown key 'speed'; valid keys: schema, name"),
     (("period = 6.0", 'period = "long"'), r"bad.toml: key gait.period: must be a number, got 'long'"),
-    (("period = 6.0", "period = -1.0"), r"bad.toml: .*period must be finite and > 0"),
+    (("period = 6.0", "period = -1.0"), r"bad.toml: key gait.period: must be finite and in \[0.001, 10000\] s, got -1.0"),
     (("m = 1.0", "m = -1.0"), r"bad.toml: key system.params.m: .*must be finite and > 0"),
     (("m = 1.0", "mass = 1.0"), r"bad.toml: key system.params.mass: unknown parameter 'mass'.*valid: m, R, L"),
     (("alpha = [-1.0, 1.0]", "alpha = [1.0, -1.0]"), r"bad.toml: \[limits\]: limits.alpha must have low < high"),

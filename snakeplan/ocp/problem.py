@@ -15,13 +15,32 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import InputError
+from ..bounds import MAX_CYCLES, MAX_DEGREE, MAX_INTERVALS, MAX_STARTS, MAX_TRANSCRIBED_INTERVALS, check_count
+from ..errors import InputError, input_error
+from .ipopt_options import check_ipopt_options
 
 FAMILIES = ("kinematic", "dynamic", "kinodynamic", "free")
 SCHEMES = ("radau", "legendre")
 DIRECTIONS = ("x", "y", "theta")
 WHERE_CONSTRAINT = ("path", "start", "end")
 WHERE_COST = ("integral", "end")
+
+#: Range of the period T (s). The transcription's steps are T / N and its effort term scales as
+#: T^-4: at T = 1e-9 s every number overflows and IPOPT stops on "NaN or Inf" only after the
+#: whole solve; at 1 ms with the default rate box the base barely moves (an amplitude of a
+#: few mrad) and IPOPT fails cleanly. Above 1e4 s (almost 3 h a cycle) the momentum decays
+#: long before a cycle ends, and no gait of these robots is that slow.
+MIN_PERIOD, MAX_PERIOD = 1e-3, 1e4
+
+
+def _finite(value) -> bool:
+    """Whether ``value`` is a finite real number (not a bool, not a string)."""
+    if isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
 
 
 def _pair(value, what: str) -> tuple[float, float] | None:
@@ -33,6 +52,8 @@ def _pair(value, what: str) -> tuple[float, float] | None:
         raise InputError(f"{what} must be a pair [low, high], got {value!r}") from None
     if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
         raise InputError(f"{what} must have low < high, got [{lo:g}, {hi:g}]")
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InputError(f"{what} must be finite, got [{lo:g}, {hi:g}]")
     return (lo, hi)
 
 
@@ -82,8 +103,15 @@ class Objective:
             object.__setattr__(self, "target", t)
         if self.target_mode not in ("equality", "least_squares"):
             raise InputError(f"objective target_mode must be 'equality' or 'least_squares', got {self.target_mode!r}")
-        if not (float(self.effort) >= 0.0):
-            raise InputError(f"objective effort must be >= 0, got {self.effort!r}")
+        if not (_finite(self.effort) and float(self.effort) >= 0.0):
+            raise InputError(f"objective effort must be finite and >= 0, got {self.effort!r}")
+        try:
+            w = tuple(float(v) for v in self.target_weights)
+        except (TypeError, ValueError):
+            w = ()
+        if len(w) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in w):
+            raise InputError(f"objective target_weights must be three finite numbers >= 0, got {self.target_weights!r}")
+        object.__setattr__(self, "target_weights", w)
 
     @property
     def direction(self) -> tuple[int, float]:
@@ -136,10 +164,10 @@ class Limits:
         object.__setattr__(self, "alpha_ddot", _box(self.alpha_ddot, "limits.alpha_ddot"))
         if self.alpha is None or self.alpha_dot is None:
             raise InputError("limits.alpha and limits.alpha_dot are required: maximizing motion needs limits")
-        if not (float(self.singularity_margin) >= 0.0):
-            raise InputError(f"limits.singularity_margin must be >= 0, got {self.singularity_margin!r}")
-        if self.rho_max is not None and not (float(self.rho_max) > 0.0):
-            raise InputError(f"limits.rho_max must be > 0, got {self.rho_max!r}")
+        if not (_finite(self.singularity_margin) and float(self.singularity_margin) >= 0.0):
+            raise InputError(f"limits.singularity_margin must be finite and >= 0, got {self.singularity_margin!r}")
+        if self.rho_max is not None and not (_finite(self.rho_max) and float(self.rho_max) > 0.0):
+            raise InputError(f"limits.rho_max must be finite and > 0, got {self.rho_max!r}")
 
     def bounds(self, key: str, m: int):
         """(low, high), each of shape (m,), of the box ``key`` (alpha, alpha_dot or
@@ -178,6 +206,35 @@ class CustomCost:
     where: str = "integral"
 
 
+def check_period(period, key: str = "period", source="") -> float:
+    """``period`` (s) as a float, if a finite number in [MIN_PERIOD, MAX_PERIOD]."""
+    if not _finite(period) or not (MIN_PERIOD <= float(period) <= MAX_PERIOD):
+        raise input_error(source, key, f"must be finite and in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {period!r}")
+    return float(period)
+
+
+def check_sizes(intervals, degree, cycles, starts, source="", keys=("intervals", "degree", "cycles", "starts")):
+    """Check the sizes of a problem against :mod:`snakeplan.bounds` before anything is built:
+    each in its range, and the intervals the NLP would transcribe (N times the cycles).
+
+    Returns
+    -------
+    tuple of int
+        (intervals, degree, cycles, starts), integral floats made ints.
+    """
+    k_n, k_d, k_c, k_s = keys
+    n = check_count(intervals, MAX_INTERVALS, k_n, source, low=4)
+    d = check_count(degree, MAX_DEGREE, k_d, source, low=1)
+    c = check_count(cycles, MAX_CYCLES, k_c, source, low=1)
+    s = check_count(starts, MAX_STARTS, k_s, source, low=0)
+    if n * c > MAX_TRANSCRIBED_INTERVALS:
+        # ~15 (degree + 1) variables per transcribed interval: 60 at degree 3 (bounds.py)
+        raise input_error(source, k_n, f"{n} intervals x {c} cycles = {n * c} transcribed intervals (about "
+                                       f"{15 * (d + 1) * n * c:,} NLP variables) is more than snakeplan's bound of "
+                                       f"{MAX_TRANSCRIBED_INTERVALS}: use fewer intervals or cycles")
+    return n, d, c, s
+
+
 @dataclass(frozen=True)
 class Problem:
     """A gait design problem (frozen; see :meth:`replace`).
@@ -192,11 +249,13 @@ class Problem:
     family : str
         Requested gait family: ``kinematic``, ``dynamic``, ``kinodynamic`` or ``free``.
     period : float
-        T (s).
+        T (s), in [MIN_PERIOD, MAX_PERIOD] = [1e-3, 1e4].
     cycles : int
-        Number of cycles the motion is optimized over (>= 1).
+        Number of cycles the motion is optimized over, in [1, MAX_CYCLES].
     intervals, degree, scheme : int, int, str
-        Collocation intervals N, polynomial degree, ``radau`` or ``legendre`` points.
+        Collocation intervals N in [4, MAX_INTERVALS], polynomial degree in [1, MAX_DEGREE],
+        ``radau`` or ``legendre`` points; N times the cycles is at most
+        MAX_TRANSCRIBED_INTERVALS (see :mod:`snakeplan.bounds`).
     objective : Objective
     limits : Limits
     rho0 : float
@@ -219,12 +278,20 @@ class Problem:
     guess : Gait, Solution or None
         Initial guess (a gait or a previous solution for a warm start).
     starts : int
-        Extra seeded random Fourier starts; the best feasible solution is kept.
+        Extra seeded random Fourier starts, in [0, MAX_STARTS]; the best feasible solution is kept.
     seed : int
-        Seed of the random starts.
+        Seed of the random starts, >= 0.
     solver : mapping
-        IPOPT options (e.g. ``{"max_iter": 300, "tol": 1e-8}``).
+        IPOPT options (e.g. ``{"max_iter": 300, "tol": 1e-8}``), checked against the
+        allowlist of :mod:`snakeplan.ocp.ipopt_options` (no option that names a file, a
+        library or a callback); problem and solution files carry them.
     name, description : str
+    unchecked_ipopt : mapping
+        The escape hatch for trusted Python code: IPOPT options passed to IPOPT as given,
+        after ``solver`` (so they win), without any check, e.g. ``{"linear_solver": "ma57",
+        "hsllib": "/opt/hsl/libhsl.so"}``. They are never read from a file or ``--set`` and
+        never written to one (problem, solution or plan files, the problem's hash), and they
+        do not take part in equality: they tune how a problem is solved, not which problem.
     """
 
     system: str = "variable_inertia_snakeboard"
@@ -251,20 +318,27 @@ class Problem:
     solver: Mapping[str, object] = field(default_factory=dict)
     name: str = "custom"
     description: str = ""
+    unchecked_ipopt: Mapping[str, object] = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
         if self.family not in FAMILIES:
             raise InputError(f"unknown family {self.family!r}; valid: {', '.join(FAMILIES)}")
         if self.scheme not in SCHEMES:
             raise InputError(f"unknown scheme {self.scheme!r}; valid: {', '.join(SCHEMES)}")
-        if not (float(self.period) > 0.0 and math.isfinite(float(self.period))):
-            raise InputError(f"period must be finite and > 0, got {self.period!r}")
-        for key, lo in (("cycles", 1), ("intervals", 4), ("degree", 1), ("starts", 0)):
-            v = getattr(self, key)
-            if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-                raise InputError(f"{key} must be an integer >= {lo}, got {v!r}")
-        if self.degree > 9:
-            raise InputError(f"degree must be <= 9, got {self.degree}")
+        object.__setattr__(self, "period", check_period(self.period))
+        for key, value in zip(("intervals", "degree", "cycles", "starts"),
+                              check_sizes(self.intervals, self.degree, self.cycles, self.starts)):
+            object.__setattr__(self, key, value)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"key seed: must be an integer >= 0, got {self.seed!r}")
+        for key in ("name", "description"):
+            text = getattr(self, key)
+            if not isinstance(text, str):
+                raise InputError(f"key {key}: must be a string, got {text!r}")
+            try:
+                text.encode("utf-8")
+            except UnicodeEncodeError:  # a lone surrogate: no file or terminal can hold it
+                raise InputError(f"key {key}: must be Unicode text, got {text!r}") from None
         if self.retrace and (self.intervals % 2):
             raise InputError("retrace needs an even number of intervals")
         if not (0.0 <= float(self.kinodynamic_fraction) < 0.5):
@@ -284,7 +358,10 @@ class Problem:
                 raise InputError(f"rest_at must be finite, got {self.rest_at!r}")
             object.__setattr__(self, "rest_at", rest)
         object.__setattr__(self, "params", dict(self.params))
-        object.__setattr__(self, "solver", dict(self.solver))
+        object.__setattr__(self, "solver", check_ipopt_options(self.solver))
+        if not isinstance(self.unchecked_ipopt, Mapping) or not all(isinstance(k, str) for k in self.unchecked_ipopt):
+            raise InputError("unchecked_ipopt must be a mapping of IPOPT option names to values")
+        object.__setattr__(self, "unchecked_ipopt", dict(self.unchecked_ipopt))
 
     def build_system(self):
         """The system this problem is about: a built-in, or the robot given as data."""
