@@ -277,7 +277,12 @@ def test_keep_out_from_a_curve_of_singular_configurations():
 
 
 def test_an_invalid_ipopt_option_is_a_failed_solution_not_a_crash():
-    s = solve(Problem(family="kinodynamic", objective=SMOOTH, intervals=12, solver={"linear_solver": "nonexistent"}))
+    # files and the CLI cannot name it (the allowlist refuses it); the Python API's unchecked
+    # options reach IPOPT as given, and IPOPT's refusal is data
+    with pytest.raises(sp.InputError, match="solver.ipopt.linear_solver"):
+        Problem(solver={"linear_solver": "nonexistent"})
+    s = solve(Problem(family="kinodynamic", objective=SMOOTH, intervals=12,
+                      unchecked_ipopt={"linear_solver": "nonexistent"}))
     assert not s.success
     assert s.return_status == "Invalid_Option"
     assert s.iterations == 0

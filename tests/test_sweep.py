@@ -294,15 +294,19 @@ def test_the_parquet_table_holds_the_csv_rows(serial):
 
 
 def test_a_point_without_a_writable_iterate_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
-    # a period of 1 us makes IPOPT throw (NaN objective): the point is recorded, not the end
+    # rho0 = 1e300 makes IPOPT's iterates diverge to non-finite values: no solution file can be
+    # written for the point, so it is recorded as failed and the sweep goes on
     folder = tmp_path / "nan"
-    code = main(["sweep", "vis-kinodynamic-x", "--vary", "gait.period=1e-6,6.283185307179586", "--intervals", "16",
-                 "--workers", "0", "--no-verify", "-o", str(folder), "--quiet"])
+    code = main(["sweep", "vis-kinodynamic-x", "--vary", "gait.rho0=1e300,0", "--intervals", "16",
+                 "--workers", "0", "--no-verify", "--no-retry", "-o", str(folder), "--quiet"])
     assert code == 3 and "recorded as failed" in capsys.readouterr().err
     bad, ok = read_table(folder / "sweep.csv")
-    assert bad["status"] == "failed" and bad["return_status"] == "Exception"
+    assert bad["status"] == "failed" and bad["return_status"] == "Diverging_Iterates"
     assert ok["status"] == "solved" and ok["verified"] is None  # --no-verify
-    assert load_json(folder / bad["file"])["status"]["success"] is False
+    record = json.loads((folder / "points" / "p0000.failed.json").read_text())
+    assert record["schema"] == "snakeplan.sweep-point/1"
+    assert record["sweep"]["attempts"][0]["return_status"] == "Diverging_Iterates"
+    assert not (folder / "points" / "p0000.json").exists()
 
 
 def test_crashed_points_are_solved_again_and_the_identity_ignores_the_path(serial, tmp_path):
