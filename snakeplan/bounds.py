@@ -24,6 +24,8 @@ MAX_DEGREE = 9
 MAX_STARTS = 100
 #: Cycles of one phase of a motion plan.
 MAX_PLAN_CYCLES = 1000
+#: Obstacles of one plan (each adds a path constraint at every collocation point).
+MAX_OBSTACLES = 100
 #: Points per axis of a picture's base-space grid.
 MAX_GRID = 1000
 #: Frames of an animation.

@@ -140,9 +140,15 @@ class PlanProblem:
                                                     for o in self.obstacles))
         if not (math.isfinite(float(self.clearance)) and self.clearance >= 0):
             raise InputError(f"plan clearance must be a finite number >= 0, got {self.clearance}")
-        from .bounds import MAX_PLAN_CYCLES, check_count
+        from .bounds import MAX_OBSTACLES, MAX_PLAN_CYCLES, MAX_TRANSCRIBED_INTERVALS, check_count
 
         check_count(self.max_cycles, MAX_PLAN_CYCLES, "goal.max_cycles", low=1)
+        check_count(len(self.obstacles), MAX_OBSTACLES, "goal.obstacles (their count)")
+        # a phase with momentum is transcribed over all its cycles: the largest NLP a plan may build
+        if self.max_cycles * self.base.intervals > MAX_TRANSCRIBED_INTERVALS:
+            raise InputError(f"key goal.max_cycles: {self.max_cycles} cycles of {self.base.intervals} intervals "
+                             f"would transcribe {self.max_cycles * self.base.intervals} intervals in one phase; "
+                             f"at most {MAX_TRANSCRIBED_INTERVALS} (lower max_cycles or the intervals)")
         # the robot rests at the start and at the goal, with its origin kept out of every disc
         # grown by the clearance: a pose inside one cannot be planned from or to
         for key in ("start", "goal"):
