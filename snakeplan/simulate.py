@@ -198,6 +198,17 @@ def regularity_along(system, gait, dense: int):
     return fns["one"], fns[dense]
 
 
+def _check_finite(system, gait, t) -> None:
+    """An InputError naming the first time and base variable where the curve (its values,
+    rates or accelerations) is NaN or infinite: a gait undefined there, not a singularity."""
+    for what, values in zip(("value", "rate", "acceleration"), gait.sample(t)):
+        bad = ~np.isfinite(np.asarray(values, dtype=float))
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            raise InputError(f"gait {gait.name!r} is not defined at t = {t[i]:.6g} s: the {what} of "
+                             f"{system.base_names[j]} is {values[i, j]} (e.g. the log or sqrt of a negative number)")
+
+
 def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_REGULARITY, dense: int = 1000) -> None:
     """Raise :class:`SingularConfigurationError` if the base curve reaches a singular
     configuration (regularity of K <= threshold) in [0, t_end].
@@ -209,6 +220,7 @@ def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_REGULA
     from scipy.optimize import minimize_scalar
 
     t = np.linspace(0.0, min(t_end, gait.period), dense + 1)
+    _check_finite(system, gait, t)
     fn, fn_dense = regularity_along(system, gait, t.size)
     reg = np.nan_to_num(np.array(fn_dense(t.reshape(1, -1)).full()).ravel(), nan=0.0)
     # candidates: samples at or below the threshold, and refined sampled local minima

@@ -321,3 +321,12 @@ def test_the_readme_threat_model_names_what_files_may_not_do():
     for words in ("hsllib", "-o", "--force", "130", "symbolic link"):
         assert words in section, words
     assert textwrap.dedent(section).strip()
+
+
+@pytest.mark.parametrize("expr, what", [("log(sin(t) - 2)", "value"), ("sqrt(abs(sin(t))) + 0.1", "rate")])
+def test_a_gait_undefined_somewhere_is_not_called_a_singular_configuration(capsys, expr, what):
+    code, _, err = _run_main(capsys, "evaluate", "--expr", expr, "--expr", "cos(t)")
+    assert code == 2
+    line = _one_error_line(err)
+    assert "is not defined at t =" in line and f"the {what} of alpha1" in line
+    assert "singular" not in line
