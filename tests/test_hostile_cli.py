@@ -323,7 +323,7 @@ def test_the_readme_threat_model_names_what_files_may_not_do():
     assert textwrap.dedent(section).strip()
 
 
-@pytest.mark.parametrize("expr, what", [("log(sin(t) - 2)", "value"), ("sqrt(abs(sin(t))) + 0.1", "rate")])
+@pytest.mark.parametrize("expr, what", [("log(sin(t) - 2)", "value"), ("0.3*log(cos(t)) + 0.2", "value")])
 def test_a_gait_undefined_somewhere_is_not_called_a_singular_configuration(capsys, expr, what):
     code, _, err = _run_main(capsys, "evaluate", "--expr", expr, "--expr", "cos(t)")
     assert code == 2
