@@ -330,3 +330,23 @@ def test_a_gait_undefined_somewhere_is_not_called_a_singular_configuration(capsy
     line = _one_error_line(err)
     assert "is not defined at t =" in line and f"the {what} of alpha1" in line
     assert "singular" not in line
+
+
+@pytest.mark.slow
+def test_an_interrupted_sweep_keeps_its_finished_points_and_resumes(tmp_path):
+    argv = ("sweep", "vis-kinematic-x", "--vary", "system.params.L=0.4:0.6:3", "--intervals", "30", "--workers", "0",
+            "--no-verify", "-o", "sw")
+    proc = _cli(tmp_path, *argv)
+    _wait_for(proc, "[1/3]")  # the first point is finished and written
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "interrupted by SIGINT" in err and "Traceback" not in err
+    finished = {p.name: _digest(p) for p in (tmp_path / "sw" / "points").glob("*.json")}
+    assert len(finished) >= 1
+    again = subprocess.run([sys.executable, "-m", "snakeplan.cli", *argv, "--quiet"], cwd=tmp_path,
+                           env=_env(tmp_path), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert f"{len(finished)} finished before" in again.stdout
+    for name, digest in finished.items():  # resumed: the finished points' files are as they were
+        assert _digest(tmp_path / "sw" / "points" / name) == digest
