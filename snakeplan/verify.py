@@ -1,22 +1,17 @@
 """Verification of a solution file: an independent re-simulation, so a file is a certificate.
 
-:func:`verify` rebuilds the system from the file alone (its name and parameters), takes the
-stored base curve (the collocation data: knots of the periodic cubic Hermite spline) and never
-uses the NLP or its discretisation. It re-integrates the reduced equations with scipy's
-``solve_ivp`` (DOP853, tight tolerances) and, where the system has one, the full unreduced
-Lagrange-d'Alembert model, and checks:
+:func:`verify` reads the file as untrusted input (:func:`solution.load_json` bounds its size
+and nesting, :func:`verify_schema.check_structure` every type and size), rebuilds the system
+from the file alone (its name and parameters, or its robot table), evaluates the stored base
+curve itself (the periodic cubic Hermite spline through the collocation knots) and never
+uses the optimizer or its discretisation. It re-integrates the reduced equations with
+scipy's ``solve_ivp`` (DOP853, tight tolerances) and, where the system has one, the full
+unreduced Lagrange-d'Alembert model. Every number the file stores is either checked, with
+a named tolerance (:class:`VerifyTolerances`), or informational; docs/verification.md lists
+each key and its check.
 
-* ``finite``: no NaN or Inf in the stored data;
-* ``closure``: the stored samples start and end on the same base point (r and rdot);
-* ``limits``: joint, rate (and acceleration) limits on a dense grid (20 points per interval);
-* ``singularity margin``: the keep-out radius around the singular configurations, dense grid;
-* ``family``: the certificate of the requested family on the dense re-simulation, and the
-  stored family label equals the measured one;
-* ``displacement``, ``phases``, ``samples``: the stored numbers agree with the re-simulation;
-* ``models``: the reduced and the full model agree;
-* ``problem``: with ``against``, the file's problem hash equals that of the given problem.
-
-Every tolerance is named (:class:`VerifyTolerances`) and written into the report.
+Plans (``requested_family == "plan"``) are verified the same way along the whole plan, plus
+their goal, obstacles, junctions and each phase's family (:mod:`snakeplan.verify_plan`).
 """
 
 from __future__ import annotations
@@ -25,19 +20,16 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from . import lie
-from .errors import InputError
-from .gaits import HermiteGait
-from .solution import SCHEMA, load_json, problem_sha256, system_from_data
-from .simulate import classify, FamilyTolerances
+from . import lie, verify_plan
+from .errors import InputError, input_error
+from .simulate import FamilyTolerances, classify
+from .solution import load_json, problem_sha256, system_from_data
+from .verify_schema import POSE, check_structure
+from .verify_sim import Curve, Resimulation, dense_times, full_ivp, reduced_ivp
 
 #: Points per collocation interval of the dense grid for limits and margins (>= 10x nodes).
 DENSE_PER_INTERVAL = 20
-
-#: solve_ivp tolerances of the re-simulations.
-IVP_RTOL, IVP_ATOL = 1e-11, 1e-12
 
 
 @dataclass(frozen=True)
@@ -45,7 +37,12 @@ class VerifyTolerances:
     """Named tolerances of :func:`verify` (units: rad, rad/s, m, scaled momentum)."""
 
     closure: float = 1e-9       # |r(end) - r(0)|, |rdot(end) - rdot(0)| of the samples
-    limits: float = 1e-7        # excess over a joint, rate or acceleration limit
+    limits: float = 1e-7        # excess over a joint, rate or acceleration limit, a rest or retrace constraint
+    # excess of the re-simulated |rho| over limits.rho_max: the NLP holds the bound at its
+    # collocation points only, and its rho differs from the re-simulation by the collocation
+    # error (measured: 3.6e-5 for custom-unequal-snake-x at N = 80, rho_max = 10; 4.4e-3 at
+    # N = 30, where its prediction misses by 8e-3 too)
+    rho_limit: float = 1e-3
     margin: float = 5e-4        # shortfall of the singularity keep-out radius
     rho: float = 1e-4           # purely kinematic: max |rho| on the re-simulation
     geo: float = 1e-3           # purely dynamic: max |I_GEO| on the re-simulation
@@ -53,10 +50,18 @@ class VerifyTolerances:
     displacement: float = 1e-4  # stored vs re-simulated net displacement
     phases: float = 1e-4        # stored vs re-simulated I_GEO, I_DYN
     samples: float = 1e-4       # stored vs re-simulated samples (pose, rho, base)
+    rho_max_abs: float = 1e-4   # stored vs re-simulated max |rho| at the stored sample times
+    # the NLP's own displacement (predicted) vs the re-simulation: the tolerance snakeplan
+    # solve judges its result by (cli.PREDICTION_TOL)
+    prediction: float = 1e-4
+    # stored vs recomputed objective, relative to max(1, |objective|): IPOPT's constraint
+    # tolerance separates the NLP's end state from the z_end the file stores (measured 2e-15)
+    objective: float = 1e-6
+    consistency: float = 1e-9   # the file agrees with itself (relative to max(1, |value|))
     models: float = 1e-6        # reduced vs full model pose (DOP853 at 1e-11: ~1e-7 over 3 m)
 
     @classmethod
-    def with_overrides(cls, items: dict) -> "VerifyTolerances":
+    def with_overrides(cls, items: dict) -> VerifyTolerances:
         names = [f.name for f in cls.__dataclass_fields__.values()]
         values = {}
         for k, v in items.items():
@@ -69,6 +74,9 @@ class VerifyTolerances:
             if not values[k] > 0:
                 raise InputError(f"tolerance {k} must be > 0, got {v!r}")
         return cls(**values)
+
+    def family(self) -> FamilyTolerances:
+        return FamilyTolerances(rho=self.rho, geo=self.geo, dyn=self.dyn)
 
 
 @dataclass
@@ -110,13 +118,6 @@ class VerificationReport:
         return out
 
 
-def _hermite_from(col: dict, period: float) -> HermiteGait:
-    r = np.asarray(col["r"], dtype=float)
-    rd = np.asarray(col["rdot"], dtype=float)
-    breaks = np.append(np.asarray(col["grid"], dtype=float), period)
-    return HermiteGait(breaks, r, rd, name="stored-curve")
-
-
 def box_bounds(box, m: int, what: str):
     """(low (m,), high (m,)) of a stored box: one [low, high] for every base variable, or
     one pair per base variable."""
@@ -129,244 +130,372 @@ def box_bounds(box, m: int, what: str):
 
 
 def _finite(obj) -> bool:
-    if isinstance(obj, dict):
-        return all(_finite(v) for v in obj.values())
-    if isinstance(obj, list):
-        return all(_finite(v) for v in obj)
-    if isinstance(obj, float):
-        return math.isfinite(obj)
+    stack = [obj]
+    while stack:  # iterative: the depth is bounded by load_json, the breadth is not
+        o = stack.pop()
+        if isinstance(o, dict):
+            stack.extend(o.values())
+        elif isinstance(o, list):
+            stack.extend(o)
+        elif isinstance(o, float) and not math.isfinite(o):
+            return False
     return True
 
 
-def _rhs_function(system, gait, full: bool):
-    """One CasADi Function (t, y) -> ydot of the model along the stored curve, so that each
-    solve_ivp step costs one call (the integrator is scipy's; the model is the system's)."""
-    import casadi as ca
-
-    t = ca.SX.sym("t")
-    r, rd, rdd = gait.function(t)
-    if full:
-        y = ca.SX.sym("y", 6)
-        gdd, _ = system.full_model.fiber_acceleration(ca.vertcat(y[:3], r), ca.vertcat(y[3:], rd), rdd)
-        ydot = ca.vertcat(y[3:], gdd)
-    else:
-        red = system.reduced
-        n_p = red.n_p
-        y = ca.SX.sym("y", n_p + 10)
-        rho_dot, eta_dot, xi, xg, xd = red.path_rhs(r, rd, y[:n_p], y[n_p])
-        ydot = ca.vertcat(rho_dot, eta_dot, *lie.body_to_world_rate(y[n_p + 3], xi, ca), xg, xd)
-    F = ca.Function("ydot", [t, y], [ydot])
-    # a FunctionBuffer call skips the per-call numpy -> DM conversions (~90 -> ~13 us a call;
-    # solve_ivp makes ~15 000 calls per model and cycle at these tolerances)
-    if not hasattr(F, "buffer"):  # CasADi older than the low-overhead call interface
-        return lambda tt, yy: np.array(F(tt, yy).full()).ravel()
-    buf, call = F.buffer()
-    t_in, y_in, out = np.zeros(1), np.zeros(y.numel()), np.zeros(ydot.numel())
-    buf.set_arg(0, memoryview(t_in))
-    buf.set_arg(1, memoryview(y_in))
-    buf.set_res(0, memoryview(out))
-
-    def rhs(tt, yy):
-        t_in[0] = tt
-        y_in[:] = yy
-        call()
-        return out.copy()
-
-    rhs.buffer = buf  # keep the buffer alive as long as the right-hand side
-    return rhs
-
-
-def _reduced_ivp(system, gait, t_end, rho0):
-    red = system.reduced
-    r0 = gait.r([0.0])[0]
-    eta0 = math.log(float(red.h(r0))) if red.scaled else 0.0
-    y0 = np.concatenate([np.full(red.n_p, rho0), [eta0], np.zeros(9)])
-    return solve_ivp(_rhs_function(system, gait, False), (0.0, t_end), y0, method="DOP853", rtol=IVP_RTOL,
-                     atol=IVP_ATOL, dense_output=True)
-
-
-def _full_ivp(system, gait, t_end, rho0):
-    fm, red = system.full_model, system.reduced
-    r0, rd0 = gait.r([0.0])[0], gait.rdot([0.0])[0]
-    p0 = np.full(red.n_p, rho0) / (float(red.h(r0)) if red.scaled else 1.0)
-    gd0 = np.array(fm.initial_fiber_velocity(np.concatenate([np.zeros(3), r0]), rd0, p0).full()).ravel()
-    return solve_ivp(_rhs_function(system, gait, True), (0.0, t_end), np.concatenate([np.zeros(3), gd0]),
-                     method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL, dense_output=True)
-
-
 def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: bool = True) -> VerificationReport:
-    """Verify a solution file (see the module docstring). ``against`` is a Problem."""
+    """Verify a solution or plan file (see the module docstring and docs/verification.md).
+
+    Parameters
+    ----------
+    path : str or path
+    against : Problem, optional
+        Check that the file was made from this problem (not stale).
+    tol : VerifyTolerances, optional
+    full_model : bool
+        Also re-simulate the full unreduced model (where the system has one).
+
+    Returns
+    -------
+    VerificationReport
+
+    Raises
+    ------
+    InputError
+        The file cannot be read or is malformed (``FILE: key KEY: reason``): nothing is
+        integrated then.
+    """
     tol = tol or VerifyTolerances()
     data = load_json(path)
+    layout = check_structure(data, path)
     rep = VerificationReport(str(path), tolerances=tol)
-    plan = data.get("plan") if data.get("requested_family") == "plan" else None
-    if plan is not None and not data.get("status", {}).get("success", False):
-        rep.converged = False
-        rep.add("goal", math.inf, 0.0, passed=False, detail=str(plan.get("message", "no plan")))
+    rep.converged = bool(data["status"]["success"])
+    if layout.kind == "failed plan":
+        rep.add("goal", math.inf, 0.0, passed=False, detail=str(data["plan"].get("message", "no plan")))
         return rep
-    try:
-        prob, col, smp = data["problem"], data["collocation"], data["samples"]
-        T, C = float(data["period"]), int(data["cycles"])
-        system = system_from_data(data, path)
-        rho0 = float(prob["gait"]["rho0"])
-        fam_req = data["requested_family"]
-        lim = prob["limits"]
-        rep.converged = bool(data["status"]["success"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{path}: not a complete {SCHEMA} file ({type(exc).__name__}: {exc})") from None
-
-    rep.add("finite", 0.0 if _finite(data) else math.inf, 0.0, passed=_finite(data))
-    try:
-        gait = _hermite_from(col, T)
-    except InputError as exc:
-        raise InputError(f"{path}: collocation data: {exc}") from None
-    names = list(system.base_names)
-    st = np.asarray(smp["t"], dtype=float)
-    R_s = np.column_stack([np.asarray(smp[n], dtype=float) for n in names])
-    RD_s = np.column_stack([np.asarray(smp[f"{n}_dot"], dtype=float) for n in names])
-    close = max(float(np.max(np.abs(R_s[-1] - R_s[0]))), float(np.max(np.abs(RD_s[-1] - RD_s[0]))))
-    rep.add("closure", close, tol.closure)
-
-    # limits and keep-out on a dense grid of the stored curve
-    n_int = len(col["grid"])
-    td = np.linspace(0.0, T, n_int * DENSE_PER_INTERVAL + 1)
-    Rd, RDd, RDDd = gait.sample(td)
-    m = len(names)
-    excess = -math.inf
-    for key, values in (("alpha", Rd), ("alpha_dot", RDd), ("alpha_ddot", RDDd)):
-        if lim.get(key):  # one [low, high] for every base variable, or one per base variable
-            lo, hi = box_bounds(lim[key], m, f"{path}: limits.{key}")
-            excess = max(excess, float(np.max(values - hi)), float(np.max(lo - values)))
-    rep.add("limits", max(excess, 0.0), tol.limits)
-    margin = float(lim.get("singularity_margin", 0.0))
-    if margin > 0:
-        from .analysis import keep_out_points
-
-        pts = keep_out_points(system, margin, float(np.min(Rd)), float(np.max(Rd)))
-        d = min((float(np.min(np.linalg.norm(Rd - s, axis=1))) for s in pts), default=math.inf)
-        rep.add("singularity margin", max(margin - d, 0.0), tol.margin,
-                detail=f"closest {d:.4f} rad" if math.isfinite(d) else "none within the margin of the curve")
-
-    # the independent re-simulation
-    red_sol = _reduced_ivp(system, gait, C * T, rho0)
-    if not red_sol.success:
-        rep.add("re-simulation", math.inf, 0.0, passed=False, detail=red_sol.message)
+    system = system_from_data(data, path)
+    m = _check_base(data, layout, system, path)
+    finite = _finite(data)
+    rep.add("finite", 0.0 if finite else math.inf, 0.0, passed=finite)
+    plan = layout.kind in ("plan", "empty plan")
+    _consistency(rep, data, system, tol, plan)
+    if layout.kind == "empty plan":
+        verify_plan.check_empty(rep, data)
+        _against(rep, data, against)
         return rep
-    n_p = system.reduced.n_p
-    tt = np.linspace(0.0, C * T, C * n_int * DENSE_PER_INTERVAL + 1)
-    Y = red_sol.sol(tt)
-    rho = Y[:n_p].T
-    pose_end = red_sol.y[n_p + 1:n_p + 4, -1]
-    I_geo, I_dyn = red_sol.y[n_p + 4:n_p + 7, -1], red_sol.y[n_p + 7:n_p + 10, -1]
-    rho_max = float(np.max(np.abs(rho))) if rho.size else 0.0
-    measured = classify(rho_max, I_geo, I_dyn, FamilyTolerances(rho=tol.rho, geo=tol.geo, dyn=tol.dyn))
-    if plan is not None:
-        _check_plan_phases(rep, plan, red_sol, n_p, tol)
+
+    prob, col = data["problem"], data["collocation"]
+    T, C, n_int = float(data["period"]), int(data["cycles"]), layout.intervals
+    curve = Curve(col["grid"], col["r"], col["rdot"], T)
+    _check_closure(rep, data, layout, C * T, tol)
+    r_lo, r_hi = _check_limits(rep, curve, prob, m, n_int, tol)
+    _check_margin(rep, system, curve, prob["limits"], n_int, r_lo, r_hi, tol)
+    _check_gait_constraints(rep, curve, prob, tol)
+    sim, gap = _resimulate(data, system, curve, C, n_int, full_model and system.has_full_model, plan)
+    if sim is None:
+        rep.add("re-simulation", math.inf, 0.0, passed=False, detail=gap)
+        return rep
+    rho_max = prob["limits"].get("rho_max")
+    if rho_max is not None:
+        rep.add("rho limit", max(sim.rho_dense - float(rho_max), 0.0), tol.rho_limit,
+                detail=f"max |rho| {sim.rho_dense:.6g} on the dense re-simulation, limit {rho_max:g}")
+    if plan:
+        verify_plan.check_phases(rep, data, sim, tol)
     else:
-        _check_family(rep, data, prob, fam_req, rho_max, I_geo, I_dyn, measured, tol)
-    disp = lie.relative(np.zeros(3), pose_end)
-    stored_disp = np.array([data["displacement"][k] for k in ("x", "y", "theta")], dtype=float)
-    rep.add("displacement", float(np.max(np.abs(stored_disp - disp))), tol.displacement)
-    ph = max(float(np.max(np.abs(np.asarray(data["phases"]["I_geo"]) - I_geo))),
-             float(np.max(np.abs(np.asarray(data["phases"]["I_dyn"]) - I_dyn))))
-    rep.add("phases", ph, tol.phases)
-    Ys = red_sol.sol(st)
-    sim = {"x": Ys[n_p + 1], "y": Ys[n_p + 2], "theta": Ys[n_p + 3], "rho": Ys[0] if n_p else np.zeros_like(st)}
-    Rg, RDg, _ = gait.sample(np.mod(st, T))
-    worst_s = max(float(np.max(np.abs(np.asarray(smp[k], dtype=float) - sim[k]))) for k in sim)
-    worst_s = max(worst_s, float(np.max(np.abs(R_s - Rg))), float(np.max(np.abs(RD_s - RDg))))
-    rep.add("samples", worst_s, tol.samples)
-    if full_model and system.has_full_model:
-        full = _full_ivp(system, gait, C * T, rho0)
-        if not full.success:
-            rep.add("models", math.inf, tol.models, passed=False, detail=full.message)
+        _check_family(rep, data, prob, sim, tol)
+    disp = _check_stored(rep, data, layout, sim, curve, tol)
+    pred = np.array([data["predicted"]["displacement"][k] for k in POSE], dtype=float)
+    if plan:
+        verify_plan.check_predicted(rep, data, pred, disp)
+    else:
+        rep.add("predicted", float(np.max(np.abs(pred - disp))), tol.prediction,
+                detail="the NLP's displacement vs the re-simulation (snakeplan solve's tolerance)")
+    _check_objective(rep, data, curve, pred, tol, plan)
+    if sim.full is not None:
+        if not sim.full.success:
+            rep.add("models", math.inf, tol.models, passed=False, detail=sim.full.message)
         else:
-            Pf = full.sol(tt)[:3]
-            Pr = Y[n_p + 1:n_p + 4]
-            rep.add("models", float(np.max(np.abs(Pf - Pr))), tol.models, detail="reduced vs full unreduced model")
-    if plan is not None:
-        start, goal = np.asarray(plan["start"], dtype=float), np.asarray(plan["goal"], dtype=float)
-        ends = {"reduced": pose_end}
-        if full_model and system.has_full_model and full.success:
-            ends["full"] = full.y[:3, -1]
-        for label, end in ends.items():
-            world = lie.compose(start, end)
-            err = lie.pose_error(world, goal)
-            rep.add(f"goal ({label} model)", err, float(plan["tolerance"]),
-                    detail=f"final pose ({world[0]:+.5f}, {world[1]:+.5f}, {world[2]:+.5f})")
-        if plan.get("obstacles"):
-            world = lie.compose(start, Y[n_p + 1:n_p + 4])  # (3, n): the body frame on the dense grid
-            points, what = [world[:2]], "the body origin"
-            if plan.get("keep_out") == "wheels" and system.robot is not None:
-                # the wheel contact points c_w(r), body frame, placed by the body's world pose
-                Rt, _, _ = gait.sample(np.mod(tt, T))
-                Cw = system.robot.drawing(Rt)["wheel_contacts"]  # (n, nw, 2)
-                points += [lie.compose(world, (Cw[:, j, 0], Cw[:, j, 1], 0.0))[:2] for j in range(Cw.shape[1])]
-                what = f"the body origin and {Cw.shape[1]} wheels"
-            gap = min(float(np.min(np.hypot(px - ox, py - oy) - rad))
-                      for ox, oy, rad in plan["obstacles"] for px, py in points)
-            rep.add("obstacles", max(-gap, 0.0), 0.0, detail=f"closest approach of {what} {gap:+.4f} m")
-        bounds = [ph["t_start"] for ph in plan["phases"]] + [plan["phases"][-1]["t_end"]]
-        _, RDj, _ = gait.sample(np.mod(np.asarray(bounds, dtype=float), T))
-        rep.add("junctions", float(np.max(np.abs(RDj))), tol.closure, detail="phases meet at rest")
-    if against is not None:
-        from .solution import problem_to_dict
-
-        mine = data.get("problem_sha256")
-        theirs = problem_sha256(problem_to_dict(against))
-        rep.add("problem", 0.0 if mine == theirs else 1.0, 0.0, passed=mine == theirs,
-                detail="up to date" if mine == theirs else "stale: the problem changed since this file was written")
+            rep.add("models", sim.models, tol.models, detail="reduced vs full unreduced model")
+    if plan:
+        verify_plan.check_goal(rep, data, sim, gap, curve, tol)
+    _against(rep, data, against)
     return rep
 
 
-def _check_family(rep, data, prob, fam_req, rho_max, I_geo, I_dyn, measured, tol):
-    """The family certificate of a single gait."""
-    i, sgn = _direction(prob["objective"])
+def _resimulate(data, system, curve, C, n_int, full_model, plan):
+    """(Resimulation, Obstacles or None) of the stored curve over its cycles, reduced (and
+    full) model, reduced to what the checks read on the dense grid; (None, the integrator's
+    message) when the reduced model cannot be integrated."""
+    rho0 = float(data["problem"]["gait"]["rho0"])
+    t_end = C * curve.period
+    red = reduced_ivp(system, curve, t_end, rho0, C * n_int)
+    if not red.success:
+        return None, red.message
+    full = full_ivp(system, curve, t_end, rho0, C * n_int) if full_model else None
+    n_p = system.reduced.n_p
+    sim = Resimulation(red, full, n_p, red.y[n_p + 1:n_p + 4, -1], red.y[n_p + 4:n_p + 7, -1],
+                       red.y[n_p + 7:n_p + 10, -1])
+    gap = verify_plan.Obstacles(data, system, curve) if plan else None
+    for tt in dense_times(t_end, C * n_int * DENSE_PER_INTERVAL + 1):  # one pass, piece by piece
+        Y = sim.at(tt)
+        if n_p:
+            sim.rho_dense = max(sim.rho_dense, float(np.max(np.abs(Y[:n_p]))))
+        if full is not None and full.success:
+            sim.models = max(sim.models, float(np.max(np.abs(full.sol(tt)[:3] - Y[n_p + 1:n_p + 4]))))
+        if gap is not None:
+            gap.add(tt, Y[n_p + 1:n_p + 4])
+    return sim, gap
+
+
+def _check_closure(rep, data, layout, t_end, tol):
+    """The stored samples span the motion and end where they start (r and rdot)."""
+    smp = data["samples"]
+    st = smp["t"]
+    series = [smp[k] for n in layout.base_names for k in (n, f"{n}_dot")]
+    close = max(abs(float(v[-1]) - float(v[0])) for v in series)
+    spans = max(abs(st[0]), abs(st[-1] - t_end)) <= tol.closure * max(1.0, t_end)
+    rep.add("closure", close if spans else math.inf, tol.closure,
+            detail="" if spans else f"the samples span [{st[0]:g}, {st[-1]:g}] s, not the motion [0, {t_end:g}] s")
+
+
+def _check_stored(rep, data, layout, sim, curve, tol) -> np.ndarray:
+    """The stored results vs the re-simulation: displacement, phases, max |rho|, samples.
+    Returns the re-simulated displacement (3,)."""
+    n_p, smp = sim.n_p, data["samples"]
+    disp = lie.relative(np.zeros(3), sim.pose_end)
+    stored = np.array([data["displacement"][k] for k in POSE], dtype=float)
+    rep.add("displacement", float(np.max(np.abs(stored - disp))), tol.displacement)
+    ph = max(float(np.max(np.abs(np.asarray(data["phases"]["I_geo"]) - sim.I_geo))),
+             float(np.max(np.abs(np.asarray(data["phases"]["I_dyn"]) - sim.I_dyn))))
+    rep.add("phases", ph, tol.phases)
+    st = np.asarray(smp["t"], dtype=float)
+    Ys = sim.at(st)
+    rho_s = float(np.max(np.abs(Ys[:n_p]))) if n_p else 0.0
+    rep.add("rho_max_abs", abs(float(data["rho_max_abs"]) - rho_s), tol.rho_max_abs,
+            detail=f"re-simulated max |rho| {rho_s:.6g} at the {len(st)} stored sample times")
+    resim = {"x": Ys[n_p + 1], "y": Ys[n_p + 2], "theta": Ys[n_p + 3], "rho": Ys[0] if n_p else np.zeros_like(st)}
+    worst = max(float(np.max(np.abs(np.asarray(smp[k], dtype=float) - resim[k]))) for k in resim)
+    R, RD, _ = curve.sample(st)  # the base samples lie on the stored curve
+    for j, n in enumerate(layout.base_names):
+        worst = max(worst, float(np.max(np.abs(np.asarray(smp[n]) - R[:, j]))),
+                    float(np.max(np.abs(np.asarray(smp[f"{n}_dot"]) - RD[:, j]))))
+    rep.add("samples", worst, tol.samples)
+    return disp
+
+
+def _check_base(data, layout, system, path) -> int:
+    """The file's arrays are stored for the system's base variables; its boxes fit them."""
+    m = system.m
+    if layout.base_names and list(layout.base_names) != list(system.base_names):
+        raise input_error(path, "collocation.base_names", f"{list(layout.base_names)} but the system "
+                          f"{system.name!r} has the base {list(system.base_names)}")
+    lim = data["problem"]["limits"]
+    for key in ("alpha", "alpha_dot", "alpha_ddot"):
+        if lim.get(key) is not None:
+            try:
+                box_bounds(lim[key], m, key)
+            except InputError:
+                raise input_error(path, f"problem.limits.{key}", f"must be [low, high] or {m} such pairs "
+                                  f"(one per base variable of {system.name!r}), got {lim[key]!r}") from None
+    rest = data["problem"]["gait"].get("rest_at")
+    if rest is not None and len(rest) != m:
+        raise input_error(path, "problem.gait.rest_at", f"must have {m} values, got {len(rest)}")
+    return m
+
+
+def _check_limits(rep, curve, prob, m, n_int, tol):
+    """Joint, rate and acceleration boxes on the dense grid of one period; returns the range
+    of r the curve covers (for the keep-out points)."""
+    lim = prob["limits"]
+    boxes = [(i, box_bounds(lim[key], m, key)) for i, key in enumerate(("alpha", "alpha_dot", "alpha_ddot"))
+             if lim.get(key) is not None]
+    excess, lo, hi = 0.0, math.inf, -math.inf
+    for td in dense_times(curve.period, n_int * DENSE_PER_INTERVAL + 1):
+        values = curve.sample(td)
+        lo, hi = min(lo, float(np.min(values[0]))), max(hi, float(np.max(values[0])))
+        for i, (b_lo, b_hi) in boxes:
+            excess = max(excess, float(np.max(values[i] - b_hi)), float(np.max(b_lo - values[i])))
+    custom = len(prob["constraints"])
+    rep.add("limits", excess, tol.limits,
+            detail=f"{custom} custom constraint(s) not checked (the file names them only)" if custom else "")
+    return lo, hi
+
+
+def _check_margin(rep, system, curve, lim, n_int, lo, hi, tol):
+    margin = float(lim.get("singularity_margin", 0.0))
+    if margin <= 0:
+        return
+    from .analysis import keep_out_points
+
+    pts = keep_out_points(system, margin, lo, hi)
+    d = math.inf
+    if len(pts):
+        for td in dense_times(curve.period, n_int * DENSE_PER_INTERVAL + 1):
+            R = curve.sample(td)[0]
+            with np.errstate(over="ignore", invalid="ignore"):
+                d = min(d, min(float(np.min(np.linalg.norm(R - s, axis=1))) for s in pts))
+    rep.add("singularity margin", max(margin - d, 0.0), tol.margin,
+            detail=f"closest {d:.4f} rad" if math.isfinite(d) else "none within the margin of the curve")
+
+
+def _check_gait_constraints(rep, curve, prob, tol):
+    """rest_at (r(0) = rest_at, rdot(0) = 0) and retrace (r(T - t) = r(t)) on the knots'
+    curve; steady (rho(T) = rho0) holds only to the collocation error and is not checked."""
+    g = prob["gait"]
+    worst, what = 0.0, []
+    if g.get("rest_at") is not None:
+        r0, v0, _ = (a[0] for a in curve.sample(0.0))
+        worst = max(worst, float(np.max(np.abs(r0 - np.asarray(g["rest_at"], dtype=float)))),
+                    float(np.max(np.abs(v0))))
+        what.append("at rest at rest_at at t = 0")
+    if g.get("retrace") and prob["gait"]["family"] == "dynamic":
+        t = np.linspace(0.0, curve.period, 40 * len(curve.breaks) + 1)
+        a, b = curve.sample(t), curve.sample(curve.period - t)
+        worst = max(worst, float(np.max(np.abs(a[0] - b[0]))), float(np.max(np.abs(a[1] + b[1]))))
+        what.append("retraced: r(T - t) = r(t)")
+    if what:
+        rep.add("gait constraints", worst, tol.limits, detail="; ".join(what))
+
+
+def _check_family(rep, data, prob, sim, tol):
+    """The requested family's certificate of a single gait, and the stored label."""
+    I_geo, I_dyn, rho_max = sim.I_geo, sim.I_dyn, sim.rho_dense
+    geo_max, dyn_max = float(np.max(np.abs(I_geo))), float(np.max(np.abs(I_dyn)))
+    measured = classify(rho_max, I_geo, I_dyn, tol.family())
+    fam_req = data["requested_family"]
     if fam_req == "kinematic":
-        worst, ok, detail = rho_max, rho_max <= tol.rho, "max |rho|"
+        worst, limit, ok, detail = rho_max, tol.rho, rho_max <= tol.rho, "max |rho|"
     elif fam_req == "dynamic":
-        worst = float(np.max(np.abs(I_geo)))
-        ok = worst <= tol.geo and float(np.max(np.abs(I_dyn))) > tol.dyn
-        detail = f"max |I_GEO|; max |I_DYN| = {np.max(np.abs(I_dyn)):.3g}"
+        worst, limit = geo_max, tol.geo
+        ok = worst <= tol.geo and dyn_max > tol.dyn
+        detail = f"max |I_GEO|; max |I_DYN| = {dyn_max:.3g}"
     elif fam_req == "kinodynamic":
+        i, sgn = _direction(prob["objective"])
         f = float(prob["gait"]["kinodynamic_fraction"])
         geo, dyn = sgn * I_geo[i], sgn * I_dyn[i]
         tot = geo + dyn
-        short = max(f * tot - geo, f * tot - dyn, -tot, 0.0)
-        worst, ok = short, short <= tol.phases and abs(geo) > tol.dyn and abs(dyn) > tol.dyn
-        detail = f"I_GEO {geo:+.3g}, I_DYN {dyn:+.3g} along {['x', 'y', 'theta'][i]}"
+        worst, limit = max(f * tot - geo, f * tot - dyn, -tot, 0.0), tol.phases
+        ok = worst <= tol.phases and abs(geo) > tol.dyn and abs(dyn) > tol.dyn
+        detail = f"I_GEO {geo:+.3g}, I_DYN {dyn:+.3g} along {POSE[i]} (fraction {f:g})"
     else:
-        worst, ok, detail = 0.0, True, "free: family as measured"
-    label_ok = data.get("family") == measured
-    rep.add("family", worst, tol.rho if fam_req == "kinematic" else tol.geo if fam_req == "dynamic" else tol.phases,
-            passed=ok and label_ok, detail=f"{detail}; measured {measured}, file says {data.get('family')}")
+        worst, limit, ok, detail = 0.0, tol.rho, True, "free: any family"
+    label = data["family"]
+    if label != measured:
+        lw, ll, why = verify_plan.label_reason(label, rho_max, geo_max, dyn_max, tol.family())
+        if ok:  # the line shows what makes the label wrong
+            worst, limit = lw, ll
+        detail = f"label {label!r} but measured {measured!r}: {why}; requested {fam_req}: {detail}"
+    else:
+        detail = f"{detail}; measured {measured}, as labelled"
+    rep.add("family", worst, limit, passed=ok and label == measured, detail=detail)
 
 
-def _check_plan_phases(rep, plan, red_sol, n_p, tol):
-    """Each phase of a plan is measured, over its own time window, to be of its family."""
-    ftol = FamilyTolerances(rho=tol.rho, geo=tol.geo, dyn=tol.dyn)
+def _effort(curve: Curve) -> float:
+    """Integral of |rddot|^2 over one period ((rad/s^2)^2 s), two-point Gauss-Legendre on
+    each piece: exact, rddot being linear there."""
+    b = curve.breaks
+    mid, half = (b[1:] + b[:-1]) / 2, (b[1:] - b[:-1]) / 2
+    total = 0.0
+    for node in (-1 / math.sqrt(3), 1 / math.sqrt(3)):
+        k = np.arange(len(mid))
+        s = (mid + node * half) - b[:-1]
+        c = curve.coefficients
+        rdd = 2 * c[k, 2] + 6 * s[:, None] * c[k, 3]
+        total += float(np.sum(np.sum(rdd**2, axis=1) * half))
+    return total
+
+
+def _check_objective(rep, data, curve, pred, tol, plan):
+    """The stored objective recomputed as the NLP makes it (ocp.transcription._objective):
+    the displacement term from the NLP's own displacement (``predicted``, itself checked
+    against the re-simulation) plus effort (1/T) integral |rddot|^2 over one period."""
+    stored = float(data["objective"])
+    prob = data["problem"]
+    skip = ("a plan's objective is the sum of its phases' NLP objectives, whose effort weights the file "
+            "does not store: not recomputed") if plan else \
+        (f"{len(prob['costs'])} custom cost(s) (stored by name only): not recomputed") if prob["costs"] else ""
+    if skip:
+        rep.add("objective", 0.0, tol.objective, passed=True, detail=skip)
+        return
+    o, C, T = prob["objective"], int(data["cycles"]), curve.period
+    f = 0.0
+    if o["maximize"] is not None:
+        i, sgn = _direction(o)
+        f -= sgn * pred[i] / (C if o["per_cycle"] else 1)
+    elif o["target_mode"] == "least_squares":
+        f += float(np.sum(np.asarray(o["target_weights"], dtype=float) * (pred - np.asarray(o["target"])) ** 2))
+    f += float(o["effort"]) * _effort(curve) / T
+    rep.add("objective", abs(stored - f) / max(1.0, abs(f)), tol.objective,
+            detail=f"recomputed {f:.12g} from the stored curve and predicted displacement (relative error)")
+
+
+def _consistency(rep, data, system, tol, plan):
+    """The file agrees with itself: the problem's hash, the system and gait it names, the
+    collocation it says it used, the predictions it derives from the NLP's end state."""
     bad, worst = [], 0.0
-    for k, ph in enumerate(plan["phases"]):
-        t0, t1 = float(ph["t_start"]), float(ph["t_end"])
-        tt = np.linspace(t0, t1, 400 * int(ph["cycles"]) + 1)
-        Y = red_sol.sol(tt)
-        rho = float(np.max(np.abs(Y[:n_p]))) if n_p else 0.0
-        geo = Y[n_p + 4:n_p + 7, -1] - Y[n_p + 4:n_p + 7, 0]
-        dyn = Y[n_p + 7:n_p + 10, -1] - Y[n_p + 7:n_p + 10, 0]
-        measured = classify(rho, geo, dyn, ftol)
-        if ph["family"] == "kinematic":
-            worst = max(worst, rho)
-        if measured != ph["family"]:
-            bad.append(f"phase {k + 1} is {measured}, not {ph['family']}")
-    rep.add("family", worst, tol.rho, passed=not bad,
-            detail="; ".join(bad) or f"{len(plan['phases'])} phase(s) measured as planned (max |rho| of kinematic ones)")
+
+    def same(what, a, b):
+        nonlocal worst
+        if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+            d = abs(float(a) - float(b)) / max(1.0, abs(float(b)))
+            worst = max(worst, d)
+            if d > tol.consistency:
+                bad.append(f"{what} {a!r} vs {b!r}")
+        elif a != b:
+            worst = math.inf
+            bad.append(f"{what} {a!r} vs {b!r}")
+
+    prob = data["problem"]
+    same("problem_sha256", data["problem_sha256"], problem_sha256(prob))
+    ps, fs = prob["system"], data["system"]
+    same("system.name", fs["name"], ps["name"])
+    same("system.robot", fs.get("robot"), ps.get("robot"))
+    for k, v in ps["params"].items():
+        same(f"system.params.{k}", system.params.get(k) if hasattr(system, "params") else None, v)
+    if plan:
+        verify_plan.consistency(data, same)
+    else:
+        g, tr, col = prob["gait"], prob["transcription"], data["collocation"]
+        same("period", data["period"], g["period"])
+        same("cycles", data["cycles"], g["cycles"])
+        same("requested_family", data["requested_family"], g["family"])
+        N = len(col["grid"])
+        same("collocation intervals", N, tr["intervals"])
+        same("collocation.degree", col["degree"], tr["degree"])
+        same("collocation.points", col["points"], tr["scheme"])
+        T = float(data["period"])
+        grid_err = float(np.max(np.abs(np.asarray(col["grid"]) - np.arange(N) * T / N))) / max(1.0, T)
+        same("collocation.grid (uniform, k T / N)", grid_err, 0.0)
+        z = dict(zip(col["state_names"], col["z_end"]))
+        pred = data["predicted"]
+        for k in POSE:
+            same(f"predicted.displacement.{k}", pred["displacement"][k], z[k])
+        for i in (1, 2, 3):
+            same(f"predicted.I_geo[{i - 1}]", pred["I_geo"][i - 1], z[f"I_geo{i}"])
+            same(f"predicted.I_dyn[{i - 1}]", pred["I_dyn"][i - 1], z.get(f"I_dyn{i}", 0.0))
+        rho = col["states"].get("rho")
+        same("predicted.rho_max_abs", pred["rho_max_abs"],
+             float(np.max(np.abs(np.asarray(rho, dtype=float)))) if rho is not None else 0.0)
+    rep.add("consistency", worst, tol.consistency, passed=not bad,
+            detail="; ".join(bad[:4]) + (f" (and {len(bad) - 4} more)" if len(bad) > 4 else "")
+            if bad else "hash, system, plan table, phases and legs agree" if plan
+            else "hash, system, gait, collocation and predictions agree")
+
+
+def _against(rep, data, against):
+    if against is None:
+        return
+    from .solution import problem_to_dict
+
+    mine = data.get("problem_sha256")
+    theirs = problem_sha256(problem_to_dict(against))
+    rep.add("problem", 0.0 if mine == theirs else 1.0, 0.0, passed=mine == theirs,
+            detail="up to date" if mine == theirs else "stale: the problem changed since this file was written")
 
 
 def _direction(objective: dict) -> tuple[int, float]:
-    axes = ("x", "y", "theta")
     if objective.get("maximize"):
         m = objective["maximize"]
-        return axes.index(m.lstrip("-")), (-1.0 if m.startswith("-") else 1.0)
+        return POSE.index(m.lstrip("-")), (-1.0 if m.startswith("-") else 1.0)
     t = [float(v) for v in objective["target"]]
     i = max(range(3), key=lambda j: abs(t[j]))
     return i, (1.0 if t[i] >= 0 else -1.0)

@@ -1,25 +1,43 @@
-"""Verification: a solved file verifies; each planted defect is caught by the right check."""
+"""Verification: a solved file verifies; each planted defect is caught by the right check.
 
+Every stored number a hostile or careless edit can change is planted here once: the curve,
+the closure, the displacement, the family label, a limit between knots, rho_max_abs, the
+objective, the NLP's prediction (forged consistently with its end state and objective), a
+rho_max limit, the problem hash; an empty plan is verified from its start and goal alone.
+(Malformed files, which are input errors before any check runs: tests/test_hostile_files.py.)
+"""
+
+import copy
 import json
 
 import pytest
 
 import snakeplan as sp
-from snakeplan.cli import main
-from snakeplan.verify import verify
+from snakeplan import lie
+from snakeplan.cli import PREDICTION_TOL, main
+from snakeplan.solution import SCHEMA, problem_sha256
+from snakeplan.verify import VerifyTolerances, verify
+
+#: The fixture's solve: N = 30 and effort 0.2 keep the NLP's prediction within solve's
+#: 1e-4 (measured 3.3e-5; at N = 24, effort 0.1 it misses by 1.2e-3 and solve would say so).
+FIXTURE = {"transcription.intervals": 30, "objective.effort": 0.2}
 
 
 @pytest.fixture(scope="module")
 def solved(tmp_path_factory):
-    problem = sp.load_problem("vis-kinodynamic-x", {"transcription.intervals": 24, "objective.effort": 0.1})
+    problem = sp.load_problem("vis-kinodynamic-x", FIXTURE)
     path = tmp_path_factory.mktemp("sol") / "kd.json"
     sp.solve(problem).save(path)
     return path, problem
 
 
-def edited(solved, tmp_path, edit):
+def edited(solved, tmp_path, edit, rehash=False):
+    """The solved file with ``edit(data)`` applied; ``rehash``: as a forger would, with the
+    problem's hash recomputed so that only the planted defect remains."""
     data = json.loads(solved[0].read_text())
     edit(data)
+    if rehash:
+        data["problem_sha256"] = problem_sha256(data["problem"])
     path = tmp_path / "edited.json"
     path.write_text(json.dumps(data))
     return path
@@ -29,14 +47,26 @@ def failed(report):
     return {c.name for c in report.checks if not c.passed}
 
 
+def check(report, name):
+    return next(c for c in report.checks if c.name == name)
+
+
 def test_a_solved_file_verifies_including_the_full_model(solved):
     report = verify(solved[0], against=solved[1])
     assert report.verified and report.converged, "\n".join(report.lines())
     names = {c.name for c in report.checks}
-    assert {"finite", "closure", "limits", "singularity margin", "family", "displacement", "phases", "samples",
-            "models", "problem"} <= names
-    models = next(c for c in report.checks if c.name == "models")
-    assert models.worst <= 1e-7
+    assert {"finite", "consistency", "closure", "limits", "singularity margin", "family", "displacement", "phases",
+            "rho_max_abs", "samples", "predicted", "objective", "models", "problem"} <= names
+    assert check(report, "models").worst <= 1e-7
+    # the stored numbers agree with verify's own re-simulation to its integration error
+    for name in ("displacement", "phases", "rho_max_abs", "samples"):
+        assert check(report, name).worst <= 1e-7, name
+    assert check(report, "objective").worst <= 1e-12  # the same formula, its own quadrature
+    assert check(report, "consistency").worst == 0.0
+
+
+def test_prediction_tolerance_is_the_one_solve_uses():
+    assert VerifyTolerances().prediction == PREDICTION_TOL
 
 
 def test_perturbed_node_is_caught(solved, tmp_path):
@@ -57,10 +87,17 @@ def test_edited_displacement_is_caught(solved, tmp_path):
     assert failed(verify(edited(solved, tmp_path, edit))) == {"displacement"}
 
 
-def test_wrong_family_label_is_caught(solved, tmp_path):
+def test_wrong_family_label_is_caught_and_the_line_says_why(solved, tmp_path):
     def edit(d):
         d["family"] = "dynamic"
-    assert failed(verify(edited(solved, tmp_path, edit))) == {"family"}
+    report = verify(edited(solved, tmp_path, edit))
+    assert failed(report) == {"family"}
+    fam = check(report, "family")
+    assert "label 'dynamic' but measured 'kinodynamic'" in fam.detail
+    # the line shows the measurement that contradicts the label: I_GEO is far from zero
+    assert "max |I_GEO|" in fam.detail and fam.tolerance == 1e-3 and fam.worst > 0.5
+    line = next(x for x in report.lines() if "family" in x)
+    assert line.lstrip().startswith("FAIL")
 
 
 def test_limit_violated_only_between_nodes_is_caught(solved, tmp_path):
@@ -77,6 +114,67 @@ def test_limit_violated_only_between_nodes_is_caught(solved, tmp_path):
     assert "limits" in failed(verify(path))
 
 
+def test_edited_rho_max_abs_is_caught(solved, tmp_path):
+    def edit(d):
+        d["rho_max_abs"] *= 1.01
+    report = verify(edited(solved, tmp_path, edit))
+    assert failed(report) == {"rho_max_abs"}
+    assert check(report, "rho_max_abs").worst > 0.01
+
+
+def test_edited_objective_is_caught(solved, tmp_path):
+    def edit(d):
+        d["objective"] -= 1e-3
+    report = verify(edited(solved, tmp_path, edit))
+    assert failed(report) == {"objective"}
+    assert "recomputed" in check(report, "objective").detail
+
+
+def test_forged_prediction_is_caught_by_the_resimulation(solved, tmp_path):
+    """predicted x edited alone disagrees with the NLP's end state (consistency) and the
+    objective; forged everywhere it shows, only the re-simulation can tell."""
+    def alone(d):
+        d["predicted"]["displacement"]["x"] += 1e-3
+    assert failed(verify(edited(solved, tmp_path, alone))) == {"predicted", "consistency", "objective"}
+
+    def forged(d):
+        d["predicted"]["displacement"]["x"] += 1e-3
+        d["collocation"]["z_end"][d["collocation"]["state_names"].index("x")] += 1e-3
+        d["objective"] -= 1e-3  # maximize x per cycle: f = -x + effort
+    report = verify(edited(solved, tmp_path, forged))
+    assert failed(report) == {"predicted"}
+    assert check(report, "predicted").worst > 1e-3 - 1e-4
+
+
+def test_a_rho_max_limit_the_motion_breaks_is_caught(solved, tmp_path):
+    rho = json.loads(solved[0].read_text())["rho_max_abs"]  # 1.88
+
+    def edit(d):
+        d["problem"]["limits"]["rho_max"] = 0.9 * rho
+    report = verify(edited(solved, tmp_path, edit, rehash=True))
+    assert failed(report) == {"rho limit"}
+    assert check(report, "rho limit").worst > 0.05 * rho
+    # and without the hash recomputed, the file disagrees with itself as well
+    assert failed(verify(edited(solved, tmp_path, edit))) == {"rho limit", "consistency"}
+
+
+def test_an_edited_problem_hash_is_caught(solved, tmp_path):
+    def edit(d):
+        d["problem_sha256"] = "0" * 64
+    report = verify(edited(solved, tmp_path, edit))
+    assert failed(report) == {"consistency"}
+    assert "problem_sha256" in check(report, "consistency").detail
+
+
+def test_custom_costs_skip_the_objective_value_but_keep_the_check(solved, tmp_path):
+    def edit(d):
+        d["problem"]["costs"] = [{"name": "smoothness", "where": "integral", "weight": 1.0}]
+        d["objective"] += 5.0  # not recomputable: a custom cost is stored by name only
+    report = verify(edited(solved, tmp_path, edit, rehash=True))
+    assert report.verified, report.lines()
+    assert "custom cost" in check(report, "objective").detail
+
+
 def test_stale_file_is_caught_against_a_changed_problem(solved):
     changed = solved[1].replace(limits=sp.Limits(alpha=(-1.1, 1.1), alpha_dot=(-2, 2)))
     assert failed(verify(solved[0], against=changed)) == {"problem"}
@@ -91,6 +189,124 @@ def test_truncated_and_newer_schema_files_are_input_errors(solved, tmp_path):
     newer = edited(solved, tmp_path, lambda d: d.update(schema="snakeplan.solution/2"))
     with pytest.raises(sp.InputError, match="schema"):
         verify(newer)
+
+
+def empty_plan(solved, start=(0.3, -0.2, 0.5), goal=None, tolerance=1e-3, obstacles=()):
+    """A plan file of no phases (the start is the goal), written here by hand: status
+    success, ``plan.phases`` empty, no period, collocation or samples."""
+    base = json.loads(solved[0].read_text())
+    goal = list(start) if goal is None else list(goal)
+    obstacles = [list(o) for o in obstacles]
+    prob = copy.deepcopy(base["problem"])
+    prob["name"] = "stay"
+    prob["goal"] = {"pose": goal, "start": list(start), "families": ["kinematic", "dynamic", "kinodynamic"],
+                    "max_cycles": 40, "tolerance": tolerance, "strategy": "auto", "obstacles": obstacles,
+                    "clearance": 0.05, "keep_out": "origin", "refine": True, "junction": None}
+    return {"schema": SCHEMA, "snakeplan_version": sp.__version__, "problem": prob,
+            "problem_sha256": problem_sha256(prob), "system": base["system"],
+            "status": {"success": True, "return_status": "Solve_Succeeded", "iterations": 0, "solve_time_s": 0.0,
+                       "start": "auto"},
+            "requested_family": "plan",
+            "plan": {"goal": goal, "start": list(start), "tolerance": tolerance, "strategy": "auto",
+                     "message": "the start is the goal", "tried": [], "obstacles": obstacles, "clearance": 0.05,
+                     "keep_out": "origin", "refinement": None, "phases": []}}
+
+
+def write(tmp_path, data, name="plan.json"):
+    path = tmp_path / name
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_an_empty_plan_verifies_from_its_start_and_goal(solved, tmp_path):
+    near = (0.3 + 4e-4, -0.2, 0.5 - 6e-4)  # within the 1e-3 tolerance
+    report = verify(write(tmp_path, empty_plan(solved, goal=near, obstacles=[(1.0, 1.0, 0.2)])))
+    assert report.verified and report.converged, report.lines()
+    assert {c.name for c in report.checks} == {"finite", "consistency", "goal", "obstacles"}
+    assert check(report, "goal").worst == pytest.approx(6e-4)
+    assert main(["verify", str(tmp_path / "plan.json")]) == 0
+
+
+def test_an_empty_plan_away_from_its_goal_or_in_an_obstacle_fails(solved, tmp_path):
+    far = verify(write(tmp_path, empty_plan(solved, goal=(0.3, -0.2 + 0.01, 0.5))))
+    assert failed(far) == {"goal"}
+    inside = verify(write(tmp_path, empty_plan(solved, obstacles=[(0.35, -0.2, 0.1)])))
+    assert failed(inside) == {"obstacles"}
+    assert check(inside, "obstacles").worst == pytest.approx(0.05)
+
+
+def test_an_empty_plan_with_a_curve_is_an_input_error(solved, tmp_path):
+    data = empty_plan(solved)
+    data["period"] = 6.28
+    with pytest.raises(sp.InputError, match="key period: an empty plan .* stores no motion"):
+        verify(write(tmp_path, data))
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    """A one-phase plan file made here from a gait at rest at the junction (0, 0), as the
+    planner joins phases, independently of planning.py: start (0.2, -0.1, 0.3), the goal
+    where the gait's NLP says one cycle takes it."""
+    problem = sp.load_problem("vis-kinodynamic-x", FIXTURE).replace(rest_at=(0.0, 0.0), steady=True)
+    d = sp.solve(problem).to_dict()
+    start = [0.2, -0.1, 0.3]
+    leg = [float(d["predicted"]["displacement"][k]) for k in ("x", "y", "theta")]
+    goal = lie.compose(start, leg).tolist()
+    prob = copy.deepcopy(d["problem"])
+    prob["goal"] = {"pose": goal, "start": start, "families": ["kinodynamic"], "max_cycles": 40, "tolerance": 1e-3,
+                    "strategy": "direct", "obstacles": [], "clearance": 0.05, "keep_out": "origin", "refine": True,
+                    "junction": [0.0, 0.0]}
+    T = d["period"]
+    col = d["collocation"]
+    data = {**d, "problem": prob, "problem_sha256": problem_sha256(prob), "requested_family": "plan", "cycles": 1,
+            "predicted": {"displacement": dict(zip(("x", "y", "theta"),
+                                                   lie.relative(start, lie.compose(start, leg)).tolist()))},
+            "violations": {},
+            "collocation": {"form": "closed cubic Hermite base", "grid": col["grid"], "base_names": col["base_names"],
+                            "r": col["r"], "rdot": col["rdot"]},
+            "plan": {"goal": goal, "start": start, "tolerance": 1e-3, "strategy": "direct", "message": "planned",
+                     "tried": [], "obstacles": [], "clearance": 0.05, "keep_out": "origin", "refinement": None,
+                     "phases": [{"family": d["family"], "cycles": 1, "period": T, "t_start": 0.0, "t_end": T,
+                                 "leg": leg, "pose_start": start, "iterations": 10,
+                                 "return_status": "Solve_Succeeded"}]}}
+    del data["verification"]
+    path = tmp_path_factory.mktemp("plan") / "plan.json"
+    path.write_text(json.dumps(data))
+    return path, data
+
+
+def test_a_plan_file_verifies(planned):
+    report = verify(planned[0])
+    assert report.verified, report.lines()
+    assert {"consistency", "family", "predicted", "objective", "goal (reduced model)", "goal (full model)",
+            "junctions", "gait constraints", "models"} <= {c.name for c in report.checks}
+    assert "not recomputed" in check(report, "objective").detail
+
+
+def test_plan_defects_are_caught(planned, tmp_path):
+    def plant(edit, rehash=False):
+        data = copy.deepcopy(planned[1])
+        edit(data)
+        if rehash:
+            data["problem_sha256"] = problem_sha256(data["problem"])
+        return verify(write(tmp_path, data))
+
+    # a leg that does not compose to the stored prediction
+    assert failed(plant(lambda d: d["plan"]["phases"][0]["leg"].__setitem__(0, 0.5))) == {"consistency"}
+    # a phase that is not of its family, and a whole plan mislabelled
+    report = plant(lambda d: d["plan"]["phases"][0].update(family="dynamic"))
+    assert "family" in failed(report)
+    assert "phase 1 label 'dynamic' but measured 'kinodynamic'" in check(report, "family").detail
+    report = plant(lambda d: d.update(family="kinematic"))
+    assert failed(report) == {"family"}
+    assert "label 'kinematic' but the whole plan measured 'kinodynamic'" in check(report, "family").detail
+    # a disc on the start: the body origin is inside it at t = 0
+
+    def disc(d):
+        for tab in (d["plan"], d["problem"]["goal"]):
+            tab["obstacles"] = [[0.2, -0.1, 0.05]]
+    report = plant(disc, rehash=True)
+    assert failed(report) == {"obstacles"} and check(report, "obstacles").worst >= 0.05 - 1e-6
 
 
 def test_verify_exit_codes(solved, tmp_path, capsys):
