@@ -300,7 +300,7 @@ def test_a_loaded_solution_warm_starts_from_its_curve(kinodynamic_x, tmp_path):
 def test_per_joint_boxes_hold_on_the_dense_grid(tmp_path):
     # alpha2 gets its own, narrower and off-centre, joint box and a slower rate box
     lim = Limits(alpha=((-1.2, 1.2), (-0.5, 0.7)), alpha_dot=((-2.0, 2.0), (-1.0, 1.0)))
-    sol = solve(Problem(family="kinodynamic", intervals=30, limits=lim))
+    sol = solve(Problem(family="kinodynamic", intervals=30, limits=lim, objective=Objective(effort=0.02)))
     assert sol.success and sol.family == "kinodynamic"
     smp = sol.sample(np.linspace(0.0, sol.period, 4001))
     # held on the whole curve (Bernstein bounds), and active: the optimum uses the box

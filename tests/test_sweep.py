@@ -210,7 +210,8 @@ def test_warm_starts_take_fewer_iterations_than_cold_starts(serial, tmp_path):
 def test_an_infeasible_point_is_recorded_failed_with_its_status(tmp_path, capsys):
     # a keep-out of 2.5 rad around the singular configurations leaves no room in the joint box
     folder = tmp_path / "margin"
-    code = main(["sweep", "vis-kinodynamic-x", "--vary", "limits.singularity_margin=0.2,2.5", "--intervals", "16",
+    code = main(["sweep", "vis-kinodynamic-x", "--vary", "limits.singularity_margin=0.2,2.5", "--intervals", "30",
+                 "--set", "objective.effort=0.2",
                  "--workers", "0", "-o", str(folder), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 3
