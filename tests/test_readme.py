@@ -1,0 +1,52 @@
+"""Every command block of README.md runs exactly as printed and succeeds.
+
+The blocks run in order in one folder (later ones read files that earlier ones wrote, as a
+reader following the README would). The first block is the newcomer's two lines: the test
+suite runs in an environment where ``pip install .`` has been done, so of its first line the
+command after the install runs, and its second line (this very test suite, which CI runs) is
+not run again.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+FENCE = re.compile(r"^```(\w+)\n(.*?)^```", re.S | re.M)
+
+
+def _blocks() -> list[tuple[str, str]]:
+    return [(lang, body) for lang, body in FENCE.findall(README.read_text()) if lang in ("bash", "python")]
+
+
+def test_the_readme_opens_with_install_and_test_commands():
+    lang, first = _blocks()[0]
+    lines = first.strip().splitlines()
+    assert lang == "bash" and len(lines) == 2
+    assert lines[0].startswith("pip install . && snakeplan ")
+    assert lines[1] == 'pip install ".[test]" && python -m pytest -q'
+
+
+@pytest.mark.slow
+def test_every_readme_command_block_runs_as_printed(tmp_path):
+    blocks = _blocks()
+    _, first = blocks[0]
+    newcomer = first.strip().splitlines()[0].split("&&", 1)[1].strip()
+    scripts = [("bash", newcomer)] + blocks[1:]
+    for i, (lang, body) in enumerate(scripts):
+        if lang == "bash":
+            cmd = ["bash", "-e", "-o", "pipefail", "-c", body]
+        else:
+            cmd = [sys.executable, "-c", body]
+        proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, f"README block {i + 1} ({lang}) failed:\n{body}\n--- stderr:\n{proc.stderr[-3000:]}"
+        assert "Traceback" not in proc.stderr
+    # what the blocks say they write is there
+    for name in ("vis-kinodynamic-x.json", "dyn.json", "motions.png", "dyn.gif", "gait.svg", "kd.png", "turn.json",
+                 "around.json", "here.json"):
+        assert (tmp_path / name).is_file(), name
