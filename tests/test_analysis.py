@@ -116,6 +116,7 @@ def test_phases_add_up_to_the_integral_of_xi(vis):
     assert abs(sol.y[0, -1] - motion.rho[-1, 0]) <= 1e-8
 
 
+@pytest.mark.slow
 def test_delta_rho_negative_regions_exist_for_vis_but_not_for_snakeboard(vis, board):
     R1, R2, P = an.base_grid(vis, 121)
     d = an.delta_rho(vis, P)

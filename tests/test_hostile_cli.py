@@ -205,7 +205,7 @@ def test_an_interrupt_during_ipopt_exits_and_leaves_the_existing_file(tmp_path, 
 @pytest.mark.slow
 def test_an_interrupt_during_a_plan_ends_the_plan(tmp_path):
     proc = _cli(tmp_path, "plan", "--goal", "1,0.5,0.7", "--set", "transcription.intervals=30", "-o", "plan.json")
-    _wait_for(proc, "library")  # the gait library's solves have begun
+    _wait_for(proc, " n = ")  # the first phase solve has been reported: the search is under way
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err

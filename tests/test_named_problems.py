@@ -13,6 +13,7 @@ GAIT_PROBLEMS = [n for n in problems.names() if not problems.is_plan(n)]
 PLAN_PROBLEMS = [n for n in problems.names() if problems.is_plan(n)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", GAIT_PROBLEMS)
 def test_named_problem_solves_and_verifies(name, tmp_path, capsys):
     out = tmp_path / f"{name}.json"
@@ -27,6 +28,7 @@ def test_named_problem_solves_and_verifies(name, tmp_path, capsys):
     assert main(["verify", str(out), "--against", name]) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PLAN_PROBLEMS)
 def test_named_plan_problem_reaches_its_goal_and_verifies(name, tmp_path, capsys):
     out = tmp_path / f"{name}.json"

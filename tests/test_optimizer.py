@@ -261,6 +261,7 @@ def test_singularity_margin_is_kept_on_the_dense_curve():
     assert s.most_violated() == []
 
 
+@pytest.mark.slow
 def test_keep_out_from_a_curve_of_singular_configurations():
     """The wheeled snake is singular on the whole line alpha1 = -alpha2 (all axles concurrent);
     a gait optimized in a box that reaches within 0.14 rad of it keeps the 0.2 rad margin."""

@@ -54,6 +54,7 @@ def mixed(tmp_path_factory):
     return pp, pl, path
 
 
+@pytest.mark.slow
 def test_mixed_goal_is_reached_on_the_full_model(mixed):
     pp, pl, path = mixed
     assert pl.success, pl.message
@@ -75,6 +76,7 @@ def test_mixed_goal_is_reached_on_the_full_model(mixed):
 
 @pytest.mark.parametrize("goal,axis", [((1.0, 0.0, 0.0), 0), ((-0.5, 0.0, 0.0), 0), ((0.0, -0.3, 0.0), 1),
                                        ((0.0, 0.0, 0.5), 2)])
+@pytest.mark.slow
 def test_goals_along_each_direction_are_reached_on_the_full_model(mixed, goal, axis):
     """Pure goals along x (both ways), y and theta from the origin, any family (the gait
     library is the mixed plan's, built by the fixture): measured 1-2 kino-dynamic cycles each."""
@@ -91,6 +93,7 @@ def test_goals_along_each_direction_are_reached_on_the_full_model(mixed, goal, a
     assert all(p.family in ("kinodynamic", "dynamic") for p in pl.phases) and pl.cycles <= 2
 
 
+@pytest.mark.slow
 def test_an_obstacle_in_the_way_is_kept_out_on_the_dense_trace(mixed, tmp_path):
     pp, free, _ = mixed
     # a disc of 0.15 m centred 5 cm beyond the free plan's farthest swing along x: the free
@@ -126,6 +129,7 @@ def _wheel_traces(pl, motion):
                              y + np.sin(th) * Cw[:, j, 0] + np.cos(th) * Cw[:, j, 1]]) for j in range(Cw.shape[1])]
 
 
+@pytest.mark.slow
 def test_wheels_keep_out_when_asked(mixed, tmp_path):
     pp, free, _ = mixed
     # a disc of 0.1 m beside the swing of the free plan's rear wheel (1.5 m from the body
@@ -158,6 +162,7 @@ def test_wheels_keep_out_when_asked(mixed, tmp_path):
     assert not checks["obstacles"].passed and checks["obstacles"].worst > 0.05
 
 
+@pytest.mark.slow
 def test_kinematic_only_plan_stays_kinematic(tmp_path):
     pp = load_plan_problem("vis-plan-mixed", FAST).replace(goal=(0.3, 0.1, 0.0), families=("kinematic",))
     pl = plan(pp)
@@ -194,6 +199,7 @@ def test_kinematic_goals_along_each_direction(goal, axis):
     assert math.copysign(1.0, d[axis]) == math.copysign(1.0, goal[axis])
 
 
+@pytest.mark.slow
 def test_joint_refinement_trades_motion_between_phases_and_removes_cycles(tmp_path):
     """The snakeboard to (1.5, 0.5, pi/2): its gaits cannot move along y alone, so the
     sequential planner turns, translates and turns (three phases of one cycle). Refined in

@@ -115,6 +115,7 @@ def test_every_point_is_solved_verified_and_written(serial):
         assert abs(a["motion"] - b["motion"]) <= 1e-12
 
 
+@pytest.mark.slow
 def test_a_local_dask_cluster_gives_the_serial_results(serial, tmp_path, capsys):
     import dask
 
@@ -134,6 +135,7 @@ def test_a_local_dask_cluster_gives_the_serial_results(serial, tmp_path, capsys)
     assert (folder / "sweep.png").exists()
 
 
+@pytest.mark.slow
 def test_an_existing_dask_scheduler_is_used(tmp_path):
     from dask.distributed import LocalCluster
 
@@ -170,6 +172,7 @@ def test_a_job_whose_parent_crashed_still_runs_cold(tmp_path):
     assert out["c"] == {"got": {"got": None}} and out["d"] == {"got": 2}
 
 
+@pytest.mark.slow
 def test_an_interrupted_sweep_resumes_without_resolving(serial, tmp_path):
     folder = tmp_path / "sweep"
     seen = []
@@ -196,6 +199,7 @@ def test_an_interrupted_sweep_resumes_without_resolving(serial, tmp_path):
     assert again.solved == [] and len(again.skipped) == 4
 
 
+@pytest.mark.slow
 def test_warm_starts_take_fewer_iterations_than_cold_starts(serial, tmp_path):
     cold = _sweep(tmp_path / "cold", workers=0, continuation=False, verify=False)
     assert all(r["start"] == "cold start" for r in cold.rows)
@@ -207,6 +211,7 @@ def test_warm_starts_take_fewer_iterations_than_cold_starts(serial, tmp_path):
     assert serial.iterations < cold.iterations
 
 
+@pytest.mark.slow
 def test_an_infeasible_point_is_recorded_failed_with_its_status(tmp_path, capsys):
     # a keep-out of 2.5 rad around the singular configurations leaves no room in the joint box
     folder = tmp_path / "margin"
