@@ -24,6 +24,12 @@ MAX_DEGREE = 9
 MAX_STARTS = 100
 #: Cycles of one phase of a motion plan.
 MAX_PLAN_CYCLES = 1000
+#: Largest allowed final pose error of a plan (m and rad): a plan file's tolerance is what
+#: verify holds its goal to, so a file must not be able to claim any goal with a huge one.
+MAX_PLAN_TOLERANCE = 0.1
+#: Largest |x|, |y| of a plan's start, goal or obstacle (m): far beyond any planned motion,
+#: small enough that every cycle estimate stays a finite integer.
+MAX_POSE = 1e4
 #: Obstacles of one plan (each adds a path constraint at every collocation point).
 MAX_OBSTACLES = 100
 #: Points per axis of a picture's base-space grid.
@@ -34,8 +40,11 @@ MAX_FRAMES = 2000
 MAX_EXPRESSION_CHARS = 10_000
 MAX_EXPRESSION_DEPTH = 64
 MAX_EXPRESSION_NODES = 5_000
-#: Bytes of a problem (TOML) or solution/plan (JSON) file read.
+#: Bytes of a solution/plan (JSON) file read: the largest a solve can write (MAX_CYCLES cycles of
+#: 400 samples of a dozen signals, plus the collocation data) is a few tens of MB.
 MAX_FILE_BYTES = 256 * 2**20
+#: Bytes of a problem (TOML) file read: the named problems are 1-2 kB, a robot table a few kB.
+MAX_PROBLEM_BYTES = 2**20
 #: Nesting depth of a JSON document.
 MAX_JSON_DEPTH = 32
 #: Points of one sweep grid (each is a gait solve).
