@@ -6,23 +6,52 @@ The public API::
     board = sp.systems.variable_inertia_snakeboard(L=0.5)
     motion = sp.evaluate(board, sp.gaits.table1("kinodynamic-1"), cycles=3)
     print(motion.displacement, motion.family)
+
+The names below are imported when first used (PEP 562), so that ``import snakeplan`` and the
+command line start without loading CasADi or SciPy, and an interrupt while they load is
+already the command's to handle.
 """
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
 
 __version__ = "0.1.0"
 
-from . import analysis, gaits, lie, systems
-from .errors import (GaitNotClosedError, InputError, IntegrationError, SingularConfigurationError,
-                     SnakeplanError)
-from .gaits import ExpressionGait, FourierGait, Gait, HermiteGait, PiecewiseCubicGait, SplineGait
-from .mechanics import Body, Link, MixedSystem, PlanarRobot, ReducedDynamics, Wheel
-from .ocp import Limits, Objective, Problem, solve
-from .problems import load_problem
-from .simulate import Displacement, FamilyTolerances, Motion, classify, evaluate
-from .solution import Solution
+#: Public name -> the module that defines it (a submodule itself where the module is None).
+_EXPORTS = {
+    "analysis": None, "gaits": None, "lie": None, "systems": None,
+    "GaitNotClosedError": "errors", "InputError": "errors", "IntegrationError": "errors",
+    "SingularConfigurationError": "errors", "SnakeplanError": "errors", "OptimumError": "errors",
+    "ExpressionGait": "gaits", "FourierGait": "gaits", "Gait": "gaits", "HermiteGait": "gaits",
+    "PiecewiseCubicGait": "gaits", "SplineGait": "gaits",
+    "Body": "mechanics", "Link": "mechanics", "MixedSystem": "mechanics", "PlanarRobot": "mechanics",
+    "ReducedDynamics": "mechanics", "Wheel": "mechanics",
+    "Limits": "ocp", "Objective": "ocp", "Problem": "ocp", "solve": "ocp",
+    "load_problem": "problems",
+    "Displacement": "simulate", "FamilyTolerances": "simulate", "Motion": "simulate", "classify": "simulate",
+    "evaluate": "simulate",
+    "Solution": "solution",
+}
 
-__all__ = [
-    "Body", "Displacement", "ExpressionGait", "FamilyTolerances", "FourierGait", "Gait", "GaitNotClosedError",
-    "InputError", "IntegrationError", "Link", "MixedSystem", "Motion", "PlanarRobot", "ReducedDynamics",
-    "SingularConfigurationError", "SnakeplanError", "SplineGait", "HermiteGait", "PiecewiseCubicGait", "Wheel", "__version__", "analysis",
-    "classify", "evaluate", "gaits", "lie", "systems", "Limits", "Objective", "Problem", "Solution", "load_problem", "solve",
-]
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        # any submodule, as ``import snakeplan`` used to load them: sp.ocp, sp.planning, ...
+        if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+            value = importlib.import_module(f".{name}", __name__)
+            globals()[name] = value
+            return value
+        raise AttributeError(f"module 'snakeplan' has no attribute {name!r}")
+    module = _EXPORTS[name]
+    value = (importlib.import_module(f".{name}", __name__) if module is None
+             else getattr(importlib.import_module(f".{module}", __name__), name))
+    globals()[name] = value  # once imported, an ordinary attribute
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -83,8 +83,10 @@ def _cmd_evaluate(args) -> int:
     check_count(args.cycles, MAX_CYCLES, "--cycles", low=1)
     if not math.isfinite(args.rho0):
         raise InputError(f"--rho0 must be a finite number, got {args.rho0}")
-    if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
-        raise InputError(f"--period must be a finite number > 0, got {args.period}")
+    if args.period is not None:
+        from .ocp.problem import check_period
+
+        check_period(args.period, "--period")
     system = systems.get(args.system, _params(args.param))
     if args.expr:
         if args.gait:
@@ -197,10 +199,33 @@ MOTIONLESS = 1e-6
 
 
 def _problem_source(name) -> str | None:
-    """The file a PROBLEM argument reads (a named problem's installed file, or the path)."""
-    from .problems import load_problem_data
+    """The file a PROBLEM argument reads (the path itself, or a named problem's installed file)."""
+    from .problems import names
 
-    return load_problem_data(name)[1]
+    if os.path.exists(name) or name not in names():
+        return name
+    from .problems import _packaged
+
+    return str(_packaged()[name])
+
+
+def _write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool):
+    """Write ``data`` to ``out`` with its verification report, in one rename: the file is
+    written to a temporary path, verified there, the report added, and only then put in
+    place, so that an interrupt or a failure leaves what was at ``out`` as it was.
+    Returns the report (None without ``verify_it``)."""
+    from .files import atomic_path, json_text, write_text
+
+    report = None
+    with atomic_path(out, ".json", force=force, inputs=inputs) as tmp:
+        write_text(tmp, json_text(data, out))
+        if verify_it:
+            from .verify import verify
+
+            report = verify(tmp)
+            data["verification"] = {**data.get("verification", {}), **report.as_dict()}
+            write_text(tmp, json_text(data, out))
+    return report
 
 
 def _holds_success(path) -> bool:
@@ -236,7 +261,6 @@ def _optimum_failure(problem, sol, m) -> str | None:
 
 def _cmd_solve(args) -> int:
     from .ocp import solve
-    from .files import write_json
 
     problem = _load(args)
     source = _problem_source(args.problem)
@@ -246,7 +270,7 @@ def _cmd_solve(args) -> int:
         from . import plot
 
         plot.check_picture_path(args.plot)
-        check_output(args.plot, inputs=[source, out], force=args.force)
+        check_output(args.plot, inputs=[source], others=[out], force=args.force)
     progress = None if args.quiet else _ProgressLine(sys.stderr)
     try:
         sol = solve(problem, callback=progress)
@@ -271,15 +295,7 @@ def _cmd_solve(args) -> int:
     if failure is not None:
         out = _failed_target(out)
     err = max(abs(pred[k] - v) for k, v in m.displacement.as_dict().items())
-    data = sol.to_dict()
-    report = None
-    write_json(out, data, force=args.force, inputs=[source])
-    if not args.no_verify:
-        from .verify import verify
-
-        report = verify(out)
-        data["verification"] = {**data.get("verification", {}), **report.as_dict()}
-        write_json(out, data, force=args.force, inputs=[source])
+    report = _write_certified(out, sol.to_dict(), force=args.force, inputs=[source], verify_it=not args.no_verify)
     d = m.displacement
     print(f"{problem.name}: {sol.return_status} after {sol.iterations} iterations, {sol.solve_time:.2f} s"
           f" ({sol.starts_tried} start(s); best from {sol.start})")
@@ -309,8 +325,8 @@ def _cmd_solve(args) -> int:
 def _triple(text, what) -> tuple:
     from .expressions import constant
 
-    parts = [p for p in str(text).replace(" ", "").split(",") if p]
-    if len(parts) != 3:
+    parts = str(text).replace(" ", "").split(",")
+    if len(parts) != 3 or not all(parts):
         shown = text if len(str(text)) <= 60 else f"{str(text)[:60]}... ({len(str(text))} characters)"
         raise InputError(f"{what} expects three numbers X,Y,THETA (pi allowed), got {shown!r}")
     try:
@@ -397,8 +413,8 @@ def _cmd_plan(args) -> int:
         changes["goal"] = _triple(args.goal, "--goal")
     if args.start:
         changes["start"] = _triple(args.start, "--start")
-    if args.families:
-        changes["families"] = tuple(f.strip() for f in args.families.split(",") if f.strip())
+    if args.families is not None:
+        changes["families"] = tuple(f.strip() for f in args.families.split(","))
     if args.max_cycles is not None:
         changes["max_cycles"] = check_count(args.max_cycles, MAX_PLAN_CYCLES, "--max-cycles", low=1)
     if args.obstacle:
@@ -419,7 +435,7 @@ def _cmd_plan(args) -> int:
         from . import plot
 
         plot.check_picture_path(args.plot)
-        check_output(args.plot, inputs=inputs + [out], force=args.force)
+        check_output(args.plot, inputs=inputs, others=[out], force=args.force)
     say = None if args.quiet else (lambda line: print(f"  {line}", file=sys.stderr))
     pl = plan(pp, progress=say)
     data = plan_to_dict(pl)
@@ -427,14 +443,7 @@ def _cmd_plan(args) -> int:
         out = _failed_target(out)
         write_json(out, data, force=args.force, inputs=inputs)
         raise OptimumError(f"{pl.message}; wrote {out} (marked failed)")
-    write_json(out, data, force=args.force, inputs=inputs)
-    report = None
-    if not args.no_verify:
-        from .verify import verify
-
-        report = verify(out)
-        data["verification"] = report.as_dict()
-        write_json(out, data, force=args.force, inputs=inputs)
+    report = _write_certified(out, data, force=args.force, inputs=inputs, verify_it=not args.no_verify)
     d = data.get("displacement", {"x": 0.0, "y": 0.0, "theta": 0.0})  # the empty plan stores no motion
     how = pl.strategy
     rec = pl.refinement
@@ -536,7 +545,7 @@ def _cmd_plot(args) -> int:
     check_output(out, inputs=inputs, force=args.force)
     if args.animate:
         plot.check_picture_path(args.animate, animation=True)
-        check_output(args.animate, inputs=inputs + [out], force=args.force)
+        check_output(args.animate, inputs=inputs, others=[out], force=args.force)
         check_count(args.frames, MAX_FRAMES, "--frames", low=1)
     if args.grid is not None:
         check_count(args.grid, MAX_GRID, "--grid", low=2)
@@ -725,20 +734,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _sigterm(signum, frame):
-    raise Interrupted(signum)
-
-
 def main(argv=None) -> int:
     """Run the CLI; returns the exit code (see the module docstring)."""
     import signal
-    import threading
+
+    from . import interrupts
 
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
-    previous = None
-    if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _sigterm)  # SIGTERM ends a command as Ctrl-C does
+    previous = interrupts.install()  # SIGINT and SIGTERM end the command, inside native code too
     try:
         args = build_parser().parse_args(argv)
         if not getattr(args, "func", None):
@@ -768,8 +772,7 @@ def main(argv=None) -> int:
               "traceback, and please report it)", file=sys.stderr)
         return 1
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        interrupts.restore(previous)
 
 
 def _one_line(exc) -> str:

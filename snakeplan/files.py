@@ -58,7 +58,7 @@ def _same_kind(kind: str, suffix: str) -> bool:
     return kind == suffix
 
 
-def check_output(path, *, suffix: str | None = None, inputs=(), force: bool = False) -> bool:
+def check_output(path, *, suffix: str | None = None, inputs=(), others=(), force: bool = False) -> bool:
     """Check that ``path`` may be written (see the module docstring), before any work.
 
     Parameters
@@ -69,6 +69,8 @@ def check_output(path, *, suffix: str | None = None, inputs=(), force: bool = Fa
         The kind being written (``"json"``, ``"png"``, ...); default from ``path``'s suffix.
     inputs : iterable of paths
         The command's input files: the target must not be one of them.
+    others : iterable of paths
+        The command's other outputs: the target must not be one of them either.
     force : bool
         Replace a symbolic link, write into a device or FIFO, replace a file of another kind.
 
@@ -91,6 +93,13 @@ def check_output(path, *, suffix: str | None = None, inputs=(), force: bool = Fa
         raise InputError(f"{path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise InputError(f"{path}: folder {folder} is not writable")
+    real = os.path.realpath(path)
+    for other in others:
+        if other is not None and os.path.realpath(other) == real:
+            raise InputError(f"{path}: is also the command's output {other}; give each output its own path")
+    for inp in inputs:  # by name first: an input that cannot be stat'ed is still never written
+        if inp is not None and os.path.realpath(inp) == real:
+            raise InputError(f"{path}: is the input file {inp}; write the output elsewhere (-o)")
     try:
         st = os.lstat(path)
     except FileNotFoundError:
@@ -115,6 +124,8 @@ def check_output(path, *, suffix: str | None = None, inputs=(), force: bool = Fa
             raise InputError(f"{path}: is not a regular file (a device, FIFO or socket); --force writes into it "
                              "in place")
         return True
+    if st.st_size == 0:
+        return False  # an empty file holds nothing to lose
     try:
         with open(path, "rb") as fh:
             head = fh.read(_SNIFF_BYTES)
@@ -162,22 +173,33 @@ def atomic_path(path, suffix: str = "", *, force: bool = False, inputs=()):
         raise
 
 
-def write_json(path, data: dict, *, force: bool = False, inputs=()) -> None:
-    """Write ``data`` as JSON atomically (see :func:`atomic_path`): floats with full
-    precision, NaN and Inf refused with an error that names the first key holding one."""
+def json_text(data: dict, path="") -> str:
+    """``data`` as JSON text: floats with full precision, NaN and Inf refused with an error
+    that names ``path`` and the first key holding one."""
     import json
 
     from .errors import SnakeplanError
 
     try:
-        text = json.dumps(data, indent=1, allow_nan=False)
+        return json.dumps(data, indent=1, allow_nan=False)
     except ValueError:
         where = _first_non_finite(data)
         raise SnakeplanError(f"refusing to write {path}: {where} is not a finite number (NaN or Inf)") from None
-    with atomic_path(path, ".json", force=force, inputs=inputs) as tmp, open(tmp, "w") as fh:
+
+
+def write_text(path, text: str) -> None:
+    """Write ``text`` to ``path`` and flush it to the disk (for a temporary file of :func:`atomic_path`)."""
+    with open(path, "w") as fh:
         fh.write(text)
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def write_json(path, data: dict, *, force: bool = False, inputs=()) -> None:
+    """Write ``data`` as JSON atomically (see :func:`atomic_path` and :func:`json_text`)."""
+    text = json_text(data, path)
+    with atomic_path(path, ".json", force=force, inputs=inputs) as tmp:
+        write_text(tmp, text)
 
 
 def _first_non_finite(data, prefix: str = "") -> str:

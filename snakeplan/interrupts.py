@@ -1,10 +1,15 @@
-"""Interrupts that reach native code: SIGINT and SIGTERM while IPOPT iterates.
+"""Interrupts that reach native code: SIGINT and SIGTERM while IPOPT iterates or CVODES integrates.
 
-CasADi checks for Python signals between IPOPT's iterations; a KeyboardInterrupt there does
-not propagate, it ends the solve with the status ``NonIpopt_Exception_Thrown``, which looks
-like any failed optimum (a failed attempt a planner passes over, a failed file a CLI writes
-over a good one). :func:`watch` records which signal arrived, so that the caller can raise
-:class:`~snakeplan.errors.Interrupted` once the native call has returned.
+CasADi checks for Python signals inside its native calls, but a KeyboardInterrupt there does
+not propagate: IPOPT ends with the status ``NonIpopt_Exception_Thrown``, an integrator raises a
+``RuntimeError``. Either looks like a failed computation, which a planner passes over and a
+CLI writes out. So a signal is recorded where it arrives (:func:`handler`), and every place
+that turns a native failure into data first calls :func:`reraise` (or leaves a :func:`watch`
+block), which raises :class:`~snakeplan.errors.Interrupted` instead.
+
+The CLI installs :func:`handler` for the whole command (:func:`install`); library code is
+covered by :func:`watch` around its IPOPT calls and by the message CasADi gives an integrator
+interrupted under Python's default handler.
 """
 
 from __future__ import annotations
@@ -20,50 +25,76 @@ from .errors import Interrupted
 #: The signals that stop a command.
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
+_pending: int | None = None
 
-class _Caught:
-    """What :func:`watch` saw: ``signum`` is the first signal's number, or None."""
 
-    signum: int | None = None
+def handler(signum, frame) -> None:
+    """Record the signal and raise :class:`Interrupted` (which also makes CasADi stop)."""
+    global _pending
+    if _pending is None:
+        _pending = int(signum)
+    raise Interrupted(signum)
 
-    def check(self) -> None:
-        """Raise :class:`Interrupted` if a signal arrived."""
-        if self.signum is not None:
-            raise Interrupted(self.signum)
+
+def install() -> dict:
+    """Install :func:`handler` for SIGINT and SIGTERM (main thread only); returns the previous
+    handlers, for :func:`restore`. Clears any signal recorded before."""
+    global _pending
+    _pending = None
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    previous = {s: signal.getsignal(s) for s in SIGNALS}
+    for s in SIGNALS:
+        signal.signal(s, handler)
+    return previous
+
+
+def restore(previous: dict) -> None:
+    """Put back the handlers :func:`install` replaced."""
+    for s, h in previous.items():
+        signal.signal(s, h if h is not None else signal.SIG_DFL)
+
+
+def reraise(exc: BaseException | None = None) -> None:
+    """Raise :class:`Interrupted` if a signal was recorded, or if ``exc`` (a native failure)
+    is CasADi's report of a KeyboardInterrupt; else return, and the caller treats ``exc`` as
+    the failure it is."""
+    global _pending
+    if _pending is not None:
+        signum, _pending = _pending, None
+        raise Interrupted(signum)
+    if exc is not None and "KeyboardInterrupt" in str(exc):
+        raise Interrupted(signal.SIGINT) from None
 
 
 @contextmanager
 def watch():
-    """Within the block, SIGINT and SIGTERM are recorded and raise KeyboardInterrupt (which
-    makes CasADi stop IPOPT); on leaving, a recorded signal raises :class:`Interrupted`.
+    """Within the block, SIGINT and SIGTERM are recorded and stop native code; on leaving, a
+    recorded signal raises :class:`Interrupted`.
 
-    Signal handlers belong to the main thread: elsewhere (a Dask worker's thread) the block
-    runs unwatched.
+    CasADi and CVODES report the interrupt they caught on ``sys.stderr`` (a warning, the
+    integrator's error lines); the caller says it in its own words, so what the block wrote
+    there is dropped after an interrupt and written through otherwise. Signal
+    handlers belong to the main thread: elsewhere (a Dask worker's thread) the block runs with
+    the handlers it has.
     """
-    caught = _Caught()
-    if threading.current_thread() is not threading.main_thread():
-        yield caught
-        return
-
-    def handler(signum, frame):
-        if caught.signum is None:
-            caught.signum = signum
-        raise KeyboardInterrupt
-
-    previous = {s: signal.getsignal(s) for s in SIGNALS}
-    for s in SIGNALS:
-        signal.signal(s, handler)
-    # CasADi reports the interrupt it caught as a warning on sys.stderr; the caller says it in
-    # its own words, so that line is dropped and everything else written through
+    global _pending
+    main = threading.current_thread() is threading.main_thread()
+    previous = {}
+    if main:
+        previous = {s: signal.getsignal(s) for s in SIGNALS}
+        for s in SIGNALS:
+            signal.signal(s, handler)
     stderr, sys.stderr = sys.stderr, io.StringIO()
     try:
-        yield caught
-    except KeyboardInterrupt:
-        if caught.signum is None:
-            caught.signum = signal.SIGINT
+        yield
+    except KeyboardInterrupt as exc:  # raised in Python code within the block
+        if _pending is None:
+            _pending = getattr(exc, "signum", signal.SIGINT)
     finally:
         text, sys.stderr = sys.stderr.getvalue(), stderr
-        for s, h in previous.items():
-            signal.signal(s, h if h is not None else signal.SIG_DFL)
-        stderr.write("".join(ln for ln in text.splitlines(keepends=True) if "KeyboardInterruptException" not in ln))
-    caught.check()
+        if main:
+            restore(previous)
+        if _pending is None and "KeyboardInterrupt" not in text:
+            stderr.write(text)  # what native code said, when it was not the interrupt
+    reraise()

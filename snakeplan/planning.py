@@ -41,6 +41,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import lie
+from .bounds import MAX_PLAN_TOLERANCE, MAX_POSE
 from .errors import InputError, SnakeplanError
 from .gaits import HermiteGait
 from .ocp.problem import Objective, Problem
@@ -65,8 +66,10 @@ class Obstacle:
     radius: float
 
     def __post_init__(self):
-        if not (math.isfinite(self.x) and math.isfinite(self.y) and self.radius > 0):
+        if not (math.isfinite(self.x) and math.isfinite(self.y) and math.isfinite(self.radius) and self.radius > 0):
             raise InputError(f"an obstacle needs a finite centre and a positive radius, got {self}")
+        if max(abs(self.x), abs(self.y), self.radius) > MAX_POSE:
+            raise InputError(f"an obstacle must lie within {MAX_POSE:g} m of the origin, got {self}")
 
 
 @dataclass(frozen=True)
@@ -124,18 +127,22 @@ class PlanProblem:
                 raise InputError(f"plan {key} must be three numbers (x, y, theta), got {v!r}") from None
             if len(v) != 3 or not all(math.isfinite(a) for a in v):
                 raise InputError(f"plan {key} must be three finite numbers (x, y, theta), got {v!r}")
+            if max(abs(v[0]), abs(v[1])) > MAX_POSE:
+                raise InputError(f"plan {key} ({v[0]:g}, {v[1]:g}) is farther than {MAX_POSE:g} m from the origin")
             object.__setattr__(self, key, v)
         fams = tuple(self.families)
-        bad = [f for f in fams if f not in PLAN_FAMILIES]
+        bad = sorted({str(f)[:20] for f in fams if f not in PLAN_FAMILIES})
         if bad or not fams:
-            raise InputError(f"unknown plan families {bad or fams}; valid: {', '.join(PLAN_FAMILIES)}")
-        object.__setattr__(self, "families", fams)
+            shown = ", ".join(repr(b) for b in bad[:5]) + (", ..." if len(bad) > 5 else "") if bad else "none"
+            raise InputError(f"unknown plan families {shown}; valid: {', '.join(PLAN_FAMILIES)}")
+        object.__setattr__(self, "families", tuple(dict.fromkeys(fams)))  # each once, in the order given
         if self.strategy not in STRATEGIES:
             raise InputError(f"unknown plan strategy {self.strategy!r}; valid: {', '.join(STRATEGIES)}")
         if self.keep_out not in KEEP_OUT:
             raise InputError(f"unknown plan keep_out {self.keep_out!r}; valid: {', '.join(KEEP_OUT)}")
-        if not (math.isfinite(float(self.tolerance)) and self.tolerance > 0):
-            raise InputError(f"plan tolerance must be > 0, got {self.tolerance}")
+        if not (math.isfinite(float(self.tolerance)) and 0 < self.tolerance <= MAX_PLAN_TOLERANCE):
+            # verify holds a plan file's goal to the tolerance it states: it must mean something
+            raise InputError(f"plan tolerance must be in (0, {MAX_PLAN_TOLERANCE:g}] m and rad, got {self.tolerance}")
         object.__setattr__(self, "obstacles", tuple(o if isinstance(o, Obstacle) else Obstacle(*o)
                                                     for o in self.obstacles))
         if not (math.isfinite(float(self.clearance)) and self.clearance >= 0):
@@ -642,6 +649,9 @@ def _joint(pp, system, junction, items, log, record):
         return _joint_solve(pp, system, junction, items, label, log, record)
     except (RuntimeError, SnakeplanError) as exc:
         # a failed refinement is not a failed plan: the sequential phases stand
+        from .interrupts import reraise
+
+        reraise(exc)
         log(f"joint       {label}: no ({type(exc).__name__}: {str(exc).splitlines()[-1] if str(exc) else ''})")
         return None
 

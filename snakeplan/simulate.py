@@ -19,6 +19,7 @@ import numpy as np
 
 from . import lie
 from .errors import IntegrationError, InputError, SingularConfigurationError
+from .interrupts import reraise, watch
 
 #: Integrator tolerances of :func:`evaluate` (relative, absolute) for the reduced model.
 RTOL = 1e-12
@@ -324,8 +325,10 @@ def _integrate(system, gait, model, make_dae, x0, t_grid, rtol, atol):
             opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "linear_multistep_method": "adams"}
             per_system[key] = ca.integrator(name, "cvodes", {"t": t, "x": x, "ode": ode}, float(t_grid[0]),
                                             [float(v) for v in t_grid[1:]], opts)
-        xf = np.array(per_system[key](x0=ca.DM(x0))["xf"].full()).T
+        with watch():  # Ctrl-C inside CVODES ends the command, without CVODES's error lines
+            xf = np.array(per_system[key](x0=ca.DM(x0))["xf"].full()).T
     except RuntimeError as exc:
+        reraise(exc)  # an interrupt inside CVODES is an interrupt, not a failed integration
         raise IntegrationError(f"{name}: the integrator failed: {str(exc).splitlines()[-1]}") from None
     X = np.vstack([np.asarray(x0, dtype=float)[None, :], xf])
     if not np.all(np.isfinite(X)):

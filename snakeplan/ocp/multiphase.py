@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
-from ..interrupts import watch
+from ..interrupts import reraise, watch
 from .solve import DEFAULT_IPOPT, _transcription
 from .transcription import Transcription
 
@@ -212,6 +212,7 @@ class JointNLP:
                 res = S(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
             stats = S.stats()
         except RuntimeError as exc:  # a bad option or an evaluation error at the first iterate: data
+            reraise(exc)
             n_g = self.lbg.size
             res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(n_g), "lam_x": ca.DM.zeros(x0.size),
                    "lam_g": ca.DM.zeros(n_g)}

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import SnakeplanError
 from ..gaits import FourierGait, Gait
-from ..interrupts import watch
+from ..interrupts import reraise, watch
 from ..simulate import check_regular
 from .problem import Problem
 from .seeds import best_seed
@@ -250,6 +250,7 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
             res = S(**args)
         stats = S.stats()
     except RuntimeError as exc:
+        reraise(exc)
         # IPOPT threw (e.g. an evaluation error at the first iterate): report it as data
         res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(tr.nlp["g"].numel()),
                "lam_x": ca.DM.zeros(x0.size), "lam_g": ca.DM.zeros(tr.nlp["g"].numel())}

@@ -30,6 +30,7 @@ import numpy as np
 from .. import lie
 from ..analysis import keep_out_points
 from ..errors import InputError
+from ..interrupts import reraise, watch
 from ..gaits import HermiteGait, hermite_coefficients
 from .compiled import compile_functions
 
@@ -534,8 +535,10 @@ class Transcription:
                           {"abstol": 1e-10, "reltol": 1e-10, "linear_multistep_method": "adams",
                            "max_num_steps": 100000})
         try:
-            out = np.array(F(x0=z0)["xf"].full()).T
-        except RuntimeError:
+            with watch():
+                out = np.array(F(x0=z0)["xf"].full()).T
+        except RuntimeError as exc:
+            reraise(exc)  # an interrupt inside CVODES stops the solve; a failed guess does not
             out = np.tile(z0, (len(times) - 1, 1))
         out = np.vstack([z0, out])
         return np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
