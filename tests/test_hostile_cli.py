@@ -350,3 +350,71 @@ def test_an_interrupted_sweep_keeps_its_finished_points_and_resumes(tmp_path):
     assert f"{len(finished)} finished before" in again.stdout
     for name, digest in finished.items():  # resumed: the finished points' files are as they were
         assert _digest(tmp_path / "sw" / "points" / name) == digest
+
+
+# -- found in review: interrupts in CVODES, between write and verify; paths by real name --------
+@pytest.mark.slow
+def test_an_interrupt_inside_cvodes_is_an_interrupt(tmp_path):
+    import time
+
+    proc = _cli(tmp_path, "evaluate", "table1-kinodynamic-1", "--cycles", "1000", "--full-model")
+    time.sleep(1.5)  # CasADi is loaded and CVODES integrates 1000 cycles (several seconds)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert _one_error_line(err).startswith("snakeplan: interrupted by SIGINT")
+    assert out == ""
+
+
+def test_an_interrupt_during_verification_leaves_the_existing_file(tmp_path, capsys, monkeypatch):
+    from snakeplan import verify as verify_module
+    from snakeplan.errors import Interrupted
+
+    monkeypatch.chdir(tmp_path)
+    good = tmp_path / "good.json"
+    good.write_text('{"schema": "snakeplan.solution/1", "status": {"success": true}}')
+    before = _digest(good)
+
+    def interrupted(*args, **kw):
+        raise Interrupted(signal.SIGINT)
+
+    monkeypatch.setattr(verify_module, "verify", interrupted)
+    code, _, err = _run_main(capsys, "solve", "vis-dynamic-y", "--intervals", "40", "-o", "good.json", "--quiet")
+    assert code == 130
+    assert _digest(good) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["good.json"]  # no temporary file left
+
+
+def test_an_input_named_with_a_control_character_is_never_overwritten(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    name = "tab\tp.toml"
+    shutil.copy(PROBLEMS / "vis-dynamic-y.toml", tmp_path / name)
+    before = _digest(tmp_path / name)
+    code, _, err = _run_main(capsys, "solve", name, "-o", name, "--force")
+    assert code == 2 and "is the input file" in _one_error_line(err)
+    assert _digest(tmp_path / name) == before
+
+
+@pytest.mark.parametrize("argv", [
+    ("solve", "vis-dynamic-y", "-o", "same.png", "--plot", "same.png"),
+    ("plot", "motion", "table1-dynamic-1", "-o", "a.gif", "--animate", "./a.gif"),
+])
+def test_two_outputs_of_one_command_never_share_a_path(tmp_path, capsys, monkeypatch, argv):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _run_main(capsys, *argv)
+    assert code == 2 and "is also the command's output" in _one_error_line(err)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, words", [
+    (("plan", "--goal", "1,0,0", "--tolerance", "1e300"), "plan tolerance must be in (0, 0.1]"),
+    (("plan", "--goal", "1e308,0,0"), "farther than 10000 m"),
+    (("plan", "--goal", "1,,0,0"), "expects three numbers"),
+    (("plan", "--goal", "1,0,0", "--families", ""), "unknown plan families"),
+    (("evaluate", "--expr", "sin(t)", "--expr", "cos(t)", "--period", "1e-300"), "--period"),
+])
+def test_plan_and_evaluate_numbers_out_of_range_are_refused(tmp_path, capsys, monkeypatch, argv, words):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _run_main(capsys, *argv)
+    assert code == 2 and words in _one_error_line(err)
+    assert list(tmp_path.iterdir()) == []
