@@ -19,7 +19,7 @@ import sys
 
 from . import __version__
 from .bounds import MAX_CYCLES, MAX_FRAMES, MAX_GRID, MAX_PLAN_CYCLES, check_count
-from .errors import InputError, Interrupted, OptimumError, SnakeplanError, exit_code
+from .errors import InputError, OptimumError, SnakeplanError, did_you_mean, exit_code
 from .files import check_output
 
 
@@ -525,7 +525,8 @@ def _cmd_plot(args) -> int:
     from . import gaits, plot, systems
 
     if args.kind not in plot.KINDS:
-        raise InputError(f"unknown plot kind {args.kind!r}; valid kinds: {', '.join(plot.KINDS)}")
+        raise InputError(f"unknown plot kind {args.kind!r}{did_you_mean(args.kind, plot.KINDS)}; valid kinds: "
+                         f"{', '.join(plot.KINDS)}")
     n = len(args.targets)
     if args.kind in ("motion", "gait") and not n:
         raise InputError(f"`plot {args.kind}` needs a TARGET: a gait name ({', '.join(gaits.names())}) "
