@@ -16,7 +16,13 @@ names the bound or the cause, before it can exhaust the stack, memory or float r
   recursion before the translation starts);
 * arithmetic on constants that overflows, divides by zero, leaves the reals or gives an
   infinity or a NaN (``9**9**9``, ``1/0``, ``(-8)^0.5``, ``log(0)``), and integer
-  literals too large for a float.
+  literals too large for a float;
+* a character that is not ASCII. Python's parser reads an identifier in its NFKC form, so the
+  fullwidth ``Ｌ`` would silently mean the parameter ``L``; names are ASCII identifiers, and
+  the names a caller gives are matched in their NFKC form (two that normalise alike clash).
+
+:func:`shown` is how every message of snakeplan's input checks shows a value: cut to one
+short line, whatever the value holds (a million entries, an integer of a million digits).
 
 Depth counts nesting as a reader sees it: a chain ``a + b - c + ...`` (or ``a * b / c ...``)
 is one level however long, so long sums are limited by the node bound only; the
@@ -28,6 +34,7 @@ from __future__ import annotations
 
 import ast
 import math
+import unicodedata
 from collections.abc import Mapping
 
 import casadi as ca
@@ -77,15 +84,83 @@ _CHAIN_LEVEL = {
 #: AST nodes that are not nodes of the expression (operator tokens, load contexts).
 _NOT_COUNTED = (ast.expr_context, ast.operator, ast.unaryop, ast.cmpop, ast.boolop)
 
-#: Characters of the expression quoted in a message before it is cut.
-_SHOWN_CHARS = 60
+#: Largest integer (in bits) a message writes out in digits; a larger one is described.
+_SHOWN_BITS = 200
+#: Nesting levels of lists and tables a message shows.
+_SHOWN_DEPTH = 8
+
+
+def shown(value, limit: int = 80) -> str:
+    """``repr(value)`` for a one-line message, cut to about ``limit`` characters.
+
+    An untrusted file or flag may hold a list of a million entries, a string of a megabyte or
+    an integer beyond Python's int-to-str limit: the text is built entry by entry and stops
+    once ``limit`` is reached (so a huge value costs nothing), and a cut list or string ends
+    with ``...`` and its length. Integers of more than 200 bits are described, not written;
+    strings are quoted with their control characters escaped, so the text is one line.
+    """
+    out: list[str] = []
+    left = [limit + 1]  # characters still to write; <= 0: cut
+
+    def put(text: str) -> bool:
+        out.append(text)
+        left[0] -= len(text)
+        return left[0] > 0
+
+    def walk(v, depth: int) -> bool:
+        if isinstance(v, bool) or v is None:
+            return put(repr(v))
+        if isinstance(v, int):
+            return put(repr(v) if v.bit_length() <= _SHOWN_BITS else f"an integer of {v.bit_length()} bits")
+        if isinstance(v, float):
+            return put(repr(v))
+        if isinstance(v, str):
+            return put(repr(v[:left[0] + 1]))
+        if isinstance(v, (list, tuple, dict)):
+            if depth >= _SHOWN_DEPTH:
+                return put("...")
+            is_dict = isinstance(v, dict)
+            opening, closing = ("{", "}") if is_dict else ("[", "]") if isinstance(v, list) else ("(", ")")
+            if not put(opening):
+                return False
+            for i, item in enumerate(v.items() if is_dict else v):
+                if i and not put(", "):
+                    return False
+                if is_dict and not (walk(item[0], depth + 1) and put(": ")):
+                    return False
+                if not walk(item[1] if is_dict else item, depth + 1):
+                    return False
+            return put("," + closing if isinstance(v, tuple) and len(v) == 1 else closing)
+        try:
+            text = repr(v)
+        except Exception:  # noqa: BLE001 - any object: its type is enough for the message
+            text = f"a {type(v).__name__}"
+        return put(" ".join(text[:left[0] + 1].split()))
+
+    walk(value, 0)
+    text = "".join(out)
+    if len(text) <= limit:
+        return text
+    text = text[:max(limit - 3, 0)] + "..."
+    if isinstance(value, str):
+        return f"{text} ({len(value)} characters)"
+    if isinstance(value, (list, tuple, dict)):
+        return f"{text} ({len(value)} {'entry' if len(value) == 1 else 'entries'})"
+    return text
+
+
+def shown_key(name, limit: int = 40) -> str:
+    """A table key as a message names it: bare when a short ASCII identifier (or a dotted
+    path of them), else quoted and cut (a key may hold a line break or a megabyte)."""
+    if isinstance(name, str) and len(name) <= limit and all(
+            part.isascii() and part.isidentifier() for part in name.split(".")):
+        return name
+    return shown(name, limit)
 
 
 def _shown(text: str) -> str:
-    """``text`` quoted for a one-line message; a long text is cut and its length given."""
-    if len(text) <= _SHOWN_CHARS + 20:
-        return repr(text)
-    return f"{text[:_SHOWN_CHARS] + '...'!r} ({len(text)} characters)"
+    """An expression's text quoted for a one-line message (a long one is cut, its length given)."""
+    return shown(text, 80)
 
 
 def _quoted(name: str) -> str:
@@ -133,6 +208,37 @@ def _chain(node):
     return node, links
 
 
+def _non_ascii(source: str) -> str:
+    """Why an expression text with a non-ASCII character is refused (the first one)."""
+    i = next(k for k, ch in enumerate(source) if not ch.isascii())
+    ch = source[i]
+    if ("_" + ch).isidentifier():  # a letter or digit of a name
+        start, end = i, i + 1
+        while start > 0 and ("_" + source[start - 1]).isidentifier():
+            start -= 1
+        while end < len(source) and ("_" + source[end]).isidentifier():
+            end += 1
+        word = source[start:end]
+        nfkc = unicodedata.normalize("NFKC", word)
+        read = f" (Python would read it as {_quoted(nfkc)})" if nfkc != word and nfkc.isascii() else ""
+        return f"the name {_quoted(word)} is not ASCII{read}; names must be ASCII identifiers"
+    return f"the character {ch!r} (U+{ord(ch):04X}) at offset {i} is not ASCII; an expression is ASCII text"
+
+
+def _normalised(names: Mapping[str, object], what: str) -> dict:
+    """The caller's names keyed by their NFKC form, as Python's parser reads identifiers;
+    two names of one form are an InputError (an expression could not tell them apart)."""
+    out, seen = {}, {}
+    for name, value in names.items():
+        key = unicodedata.normalize("NFKC", name) if isinstance(name, str) else name
+        if key in seen:
+            raise InputError(f"{what}: the names {_quoted(seen[key])} and {_quoted(name)} are the same name "
+                             "after Unicode normalisation (NFKC); names must be ASCII identifiers")
+        seen[key] = name
+        out[key] = value
+    return out
+
+
 def parse_expression(text: str, names: Mapping[str, object], *, what: str = "expression"):
     """Translate ``text`` into a CasADi expression.
 
@@ -168,6 +274,8 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
     source = text.strip().replace("^", "**")
     if not source:
         raise InputError(f"{what} is empty")
+    if not source.isascii():
+        raise InputError(f"{what} {shown}: {_non_ascii(source)}")
     try:
         tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
@@ -191,7 +299,7 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
         raise InputError(f"{what} {shown} has more than {MAX_EXPRESSION_NODES} nodes "
                          "(snakeplan's bound on an expression)")
     allowed = dict(CONSTANTS)
-    allowed.update(names)
+    allowed.update(_normalised(names, what))
 
     def fail(reason: str):
         names_list = ", ".join(sorted(allowed))

@@ -7,9 +7,11 @@ a wrong type or an out-of-range value names the file, the key and the reason.
 
 A problem file is untrusted input: reading it runs no code and writes nothing. Only a
 regular file is opened (a directory, FIFO or device is refused from its ``stat``), at most
-:data:`~snakeplan.bounds.MAX_FILE_BYTES` of it, as UTF-8 text; every size is checked against
-:mod:`snakeplan.bounds` before anything is built, and the ``[solver] ipopt`` table against the
-allowlist of :mod:`snakeplan.ocp.ipopt_options` (no option may name a file or a library).
+:data:`~snakeplan.bounds.MAX_PROBLEM_BYTES` (1 MiB) of it, as UTF-8 text; every value is
+checked by its key (:mod:`snakeplan.schema`: the length of every list, the type, every number
+finite and in range) and every size against :mod:`snakeplan.bounds` before anything is built,
+and the ``[solver] ipopt`` table against the allowlist of :mod:`snakeplan.ocp.ipopt_options`
+(no option may name a file or a library). A message shows a value cut to one short line.
 """
 
 from __future__ import annotations
@@ -19,84 +21,18 @@ import math
 import os
 import re
 import stat
+import sys
 import tomllib
 from importlib import resources
 from pathlib import Path
 
 from . import systems
-from .bounds import MAX_FILE_BYTES, MAX_PLAN_CYCLES, check_count
-from .errors import InputError, did_you_mean
+from .bounds import MAX_PLAN_CYCLES, MAX_PROBLEM_BYTES
+from .errors import InputError, did_you_mean, input_error
+from .expressions import shown, shown_key
 from .ocp.ipopt_options import check_ipopt_options
-from .ocp.problem import FAMILIES, SCHEMES, Limits, Objective, Problem, check_period, check_sizes
-
-SCHEMA = "snakeplan.problem/1"
-
-#: Valid keys of every table (the top level is "").
-KEYS = {
-    "": ("schema", "name", "description", "system", "gait", "objective", "limits", "transcription", "solver", "goal"),
-    "system": ("name", "params", "robot"),
-    "gait": ("family", "period", "cycles", "rho0", "steady", "retrace", "kinodynamic_fraction", "rest_at"),
-    "objective": ("maximize", "target", "target_mode", "target_weights", "per_cycle", "effort"),
-    "limits": ("alpha", "alpha_dot", "alpha_ddot", "singularity_margin", "rho_max"),
-    "transcription": ("intervals", "degree", "scheme"),
-    "solver": ("starts", "seed", "ipopt"),
-    "goal": ("pose", "start", "families", "max_cycles", "tolerance", "strategy", "obstacles", "clearance", "junction",
-             "keep_out", "refine"),
-}
-
-_NUMBER = "a number"
-_INT = "an integer"
-_BOOL = "true or false"
-_STR = "a string"
-_PAIR = "a pair [low, high] of numbers"
-_BOX = "a pair [low, high] of numbers, or one such pair per base variable"
-_TRIPLE = "three numbers [x, y, theta]"
-_TABLE = "a table"
-_STRINGS = "a list of strings"
-_NUMBERS = "a list of numbers"
-_DISCS = "a list of [x, y, radius] triples"
-
-#: Expected type of every leaf key.
-TYPES = {
-    "schema": _STR, "name": _STR, "description": _STR,
-    "system.name": _STR, "system.params": _TABLE, "system.robot": _TABLE,
-    "gait.family": _STR, "gait.period": _NUMBER, "gait.cycles": _INT, "gait.rho0": _NUMBER, "gait.steady": _BOOL,
-    "gait.retrace": _BOOL, "gait.kinodynamic_fraction": _NUMBER, "gait.rest_at": _NUMBERS,
-    "objective.maximize": _STR, "objective.target": _TRIPLE, "objective.target_mode": _STR,
-    "objective.target_weights": _TRIPLE, "objective.per_cycle": _BOOL, "objective.effort": _NUMBER,
-    "limits.alpha": _BOX, "limits.alpha_dot": _BOX, "limits.alpha_ddot": _BOX,
-    "limits.singularity_margin": _NUMBER, "limits.rho_max": _NUMBER,
-    "transcription.intervals": _INT, "transcription.degree": _INT, "transcription.scheme": _STR,
-    "solver.starts": _INT, "solver.seed": _INT, "solver.ipopt": _TABLE,
-    "goal.pose": _TRIPLE, "goal.start": _TRIPLE, "goal.families": _STRINGS, "goal.max_cycles": _INT,
-    "goal.tolerance": _NUMBER, "goal.strategy": _STR, "goal.obstacles": _DISCS, "goal.clearance": _NUMBER,
-    "goal.junction": _NUMBERS, "goal.keep_out": _STR, "goal.refine": _BOOL,
-}
-
-
-def _is(value, kind) -> bool:
-    number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if kind == _NUMBER:
-        return number and math.isfinite(value)
-    if kind == _INT:
-        return isinstance(value, int) and not isinstance(value, bool)
-    if kind == _BOOL:
-        return isinstance(value, bool)
-    if kind == _STR:
-        return isinstance(value, str)
-    if kind == _TABLE:
-        return isinstance(value, dict)
-    if kind == _STRINGS:
-        return isinstance(value, list) and all(isinstance(v, str) for v in value)
-    if kind == _NUMBERS:
-        return isinstance(value, list) and all(_is(v, _NUMBER) for v in value)
-    if kind == _DISCS:
-        return isinstance(value, list) and all(_is(v, _TRIPLE) for v in value)
-    if kind == _BOX:
-        return _is(value, _PAIR) or (isinstance(value, list) and bool(value) and all(_is(v, _PAIR) for v in value))
-    n = 2 if kind == _PAIR else 3
-    return (isinstance(value, list) and len(value) == n
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
+from .ocp.problem import Limits, Objective, Problem, check_period, check_sizes, count
+from .schema import _BOX, _NUMBER, KEYS, SCHEMA, TYPES, check_choice, check_value  # noqa: F401 - re-exported
 
 
 def _packaged() -> dict[str, Path]:
@@ -143,7 +79,7 @@ def read_problem_text(path, source: str | None = None) -> str:
 
     Only a regular file is opened: a directory, FIFO, device or socket is refused from its
     ``stat`` (opening a FIFO would block, reading a device might never end). The size is
-    checked before reading, then at most ``MAX_FILE_BYTES + 1`` bytes are read (the file may
+    checked before reading, then at most ``MAX_PROBLEM_BYTES + 1`` bytes are read (the file may
     grow meanwhile). NUL bytes (a binary file) and bytes that are not UTF-8 are one-line
     errors naming the file.
     """
@@ -158,8 +94,8 @@ def read_problem_text(path, source: str | None = None) -> str:
         raise InputError(f"{source}: is a directory, not a problem file")
     if not stat.S_ISREG(st.st_mode):
         raise InputError(f"{source}: not a regular file (a FIFO, device or socket): refused without opening it")
-    if st.st_size > MAX_FILE_BYTES:
-        raise InputError(f"{source}: {st.st_size} bytes is more than snakeplan reads ({MAX_FILE_BYTES} bytes)")
+    if st.st_size > MAX_PROBLEM_BYTES:
+        raise InputError(f"{source}: {st.st_size} bytes is more than snakeplan reads ({MAX_PROBLEM_BYTES} bytes)")
     try:
         # O_NONBLOCK: should the path have become a FIFO since the stat, the open does not
         # wait for a writer, and the fstat below refuses it
@@ -167,11 +103,11 @@ def read_problem_text(path, source: str | None = None) -> str:
         with os.fdopen(fd, "rb") as f:
             if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
                 raise InputError(f"{source}: not a regular file (a FIFO, device or socket)")
-            raw = f.read(MAX_FILE_BYTES + 1)
+            raw = f.read(MAX_PROBLEM_BYTES + 1)
     except OSError as exc:
         raise InputError(f"{source}: cannot read ({exc.strerror})") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise InputError(f"{source}: more than snakeplan reads ({MAX_FILE_BYTES} bytes)")
+    if len(raw) > MAX_PROBLEM_BYTES:
+        raise InputError(f"{source}: more than snakeplan reads ({MAX_PROBLEM_BYTES} bytes)")
     nul = raw.find(b"\0")
     if nul >= 0:
         raise InputError(f"{source}: a binary file, not TOML text (a NUL byte at offset {nul})")
@@ -190,6 +126,16 @@ def parse_toml(text: str, source: str) -> dict:
         raise InputError(f"{source}: not valid TOML ({' '.join(str(exc).split())})") from None
     except RecursionError:  # tomllib parses nested arrays and tables recursively
         raise InputError(f"{source}: not valid TOML (arrays or tables nested too deeply)") from None
+    except ValueError as exc:  # an integer literal beyond Python's int-to-str limit
+        raise InputError(f"{source}: {_too_long(exc)}") from None
+
+
+def _too_long(exc: ValueError) -> str:
+    """The reason of a ValueError tomllib raised besides a TOMLDecodeError (an integer of
+    more than sys.get_int_max_str_digits() digits), in one line."""
+    if "integer string conversion" in str(exc):
+        return f"an integer of more than {sys.get_int_max_str_digits()} digits (far beyond any number a key takes)"
+    return f"not valid TOML ({shown(' '.join(str(exc).split()), 200)})"
 
 
 def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
@@ -202,7 +148,7 @@ def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
     elif text.endswith(".toml") or "\0" in text or os.path.lexists(text):
         path = Path(text)
     else:
-        raise InputError(f"unknown problem {text!r}; valid: {', '.join(sorted(shipped))} (or a path to a .toml file)")
+        raise InputError(f"unknown problem {shown(text)}; valid: {', '.join(sorted(shipped))} (or a path to a .toml file)")
     source = _shown(path)
     data = parse_toml(read_problem_text(path, source), source)
     for key, value in (overrides or {}).items():
@@ -224,17 +170,25 @@ def load_problem(name_or_path, overrides=None) -> Problem:
 def load_plan_problem(name_or_path, overrides=None):
     """A motion planning problem: a problem file with a [goal] table (see problems/README.md);
     the other tables give the system, period, limits and transcription shared by its phases."""
-    from .planning import PlanProblem
+    from .planning import KEEP_OUT, PLAN_FAMILIES, STRATEGIES, PlanProblem
 
     data, source, stem = load_problem_data(name_or_path, overrides)
     if not isinstance(data, dict) or "goal" not in data:
         raise InputError(f"{source}: not a planning problem (no [goal] table)")
-    base = problem_from_dict(data, source, default_name=stem)  # validates the [goal] table's keys and types
+    base = problem_from_dict(data, source, default_name=stem)  # checks every [goal] value by its key
     goal = data["goal"]
     if "pose" not in goal:
         raise InputError(f"{source}: key goal.pose: is required")
     if "max_cycles" in goal:  # before planning.py sizes any phase by it
-        check_count(goal["max_cycles"], MAX_PLAN_CYCLES, "goal.max_cycles", source, low=1)
+        count(goal["max_cycles"], MAX_PLAN_CYCLES, "goal.max_cycles", source, low=1)
+    for key, choices in (("strategy", STRATEGIES), ("keep_out", KEEP_OUT)):
+        if key in goal:
+            check_choice(f"goal.{key}", goal[key], f"plan {key}", choices, source)
+    families = goal.get("families", PLAN_FAMILIES)  # a list of distinct strings (schema)
+    bad = [f for f in families if f not in PLAN_FAMILIES]
+    if bad or not families:
+        reason = f"unknown plan families {shown(bad)}" if bad else "must list at least one family"
+        raise InputError(f"{source}: key goal.families: {reason}; valid: {', '.join(PLAN_FAMILIES)}")
     # the table's keys are PlanProblem's fields, except pose (the goal pose)
     kwargs = {("goal" if k == "pose" else k): (tuple(tuple(o) for o in v) if k == "obstacles"
                                                else tuple(v) if isinstance(v, list) else v)
@@ -265,14 +219,19 @@ def _suggest(dotted: str) -> str:
     else:
         table = close(head, tables)
         guess = f"{table}.{rest}" if table else None
-    return f" (did you mean {guess!r}?)" if guess else ""
+    return f" (did you mean {shown(guess, 60)}?)" if guess else ""
+
+
+#: How the keys of a table are set one by one, for a --set that gives a whole table.
+_ONE_BY_ONE = {"system": "; parameters: system.params.NAME=VALUE", "solver": "; IPOPT options: solver.ipopt.NAME=VALUE"}
 
 
 def set_key(data: dict, dotted: str, value, source: str = "--set") -> None:
     """Set ``data[a][b] = value`` for ``dotted = "a.b"`` (creating tables); the key must be
     valid for its table. ``system.params.NAME`` sets one parameter and ``solver.ipopt.NAME``
     one IPOPT option (checked against the allowlist here, so that a refused option names
-    itself)."""
+    itself). A table (``solver``) takes its keys one by one: a whole table as its value is
+    refused with that reason."""
     parts = dotted.split(".")
     tables = [k for k in KEYS if k]
     ipopt = parts[:2] == ["solver", "ipopt"] and len(parts) == 3
@@ -280,9 +239,16 @@ def set_key(data: dict, dotted: str, value, source: str = "--set") -> None:
         len(parts) == 2 and parts[0] in tables and parts[1] in KEYS[parts[0]]) or (
         len(parts) == 1 and parts[0] in KEYS[""] and parts[0] not in tables)
     if not ok:
+        if len(parts) == 1 and parts[0] in tables:
+            raise InputError(f"{source}: key {dotted}: is a table, whose keys are set one by one "
+                             f"({dotted}.KEY=VALUE{_ONE_BY_ONE.get(dotted, '')}); valid keys of [{dotted}]: "
+                             f"{', '.join(KEYS[dotted])}")
+        if parts[:2] == ["system", "robot"]:
+            raise InputError(f"{source}: key {shown_key(dotted, 60)}: a robot table is set whole "
+                             "(system.robot = {base = [...], ...}), not key by key")
         prefix = parts[0] if len(parts) > 1 and parts[0] in tables else ""
         where = f" of [{prefix}]" if prefix else ""
-        raise InputError(f"{source}: unknown key {dotted!r}{_suggest(dotted)}; valid keys{where}: "
+        raise InputError(f"{source}: unknown key {shown(dotted, 60)}{_suggest(dotted)}; valid keys{where}: "
                          f"{', '.join(KEYS[prefix])}")
     if ipopt:
         value = check_ipopt_options({parts[2]: value}, source)[parts[2]]
@@ -290,7 +256,7 @@ def set_key(data: dict, dotted: str, value, source: str = "--set") -> None:
     for t in parts[:-1]:
         node = node.setdefault(t, {})
         if not isinstance(node, dict):
-            raise InputError(f"{source}: key {dotted}: {t} is not a table")
+            raise InputError(f"{source}: key {shown_key(dotted, 60)}: {t} is not a table")
     node[parts[-1]] = value
 
 
@@ -300,42 +266,74 @@ def parse_value(text: str):
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:  # arrays nested thousands deep: not a value any key takes
+        return text
+    except ValueError as exc:
+        raise InputError(f"value {shown(text, 40)}: {_too_long(exc)}") from None
 
 
-def problem_from_dict(data: dict, source: str = "<problem>", default_name: str = "custom") -> Problem:
-    """Validate a problem given as data (the parsed TOML) and build the :class:`Problem`."""
-
-    def fail(key, reason):
-        return InputError(f"{source}: key {key}: {reason}")
+def _check_data(data: dict, source: str) -> None:
+    """Every key of the data known and every value checked by its key (:mod:`snakeplan.schema`)."""
 
     def check_table(table: dict, prefix: str):
         valid = KEYS[prefix]
         for key, value in table.items():
             dotted = f"{prefix}.{key}" if prefix else key
             if key not in valid:
-                raise InputError(f"{source}: unknown key {dotted!r}{did_you_mean(key, valid)}; "
+                raise InputError(f"{source}: unknown key {shown(dotted, 60)}{did_you_mean(key, valid)}; "
                                  f"valid keys{' of [' + prefix + ']' if prefix else ''}: {', '.join(valid)}")
-            kind = TYPES.get(dotted)
-            if kind is None:  # a sub-table
+            if dotted not in TYPES:  # a sub-table
                 if not isinstance(value, dict):
-                    raise fail(dotted, "must be a table")
+                    raise input_error(source, dotted, f"must be a table, got {shown(value)}")
                 check_table(value, key)
-            elif not _is(value, kind):
-                raise fail(dotted, f"must be {kind}, got {value!r}")
+            else:
+                check_value(dotted, value, source)
+
+    check_table(data, "")
+    if data.get("schema") != SCHEMA:
+        raise input_error(source, "schema", f"must be {SCHEMA!r}, got {shown(data.get('schema'))}")
+
+
+def _check_for_system(data: dict, system, source: str) -> None:
+    """The values of one entry per base variable, once the system is known: exactly ``m``
+    of them, and a configuration inside the joint box."""
+    m, names = system.m, ", ".join(system.base_names)
+    lim = data.get("limits", {})
+    for k in ("alpha", "alpha_dot", "alpha_ddot"):
+        box = lim.get(k)
+        if box and isinstance(box[0], list) and len(box) != m:
+            raise input_error(source, f"limits.{k}", f"gives {len(box)} pairs; {system.name} has {m} base variables "
+                                                     f"({names}): give one pair for all or one per base variable")
+    joints = Limits(**({"alpha": lim["alpha"]} if "alpha" in lim else {})).bounds("alpha", m)
+    for key in ("gait.rest_at", "goal.junction"):
+        table, leaf = key.split(".")
+        values = data.get(table, {}).get(leaf)
+        if values is None:
+            continue
+        if len(values) != m:
+            raise input_error(source, key, f"must have {m} values, one per base variable of {system.name} "
+                                           f"({names}), got {len(values)}")
+        for i, (v, lo, hi) in enumerate(zip(values, *joints)):
+            if not lo <= v <= hi:
+                raise input_error(source, f"{key}[{i}]", f"{v:g} rad is outside the joint box limits.alpha "
+                                                          f"[{lo:g}, {hi:g}] of {system.base_names[i]}")
+
+
+def problem_from_dict(data: dict, source: str = "<problem>", default_name: str = "custom") -> Problem:
+    """Validate a problem given as data (the parsed TOML) and build the :class:`Problem`."""
+
+    def fail(key, reason):
+        return input_error(source, key, reason)
 
     if not isinstance(data, dict):
         raise InputError(f"{source}: a problem file must be a TOML table")
-    check_table(data, "")
-    if data.get("schema") != SCHEMA:
-        raise fail("schema", f"must be {SCHEMA!r}, got {data.get('schema')!r}")
+    _check_data(data, source)
     gait, tr, solver = data.get("gait", {}), data.get("transcription", {}), data.get("solver", {})
     # sizes and solver options first, under the file's key names, before anything is built
     if "period" in gait:
         check_period(gait["period"], "gait.period", source)
     check_sizes(tr.get("intervals", 60), tr.get("degree", 3), gait.get("cycles", 1), solver.get("starts", 0), source,
                 keys=("transcription.intervals", "transcription.degree", "gait.cycles", "solver.starts"))
-    if solver.get("seed", 0) < 0:
-        raise fail("solver.seed", f"must be >= 0, got {solver['seed']}")
     ipopt = check_ipopt_options(solver.get("ipopt", {}), source)
     sysd = data.get("system", {})
     if "name" not in sysd:
@@ -346,10 +344,7 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
 
         if "params" in sysd:
             raise fail("system.params", "a robot defined in the file takes its parameters in system.robot.params")
-        try:
-            system = robot_from_data(sysd["name"], robot, source=source)
-        except InputError as exc:
-            raise InputError(str(exc)) from None
+        system = robot_from_data(sysd["name"], robot, source=source)
         sys_name, params = sysd["name"], dict(system.params)
     else:
         try:
@@ -357,31 +352,28 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
         except InputError as exc:
             raise fail("system.name", str(exc)) from None
         params = sysd.get("params", {})
-        for k, v in params.items():
-            if not _is(v, _NUMBER):
-                raise fail(f"system.params.{k}", f"must be {_NUMBER}, got {v!r}")
-        try:
-            params = spec.resolve(params)
-        except InputError as exc:
-            bad = next((k for k in params if k not in spec.defaults()), None)
-            if bad is None:
-                bad = next((k for k, v in params.items() if not (float(v) > 0)), "")
-            raise fail(f"system.params.{bad}" if bad else "system.params", str(exc)) from None
+        for k, v in params.items():  # one by one, so that the message names the parameter
+            key = f"system.params.{shown_key(k)}"
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool)):
+                raise fail(key, f"must be {_NUMBER}, got {shown(v)}")
+            try:
+                spec.resolve({k: v})
+            except InputError as exc:
+                raise fail(key, str(exc)) from None
+        params = spec.resolve(params)
         sys_name = spec.name
-    if gait.get("family", "kinematic") not in FAMILIES:
-        raise fail("gait.family", f"unknown family {gait['family']!r}; valid: {', '.join(FAMILIES)}")
-    if tr.get("scheme", "radau") not in SCHEMES:
-        raise fail("transcription.scheme", f"unknown scheme {tr['scheme']!r}; valid: {', '.join(SCHEMES)}")
+        system = systems.get(sys_name, params)  # cheap: the reduction is built when first used
+    _check_for_system(data, system, source)
 
-    def build(table, cls, key):
+    def build(table, cls):
         fields = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.get(table, {}).items()}
         try:
             return cls(**fields)
         except InputError as exc:
-            raise InputError(f"{source}: [{key}]: {exc}") from None
+            raise InputError(f"{source}: [{table}]: {exc}") from None
 
-    objective = build("objective", Objective, "objective")
-    limits = build("limits", Limits, "limits")
+    objective = build("objective", Objective)
+    limits = build("limits", Limits)
     kwargs = dict(
         system=sys_name, params=params, robot=robot, family=gait.get("family", "kinematic"),
         period=gait.get("period", 2 * math.pi), cycles=gait.get("cycles", 1), rho0=gait.get("rho0", 0.0),

@@ -193,7 +193,7 @@ ROBOT_FILE = Path(problems.__file__).parents[1] / "problems" / "custom-unequal-s
     (("R2 = 0.8 }", "R2 = 0.8, pi = 3.0 }"), r"system.robot.params.pi is the constant pi = 3.14159 of the expression"),
     (("R2 = 0.8 }", "R2 = 0.8, sin = 1.0 }"), r"system.robot.params.sin is a function of the expression language"),
     (("R2 = 0.8 }", "R2 = 0.8, t = 1.0 }"), r"system.robot.params.t is reserved for the time t"),
-    (("R2 = 0.8 }", "R2 = 0.8, lambda = 1.0 }"), r"system.robot.params.lambda is not a name \(a Python identifier"),
+    (("R2 = 0.8 }", "R2 = 0.8, lambda = 1.0 }"), r"system.robot.params.lambda is not a name \(an ASCII identifier"),
     (('base = ["alpha1", "alpha2"]', 'base = ["pi", "alpha2"]'), r"system.robot.base\[0\] 'pi' is the constant pi"),
     (('base = ["alpha1", "alpha2"]', 'base = ["sin", "alpha2"]'), r"system.robot.base\[0\] 'sin' is a function"),
     (('base = ["alpha1", "alpha2"]', 'base = ["alpha1", "alpha1"]'), r"system.robot.base\[1\] 'alpha1' is already system.robot.base\[0\]"),
@@ -264,3 +264,53 @@ maximize = "x"
     code = cli.main(["evaluate", "table1-dynamic-1", "--param", "L=1e300"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "parameter L = 1e+300" in err, err
+
+
+# -- names are ASCII: Python reads identifiers in their NFKC form -----------------------------------
+@pytest.mark.parametrize("edit,pattern", [
+    (("L = 0.4,", 'L = 0.4, "Ｌ" = 9.0,'), (r"system.robot.params.'Ｌ' is not an ASCII name \(an expression would read "
+                                          r"it as 'L'\); names must be ASCII identifiers")),
+    (("L = 0.4,", '"Ｌ" = 0.4,'), r"system.robot.params.'Ｌ' is not an ASCII name"),
+    (('base = ["alpha1", "alpha2"]', 'base = ["alpha1", "ａlpha2"]'),
+     r"system.robot.base\[1\] 'ａlpha2' is not an ASCII name \(an expression would read it as 'alpha2'\)"),
+    (('base = ["alpha1", "alpha2"]', 'base = ["alpha1", "β"]'), r"system.robot.base\[1\] 'β' is not an ASCII name; "),
+    (('position = ["L + R1*cos(alpha1)"', 'position = ["Ｌ + R1*cos(alpha1)"'),
+     (r"position 'Ｌ \+ R1\*cos\(alpha1\)': the name 'Ｌ' is not ASCII \(Python would read it as 'L'\); names must be "
+     r"ASCII identifiers")),
+    (('heading = "alpha1" }', 'heading = "alpha1 − 0.1" }'), r"the character '−' \(U\+2212\) at offset 7 is not ASCII"),
+    (('name = "tip 1"', "name = 3"), r"system.robot.bodies\[0\].name must be a string, got 3"),
+    (('base = ["alpha1", "alpha2"]', 'base = ["alpha1", "a' + "b" * 200 + '"]'), r"is longer than 100 characters"),
+])
+def test_non_ascii_names_cannot_shadow_through_unicode_normalisation(tmp_path, edit, pattern):
+    text = ROBOT_FILE.read_text()
+    assert edit[0] in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(*edit, 1), encoding="utf-8")
+    message = refused(sp.load_problem, path)
+    assert re.search(pattern, message), message
+
+
+def test_expressions_are_ascii_and_the_callers_names_match_in_nfkc_form():
+    L, M = ca.SX.sym("L"), ca.SX.sym("M")
+    assert "the name 'Ｌ' is not ASCII (Python would read it as 'L')" in refused(parse_expression, "Ｌ + 1", {"L": L})
+    assert "the name 'αβ' is not ASCII; names must be ASCII identifiers" in refused(parse_expression, "αβ", {"t": T})
+    assert "'é' (U+00E9)" not in refused(constant, "1 − 2")  # the minus sign U+2212, not a name
+    assert "the character '−' (U+2212) at offset 2 is not ASCII; an expression is ASCII text" in refused(constant, "1 − 2")
+    # a caller's name is matched as Python reads the text: "Ｌ" is "L", and two names of one form clash
+    assert ca.is_equal(parse_expression("L", {"Ｌ": L}), L)
+    assert "the names 'L' and 'Ｌ' are the same name after Unicode normalisation (NFKC)" in \
+        refused(parse_expression, "L", {"L": L, "Ｌ": M})
+
+
+def test_shown_cuts_any_value_to_one_short_line():
+    from snakeplan.expressions import shown
+
+    assert shown([math.nan] * 10**6).endswith("... (1000000 entries)") and len(shown([math.nan] * 10**6)) <= 100
+    assert shown("x" * 10**6).endswith("... (1000000 characters)") and len(shown("x" * 10**6)) <= 110
+    assert shown(10**5000) == "an integer of 16610 bits" and shown([1, 10**5000]) == "[1, an integer of 16610 bits]"
+    assert shown({"a": "b\nc\x1b"}) == "{'a': 'b\\nc\\x1b'}" and shown(2.5) == "2.5" and shown("ok") == "'ok'"
+    deep = []
+    for _ in range(5000):
+        deep = [deep]
+    assert len(shown(deep)) <= 100 and "\n" not in shown(["\u2028"] * 3)
+    assert len(shown(["y" * 50] * 10, limit=40)) <= 40 + len(" (10 entries)")

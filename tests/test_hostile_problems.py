@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import snakeplan as sp
 from snakeplan import problems
-from snakeplan.bounds import MAX_FILE_BYTES
+from snakeplan.bounds import MAX_FILE_BYTES, MAX_PROBLEM_BYTES
 from snakeplan.cli import main
 from snakeplan.ocp.ipopt_options import OPTIONS, check_ipopt_options, markdown_table
 from snakeplan.ocp.problem import Problem
@@ -64,8 +64,8 @@ REFUSED = [
     ("linear_solver", '"ma27"', r"refused value 'ma27': an HSL solver.*allowed: mumps, spral"),
     ("linear_solver", '"pardiso"', r"refused value 'pardiso'"),
     ("nlp_scaling_method", '"equilibration-based"', r"refused value .*HSL's MC19"),
-    ("max_iters", "10", r"not an IPOPT option snakeplan allows \(did you mean 'max_iter'\?\); allowed: "
-                        r"accept_every_trial_step, acceptable_compl_inf_tol, .*, tol, "),
+    ("max_iters", "10", (r"not an IPOPT option snakeplan allows \(did you mean 'max_iter'\?\); allowed: "
+                        r"accept_every_trial_step, acceptable_compl_inf_tol, .*, tol, ")),
     ("colour", "1", r"not an IPOPT option snakeplan allows; allowed: "),
     ("max_iter", '"many"', r"must be an integer in \[0, 100000\], got 'many'"),
     ("max_iter", "2.5", r"must be an integer in \[0, 100000\], got 2.5"),
@@ -158,7 +158,7 @@ def test_the_readme_lists_exactly_the_allowed_options():
     readme = (Path(problems.__file__).parents[1] / "problems" / "README.md").read_text()
     section = readme.split("<!-- ipopt-options:begin -->\n")[1].split("<!-- ipopt-options:end -->")[0]
     assert section == markdown_table()
-    assert set(re.findall(r"^\| `(\w+)` \|", section, re.M)) == set(OPTIONS)
+    assert set(re.findall(r"^\| `(\w+)` \|", section, re.MULTILINE)) == set(OPTIONS)
 
 
 # ---- sizes ----------------------------------------------------------------------------------
@@ -173,7 +173,7 @@ SIZES = [
     ("intervals = 12", "intervals = 2000", None),  # with cycles = 11 below
     ("period = 6.0", "period = 1e-9", r"key gait.period: must be finite and in \[0.001, 10000\] s, got 1e-09"),
     ("period = 6.0", "period = 1e5", r"key gait.period: must be finite and in \[0.001, 10000\] s"),
-    ("period = 6.0", "period = inf", r"key gait.period: must be a number, got inf"),
+    ("period = 6.0", "period = inf", r"key gait.period: must be finite and in \[0.001, 10000\] s, got inf"),
     ("intervals = 12", "intervals = 12\n[solver]\nstarts = 101", r"key solver.starts: must be <= 100"),
     ("intervals = 12", "intervals = 12\n[solver]\nstarts = -1", r"key solver.starts: must be >= 0"),
     ("intervals = 12", "intervals = 12\n[solver]\nseed = -1", r"key solver.seed: must be >= 0"),
@@ -256,6 +256,7 @@ def test_a_fifo_is_refused_without_opening_it(tmp_path, alarm):
     (b"\xff\xfe\x00s\x00c", r"bad.toml: a binary file"),
     (b"a = " + b"[" * 5000 + b"]" * 5000, r"bad.toml: not valid TOML \(arrays or tables nested too deeply\)"),
     (b'a = "unterminated\n', r"bad.toml: not valid TOML \(.*\(at line 1, column \d+\)\)"),
+    (b"a = " + b"1" * 5000, r"bad.toml: an integer of more than 4300 digits \(far beyond any number a key takes\)$"),
     (b'schema = "snakeplan.problem/1"\n[transcripton]\nintervals = 4\n',
      r"bad.toml: unknown key 'transcripton' \(did you mean 'transcription'\?\); valid keys: schema"),
     (b'schema = "snakeplan.problem/1"\n[gait]\nperiodd = 4\n',
@@ -269,11 +270,15 @@ def test_binary_non_utf8_deep_and_malformed_files_are_one_line_errors(tmp_path, 
 
 
 def test_a_huge_file_is_refused_from_its_size_before_reading(tmp_path):
-    path = tmp_path / "huge.toml"
-    with open(path, "wb") as f:
-        f.truncate(MAX_FILE_BYTES + 1)  # sparse: no disk used
-    assert f"huge.toml: {MAX_FILE_BYTES + 1} bytes is more than snakeplan reads ({MAX_FILE_BYTES} bytes)" in \
-        refused(sp.load_problem, path)
+    """A problem file is read up to MAX_PROBLEM_BYTES (1 MiB), not the 256 MiB of a solution
+    file: a 40 MB rest_at of 10^7 entries took 27 s and 1.3 GB to be refused."""
+    assert MAX_PROBLEM_BYTES == 2**20 < MAX_FILE_BYTES
+    for size in (MAX_PROBLEM_BYTES + 1, MAX_FILE_BYTES + 1):
+        path = tmp_path / "huge.toml"
+        with open(path, "wb") as f:
+            f.truncate(size)  # sparse: no disk used
+        assert f"huge.toml: {size} bytes is more than snakeplan reads ({MAX_PROBLEM_BYTES} bytes)" in \
+            refused(sp.load_problem, path)
 
 
 def test_a_path_with_a_line_break_stays_one_line(tmp_path):
@@ -362,3 +367,191 @@ def test_hostile_input_on_the_command_line_is_exit_2_one_line(tmp_path, capsys, 
     assert code == 2, err
     assert needle in err and err.count("\n") == 1 and "Traceback" not in err
     assert victim.read_text() == "precious" and not (tmp_path / "sol.json").exists()
+
+
+# ---- every list is bounded, every number in range, every message short -------------------------
+
+PLAN = GOOD + "[goal]\npose = [1.0, 0.0, 0.0]\n"
+ONE_PER_BASE = r"must have 2 values, one per base variable of variable_inertia_snakeboard \(alpha1, alpha2\), got "
+
+#: (key, value, pattern of the message after "bad.toml: "); the goal keys load as a plan.
+LISTS = [
+    ("gait.rest_at", [0.0] * 65, (r"key gait.rest_at: has 65 entries, more than 64 \(snakeplan's bound on the base "
+                                 r"variables of a robot\)")),
+    ("gait.rest_at", [0.0] * 3, r"key gait.rest_at: " + ONE_PER_BASE + "3"),
+    ("gait.rest_at", [], r"key gait.rest_at: " + ONE_PER_BASE + "0"),
+    ("gait.rest_at", [math.nan, 0.0], r"key gait.rest_at\[0\]: must be finite, got nan$"),
+    ("gait.rest_at", [0.0, 10**400], r"key gait.rest_at\[1\]: must be in \[-10, 10\] rad, got an integer of 1329 bits"),
+    ("gait.rest_at", [0.0, 1.3], (r"key gait.rest_at\[1\]: 1.3 rad is outside the joint box limits.alpha \[-1.2, 1.2\] "
+                                 r"of alpha2")),
+    ("limits.alpha", [[-1.0, 1.0]] * 65, r"key limits.alpha: has 65 pairs, more than 64"),
+    ("limits.alpha", [[-1.0, 1.0]] * 3, (r"key limits.alpha: gives 3 pairs; variable_inertia_snakeboard has 2 base "
+                                        r"variables \(alpha1, alpha2\): give one pair for all or one per base variable")),
+    ("objective.target", [1.0, 0.0, 0.0, 0.0], (r"key objective.target: must be three numbers \[x, y, theta\], "
+                                               r"got \[1.0, 0.0, 0.0, 0.0\]$")),
+    ("objective.target_weights", [1.0] * 10**5, (r"key objective.target_weights: must be three numbers \[x, y, theta\], "
+                                                r"got \[1.0, 1.0, .*\.\.\. \(100000 entries\)$")),
+    ("goal.families", ["kinematic"] * 4, (r"key goal.families: has 4 entries, more than 3 \(the 3 plan families, each "
+                                         r"once\)")),
+    ("goal.families", ["dynamic", "dynamic"], r"key goal.families: lists 'dynamic' twice"),
+    ("goal.families", [], r"key goal.families: must list at least one family; valid: kinematic, dynamic, kinodynamic"),
+    ("goal.families", ["x" * 10**5], r"key goal.families: unknown plan families \['xxxx*\.\.\. \(1 entry\); valid: "),
+    ("goal.obstacles", [[5.0, 5.0, 0.1]] * 101, (r"key goal.obstacles: has 101 entries, more than 100 \(snakeplan's bound "
+                                                r"on the obstacles of a plan\)")),
+    ("goal.obstacles", [[5.0, 5.0, -0.1]], (r"key goal.obstacles\[0\]: the radius must be in \(0, 10000\] m, "
+                                           r"got \[5.0, 5.0, -0.1\]")),
+    ("goal.obstacles", [[math.inf, 5.0, 0.1]], r"key goal.obstacles\[0\]: the centre must be finite, got \[inf, 5.0, 0.1\]"),
+    ("goal.junction", [0.0] * 65, r"key goal.junction: has 65 entries, more than 64"),
+    ("goal.junction", [0.0] * 3, r"key goal.junction: " + ONE_PER_BASE + "3"),
+    ("goal.junction", [0.0, 5.0], r"key goal.junction\[1\]: 5 rad is outside the joint box limits.alpha"),
+    ("goal.pose", [1e5, 0.0, 0.0], r"key goal.pose: must be in \[-10000, 10000\] \(m, m, rad\), got \[100000.0, 0.0, 0.0\]"),
+    ("goal.start", [0.0, math.nan, 0.0], r"key goal.start: must be finite, got \[0.0, nan, 0.0\]"),
+    ("goal.tolerance", 1.0, r"key goal.tolerance: must be in \(0, 0.1\] m and rad, got 1.0"),
+    ("goal.strategy", "zigzag", r"key goal.strategy: unknown plan strategy 'zigzag'; valid: auto, direct, turn-move-turn"),
+]
+
+
+def load_any(path, overrides):
+    """The problem of ``path`` with ``overrides``: a plan if any key is of [goal]."""
+    if any(k.startswith("goal") for k in overrides):
+        return problems.load_plan_problem(path, overrides)
+    return sp.load_problem(path, overrides)
+
+
+@pytest.mark.parametrize("key,value,pattern", LISTS, ids=[f"{k}-{i}" for i, (k, _, _) in enumerate(LISTS)])
+def test_every_list_is_bounded_and_sized_to_the_system_before_anything_is_built(tmp_path, key, value, pattern):
+    path = write(tmp_path, PLAN if key.startswith("goal") else GOOD)
+    message = refused(load_any, path, {key: value})
+    assert re.search(r"bad.toml: " + pattern, message), message
+    assert len(message) <= 300, message
+
+
+def test_a_rest_at_of_a_million_nans_is_refused_at_once_in_one_short_line(tmp_path):
+    """The reviewer's files: a rest_at of 10^6 NaNs (a 5 MB message saying "must be a list of
+    numbers"), 300 000 bogus families (a 2.7 MB message), a rest_at that fills a whole
+    1 MiB file."""
+    import time
+
+    path = write(tmp_path, GOOD)
+    start = time.perf_counter()
+    message = refused(sp.load_problem, path, {"gait.rest_at": [math.nan] * 10**6})
+    assert message.endswith("key gait.rest_at: has 1000000 entries, more than 64 (snakeplan's bound on the base "
+                            "variables of a robot)"), message
+    message = refused(problems.load_plan_problem, write(tmp_path, PLAN, "plan.toml"), {"goal.families": ["bogus"] * 300_000})
+    assert message.endswith("key goal.families: has 300000 entries, more than 3 (the 3 plan families, each once)")
+    full = write(tmp_path, GOOD.replace("[gait]", "[gait]\nrest_at = [" + "0," * 400_000 + "]"), "full.toml")
+    assert full.stat().st_size <= MAX_PROBLEM_BYTES
+    assert "key gait.rest_at: has 400000 entries, more than 64" in refused(sp.load_problem, full)
+    assert time.perf_counter() - start < 5
+    assert refused(sp.load_problem, path, {"gait.rest_at": [math.nan, math.nan]}).endswith(
+        "key gait.rest_at[0]: must be finite, got nan")
+
+
+#: A value of each shape that is not finite, and one beyond the float range.
+NOT_FINITE = {problems._NUMBER: math.nan, "a list of numbers": [0.0, -math.inf], "three numbers [x, y, theta]":
+              [0.0, math.inf, 0.0], problems._BOX: [math.nan, 1.0], "a list of [x, y, radius] triples": [[0.0, math.nan, 1.0]]}
+HOSTILE_VALUES = [math.nan, math.inf, -math.inf, 10**400, -(10**5000), 1e308, "", "x" * 10**5, "\x1b[2J\n",
+                  [[[1]]], [math.nan] * 10**5, {"a": {"b": [10**400]}}, [], True, ["x" * 10**5] * 3]
+
+
+@pytest.mark.parametrize("key", sorted(problems.TYPES))
+def test_any_hostile_value_of_any_key_is_one_short_line_with_the_right_reason(tmp_path, key):
+    path = write(tmp_path, PLAN if key.startswith("goal") else GOOD)
+    for value in HOSTILE_VALUES:
+        try:
+            load_any(path, {key: value})
+        except sp.InputError as exc:
+            message = str(exc)
+            assert "\n" not in message and (len(message) <= 400 or "; allowed: " in message), message
+            assert key.split(".")[-1] in message, message
+        # an accepted value is one the key takes (a string for a name, a bool for a flag)
+    if problems.TYPES[key] in NOT_FINITE:
+        message = refused(load_any, path, {key: NOT_FINITE[problems.TYPES[key]]})
+        assert f"key {key}" in message and "must be finite" in message, message
+
+
+LIMITS = [
+    ("limits.alpha", [-1e308, 1e308], r"key limits.alpha: must be in \[-10, 10\] rad, got \[-1e\+308, 1e\+308\]"),
+    ("limits.alpha", [[-1.0, 1.0], [-11.0, 1.0]], r"key limits.alpha\[1\]: must be in \[-10, 10\] rad"),
+    ("limits.alpha", [1.0, -1.0], r"key limits.alpha: must have low < high, got \[1.0, -1.0\]"),
+    ("limits.alpha_dot", [-1e4, 1e4], r"key limits.alpha_dot: must be in \[-1000, 1000\] rad/s"),
+    ("limits.alpha_ddot", [-1e7, 1e7], r"key limits.alpha_ddot: must be in \[-1e\+06, 1e\+06\] rad/s\^2"),
+    ("limits.singularity_margin", 4.0, r"key limits.singularity_margin: must be in \[0, 3.14159\] rad, got 4.0"),
+    ("limits.rho_max", 1e7, r"key limits.rho_max: must be in \(0, 1e\+06\], got 10000000.0"),
+    ("limits.rho_max", 0, r"key limits.rho_max: must be in \(0, 1e\+06\], got 0"),
+    ("limits.rho_max", 10**400, r"key limits.rho_max: must be in \(0, 1e\+06\], got an integer of 1329 bits"),
+    ("gait.rho0", -(10**400), r"key gait.rho0: must be in \[-1.79769e\+308, 1.79769e\+308\], got an integer of 1329 bits"),
+    ("gait.kinodynamic_fraction", 0.5, r"key gait.kinodynamic_fraction: must be in \[0, 0.5\), got 0.5"),
+    ("objective.effort", 1e7, r"key objective.effort: must be in \[0, 1e\+06\]"),
+    ("objective.maximize", "--x", r"key objective.maximize: must be one of x, y, theta, -x, -y, -theta, got '--x'"),
+    ("solver.seed", 2**64, r"key solver.seed: must be >= 0 and < 2\*\*63, got 18446744073709551616"),
+]
+
+
+@pytest.mark.parametrize("key,value,pattern", LIMITS, ids=[f"{k}-{i}" for i, (k, _, _) in enumerate(LIMITS)])
+def test_limits_and_numbers_past_their_range_are_refused_at_load_naming_the_key(tmp_path, key, value, pattern):
+    message = refused(sp.load_problem, write(tmp_path, GOOD), {key: value})
+    assert re.search(r"bad.toml: " + pattern, message), message
+
+
+def test_limits_past_their_range_are_refused_by_the_python_api_and_by_solve(tmp_path, capsys):
+    for kwargs, pattern in [({"alpha": (-1e308, 1e308)}, r"limits.alpha must lie within \[-10, 10\] rad"),
+                            ({"alpha_dot": ((-1, 1), (-2e3, 1))}, r"limits.alpha_dot\[1\] must lie within \[-1000, 1000\]"),
+                            ({"alpha": (0, 10**400)}, r"limits.alpha must lie within .*got \(0, an integer of 1329 bits\)"),
+                            ({"singularity_margin": 10**400}, r"singularity_margin must be in \[0, 3.14159\] rad"),
+                            ({"alpha": [[-1, 1]] * 65}, "limits.alpha has 65 pairs, more than 64")]:
+        assert re.search(pattern, refused(sp.Limits, **kwargs))
+    assert "rest_at has 1000000 values, more than 64" in refused(Problem, rest_at=[math.nan] * 10**6)
+    assert "rest_at must be finite, got (nan, 0.0)" in refused(Problem, rest_at=(math.nan, 0.0))
+    assert "rest_at needs 2 values" in refused(Problem(rest_at=(0.0, 0.0, 0.0)).build_system)
+    assert "rho0 must be in [-1.79769e+308, 1.79769e+308], got an integer of 1329 bits" in refused(Problem, rho0=10**400)
+    assert "key seed: must be an integer >= 0 and < 2**63" in refused(Problem, seed=2**63)
+    assert "objective maximize must be one of" in refused(sp.Objective, maximize=3)
+    code = main(["solve", "vis-kinematic-x", "--set", "limits.alpha=[-1e308,1e308]", "-o", str(tmp_path / "s.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "key limits.alpha: must be in [-10, 10] rad" in err, err
+    assert not (tmp_path / "s.json").exists()
+
+
+def test_a_whole_table_given_to_set_says_that_tables_take_their_keys_one_by_one(tmp_path, capsys):
+    path = write(tmp_path, GOOD)
+    message = refused(sp.load_problem, path, {"solver": problems.parse_value('{ipopt={output_file="x"}}')})
+    assert message.endswith("bad.toml: key solver: is a table, whose keys are set one by one (solver.KEY=VALUE; "
+                            "IPOPT options: solver.ipopt.NAME=VALUE); valid keys of [solver]: starts, seed, ipopt")
+    assert "did you mean" not in message
+    assert "key gait: is a table, whose keys are set one by one (gait.KEY=VALUE)" in \
+        refused(sp.load_problem, path, {"gait": {"period": 3.0}})
+    assert "key system.robot.base: a robot table is set whole" in \
+        refused(sp.load_problem, path, {"system.robot.base": ["a"]})
+    assert main(["show", str(path), "--set", 'solver={ipopt={output_file="x"}}']) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "key solver: is a table" in err and not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e400", "1" * 5000, "-" + "9" * 100, "[[[1]]]", '""', "''",
+                                   "", "[]", "{}", "[" * 3000 + "]" * 3000, '"\\u001b[2J"', "true", "[nan, 1]"])
+def test_odd_set_values_on_the_command_line_are_exit_2_one_line_never_a_traceback(capsys, value):
+    for key in ("gait.period", "gait.rest_at", "limits.alpha", "limits.rho_max", "objective.target", "solver.seed",
+                "system.params.L", "solver.ipopt.tol", "transcription.intervals", "gait.family", "name"):
+        code = main(["show", "vis-kinematic-x", "--set", f"{key}={value}"])
+        captured = capsys.readouterr()
+        assert "Traceback" not in captured.err
+        if code == 0:  # a value the key takes (a string name)
+            assert tomllib.loads(captured.out)
+            continue
+        assert code == 2 and captured.err.count("\n") == 1 and len(captured.err) <= 400, (key, captured.err)
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None)
+@given(st.dictionaries(st.sampled_from(sorted(k for k in problems.TYPES if not k.startswith("goal"))
+                                       + ["system.params.L", "solver.ipopt.tol", "solver.ipopt.max_iter"]),
+                       st.recursive(st.sampled_from([math.nan, math.inf, 10**400, 2**70, -1, 0, 1, 2.5, 0.5, True, "",
+                                                     "x", "kinematic", "radau", "a\nb", 60, 1e-300, 1e308]),
+                                    lambda c: st.lists(c, max_size=3), max_leaves=6), max_size=3))
+def test_random_overrides_give_a_problem_that_round_trips_or_one_input_error_line(overrides):
+    try:
+        p = sp.load_problem("vis-kinematic-x", overrides)
+    except sp.InputError as exc:
+        assert "\n" not in str(exc) and len(str(exc)) <= 400, str(exc)
+        return
+    assert problems.problem_from_dict(tomllib.loads(problems.problem_to_toml(p))) == p

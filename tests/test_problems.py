@@ -67,7 +67,7 @@ def test_a_problem_file_loads_from_a_path_and_round_trips(tmp_path):
     (("period = 6.0", "period = -1.0"), r"bad.toml: key gait.period: must be finite and in \[0.001, 10000\] s, got -1.0"),
     (("m = 1.0", "m = -1.0"), r"bad.toml: key system.params.m: .*must be finite and > 0"),
     (("m = 1.0", "mass = 1.0"), r"bad.toml: key system.params.mass: unknown parameter 'mass'.*valid: m, R, L"),
-    (("alpha = [-1.0, 1.0]", "alpha = [1.0, -1.0]"), r"bad.toml: \[limits\]: limits.alpha must have low < high"),
+    (("alpha = [-1.0, 1.0]", "alpha = [1.0, -1.0]"), r"bad.toml: key limits.alpha: must have low < high, got \[1.0, -1.0\]"),
     (("alpha = [-1.0, 1.0]", "alpha = [1.0]"), r"bad.toml: key limits.alpha: must be a pair"),
     (('name = "variable_inertia_snakeboard"', 'name = "skateboard"'), r"key system.name: unknown system 'skateboard'"),
     (('family = "dynamic"', 'family = "geometric"'), r"key gait.family: unknown family 'geometric'; valid: kinematic"),

@@ -23,6 +23,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ..errors import did_you_mean, input_error
+from ..expressions import shown
 
 #: Most IPOPT iterations (max_iter, acceptable_iter, ...) a file may ask for: IPOPT's own
 #: default is 3000 and the named problems converge in a few hundred; the time limits below
@@ -83,7 +84,7 @@ class Option:
 
     def check(self, value, source, key):
         """``value`` as IPOPT takes it (float, int or str), else an InputError naming ``key``."""
-        bad = input_error(source, key, f"must be {self.describe()}, got {value!r}")
+        bad = input_error(source, key, f"must be {self.describe()}, got {shown(value)}")
         if self.kind == "choice":
             if isinstance(value, bool) and self.choices == _YES_NO:
                 return "yes" if value else "no"  # TOML's true/false for IPOPT's yes/no
@@ -98,7 +99,10 @@ class Option:
                     raise bad
                 value = int(value)
         else:
-            value = float(value)
+            try:
+                value = float(value)
+            except OverflowError:  # an integer beyond the float range
+                raise bad from None
             if not math.isfinite(value):
                 raise bad
         if self.low is not None and (value < self.low or (self.open_low and value == self.low)):
@@ -308,7 +312,8 @@ REFUSED_VALUES = {
 
 def _shown(name: str) -> str:
     """An option name as it appears in a message: bare if plain, else quoted (one line)."""
-    return name if name.replace("_", "").replace("-", "").isalnum() and name.isascii() else repr(name)
+    plain = name.replace("_", "").replace("-", "").isalnum() and name.isascii() and len(name) <= 60
+    return name if plain else shown(name, 60)
 
 
 def _refusal(name: str) -> str | None:
@@ -342,11 +347,11 @@ def check_ipopt_options(options, source="") -> dict:
     if options is None:
         return {}
     if not isinstance(options, Mapping):
-        raise input_error(source, "solver.ipopt", f"must be a table of IPOPT options, got {options!r}")
+        raise input_error(source, "solver.ipopt", f"must be a table of IPOPT options, got {shown(options)}")
     # names first: a refused option (hsllib) is reported even when a bad value comes before it
     for name in options:
         if not isinstance(name, str):
-            raise input_error(source, "solver.ipopt", f"option names must be strings, got {name!r}")
+            raise input_error(source, "solver.ipopt", f"option names must be strings, got {shown(name)}")
         key = f"solver.ipopt.{_shown(name)}"
         why = _refusal(name)
         if why is not None:
@@ -358,7 +363,7 @@ def check_ipopt_options(options, source="") -> dict:
     for name, value in options.items():
         key, option = f"solver.ipopt.{name}", OPTIONS[name]
         if isinstance(value, str) and value in REFUSED_VALUES.get(name, {}):
-            raise input_error(source, key, f"refused value {value!r}: {REFUSED_VALUES[name][value]}; allowed: "
+            raise input_error(source, key, f"refused value {shown(value)}: {REFUSED_VALUES[name][value]}; allowed: "
                                            f"{', '.join(option.choices)}")
         out[name] = option.check(value, source, key)
     for low, low_default, high, high_default in ORDERED:

@@ -10,18 +10,30 @@ Units: radians and seconds for the base, metres and radians for the fiber.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..bounds import MAX_CYCLES, MAX_DEGREE, MAX_INTERVALS, MAX_STARTS, MAX_TRANSCRIBED_INTERVALS, check_count
+from ..bounds import (
+    MAX_CYCLES,
+    MAX_DEGREE,
+    MAX_INTERVALS,
+    MAX_STARTS,
+    MAX_TRANSCRIBED_INTERVALS,
+    check_count,
+)
 from ..errors import InputError, input_error
+from ..expressions import shown
+from ..systems.custom import MAX_ROBOT_ITEMS
 from .ipopt_options import check_ipopt_options
 
 FAMILIES = ("kinematic", "dynamic", "kinodynamic", "free")
 SCHEMES = ("radau", "legendre")
 DIRECTIONS = ("x", "y", "theta")
+#: The values of Objective.maximize: a direction, optionally negated.
+MAXIMIZE = DIRECTIONS + tuple("-" + d for d in DIRECTIONS)
 WHERE_CONSTRAINT = ("path", "start", "end")
 WHERE_COST = ("integral", "end")
 
@@ -32,6 +44,28 @@ WHERE_COST = ("integral", "end")
 #: long before a cycle ends, and no gait of these robots is that slow.
 MIN_PERIOD, MAX_PERIOD = 1e-3, 1e4
 
+#: Bounds of the limits (and of the configurations a problem names), so that an absurd box is
+#: refused with its key instead of failing deep in the solve ("Fourier coefficients must be
+#: finite" for a joint box of [-1e308, 1e308]). The base variables are angles: a joint box, a
+#: rest configuration or a plan junction beyond 10 rad (more than 1.5 turns) means nothing to
+#: these robots (the named problems use 1.2). Rates up to 1e3 rad/s and accelerations up to
+#: 1e6 rad/s^2 are far beyond any gait (the named problems use 2 rad/s) and keep every
+#: transcribed number well inside the float range, as does rho_max <= 1e6 (rho0 need only be
+#: finite: with a huge one IPOPT reports diverging iterates, which a sweep records).
+#: The singularity keep-out radius is at most pi (beyond it every configuration is excluded).
+MAX_ANGLE = 10.0
+MAX_RATE = 1e3
+MAX_ACCELERATION = 1e6
+MAX_MARGIN = math.pi
+MAX_RHO = 1e6
+#: Largest objective weight (effort, target_weights): beyond it the weighted term swamps
+#: every other one by more than the optimizer's precision.
+MAX_WEIGHT = 1e6
+#: Largest seed of the random starts (a signed 64-bit integer: every file and RNG holds it).
+MAX_SEED = 2**63 - 1
+#: Magnitude bound (and unit) of each box of :class:`Limits`.
+BOX_BOUNDS = {"alpha": (MAX_ANGLE, "rad"), "alpha_dot": (MAX_RATE, "rad/s"), "alpha_ddot": (MAX_ACCELERATION, "rad/s^2")}
+
 
 def _finite(value) -> bool:
     """Whether ``value`` is a finite real number (not a bool, not a string)."""
@@ -39,21 +73,59 @@ def _finite(value) -> bool:
         return False
     try:
         return math.isfinite(float(value))
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond the float range
         return False
 
 
-def _pair(value, what: str) -> tuple[float, float] | None:
+def _real(value, what: str, low: float, high: float, unit: str = "", open_low: bool = False) -> float:
+    """``value`` as a float in [low, high] (``(low, high]`` if ``open_low``); else an
+    InputError: a number, finite (NaN and infinities), in range (an integer beyond the float
+    range is out of range, not "not finite")."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{what} must be a number, got {shown(value)}")
+    if isinstance(value, (float, np.floating)) and not math.isfinite(value):
+        raise InputError(f"{what} must be finite, got {shown(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        x = math.inf
+    if not (low < x if open_low else low <= x) or not x <= high:
+        raise InputError(f"{what} must be in {'(' if open_low else '['}{low:g}, {high:g}]{' ' + unit if unit else ''}, "
+                         f"got {shown(value)}")
+    return x
+
+
+def _numbers(value, n: int) -> tuple | None:
+    """``value`` as a tuple of ``n`` floats (an int beyond the float range: inf), or None if
+    it is not ``n`` numbers."""
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__") or len(value) != n:
+        return None
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            return None
+        try:
+            out.append(float(v))
+        except OverflowError:  # an integer beyond the float range
+            out.append(math.inf if v > 0 else -math.inf)
+    return tuple(out)
+
+
+def _pair(value, what: str, bound: float, unit: str) -> tuple[float, float] | None:
     if value is None:
         return None
     try:
         lo, hi = (float(v) for v in value)
     except (TypeError, ValueError):
-        raise InputError(f"{what} must be a pair [low, high], got {value!r}") from None
-    if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
-        raise InputError(f"{what} must have low < high, got [{lo:g}, {hi:g}]")
-    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InputError(f"{what} must be a pair [low, high], got {shown(value)}") from None
+    except OverflowError:
+        raise InputError(f"{what} must lie within [{-bound:g}, {bound:g}] {unit}, got {shown(value)}") from None
+    if math.isnan(lo) or math.isnan(hi) or not (math.isfinite(lo) and math.isfinite(hi)):
         raise InputError(f"{what} must be finite, got [{lo:g}, {hi:g}]")
+    if not (lo < hi):
+        raise InputError(f"{what} must have low < high, got [{lo:g}, {hi:g}]")
+    if not (-bound <= lo and hi <= bound):
+        raise InputError(f"{what} must lie within [{-bound:g}, {bound:g}] {unit}, got [{lo:g}, {hi:g}]")
     return (lo, hi)
 
 
@@ -91,26 +163,20 @@ class Objective:
             object.__setattr__(self, "maximize", "x")  # the default objective
         if self.maximize is not None and self.target is not None:
             raise InputError("an objective needs exactly one of 'maximize' and 'target'")
-        if self.maximize is not None and self.maximize.lstrip("-") not in DIRECTIONS:
-            raise InputError(f"objective maximize must be one of x, y, theta (optionally '-'), got {self.maximize!r}")
+        if self.maximize is not None and self.maximize not in MAXIMIZE:
+            raise InputError(f"objective maximize must be one of x, y, theta (optionally '-'), got {shown(self.maximize)}")
         if self.target is not None:
-            try:
-                t = tuple(float(v) for v in self.target)
-            except (TypeError, ValueError):
-                raise InputError(f"objective target must be three numbers (x, y, theta), got {self.target!r}") from None
-            if len(t) != 3 or not all(math.isfinite(v) for v in t):
-                raise InputError(f"objective target must be three finite numbers (x, y, theta), got {self.target!r}")
+            t = _numbers(self.target, 3)
+            if t is None or not all(math.isfinite(v) for v in t):
+                raise InputError(f"objective target must be three finite numbers (x, y, theta), got {shown(self.target)}")
             object.__setattr__(self, "target", t)
         if self.target_mode not in ("equality", "least_squares"):
-            raise InputError(f"objective target_mode must be 'equality' or 'least_squares', got {self.target_mode!r}")
-        if not (_finite(self.effort) and float(self.effort) >= 0.0):
-            raise InputError(f"objective effort must be finite and >= 0, got {self.effort!r}")
-        try:
-            w = tuple(float(v) for v in self.target_weights)
-        except (TypeError, ValueError):
-            w = ()
-        if len(w) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in w):
-            raise InputError(f"objective target_weights must be three finite numbers >= 0, got {self.target_weights!r}")
+            raise InputError(f"objective target_mode must be 'equality' or 'least_squares', got {shown(self.target_mode)}")
+        _real(self.effort, "objective effort", 0.0, MAX_WEIGHT)
+        w = _numbers(self.target_weights, 3)
+        if w is None or not all(math.isfinite(v) and 0.0 <= v <= MAX_WEIGHT for v in w):
+            raise InputError(f"objective target_weights must be three finite numbers in [0, {MAX_WEIGHT:g}], "
+                             f"got {shown(self.target_weights)}")
         object.__setattr__(self, "target_weights", w)
 
     @property
@@ -124,13 +190,16 @@ class Objective:
         return i, (1.0 if self.target[i] >= 0 else -1.0)
 
 
-def _box(value, what: str):
+def _box(value, what: str, bound: float, unit: str):
     """A box: one (low, high) pair for every base variable, or one pair per base variable."""
     if value is None:
         return None
     if isinstance(value, (list, tuple)) and value and all(isinstance(v, (list, tuple)) for v in value):
-        return tuple(_pair(v, f"{what}[{i}]") for i, v in enumerate(value))
-    return _pair(value, what)
+        if len(value) > MAX_ROBOT_ITEMS:
+            raise InputError(f"{what} has {len(value)} pairs, more than {MAX_ROBOT_ITEMS} (snakeplan's bound on "
+                             "the base variables of a robot)")
+        return tuple(_pair(v, f"{what}[{i}]", bound, unit) for i, v in enumerate(value))
+    return _pair(value, what, bound, unit)
 
 
 @dataclass(frozen=True)
@@ -141,15 +210,16 @@ class Limits:
     ----------
     alpha : (low, high) or ((low, high), ...)
         Box on the base variables (rad), held on the whole curve: one pair for every base
-        variable, or one pair per base variable (in the system's base order).
+        variable, or one pair per base variable (in the system's base order); within
+        [-MAX_ANGLE, MAX_ANGLE] = [-10, 10].
     alpha_dot : (low, high) or ((low, high), ...)
-        Box on the base rates (rad/s), likewise.
+        Box on the base rates (rad/s), likewise; within [-1e3, 1e3].
     alpha_ddot : (low, high), ((low, high), ...) or None
-        Box on the base accelerations (rad/s^2), likewise.
+        Box on the base accelerations (rad/s^2), likewise; within [-1e6, 1e6].
     singularity_margin : float
-        Keep-out radius (rad) around the system's singular configurations, >= 0.
+        Keep-out radius (rad) around the system's singular configurations, in [0, pi].
     rho_max : float or None
-        Bound on |rho| at the collocation points.
+        Bound on |rho| at the collocation points, in (0, 1e6].
     """
 
     alpha: tuple[float, float] = (-1.2, 1.2)
@@ -159,15 +229,13 @@ class Limits:
     rho_max: float | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "alpha", _box(self.alpha, "limits.alpha"))
-        object.__setattr__(self, "alpha_dot", _box(self.alpha_dot, "limits.alpha_dot"))
-        object.__setattr__(self, "alpha_ddot", _box(self.alpha_ddot, "limits.alpha_ddot"))
+        for key, (bound, unit) in BOX_BOUNDS.items():
+            object.__setattr__(self, key, _box(getattr(self, key), f"limits.{key}", bound, unit))
         if self.alpha is None or self.alpha_dot is None:
             raise InputError("limits.alpha and limits.alpha_dot are required: maximizing motion needs limits")
-        if not (_finite(self.singularity_margin) and float(self.singularity_margin) >= 0.0):
-            raise InputError(f"limits.singularity_margin must be finite and >= 0, got {self.singularity_margin!r}")
-        if self.rho_max is not None and not (_finite(self.rho_max) and float(self.rho_max) > 0.0):
-            raise InputError(f"limits.rho_max must be finite and > 0, got {self.rho_max!r}")
+        _real(self.singularity_margin, "limits.singularity_margin", 0.0, MAX_MARGIN, "rad")
+        if self.rho_max is not None:
+            _real(self.rho_max, "limits.rho_max", 0.0, MAX_RHO, open_low=True)
 
     def bounds(self, key: str, m: int):
         """(low, high), each of shape (m,), of the box ``key`` (alpha, alpha_dot or
@@ -206,11 +274,38 @@ class CustomCost:
     where: str = "integral"
 
 
+def _rest(value) -> tuple:
+    """``rest_at`` as floats: at most MAX_ROBOT_ITEMS finite angles within MAX_ANGLE."""
+    n = len(value) if hasattr(value, "__len__") and not isinstance(value, (str, bytes, Mapping)) else -1
+    if n > MAX_ROBOT_ITEMS:
+        raise InputError(f"rest_at has {n} values, more than {MAX_ROBOT_ITEMS} (snakeplan's bound on the base "
+                         "variables of a robot)")
+    rest = _numbers(value, n) if n > 0 else None
+    if rest is None:
+        raise InputError(f"rest_at must be a non-empty list of numbers, got {shown(value)}")
+    if not all(math.isfinite(v) for v in rest):
+        raise InputError(f"rest_at must be finite, got {shown(value)}")
+    if not all(abs(v) <= MAX_ANGLE for v in rest):
+        raise InputError(f"rest_at must lie within [{-MAX_ANGLE:g}, {MAX_ANGLE:g}] rad, got {shown(value)}")
+    return rest
+
+
 def check_period(period, key: str = "period", source="") -> float:
     """``period`` (s) as a float, if a finite number in [MIN_PERIOD, MAX_PERIOD]."""
     if not _finite(period) or not (MIN_PERIOD <= float(period) <= MAX_PERIOD):
-        raise input_error(source, key, f"must be finite and in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {period!r}")
+        raise input_error(source, key, f"must be finite and in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {shown(period)}")
     return float(period)
+
+
+def count(value, bound: int, key: str, source="", low: int = 0) -> int:
+    """:func:`~snakeplan.bounds.check_count`, with the value cut in the message (a file may
+    hold an integer of a million digits, or a huge list where a count belongs)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise input_error(source, key, f"must be an integer, got {shown(value)}")
+    if isinstance(value, int) and value.bit_length() > 64:
+        side = f"<= {bound} (snakeplan's bound on this size)" if value > 0 else f">= {low}"
+        raise input_error(source, key, f"must be {side}, got {shown(value)}")
+    return check_count(value, bound, key, source, low=low)
 
 
 def check_sizes(intervals, degree, cycles, starts, source="", keys=("intervals", "degree", "cycles", "starts")):
@@ -223,10 +318,10 @@ def check_sizes(intervals, degree, cycles, starts, source="", keys=("intervals",
         (intervals, degree, cycles, starts), integral floats made ints.
     """
     k_n, k_d, k_c, k_s = keys
-    n = check_count(intervals, MAX_INTERVALS, k_n, source, low=4)
-    d = check_count(degree, MAX_DEGREE, k_d, source, low=1)
-    c = check_count(cycles, MAX_CYCLES, k_c, source, low=1)
-    s = check_count(starts, MAX_STARTS, k_s, source, low=0)
+    n = count(intervals, MAX_INTERVALS, k_n, source, low=4)
+    d = count(degree, MAX_DEGREE, k_d, source, low=1)
+    c = count(cycles, MAX_CYCLES, k_c, source, low=1)
+    s = count(starts, MAX_STARTS, k_s, source, low=0)
     if n * c > MAX_TRANSCRIBED_INTERVALS:
         # ~15 (degree + 1) variables per transcribed interval: 60 at degree 3 (bounds.py)
         raise input_error(source, k_n, f"{n} intervals x {c} cycles = {n * c} transcribed intervals (about "
@@ -322,41 +417,35 @@ class Problem:
 
     def __post_init__(self):
         if self.family not in FAMILIES:
-            raise InputError(f"unknown family {self.family!r}; valid: {', '.join(FAMILIES)}")
+            raise InputError(f"unknown family {shown(self.family)}; valid: {', '.join(FAMILIES)}")
         if self.scheme not in SCHEMES:
-            raise InputError(f"unknown scheme {self.scheme!r}; valid: {', '.join(SCHEMES)}")
+            raise InputError(f"unknown scheme {shown(self.scheme)}; valid: {', '.join(SCHEMES)}")
         object.__setattr__(self, "period", check_period(self.period))
         for key, value in zip(("intervals", "degree", "cycles", "starts"),
                               check_sizes(self.intervals, self.degree, self.cycles, self.starts)):
             object.__setattr__(self, key, value)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise InputError(f"key seed: must be an integer >= 0, got {self.seed!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            raise InputError(f"key seed: must be an integer >= 0 and < 2**63, got {shown(self.seed)}")
         for key in ("name", "description"):
             text = getattr(self, key)
             if not isinstance(text, str):
-                raise InputError(f"key {key}: must be a string, got {text!r}")
+                raise InputError(f"key {key}: must be a string, got {shown(text)}")
             try:
                 text.encode("utf-8")
             except UnicodeEncodeError:  # a lone surrogate: no file or terminal can hold it
-                raise InputError(f"key {key}: must be Unicode text, got {text!r}") from None
+                raise InputError(f"key {key}: must be Unicode text, got {shown(text)}") from None
         if self.retrace and (self.intervals % 2):
             raise InputError("retrace needs an even number of intervals")
-        if not (0.0 <= float(self.kinodynamic_fraction) < 0.5):
-            raise InputError(f"kinodynamic_fraction must be in [0, 0.5), got {self.kinodynamic_fraction!r}")
+        if not (_real(self.kinodynamic_fraction, "kinodynamic_fraction", 0.0, 0.5) < 0.5):
+            raise InputError(f"kinodynamic_fraction must be in [0, 0.5), got {shown(self.kinodynamic_fraction)}")
         if not isinstance(self.objective, Objective):
             raise InputError("objective must be an Objective")
         if not isinstance(self.limits, Limits):
             raise InputError("limits must be Limits")
-        if not math.isfinite(float(self.rho0)):
-            raise InputError("rho0 must be finite")
+        # finite only: a sweep may try a huge rho0 (IPOPT then reports diverging iterates)
+        _real(self.rho0, "rho0", -sys.float_info.max, sys.float_info.max)
         if self.rest_at is not None:
-            try:
-                rest = tuple(float(v) for v in self.rest_at)
-            except (TypeError, ValueError):
-                raise InputError(f"rest_at must be a list of numbers, got {self.rest_at!r}") from None
-            if not all(math.isfinite(v) for v in rest):
-                raise InputError(f"rest_at must be finite, got {self.rest_at!r}")
-            object.__setattr__(self, "rest_at", rest)
+            object.__setattr__(self, "rest_at", _rest(self.rest_at))
         object.__setattr__(self, "params", dict(self.params))
         object.__setattr__(self, "solver", check_ipopt_options(self.solver))
         if not isinstance(self.unchecked_ipopt, Mapping) or not all(isinstance(k, str) for k in self.unchecked_ipopt):
@@ -369,21 +458,24 @@ class Problem:
         from ..systems.custom import robot_from_data
 
         if self.robot is not None:
-            system = robot_from_data(self.system, dict(self.robot), source=self.name)
+            system = robot_from_data(self.system, dict(self.robot), source=f"problem {shown(self.name)}")
         else:
             system = systems.get(self.system, self.params)
         for key in ("alpha", "alpha_dot", "alpha_ddot"):  # per-joint boxes must match the base
             try:
                 self.limits.bounds(key, system.m)
             except InputError as exc:
-                raise InputError(f"problem {self.name}: {exc}") from None
+                raise InputError(f"problem {shown(self.name)}: {exc}") from None
+        if self.rest_at is not None and len(self.rest_at) != system.m:
+            raise InputError(f"problem {shown(self.name)}: rest_at needs {system.m} values (one per base variable: "
+                             f"{', '.join(system.base_names)}), got {len(self.rest_at)}")
         return system
 
-    def replace(self, **changes) -> "Problem":
+    def replace(self, **changes) -> Problem:
         """A copy with the given fields changed (validated again)."""
         return replace(self, **changes)
 
-    def subject_to(self, fn: Callable, name: str, where: str = "path") -> "Problem":
+    def subject_to(self, fn: Callable, name: str, where: str = "path") -> Problem:
         """A copy with the constraint ``fn(signals)`` added.
 
         Parameters
@@ -399,14 +491,14 @@ class Problem:
             ``"path"`` (every collocation point and knot), ``"start"`` or ``"end"``.
         """
         if where not in WHERE_CONSTRAINT:
-            raise InputError(f"where must be one of {', '.join(WHERE_CONSTRAINT)}, got {where!r}")
+            raise InputError(f"where must be one of {', '.join(WHERE_CONSTRAINT)}, got {shown(where)}")
         if not name:
             raise InputError("a custom constraint needs a name")
         return replace(self, constraints=self.constraints + (CustomConstraint(fn, str(name), where),))
 
-    def add_cost(self, fn: Callable, weight: float = 1.0, where: str = "integral", name: str = "custom cost") -> "Problem":
+    def add_cost(self, fn: Callable, weight: float = 1.0, where: str = "integral", name: str = "custom cost") -> Problem:
         """A copy with the cost ``weight * fn(signals)`` added (integrated over the motion, or
         at its end)."""
         if where not in WHERE_COST:
-            raise InputError(f"where must be one of {', '.join(WHERE_COST)}, got {where!r}")
+            raise InputError(f"where must be one of {', '.join(WHERE_COST)}, got {shown(where)}")
         return replace(self, costs=self.costs + (CustomCost(fn, float(weight), str(name), where),))

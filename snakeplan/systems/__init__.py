@@ -17,9 +17,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 from ..errors import InputError, unknown_name
+from ..expressions import shown
 from ..mechanics.system import MixedSystem
 from . import robots
-
 
 #: Largest value of a physical parameter (a length in m, a mass in kg, an inertia in kg m^2)
 #: a system accepts. The reduced blocks have entries of order m L^2 that are combined with
@@ -59,30 +59,24 @@ class SystemSpec:
         for key, value in (params or {}).items():
             if key not in values:
                 raise InputError(
-                    f"unknown parameter {key!r} of system {self.name!r}; valid: {', '.join(values)}"
+                    f"unknown parameter {shown(key, 40)} of system {self.name!r}; valid: {', '.join(values)}"
                 )
             try:
                 v = float(value)
             except (TypeError, ValueError):
                 raise InputError(
-                    f"parameter {key} of system {self.name!r} must be a number, got {_shown(value)}"
+                    f"parameter {key} of system {self.name!r} must be a number, got {shown(value)}"
                 ) from None
             except OverflowError:  # an integer beyond the float range
                 raise InputError(f"parameter {key} of system {self.name!r} is out of range "
-                                 f"(0, {MAX_PARAMETER:g}], got {_shown(value)}") from None
+                                 f"(0, {MAX_PARAMETER:g}], got {shown(value)}") from None
             if not math.isfinite(v) or v <= 0.0:
-                raise InputError(f"parameter {key} of system {self.name!r} must be finite and > 0, got {_shown(value)}")
+                raise InputError(f"parameter {key} of system {self.name!r} must be finite and > 0, got {shown(value)}")
             if v > MAX_PARAMETER:
                 raise InputError(f"parameter {key} = {v:g} of system {self.name!r} is out of range "
                                  f"(0, {MAX_PARAMETER:g}]")
             values[key] = v
         return values
-
-
-def _shown(value) -> str:
-    """``repr(value)`` cut for a one-line message (a flag or a file may hold a huge value)."""
-    text = repr(value) if not isinstance(value, int) or value.bit_length() < 64 else f"an integer of {value.bit_length()} bits"
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 _REGISTRY: dict[str, SystemSpec] = {}
@@ -136,10 +130,11 @@ def names() -> list[str]:
 
 def spec(name: str) -> SystemSpec:
     """The registry entry of ``name``; unknown names list the valid ones."""
-    try:
+    if isinstance(name, str) and name in _REGISTRY:
         return _REGISTRY[name]
-    except KeyError:
-        raise unknown_name("system", name, _REGISTRY) from None
+    if not isinstance(name, str) or len(name) > 80 or not name.isprintable():
+        raise InputError(f"unknown system {shown(name)}; valid: {', '.join(sorted(_REGISTRY))}")
+    raise unknown_name("system", name, _REGISTRY)
 
 
 @lru_cache(maxsize=64)

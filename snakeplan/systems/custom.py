@@ -12,7 +12,8 @@ expressions in the base names and the parameters (parsed safely, see
     wheels = [ { name = "wheels 1", contact = ["L + R*cos(alpha1)", "R*sin(alpha1)"], heading = "alpha1" }, ... ]
     links = [ { start = [-0.4, 0.0], end = [0.4, 0.0] }, ... ]        # drawing only, optional
 
-The table is untrusted: names must be identifiers that clash with nothing (another base
+The table is untrusted: names must be ASCII identifiers (Python reads a non-ASCII identifier
+in its NFKC form, so the fullwidth ``Ｌ`` would be ``L``) that clash with nothing (another base
 variable or parameter, ``pi``/``e``, a function of the expression language, ``t``, a column
 of a motion's samples), each list holds at most :data:`MAX_ROBOT_ITEMS` entries, and every
 number is finite and within :data:`MAX_ROBOT_NUMBER` (masses and inertias also >= 0); a
@@ -24,11 +25,12 @@ from __future__ import annotations
 import json
 import keyword
 import math
+import unicodedata
 
 import casadi as ca
 
 from ..errors import InputError
-from ..expressions import CONSTANTS, FUNCTIONS
+from ..expressions import CONSTANTS, FUNCTIONS, shown, shown_key
 from ..mechanics.planar import Body, Link, PlanarRobot, Wheel
 from ..mechanics.system import MixedSystem
 from . import MAX_PARAMETER
@@ -44,6 +46,10 @@ LINK_KEYS = ("start", "end")
 #: wheel, a dimension per base variable), so an absurd count in an untrusted file would run
 #: for hours before failing. 64 is far above any planar snake one would model.
 MAX_ROBOT_ITEMS = 64
+#: Characters of the name of a base variable or a parameter.
+MAX_NAME_CHARS = 100
+#: Characters of the name of a body or a wheel (it labels pictures and reports).
+MAX_LABEL_CHARS = 200
 #: Largest magnitude of a number in a robot table (a mass, an inertia, a parameter, a
 #: coordinate): the bound of the built-in systems' parameters, for the same reason (beyond
 #: it the reduced mass matrix overflows or loses rank in floating point).
@@ -57,17 +63,6 @@ SAMPLE_COLUMNS = ("t", "x", "y", "theta", "rho", "eta",
 _CACHE: dict[str, MixedSystem] = {}
 
 
-def _cut(value) -> str:
-    """``repr(value)`` cut for a one-line message (an untrusted file may hold huge values)."""
-    if isinstance(value, int) and value.bit_length() > 64:
-        return f"an integer of {value.bit_length()} bits"
-    try:
-        text = repr(value)
-    except ValueError:  # an integer nested in a list, beyond Python's int-to-str limit
-        text = f"a {type(value).__name__}"
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 def _number(value, where, low=None) -> float:
     """``value`` as a float: finite, of magnitude <= MAX_ROBOT_NUMBER, and >= ``low`` if given."""
     ok = isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -77,14 +72,16 @@ def _number(value, where, low=None) -> float:
         v = math.inf if low is not None else MAX_ROBOT_NUMBER * 2
     if low is not None:
         if not low <= v <= MAX_ROBOT_NUMBER:  # NaN fails too
-            raise InputError(f"{where} must be a number >= {low:g} and <= {MAX_ROBOT_NUMBER:g}, got {_cut(value)}")
+            raise InputError(f"{where} must be a number >= {low:g} and <= {MAX_ROBOT_NUMBER:g}, got {shown(value)}")
         return v
+    if not ok:
+        raise InputError(f"{where} must be a number, got {shown(value)}")
     if not math.isfinite(v):
-        raise InputError(f"{where} must be a finite number, got {_cut(value)}")
+        raise InputError(f"{where} must be a finite number, got {shown(value)}")
     if abs(v) > MAX_ROBOT_NUMBER:
         raise InputError(f"{where} = {v:g} is out of range [-{MAX_ROBOT_NUMBER:g}, {MAX_ROBOT_NUMBER:g}]"
                          if isinstance(value, float) or abs(value).bit_length() <= 64 else
-                         f"{where} is out of range [-{MAX_ROBOT_NUMBER:g}, {MAX_ROBOT_NUMBER:g}], got {_cut(value)}")
+                         f"{where} is out of range [-{MAX_ROBOT_NUMBER:g}, {MAX_ROBOT_NUMBER:g}], got {shown(value)}")
     return v
 
 
@@ -106,7 +103,15 @@ def _count(items, where) -> None:
 def _clash(name) -> str | None:
     """Why ``name`` cannot name a base variable or a parameter at all, or None."""
     if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
-        return "is not a name (a Python identifier: letters, digits and _, not a keyword)"
+        return "is not a name (an ASCII identifier: letters, digits and _, not a keyword)"
+    if len(name) > MAX_NAME_CHARS:
+        return f"is longer than {MAX_NAME_CHARS} characters"
+    if not name.isascii():
+        # Python reads identifiers in their NFKC form: the fullwidth "Ｌ" would be "L" in
+        # every expression, silently the other parameter
+        nfkc = unicodedata.normalize("NFKC", name)
+        read = f" (an expression would read it as {shown(nfkc, 40)})" if nfkc != name else ""
+        return f"is not an ASCII name{read}; names must be ASCII identifiers (letters a-z, A-Z, digits and _)"
     if name in CONSTANTS:
         return f"is the constant {name} = {CONSTANTS[name]:.6g} of the expression language"
     if name in FUNCTIONS:
@@ -126,11 +131,11 @@ def _check_names(base, params) -> None:
     variable ``b``, would overwrite that column in solution and plan files.
     """
     if not (isinstance(base, list) and base):
-        raise InputError(f"system.robot.base must be a non-empty list of names, got {_cut(base)}")
+        raise InputError(f"system.robot.base must be a non-empty list of names, got {shown(base)}")
     _count(base, "system.robot.base")
     seen: dict[str, int] = {}
     for i, b in enumerate(base):
-        where = f"system.robot.base[{i}] {_cut(b)}"
+        where = f"system.robot.base[{i}] {shown(b)}"
         reason = _clash(b)
         if reason is None and b in SAMPLE_COLUMNS:
             reason = f"is a column of a motion's samples ({', '.join(SAMPLE_COLUMNS)})"
@@ -148,7 +153,7 @@ def _check_names(base, params) -> None:
         raise InputError("system.robot.params must be a table")
     _count(params, "system.robot.params")
     for k in params:
-        where = f"system.robot.params.{k}" if isinstance(k, str) and len(k) <= 40 else "a key of system.robot.params"
+        where = f"system.robot.params.{shown_key(k)}"
         reason = _clash(k)
         if reason is None and k in seen:
             reason = (f"is named like system.robot.base[{seen[k]}] (the parameter would replace the base "
@@ -158,14 +163,24 @@ def _check_names(base, params) -> None:
 
 
 def _geometry(value, where, pair):
-    ok_item = lambda v: isinstance(v, str) or (isinstance(v, (int, float)) and not isinstance(v, bool))  # noqa: E731
+    ok_item = lambda v: isinstance(v, str) or (isinstance(v, (int, float)) and not isinstance(v, bool))
     if pair:
         if not (isinstance(value, list) and len(value) == 2 and all(ok_item(v) for v in value)):
-            raise InputError(f"{where} must be a pair of expressions or numbers, got {_cut(value)}")
+            raise InputError(f"{where} must be a pair of expressions or numbers, got {shown(value)}")
         return tuple(v if isinstance(v, str) else _number(v, f"{where}[{i}]") for i, v in enumerate(value))
     if not ok_item(value):
-        raise InputError(f"{where} must be an expression or a number, got {_cut(value)}")
+        raise InputError(f"{where} must be an expression or a number, got {shown(value)}")
     return value if isinstance(value, str) else _number(value, where)
+
+
+def _label(table, where, default) -> str:
+    """The ``name`` of a body or a wheel: a string (it is written back to files as one)."""
+    name = table.get("name", default)
+    if not isinstance(name, str):
+        raise InputError(f"{where} must be a string, got {shown(name)}")
+    if len(name) > MAX_LABEL_CHARS:
+        raise InputError(f"{where} has {len(name)} characters, more than {MAX_LABEL_CHARS}")
+    return name
 
 
 def _check_keys(table, valid, where):
@@ -173,7 +188,7 @@ def _check_keys(table, valid, where):
         raise InputError(f"{where} must be a table")
     for k in table:
         if k not in valid:
-            raise InputError(f"unknown key {where}.{str(k)[:40]}; valid: {', '.join(valid)}")
+            raise InputError(f"unknown key {where}.{shown_key(k)}; valid: {', '.join(valid)}")
 
 
 def _cache_key(name, data) -> str | None:
@@ -195,20 +210,20 @@ def robot_from_data(name: str, data: dict, source: str = "robot") -> MixedSystem
         _check_keys(data, ROBOT_KEYS, "system.robot")
         base, params = data.get("base"), data.get("params", {})
         _check_names(base, params)
-        params = {k: _number(v, f"system.robot.params.{k}") for k, v in params.items()}
+        params = {k: _number(v, f"system.robot.params.{shown_key(k)}") for k, v in params.items()}
         bodies = []
         for i, b in enumerate(_items(data, "bodies")):
             w = f"system.robot.bodies[{i}]"
             _check_keys(b, BODY_KEYS, w)
             mass, inertia = (_number(b.get(k, 0.0), f"{w}.{k}", low=0.0) for k in ("mass", "inertia"))
-            bodies.append(Body(str(b.get("name", f"body {i + 1}")), mass, inertia,
+            bodies.append(Body(_label(b, f"{w}.name", f"body {i + 1}"), mass, inertia,
                                _geometry(b.get("position"), f"{w}.position", True),
                                _geometry(b.get("orientation", 0.0), f"{w}.orientation", False)))
         wheels = []
         for i, wd in enumerate(_items(data, "wheels")):
             w = f"system.robot.wheels[{i}]"
             _check_keys(wd, WHEEL_KEYS, w)
-            wheels.append(Wheel(str(wd.get("name", f"wheel {i + 1}")), _geometry(wd.get("contact"), f"{w}.contact", True),
+            wheels.append(Wheel(_label(wd, f"{w}.name", f"wheel {i + 1}"), _geometry(wd.get("contact"), f"{w}.contact", True),
                                 _geometry(wd.get("heading", 0.0), f"{w}.heading", False)))
         links = []
         for i, ld in enumerate(_items(data, "links")):
