@@ -59,9 +59,17 @@ def check_count(value, bound: int, key: str, source="", low: int = 0):
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         else:
-            raise input_error(source, key, f"must be an integer, got {value!r}")
+            raise input_error(source, key, f"must be an integer, got {_short(value)}")
     if value < low:
-        raise input_error(source, key, f"must be >= {low}, got {value}")
+        raise input_error(source, key, f"must be >= {low}, got {_short(value)}")
     if value > bound:
-        raise input_error(source, key, f"must be <= {bound} (snakeplan's bound on this size), got {value}")
+        raise input_error(source, key, f"must be <= {bound} (snakeplan's bound on this size), got {_short(value)}")
     return value
+
+
+def _short(value) -> str:
+    """A value for a message: a huge integer by its size (printing it could take seconds)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return f"an integer of {value.bit_length()} bits"
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."

@@ -35,7 +35,9 @@ def _params(items) -> dict[str, str]:
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            raise InputError(f"--param expects KEY=VALUE, got {item!r}")
+            from .expressions import shown
+
+            raise InputError(f"--param expects KEY=VALUE, got {shown(item)}")
         out[key.strip()] = value.strip()
     return out
 
@@ -134,7 +136,9 @@ def _overrides(items) -> dict:
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            raise InputError(f"--set expects KEY=VALUE (a dotted key of the problem file), got {item!r}")
+            from .expressions import shown
+
+            raise InputError(f"--set expects KEY=VALUE (a dotted key of the problem file), got {shown(item)}")
         out[key.strip()] = parse_value(value.strip())
     return out
 

@@ -33,7 +33,9 @@ def point_data(base: dict, values: dict, source: str) -> dict:
     data = copy.deepcopy(base)
     for key, value in values.items():
         if TYPES.get(key) == _BOX and isinstance(value, (int, float)) and not isinstance(value, bool):
-            value = [-abs(float(value)), abs(float(value))]
+            # a number v means [-v, v]; an integer too large for a float stays as given, for the
+            # problem's own check to refuse with its key
+            value = [-abs(value), abs(value)] if isinstance(value, int) else [-abs(float(value)), abs(float(value))]
         set_key(data, key, value, source=f"{source}: --vary")
     return data
 
