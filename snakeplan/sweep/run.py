@@ -417,7 +417,9 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
             prob.build_system()
             labels.add(_motion_label(prob))
         except InputError as exc:
-            where = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+            from ..expressions import shown
+
+            where = ", ".join(f"{k} = {shown(v, 40)}" for k, v in values.items())
             raise InputError(f"sweep point {pid} ({where}): {exc}") from None
         task["sha256"] = problem_sha256(task["problem"])
         tasks[pid] = task
