@@ -42,9 +42,10 @@ def point_data(base: dict, values: dict, source: str) -> dict:
 
 def build_problem(task: dict):
     """The point's :class:`Problem` (strictly validated, like any problem file)."""
+    from ..expressions import shown
     from ..problems import problem_from_dict
 
-    label = ", ".join(f"{k} = {v!r}" for k, v in task["values"].items())
+    label = ", ".join(f"{k} = {shown(v, 40)}" for k, v in task["values"].items())
     problem = problem_from_dict(task["problem"], f"{task['source']} [{task['id']}: {label}]",
                                 default_name=task["name"])
     return problem.replace(name=f"{task['name']}-{task['id']}")
