@@ -148,7 +148,7 @@ def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
     elif text.endswith(".toml") or "\0" in text or os.path.lexists(text):
         path = Path(text)
     else:
-        raise InputError(f"unknown problem {shown(text)}; valid: {', '.join(sorted(shipped))} (or a path to a .toml file)")
+        raise InputError(f"unknown problem {shown(text)}{did_you_mean(text, shipped)}; valid: {', '.join(sorted(shipped))} (or a path to a .toml file)")
     source = _shown(path)
     data = parse_toml(read_problem_text(path, source), source)
     for key, value in (overrides or {}).items():

@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
-from ..errors import InputError, unknown_name
+from ..errors import InputError, did_you_mean, unknown_name
 from ..expressions import shown
 from ..mechanics.system import MixedSystem
 from . import robots
@@ -59,7 +59,7 @@ class SystemSpec:
         for key, value in (params or {}).items():
             if key not in values:
                 raise InputError(
-                    f"unknown parameter {shown(key, 40)} of system {self.name!r}; valid: {', '.join(values)}"
+                    f"unknown parameter {shown(key, 40)} of system {self.name!r}{did_you_mean(key, values)}; valid: {', '.join(values)}"
                 )
             try:
                 v = float(value)
