@@ -360,7 +360,9 @@ def load_json(path, schema: str = SCHEMA) -> dict:
 
     The file is untrusted: anything but a readable regular file of at most
     ``bounds.MAX_FILE_BYTES`` bytes of UTF-8 JSON, nested at most ``bounds.MAX_JSON_DEPTH``
-    deep, with no key twice in one table and no NaN or Infinity, whose top-level ``schema``
+    deep, holding at most ``verify_schema.MAX_JSON_CONTAINERS`` tables and lists (counted as
+    ``{`` and ``[`` in the text before it is parsed: an empty one costs some 50 bytes parsed),
+    with no key twice in one table and no NaN or Infinity, whose top-level ``schema``
     is ``schema``, is an :class:`InputError` of one line naming the file. A FIFO or a device
     is refused from its ``stat`` and never opened (reading a FIFO would block).
 
@@ -369,7 +371,13 @@ def load_json(path, schema: str = SCHEMA) -> dict:
     dict
         The parsed document (its values are checked by the reader: ``verify_schema``).
     """
+    from .verify_schema import MAX_JSON_CONTAINERS
+
     text = _read_text(path)
+    containers = text.count("{") + text.count("[")  # an over-count (brackets in strings): never less
+    if containers > MAX_JSON_CONTAINERS:
+        raise input_error(path, None, f"holds {containers} tables and lists ('{{' and '['); a snakeplan file "
+                                      f"holds at most {MAX_JSON_CONTAINERS}")
     try:
         data = json.loads(text, parse_constant=_refuse_constant, object_pairs_hook=_unique_keys)
     except RecursionError:  # the C scanner recurses once per level: a deep file ends here

@@ -12,11 +12,17 @@ each key and its check.
 
 Plans (``requested_family == "plan"``) are verified the same way along the whole plan, plus
 their goal, obstacles, junctions and each phase's family (:mod:`snakeplan.verify_plan`).
+
+A malformed file is an :class:`~snakeplan.errors.InputError` before any work; any other file
+gives a report. The checks run under ``np.errstate(all="ignore")``: a value that overflows
+is a non-finite worst, which fails its check (no RuntimeWarning escapes). Warnings of the
+system's construction (a momentum that cannot be scaled) become notes of the report.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -24,12 +30,22 @@ import numpy as np
 from . import lie, verify_plan
 from .errors import InputError, input_error
 from .simulate import FamilyTolerances, classify
-from .solution import load_json, problem_sha256, system_from_data
+from .solution import FEASIBILITY_TOL, load_json, problem_sha256, system_from_data
 from .verify_schema import POSE, check_structure
-from .verify_sim import Curve, Resimulation, dense_times, full_ivp, reduced_ivp
-
-#: Points per collocation interval of the dense grid for limits and margins (>= 10x nodes).
-DENSE_PER_INTERVAL = 20
+from .verify_sim import (
+    DENSE_PER_INTERVAL,
+    Curve,
+    Resimulation,
+    box_bounds,
+    check_gait_constraints,
+    check_limits,
+    check_margin,
+    dense_times,
+    effort,
+    full_ivp,
+    reduced_ivp,
+    worst,
+)
 
 
 @dataclass(frozen=True)
@@ -59,6 +75,9 @@ class VerifyTolerances:
     objective: float = 1e-6
     consistency: float = 1e-9   # the file agrees with itself (relative to max(1, |value|))
     models: float = 1e-6        # reduced vs full model pose (DOP853 at 1e-11: ~1e-7 over 3 m)
+    # the NLP's own residuals (``violations``) of a converged solve, absolute in each group's
+    # units: the level at which Solution.most_violated calls a group violated
+    feasibility: float = FEASIBILITY_TOL
 
     @classmethod
     def with_overrides(cls, items: dict) -> VerifyTolerances:
@@ -71,8 +90,8 @@ class VerifyTolerances:
                 values[k] = float(v)
             except (TypeError, ValueError):
                 raise InputError(f"tolerance {k} must be a number, got {v!r}") from None
-            if not values[k] > 0:
-                raise InputError(f"tolerance {k} must be > 0, got {v!r}")
+            if not (math.isfinite(values[k]) and values[k] > 0):
+                raise InputError(f"tolerance {k} must be a finite number > 0, got {v!r}")
         return cls(**values)
 
     def family(self) -> FamilyTolerances:
@@ -90,12 +109,14 @@ class Check:
 
 @dataclass
 class VerificationReport:
-    """The checks, the verdict and whether the solver had converged."""
+    """The checks, the verdict and whether the solver had converged; ``notes``: warnings of
+    rebuilding the system (they do not change the verdict)."""
 
     file: str
     checks: list[Check] = field(default_factory=list)
     converged: bool = True
     tolerances: VerifyTolerances = field(default_factory=VerifyTolerances)
+    notes: list[str] = field(default_factory=list)
 
     @property
     def verified(self) -> bool:
@@ -103,11 +124,11 @@ class VerificationReport:
 
     def add(self, name, worst, tolerance, passed=None, detail=""):
         ok = (worst <= tolerance) if passed is None else bool(passed)
-        self.checks.append(Check(name, ok and math.isfinite(worst), float(worst), float(tolerance), detail))
+        self.checks.append(Check(name, bool(ok) and math.isfinite(worst), float(worst), float(tolerance), detail))
 
     def as_dict(self) -> dict:
-        return {"verified": self.verified, "converged": self.converged,
-                "checks": [asdict(c) for c in self.checks], "tolerances": asdict(self.tolerances)}
+        return {"verified": self.verified, "converged": self.converged, "checks": [asdict(c) for c in self.checks],
+                "tolerances": asdict(self.tolerances), **({"notes": list(self.notes)} if self.notes else {})}
 
     def lines(self) -> list[str]:
         out = []
@@ -115,18 +136,7 @@ class VerificationReport:
             mark = "pass" if c.passed else "FAIL"
             out.append(f"  {mark}  {c.name:<20} worst {c.worst:.2e}  (tolerance {c.tolerance:.1e})"
                        + (f"  {c.detail}" if c.detail else ""))
-        return out
-
-
-def box_bounds(box, m: int, what: str):
-    """(low (m,), high (m,)) of a stored box: one [low, high] for every base variable, or
-    one pair per base variable."""
-    a = np.asarray(box, dtype=float)
-    if a.ndim == 1 and a.shape == (2,):
-        return np.full(m, a[0]), np.full(m, a[1])
-    if a.shape != (m, 2):
-        raise InputError(f"{what}: expected [low, high] or {m} such pairs, got {box!r}")
-    return a[:, 0], a[:, 1]
+        return out + [f"  note  {n}" for n in self.notes]
 
 
 def _finite(obj) -> bool:
@@ -172,7 +182,17 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
     if layout.kind == "failed plan":
         rep.add("goal", math.inf, 0.0, passed=False, detail=str(data["plan"].get("message", "no plan")))
         return rep
-    system = system_from_data(data, path)
+    with warnings.catch_warnings(record=True) as caught:  # the system's words go into the report
+        warnings.simplefilter("always")
+        system = system_from_data(data, path)
+        if layout.kind != "empty plan":
+            system.reduced  # noqa: B018 (built here: it warns when rho cannot be scaled)
+    rep.notes += list(dict.fromkeys(str(w.message) for w in caught))
+    with np.errstate(all="ignore"):
+        return _checks(rep, data, layout, system, path, against, tol, full_model)
+
+
+def _checks(rep, data, layout, system, path, against, tol, full_model) -> VerificationReport:
     m = _check_base(data, layout, system, path)
     finite = _finite(data)
     rep.add("finite", 0.0 if finite else math.inf, 0.0, passed=finite)
@@ -187,9 +207,15 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
     T, C, n_int = float(data["period"]), int(data["cycles"]), layout.intervals
     curve = Curve(col["grid"], col["r"], col["rdot"], T)
     _check_closure(rep, data, layout, C * T, tol)
-    r_lo, r_hi = _check_limits(rep, curve, prob, m, n_int, tol)
-    _check_margin(rep, system, curve, prob["limits"], n_int, r_lo, r_hi, tol)
-    _check_gait_constraints(rep, curve, prob, tol)
+    _check_violations(rep, data, tol)
+    if not curve.finite:
+        gap = float(np.min(np.diff(curve.breaks)))
+        rep.add("curve", math.inf, 0.0, passed=False, detail=f"the knots give a cubic that is not finite (knots "
+                f"{gap:.3g} s apart); nothing was re-simulated")
+        return rep
+    r_lo, r_hi = check_limits(rep, curve, prob, m, n_int, tol)
+    check_margin(rep, system, curve, prob["limits"], n_int, r_lo, r_hi, tol)
+    check_gait_constraints(rep, curve, prob, tol)
     sim, gap = _resimulate(data, system, curve, C, n_int, full_model and system.has_full_model, plan)
     if sim is None:
         rep.add("re-simulation", math.inf, 0.0, passed=False, detail=gap)
@@ -238,9 +264,9 @@ def _resimulate(data, system, curve, C, n_int, full_model, plan):
     for tt in dense_times(t_end, C * n_int * DENSE_PER_INTERVAL + 1):  # one pass, piece by piece
         Y = sim.at(tt)
         if n_p:
-            sim.rho_dense = max(sim.rho_dense, float(np.max(np.abs(Y[:n_p]))))
+            sim.rho_dense = worst(sim.rho_dense, np.max(np.abs(Y[:n_p])))
         if full is not None and full.success:
-            sim.models = max(sim.models, float(np.max(np.abs(full.sol(tt)[:3] - Y[n_p + 1:n_p + 4]))))
+            sim.models = worst(sim.models, np.max(np.abs(full.sol(tt)[:3] - Y[n_p + 1:n_p + 4])))
         if gap is not None:
             gap.add(tt, Y[n_p + 1:n_p + 4])
     return sim, gap
@@ -251,7 +277,7 @@ def _check_closure(rep, data, layout, t_end, tol):
     smp = data["samples"]
     st = smp["t"]
     series = [smp[k] for n in layout.base_names for k in (n, f"{n}_dot")]
-    close = max(abs(float(v[-1]) - float(v[0])) for v in series)
+    close = worst(*(abs(float(v[-1]) - float(v[0])) for v in series))
     spans = max(abs(st[0]), abs(st[-1] - t_end)) <= tol.closure * max(1.0, t_end)
     rep.add("closure", close if spans else math.inf, tol.closure,
             detail="" if spans else f"the samples span [{st[0]:g}, {st[-1]:g}] s, not the motion [0, {t_end:g}] s")
@@ -264,8 +290,8 @@ def _check_stored(rep, data, layout, sim, curve, tol) -> np.ndarray:
     disp = lie.relative(np.zeros(3), sim.pose_end)
     stored = np.array([data["displacement"][k] for k in POSE], dtype=float)
     rep.add("displacement", float(np.max(np.abs(stored - disp))), tol.displacement)
-    ph = max(float(np.max(np.abs(np.asarray(data["phases"]["I_geo"]) - sim.I_geo))),
-             float(np.max(np.abs(np.asarray(data["phases"]["I_dyn"]) - sim.I_dyn))))
+    ph = worst(np.max(np.abs(np.asarray(data["phases"]["I_geo"]) - sim.I_geo)),
+               np.max(np.abs(np.asarray(data["phases"]["I_dyn"]) - sim.I_dyn)))
     rep.add("phases", ph, tol.phases)
     st = np.asarray(smp["t"], dtype=float)
     Ys = sim.at(st)
@@ -273,12 +299,12 @@ def _check_stored(rep, data, layout, sim, curve, tol) -> np.ndarray:
     rep.add("rho_max_abs", abs(float(data["rho_max_abs"]) - rho_s), tol.rho_max_abs,
             detail=f"re-simulated max |rho| {rho_s:.6g} at the {len(st)} stored sample times")
     resim = {"x": Ys[n_p + 1], "y": Ys[n_p + 2], "theta": Ys[n_p + 3], "rho": Ys[0] if n_p else np.zeros_like(st)}
-    worst = max(float(np.max(np.abs(np.asarray(smp[k], dtype=float) - resim[k]))) for k in resim)
+    err = worst(*(np.max(np.abs(np.asarray(smp[k], dtype=float) - resim[k])) for k in resim))
     R, RD, _ = curve.sample(st)  # the base samples lie on the stored curve
     for j, n in enumerate(layout.base_names):
-        worst = max(worst, float(np.max(np.abs(np.asarray(smp[n]) - R[:, j]))),
-                    float(np.max(np.abs(np.asarray(smp[f"{n}_dot"]) - RD[:, j]))))
-    rep.add("samples", worst, tol.samples)
+        err = worst(err, np.max(np.abs(np.asarray(smp[n]) - R[:, j])),
+                    np.max(np.abs(np.asarray(smp[f"{n}_dot"]) - RD[:, j])))
+    rep.add("samples", err, tol.samples)
     return disp
 
 
@@ -302,58 +328,16 @@ def _check_base(data, layout, system, path) -> int:
     return m
 
 
-def _check_limits(rep, curve, prob, m, n_int, tol):
-    """Joint, rate and acceleration boxes on the dense grid of one period; returns the range
-    of r the curve covers (for the keep-out points)."""
-    lim = prob["limits"]
-    boxes = [(i, box_bounds(lim[key], m, key)) for i, key in enumerate(("alpha", "alpha_dot", "alpha_ddot"))
-             if lim.get(key) is not None]
-    excess, lo, hi = 0.0, math.inf, -math.inf
-    for td in dense_times(curve.period, n_int * DENSE_PER_INTERVAL + 1):
-        values = curve.sample(td)
-        lo, hi = min(lo, float(np.min(values[0]))), max(hi, float(np.max(values[0])))
-        for i, (b_lo, b_hi) in boxes:
-            excess = max(excess, float(np.max(values[i] - b_hi)), float(np.max(b_lo - values[i])))
-    custom = len(prob["constraints"])
-    rep.add("limits", excess, tol.limits,
-            detail=f"{custom} custom constraint(s) not checked (the file names them only)" if custom else "")
-    return lo, hi
-
-
-def _check_margin(rep, system, curve, lim, n_int, lo, hi, tol):
-    margin = float(lim.get("singularity_margin", 0.0))
-    if margin <= 0:
+def _check_violations(rep, data, tol):
+    """A converged solve's own residuals (``violations``, per constraint group) are within
+    the feasibility tolerance; an unconverged one's are its last iterate's (not checked)."""
+    if not data["status"]["success"]:
         return
-    from .analysis import keep_out_points
-
-    pts = keep_out_points(system, margin, lo, hi)
-    d = math.inf
-    if len(pts):
-        for td in dense_times(curve.period, n_int * DENSE_PER_INTERVAL + 1):
-            R = curve.sample(td)[0]
-            with np.errstate(over="ignore", invalid="ignore"):
-                d = min(d, min(float(np.min(np.linalg.norm(R - s, axis=1))) for s in pts))
-    rep.add("singularity margin", max(margin - d, 0.0), tol.margin,
-            detail=f"closest {d:.4f} rad" if math.isfinite(d) else "none within the margin of the curve")
-
-
-def _check_gait_constraints(rep, curve, prob, tol):
-    """rest_at (r(0) = rest_at, rdot(0) = 0) and retrace (r(T - t) = r(t)) on the knots'
-    curve; steady (rho(T) = rho0) holds only to the collocation error and is not checked."""
-    g = prob["gait"]
-    worst, what = 0.0, []
-    if g.get("rest_at") is not None:
-        r0, v0, _ = (a[0] for a in curve.sample(0.0))
-        worst = max(worst, float(np.max(np.abs(r0 - np.asarray(g["rest_at"], dtype=float)))),
-                    float(np.max(np.abs(v0))))
-        what.append("at rest at rest_at at t = 0")
-    if g.get("retrace") and prob["gait"]["family"] == "dynamic":
-        t = np.linspace(0.0, curve.period, 40 * len(curve.breaks) + 1)
-        a, b = curve.sample(t), curve.sample(curve.period - t)
-        worst = max(worst, float(np.max(np.abs(a[0] - b[0]))), float(np.max(np.abs(a[1] + b[1]))))
-        what.append("retraced: r(T - t) = r(t)")
-    if what:
-        rep.add("gait constraints", worst, tol.limits, detail="; ".join(what))
+    v = data["violations"]
+    name = max(v, key=lambda k: float(v[k])) if v else None
+    rep.add("violations", float(v[name]) if v else 0.0, tol.feasibility,
+            detail=f"the NLP's residuals; largest: {name}" if v else "none stored (a plan's phases are "
+                                                                       "checked by their re-simulation)")
 
 
 def _check_family(rep, data, prob, sim, tol):
@@ -389,21 +373,6 @@ def _check_family(rep, data, prob, sim, tol):
     rep.add("family", worst, limit, passed=ok and label == measured, detail=detail)
 
 
-def _effort(curve: Curve) -> float:
-    """Integral of |rddot|^2 over one period ((rad/s^2)^2 s), two-point Gauss-Legendre on
-    each piece: exact, rddot being linear there."""
-    b = curve.breaks
-    mid, half = (b[1:] + b[:-1]) / 2, (b[1:] - b[:-1]) / 2
-    total = 0.0
-    for node in (-1 / math.sqrt(3), 1 / math.sqrt(3)):
-        k = np.arange(len(mid))
-        s = (mid + node * half) - b[:-1]
-        c = curve.coefficients
-        rdd = 2 * c[k, 2] + 6 * s[:, None] * c[k, 3]
-        total += float(np.sum(np.sum(rdd**2, axis=1) * half))
-    return total
-
-
 def _check_objective(rep, data, curve, pred, tol, plan):
     """The stored objective recomputed as the NLP makes it (ocp.transcription._objective):
     the displacement term from the NLP's own displacement (``predicted``, itself checked
@@ -423,7 +392,7 @@ def _check_objective(rep, data, curve, pred, tol, plan):
         f -= sgn * pred[i] / (C if o["per_cycle"] else 1)
     elif o["target_mode"] == "least_squares":
         f += float(np.sum(np.asarray(o["target_weights"], dtype=float) * (pred - np.asarray(o["target"])) ** 2))
-    f += float(o["effort"]) * _effort(curve) / T
+    f += float(o["effort"]) * effort(curve) / T
     rep.add("objective", abs(stored - f) / max(1.0, abs(f)), tol.objective,
             detail=f"recomputed {f:.12g} from the stored curve and predicted displacement (relative error)")
 

@@ -17,6 +17,12 @@ cycles, period, time window, leg and start pose). The checks here read that tabl
 * the plan's part of ``consistency``: the ``plan`` table repeats the problem's ``goal``
   table, the phases tile the plan's period, their start poses chain by their legs.
 
+Before any check, :func:`plan_structure` and :func:`goal_structure` (called by
+:func:`snakeplan.verify_schema.check_structure`) read the ``plan`` and ``problem.goal`` tables
+by type and range: the tolerance the goal is held to must be in (0, MAX_PLAN_TOLERANCE] (a
+file must not claim any goal with a huge one), every pose and obstacle within MAX_POSE, as
+the planner requires of its problem.
+
 An *empty plan* (success, no phases: the start is the goal within the tolerance) has no
 curve; it is checked by ``goal`` (the start is the goal) and ``obstacles`` (the start's body
 origin is outside every disc).
@@ -29,11 +35,74 @@ import math
 import numpy as np
 
 from . import lie
+from .bounds import MAX_CYCLES, MAX_PLAN_CYCLES, MAX_PLAN_TOLERANCE, MAX_POSE
 from .simulate import FamilyTolerances, classify
-from .verify_schema import POSE
+from .verify_schema import MAX_ANGLE, PLAN_FAMILIES, POSE, SEQUENCE, _kind
 
 #: Samples per cycle of a phase's window for its family (as planning.Plan.motion samples).
 PHASE_SAMPLES_PER_CYCLE = 400
+
+
+def goal_structure(rd, goal) -> None:
+    """The ``problem.goal`` table of a plan file (``rd``: verify_schema's reader)."""
+    _poses(rd, goal, "problem.goal", ("pose", "start"))
+    rd.number(goal, "tolerance", "problem.goal", positive=True, high=MAX_PLAN_TOLERANCE)
+    _obstacles(rd, goal, "problem.goal")
+    rd.string(goal, "keep_out", "problem.goal", choices=("origin", "wheels"))
+    fams, key = rd.get(goal, "families", "problem.goal")
+    if not (isinstance(fams, SEQUENCE) and all(isinstance(f, str) for f in fams)):
+        rd.fail(key, f"must be a list of family names, got {_kind(fams)}")
+    rd.integer(goal, "max_cycles", "problem.goal", low=1, high=MAX_PLAN_CYCLES)
+    junction, key = rd.get(goal, "junction", "problem.goal", optional=True)
+    if junction is not None:
+        rd.series(junction, key, low=1, bound=64, high=MAX_ANGLE)
+
+
+def plan_structure(rd, plan, success) -> list:
+    """The ``plan`` table; returns its phases (empty for a failed or an empty plan)."""
+    rd.string(plan, "message", "plan", optional=True)
+    if not success:
+        return []
+    _poses(rd, plan, "plan", ("goal", "start"))
+    rd.number(plan, "tolerance", "plan", positive=True, high=MAX_PLAN_TOLERANCE)
+    _obstacles(rd, plan, "plan")
+    rd.string(plan, "keep_out", "plan", choices=("origin", "wheels"))
+    v, key = rd.get(plan, "phases", "plan")
+    if not isinstance(v, SEQUENCE):
+        rd.fail(key, f"must be a list of tables, got {_kind(v)}")
+    if len(v) > MAX_CYCLES:  # every phase has at least one cycle
+        rd.fail(key, f"must have at most {MAX_CYCLES} phases, got {len(v)}")
+    for i, p in enumerate(v):
+        where = f"{key}[{i}]"
+        if not isinstance(p, dict):
+            rd.fail(where, f"must be a table, got {_kind(p)}")
+        rd.string(p, "family", where, choices=PLAN_FAMILIES)
+        rd.integer(p, "cycles", where, low=1, high=MAX_PLAN_CYCLES)
+        rd.number(p, "period", where, positive=True)
+        rd.number(p, "t_start", where, low=0.0)
+        rd.number(p, "t_end", where, positive=True)
+        rd.pose(p, "leg", where)
+        rd.pose(p, "pose_start", where)
+    return v
+
+
+def _poses(rd, tab, where, names):
+    """World poses (x, y, theta): each coordinate within MAX_POSE (m, rad; a heading beyond
+    it would lose the goal's heading in rounding: at 1e16 rad a float's step is 2 rad)."""
+    for name in names:
+        rd.pose(tab, name, where, high=MAX_POSE)
+
+
+def _obstacles(rd, tab, where):
+    """Discs [x, y, radius]: centre within MAX_POSE, radius in (0, MAX_POSE] (planning.Obstacle)."""
+    v, key = rd.get(tab, "obstacles", where)
+    if not isinstance(v, SEQUENCE):
+        rd.fail(key, f"must be a list of [x, y, radius], got {_kind(v)}")
+    for i, ob in enumerate(v):
+        rd.series(ob, f"{key}[{i}]", length=3, high=MAX_POSE)
+        if not ob[2] > 0:
+            rd.fail(f"{key}[{i}]", f"an obstacle's radius must be > 0, got {ob[2]!r}")
+    return v
 
 
 class Obstacles:

@@ -9,7 +9,12 @@ refuses, with one :class:`~snakeplan.errors.InputError` of the form ``FILE: key 
 * a size beyond the bounds of :mod:`snakeplan.bounds` (cycles, collocation intervals,
   samples), before any array of that size is made or any integration is started;
 * arrays whose lengths disagree (samples of different lengths, knots that do not match the
-  grid or the base names, collocated states that do not match cycles x intervals x nodes).
+  grid or the base names, collocated states that do not match cycles x intervals x nodes);
+* a value no writer produces and that would make the checks meaningless or overflow them:
+  knots beyond MAX_ANGLE, MAX_RATE, limits boxes beyond LIMIT_BOUNDS, a plan's tolerance
+  outside (0, MAX_PLAN_TOLERANCE] or a pose beyond MAX_POSE, negative constraint
+  violations, a success without a converged status, collocation points ``tau`` that are not
+  those of the stated degree and scheme.
 
 The sizes a writer produces, from which the bounds follow (solution.Solution.to_dict,
 planning.plan_to_dict):
@@ -23,9 +28,9 @@ planning.plan_to_dict):
 * samples: 400 per cycle of the motion plus one (at most MAX_SAMPLES), every series as long
   as ``samples.t``.
 
-Values are checked here for type and size only; whether they are *right* is for the checks
-of :func:`snakeplan.verify.verify`. This module is plain Python on purpose (no jsonschema at
-run time, no optimizer).
+Values are checked here for type, size and range only; whether they are *right* is for the
+checks of :func:`snakeplan.verify.verify`. This module needs no jsonschema at run time and no
+optimizer. The plan table's structure is in :mod:`snakeplan.verify_plan`.
 """
 
 from __future__ import annotations
@@ -34,11 +39,12 @@ import math
 from dataclasses import dataclass
 from itertools import pairwise
 
+import numpy as np
+
 from .bounds import (
     MAX_CYCLES,
     MAX_DEGREE,
     MAX_INTERVALS,
-    MAX_PLAN_CYCLES,
     MAX_SAMPLES,
     MAX_TRANSCRIBED_INTERVALS,
     check_count,
@@ -59,6 +65,34 @@ POSE = ("x", "y", "theta")
 #: What a JSON array is read as: a list (parsed files), or a tuple (data made in memory, as
 #: problem_to_dict leaves per-joint boxes).
 SEQUENCE = (list, tuple)
+
+#: Largest |r| of a stored knot, rest_at or junction (rad) and |rdot| of a knot (rad/s). A
+#: joint of a mechanism moves a few radians (the named problems' boxes are |alpha| <= 1.2),
+#: 1e3 rad is 160 turns; 1e6 rad/s is 1e3 rad in snakeplan's shortest period (1e-3 s,
+#: ocp.problem.MIN_PERIOD). Within them the cubic, the model's trigonometry and the
+#: integrator's initial state are finite (a knot of 1e308 made solve_ivp's y0 infinite).
+MAX_ANGLE = 1e3
+MAX_RATE = 1e6
+#: Largest |bound| of each limits box: as far as the stored curve may reach (the angle and
+#: rate bounds above; accelerations: MAX_RATE over the shortest period, 1e9 rad/s^2). A box
+#: wider than that constrains nothing a file can hold, and is refused as absurd.
+LIMIT_BOUNDS = {"alpha": MAX_ANGLE, "alpha_dot": MAX_RATE, "alpha_ddot": 1e9}
+#: Longest solve a file may report (s): 1e7 s is 116 days.
+MAX_SOLVE_TIME = 1e7
+#: The only status of a success (Solution and planning.plan_to_dict set success only with it).
+CONVERGED = "Solve_Succeeded"
+#: Collocation schemes (ocp.problem.SCHEMES); ``tau`` is their points to TAU_TOL (numpy's and
+#: CasADi's agree to 1e-15 for degrees 1-9).
+SCHEMES, TAU_TOL = ("radau", "legendre"), 1e-12
+#: Tables and lists ('{' and '[') a file may hold, counted in its text before it is parsed
+#: (a parsed empty table or list costs ~40-60 bytes for its 2 bytes of text: 10 million
+#: ``{}`` took 1.6 GB). The largest legitimate file is a plan of MAX_CYCLES cycles of
+#: MAX_INTERVALS knots (the schema's grid bound): one list per knot row of ``r`` and
+#: ``rdot``, 2 * MAX_INTERVALS * MAX_CYCLES = 4e6. A solution holds fewer: one row per
+#: state (at most 64) and transcribed interval, 64 * MAX_TRANSCRIBED_INTERVALS = 1.3e6, plus
+#: two per knot. Everything else (tables, phases, obstacles, samples, a sweep block, a robot
+#: table) is a few per key: 100 000 is generous. At the bound, parsing takes ~0.4 GB.
+MAX_JSON_CONTAINERS = 2 * MAX_INTERVALS * MAX_CYCLES + 100_000
 
 
 @dataclass(frozen=True)
@@ -112,13 +146,14 @@ class _Reader:
             self.fail(key, f"must be a table, got {_kind(v)}")
         return v
 
-    def number(self, tab, name, where="", *, low=None, positive=False, optional=False, nullable=False):
+    def number(self, tab, name, where="", *, low=None, positive=False, high=None, optional=False, nullable=False):
         v, key = self.get(tab, name, where, optional)
         if v is None and (optional or nullable):
             return None
-        return self.value(v, key, low=low, positive=positive)
+        return self.value(v, key, low=low, positive=positive, high=high)
 
-    def value(self, v, key, *, low=None, positive=False) -> float:
+    def value(self, v, key, *, low=None, positive=False, high=None) -> float:
+        """A finite number; ``high``: at most ``high`` (``low`` also given) or in magnitude."""
         if not _is_number(v):
             self.fail(key, f"must be a number, got {_kind(v)}")
         if not _finite(v):
@@ -127,6 +162,9 @@ class _Reader:
             self.fail(key, f"must be > 0, got {v!r}")
         if low is not None and v < low:
             self.fail(key, f"must be >= {low}, got {v!r}")
+        if high is not None and (v > high if low is not None or positive else abs(v) > high):
+            bound = f"<= {high:g}" if low is not None or positive else f"within +-{high:g}"
+            self.fail(key, f"must be {bound} (snakeplan's bound on this value), got {v!r}")
         return float(v)
 
     def integer(self, tab, name, where="", *, low=0, high, optional=False) -> int | None:
@@ -155,8 +193,9 @@ class _Reader:
             self.fail(key, f"must be true or false, got {_kind(v)}")
         return v
 
-    def series(self, v, key, length=None, bound=None, low=None) -> int:
-        """A list of finite numbers; its length is checked before its items."""
+    def series(self, v, key, length=None, bound=None, low=None, high=None) -> int:
+        """A list of finite numbers (``high``: each within +-high); its length is checked
+        before its items."""
         if not isinstance(v, SEQUENCE):
             self.fail(key, f"must be a list of numbers, got {_kind(v)}")
         if length is not None and len(v) != length:
@@ -169,31 +208,34 @@ class _Reader:
             i = next((i for i, x in enumerate(v) if not (_is_number(x) and _finite(x))), None)
             if i is not None:
                 self.value(v[i], f"{key}[{i}]")
+        if high is not None and v and max(map(abs, v)) > high:
+            i = next(i for i, x in enumerate(v) if abs(x) > high)
+            self.value(v[i], f"{key}[{i}]", high=high)
         if low is not None and len(v) < low:
             self.fail(key, f"must have at least {low} values, got {len(v)}")
         return len(v)
 
-    def matrix(self, v, key, rows, cols) -> None:
-        """A list of ``rows`` lists of ``cols`` finite numbers."""
+    def matrix(self, v, key, rows, cols, high=None) -> None:
+        """A list of ``rows`` lists of ``cols`` finite numbers (each within +-high)."""
         if not isinstance(v, SEQUENCE) or len(v) != rows:
             self.fail(key, f"must be a list of {rows} rows, got {_shape(v)}")
         for i, row in enumerate(v):
-            self.series(row, f"{key}[{i}]", length=cols)
+            self.series(row, f"{key}[{i}]", length=cols, high=high)
 
-    def box(self, v, key, nullable=False) -> None:
+    def box(self, v, key, nullable=False, high=None) -> None:
         """A limits box: [low, high], or one such pair per base variable."""
         if v is None and nullable:
             return
         pairs = v if isinstance(v, SEQUENCE) and v and all(isinstance(p, SEQUENCE) for p in v) else [v]
         for i, p in enumerate(pairs):
             where = key if pairs is not v else f"{key}[{i}]"
-            self.series(p, where, length=2)
+            self.series(p, where, length=2, high=high)
             if not p[0] < p[1]:
                 self.fail(where, f"must be [low, high] with low < high, got {p!r}")
 
-    def pose(self, tab, name, where="") -> None:
+    def pose(self, tab, name, where="", high=None) -> None:
         v, key = self.get(tab, name, where)
-        self.series(v, key, length=3)
+        self.series(v, key, length=3, high=high)
 
     def displacement(self, tab, name, where="") -> None:
         d = self.table(tab, name, where)
@@ -244,22 +286,20 @@ def check_structure(data: dict, source) -> Layout:
     InputError
         ``FILE: key KEY: reason`` for the first key of the wrong type or size.
     """
+    from . import verify_plan  # (it reads this module's names)
+
     rd = _Reader(source)
     plan_file = data.get("requested_family") == "plan"
+    rd.string(data, "snakeplan_version")
     _system_table(rd, rd.table(data, "system"), "system")
     prob = rd.table(data, "problem")
     _problem(rd, prob, plan_file)
     rd.string(data, "problem_sha256")
-    status = rd.table(data, "status")
-    success = rd.boolean(status, "success", "status")
-    rd.string(status, "return_status", "status")
-    rd.integer(status, "iterations", "status", high=2**63)
-    rd.number(status, "solve_time_s", "status", low=0.0)
-    rd.string(status, "start", "status", optional=True)
+    success = _status(rd, rd.table(data, "status"))
     rd.string(data, "requested_family", choices=REQUESTED_FAMILIES + ("plan",))
     if plan_file:
         plan = rd.table(data, "plan")
-        phases = _plan_table(rd, plan, success)
+        phases = verify_plan.plan_structure(rd, plan, success)
         if not success or not phases:
             there = [k for k in MOTION_KEYS if k in data]
             if there:
@@ -287,9 +327,10 @@ def check_structure(data: dict, source) -> Layout:
     pred = rd.table(data, "predicted")
     rd.displacement(pred, "displacement", "predicted")
     violations = rd.table(data, "violations")
-    for k in violations:
-        rd.number(violations, k, "violations")
+    for k in violations:  # the NLP's residuals: absolute values
+        rd.number(violations, k, "violations", low=0.0)
     col = rd.table(data, "collocation")
+    rd.string(col, "form", "collocation")
     v, key = rd.get(col, "grid", "collocation")
     N = rd.series(v, key, bound=grid_bound, low=MIN_INTERVALS)
     if not plan_file and N * cycles > MAX_TRANSCRIBED_INTERVALS:  # the NLP transcribed every cycle
@@ -300,13 +341,25 @@ def check_structure(data: dict, source) -> Layout:
     if v[-1] >= data["period"]:
         rd.fail(key, f"must end before the period ({data['period']!r} s), got {v[-1]!r}")
     names = _base_names(rd, col)
-    for k in ("r", "rdot"):
+    for k, high in (("r", MAX_ANGLE), ("rdot", MAX_RATE)):
         v, key = rd.get(col, k, "collocation")
-        rd.matrix(v, key, N, len(names))
+        rd.matrix(v, key, N, len(names), high=high)
     if not plan_file:
         _solution_extras(rd, data, col, pred, N, cycles)
     n = _samples(rd, rd.table(data, "samples"), names, cycles * data["period"])
     return Layout("plan" if plan_file else "solution", N, cycles, names, n)
+
+
+def _status(rd, status) -> bool:
+    """IPOPT's account of the run: success only with the converged status."""
+    success = rd.boolean(status, "success", "status")
+    ret = rd.string(status, "return_status", "status")
+    if success and ret != CONVERGED:
+        rd.fail("status.return_status", f"must be {CONVERGED!r} when status.success is true, got {ret!r}")
+    rd.integer(status, "iterations", "status", high=2**63)
+    rd.number(status, "solve_time_s", "status", low=0.0, high=MAX_SOLVE_TIME)
+    rd.string(status, "start", "status", optional=True)
+    return success
 
 
 def _system_table(rd, sysd, where):
@@ -332,14 +385,14 @@ def _problem(rd, prob, plan_file):
     rd.boolean(g, "retrace", "problem.gait")
     rest, key = rd.get(g, "rest_at", "problem.gait", optional=True)
     if rest is not None:
-        rd.series(rest, key, low=1, bound=64)
+        rd.series(rest, key, low=1, bound=64, high=MAX_ANGLE)
     f = rd.number(g, "kinodynamic_fraction", "problem.gait", low=0.0)
     if f >= 0.5:
         rd.fail("problem.gait.kinodynamic_fraction", f"must be < 0.5, got {f!r}")
     tr = rd.table(prob, "transcription", "problem")
     rd.integer(tr, "intervals", "problem.transcription", low=MIN_INTERVALS, high=MAX_INTERVALS)
     rd.integer(tr, "degree", "problem.transcription", low=1, high=MAX_DEGREE)
-    rd.string(tr, "scheme", "problem.transcription")
+    rd.string(tr, "scheme", "problem.transcription", choices=SCHEMES)
     o = rd.table(prob, "objective", "problem")
     mx = rd.string(o, "maximize", "problem.objective", nullable=True)
     target, key = rd.get(o, "target", "problem.objective")
@@ -355,9 +408,9 @@ def _problem(rd, prob, plan_file):
     rd.boolean(o, "per_cycle", "problem.objective")
     rd.number(o, "effort", "problem.objective", low=0.0)
     lim = rd.table(prob, "limits", "problem")
-    for k in ("alpha", "alpha_dot", "alpha_ddot"):
+    for k, high in LIMIT_BOUNDS.items():
         v, key = rd.get(lim, k, "problem.limits")
-        rd.box(v, key, nullable=k == "alpha_ddot")
+        rd.box(v, key, nullable=k == "alpha_ddot", high=high)
     rd.number(lim, "singularity_margin", "problem.limits", low=0.0)
     rd.number(lim, "rho_max", "problem.limits", positive=True, nullable=True)
     rd.table(prob, "solver", "problem")  # how the optimum was searched for: informational
@@ -366,59 +419,9 @@ def _problem(rd, prob, plan_file):
         if not isinstance(v, SEQUENCE) or not all(isinstance(c, dict) and isinstance(c.get("name"), str) for c in v):
             rd.fail(key, f"must be a list of tables with a name, got {_kind(v)}")
     if plan_file:
-        goal = rd.table(prob, "goal", "problem")
-        rd.pose(goal, "pose", "problem.goal")
-        rd.pose(goal, "start", "problem.goal")
-        rd.number(goal, "tolerance", "problem.goal", positive=True)
-        _obstacles(rd, goal, "problem.goal")
-        rd.string(goal, "keep_out", "problem.goal", choices=("origin", "wheels"))
-        fams, key = rd.get(goal, "families", "problem.goal")
-        if not (isinstance(fams, SEQUENCE) and all(isinstance(f, str) for f in fams)):
-            rd.fail(key, f"must be a list of family names, got {_kind(fams)}")
-        rd.integer(goal, "max_cycles", "problem.goal", low=1, high=MAX_PLAN_CYCLES)
-        junction, key = rd.get(goal, "junction", "problem.goal", optional=True)
-        if junction is not None:
-            rd.series(junction, key, low=1, bound=64)
+        from .verify_plan import goal_structure
 
-
-def _obstacles(rd, tab, where):
-    v, key = rd.get(tab, "obstacles", where)
-    if not isinstance(v, SEQUENCE):
-        rd.fail(key, f"must be a list of [x, y, radius], got {_kind(v)}")
-    for i, ob in enumerate(v):
-        rd.series(ob, f"{key}[{i}]", length=3)
-        if not ob[2] > 0:
-            rd.fail(f"{key}[{i}]", f"an obstacle's radius must be > 0, got {ob[2]!r}")
-    return v
-
-
-def _plan_table(rd, plan, success) -> list:
-    """The ``plan`` table; returns its phases (empty for a failed or an empty plan)."""
-    rd.string(plan, "message", "plan", optional=True)
-    if not success:
-        return []
-    rd.pose(plan, "goal", "plan")
-    rd.pose(plan, "start", "plan")
-    rd.number(plan, "tolerance", "plan", positive=True)
-    _obstacles(rd, plan, "plan")
-    rd.string(plan, "keep_out", "plan", choices=("origin", "wheels"))
-    v, key = rd.get(plan, "phases", "plan")
-    if not isinstance(v, SEQUENCE):
-        rd.fail(key, f"must be a list of tables, got {_kind(v)}")
-    if len(v) > MAX_CYCLES:  # every phase has at least one cycle
-        rd.fail(key, f"must have at most {MAX_CYCLES} phases, got {len(v)}")
-    for i, p in enumerate(v):
-        where = f"{key}[{i}]"
-        if not isinstance(p, dict):
-            rd.fail(where, f"must be a table, got {_kind(p)}")
-        rd.string(p, "family", where, choices=PLAN_FAMILIES)
-        rd.integer(p, "cycles", where, low=1, high=MAX_PLAN_CYCLES)
-        rd.number(p, "period", where, positive=True)
-        rd.number(p, "t_start", where, low=0.0)
-        rd.number(p, "t_end", where, positive=True)
-        rd.pose(p, "leg", where)
-        rd.pose(p, "pose_start", where)
-    return v
+        goal_structure(rd, rd.table(prob, "goal", "problem"))
 
 
 def _base_names(rd, col) -> tuple:
@@ -432,9 +435,10 @@ def _base_names(rd, col) -> tuple:
 def _solution_extras(rd, data, col, pred, N, C):
     """What a solution file stores beyond a plan: the NLP's fiber states and predictions."""
     d = rd.integer(col, "degree", "collocation", low=1, high=MAX_DEGREE)
-    rd.string(col, "points", "collocation")
+    scheme = rd.string(col, "points", "collocation", choices=SCHEMES)
     v, key = rd.get(col, "tau", "collocation")
     rd.series(v, key, length=d + 1)
+    _tau(rd, v, key, d, scheme)
     names, key = rd.get(col, "state_names", "collocation")
     if not (isinstance(names, SEQUENCE) and names and all(isinstance(n, str) for n in names)) \
             or len(set(names)) != len(names) or len(names) > 64:
@@ -458,6 +462,28 @@ def _solution_extras(rd, data, col, pred, N, C):
         v, key = rd.get(pred, k, "predicted")
         rd.series(v, key, length=3)
     rd.number(pred, "rho_max_abs", "predicted", low=0.0)
+
+
+def collocation_points(degree: int, scheme: str) -> np.ndarray:
+    """[0, tau_1, ..., tau_d] on [0, 1], computed here (not by CasADi): Gauss-Legendre, the
+    roots of P_d; Radau IIA (right), the roots of P_d - P_{d-1}, which include x = 1."""
+    if scheme == "legendre":
+        x = np.polynomial.legendre.leggauss(degree)[0]
+    else:
+        c = np.zeros(degree + 1)
+        c[degree], c[degree - 1] = 1.0, -1.0
+        x = np.sort(np.real(np.polynomial.legendre.legroots(c)))
+    return np.concatenate([[0.0], (x + 1.0) / 2.0])
+
+
+def _tau(rd, tau, key, degree, scheme):
+    """``collocation.tau``: 0 and the points of the stated degree and scheme, increasing in [0, 1]."""
+    if tau[0] != 0 or tau[-1] > 1 or any(b <= a for a, b in pairwise(tau)):
+        rd.fail(key, f"must start at 0 and increase strictly within [0, 1], got {tau!r}")
+    err = float(np.max(np.abs(np.asarray(tau, dtype=float) - collocation_points(degree, scheme))))
+    if not err <= TAU_TOL:
+        rd.fail(key, f"must be 0 and the {scheme} points of degree {degree} (to {TAU_TOL:g}); "
+                     f"differs by {err:.1e}")
 
 
 def _samples(rd, smp, names, t_end) -> int:

@@ -1,9 +1,16 @@
-"""The re-simulation :func:`snakeplan.verify.verify` certifies a file by.
+"""The stored curve and the re-simulation :func:`snakeplan.verify.verify` certifies a file by.
 
 :class:`Curve` evaluates the stored base curve from its knots alone (not through
 :mod:`snakeplan.gaits`), in numpy for the dense grids and inside the model's CasADi Function
 for the integrator; :func:`reduced_ivp` and :func:`full_ivp` integrate the reduced equations
-and the full unreduced Lagrange-d'Alembert model along it with scipy's DOP853.
+and the full unreduced Lagrange-d'Alembert model along it with scipy's DOP853. The checks of
+the curve itself (limits, singularity margin, gait constraints, effort) are here too.
+
+A file's numbers are bounded (verify_schema), but a hostile combination of them (knots
+1e-300 s apart, a momentum of 1e300) can still overflow: the curve is evaluated under
+``np.errstate`` (no RuntimeWarning escapes), a non-finite value makes its check fail
+(:func:`worst`: NaN counts as infinite), and an integration that cannot start or leaves the
+floating-point range is a failed result, never an exception.
 """
 
 from __future__ import annotations
@@ -17,10 +24,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import lie
+from .errors import InputError
 
 #: The dense grids are evaluated in pieces of at most this many points, so memory does not
 #: grow with the motion (a plan of MAX_CYCLES cycles at MAX_INTERVALS knots has 4e7 points).
 CHUNK = 200_000
+
+#: Points per collocation interval of the dense grid for limits and margins (>= 10x nodes).
+DENSE_PER_INTERVAL = 20
 
 #: solve_ivp tolerances of the re-simulations.
 IVP_RTOL, IVP_ATOL = 1e-11, 1e-12
@@ -65,6 +76,8 @@ class Curve:
             self.coefficients = np.stack([r, v, 3 * d / h**2 - (2 * v + v1) / h, -2 * d / h**3 + (v + v1) / h**2],
                                          axis=1)  # (n, 4, m)
         self.m = r.shape[1]
+        #: Every coefficient finite: else the curve cannot be evaluated (nor re-simulated).
+        self.finite = bool(np.all(np.isfinite(self.coefficients)))
 
     def locate(self, t):
         """(piece index, local time s) of times t (s), wrapped into one period."""
@@ -74,11 +87,12 @@ class Curve:
 
     def sample(self, t):
         """(r, rdot, rddot) at times ``t`` (s), each (len(t), m)."""
-        k, s = self.locate(np.atleast_1d(t))
-        c = self.coefficients[k]  # (n, 4, m)
-        s = s[:, None]
-        return (c[:, 0] + s * (c[:, 1] + s * (c[:, 2] + s * c[:, 3])),
-                c[:, 1] + s * (2 * c[:, 2] + 3 * s * c[:, 3]), 2 * c[:, 2] + 6 * s * c[:, 3])
+        with np.errstate(all="ignore"):  # an overflow is a non-finite value, which fails its check
+            k, s = self.locate(np.atleast_1d(t))
+            c = self.coefficients[k]  # (n, 4, m)
+            s = s[:, None]
+            return (c[:, 0] + s * (c[:, 1] + s * (c[:, 2] + s * c[:, 3])),
+                    c[:, 1] + s * (2 * c[:, 2] + 3 * s * c[:, 3]), 2 * c[:, 2] + 6 * s * c[:, 3])
 
 
 def dense_times(t_end: float, n: int):
@@ -158,8 +172,10 @@ def reduced_ivp(system, curve, t_end, rho0, intervals):
     ``intervals`` (the motion's knots x cycles) sets the evaluation budget."""
     red = system.reduced
     r0 = curve.sample(0.0)[0][0]
-    eta0 = math.log(float(red.h(r0))) if red.scaled else 0.0
-    y0 = np.concatenate([np.full(red.n_p, rho0), [eta0], np.zeros(9)])
+    h0 = float(red.h(r0)) if red.scaled else 1.0
+    if not (math.isfinite(h0) and h0 > 0):
+        return _failed(f"the integrating factor h(r(0)) = {h0!r} is not a positive number")
+    y0 = np.concatenate([np.full(red.n_p, rho0), [math.log(h0)], np.zeros(9)])
     return _ivp(_rhs_function(system, curve, False, _budget(intervals)), t_end, y0)
 
 
@@ -167,7 +183,8 @@ def full_ivp(system, curve, t_end, rho0, intervals):
     """The full unreduced model likewise, from the momentum rho0 / h(r(0))."""
     fm, red = system.full_model, system.reduced
     r0, rd0, _ = (v[0] for v in curve.sample(0.0))
-    p0 = np.full(red.n_p, rho0) / (float(red.h(r0)) if red.scaled else 1.0)
+    with np.errstate(all="ignore"):
+        p0 = np.full(red.n_p, rho0) / (float(red.h(r0)) if red.scaled else 1.0)
     gd0 = np.array(fm.initial_fiber_velocity(np.concatenate([np.zeros(3), r0]), rd0, p0).full()).ravel()
     return _ivp(_rhs_function(system, curve, True, _budget(intervals)), t_end, np.concatenate([np.zeros(3), gd0]))
 
@@ -176,16 +193,24 @@ def _budget(intervals: int) -> int:
     return max(MIN_CALLS, CALLS_PER_INTERVAL * int(intervals))
 
 
+def _failed(message):
+    return SimpleNamespace(success=False, message=message)
+
+
 def _ivp(rhs, t_end, y0):
-    """solve_ivp's result, or one with success False when the budget ran out or the state
-    left the floating-point range."""
+    """solve_ivp's result, or one with success False when the motion's length or the initial
+    state is not finite, the budget ran out or the state left the floating-point range."""
+    if not math.isfinite(t_end):
+        return _failed(f"the motion's length {t_end!r} s (cycles x period) is not finite")
+    if not np.all(np.isfinite(y0)):
+        return _failed(f"the initial state is not finite ({np.asarray(y0).tolist()})")
     try:
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(all="ignore"):
             sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL, dense_output=True)
     except _OverBudget as exc:
-        return SimpleNamespace(success=False, message=str(exc))
+        return _failed(str(exc))
     if sol.success and not np.all(np.isfinite(sol.y)):
-        return SimpleNamespace(success=False, message="the re-simulated state is not finite")
+        return _failed("the re-simulated state is not finite")
     return sol
 
 
@@ -217,8 +242,107 @@ class Resimulation:
 
     def at(self, t):
         """The reduced state at times t: (n_p + 10, len(t))."""
-        return self.sol.sol(np.asarray(t, dtype=float))
+        with np.errstate(all="ignore"):
+            return self.sol.sol(np.asarray(t, dtype=float))
 
     def rho(self, t):
         Y = self.at(t)
         return Y[:self.n_p] if self.n_p else np.zeros((1, np.size(t)))
+
+
+def box_bounds(box, m: int, what: str):
+    """(low (m,), high (m,)) of a stored box: one [low, high] for every base variable, or
+    one pair per base variable."""
+    a = np.asarray(box, dtype=float)
+    if a.ndim == 1 and a.shape == (2,):
+        return np.full(m, a[0]), np.full(m, a[1])
+    if a.shape != (m, 2):
+        raise InputError(f"{what}: expected [low, high] or {m} such pairs, got {box!r}")
+    return a[:, 0], a[:, 1]
+
+
+def check_limits(rep, curve, prob, m, n_int, tol):
+    """Joint, rate and acceleration boxes on the dense grid of one period; returns the range
+    of r the curve covers (for the keep-out points)."""
+    lim = prob["limits"]
+    boxes = [(i, box_bounds(lim[key], m, key)) for i, key in enumerate(("alpha", "alpha_dot", "alpha_ddot"))
+             if lim.get(key) is not None]
+    excess, lo, hi = 0.0, math.inf, -math.inf
+    for td in dense_times(curve.period, n_int * DENSE_PER_INTERVAL + 1):
+        values = curve.sample(td)
+        lo, hi = -worst(-lo, -float(np.min(values[0]))), worst(hi, float(np.max(values[0])))
+        excess = worst(excess, *(math.inf for v in values if not np.all(np.isfinite(v))))
+        for i, (b_lo, b_hi) in boxes:
+            excess = worst(excess, float(np.max(values[i] - b_hi)), float(np.max(b_lo - values[i])))
+    custom = len(prob["constraints"])
+    rep.add("limits", excess, tol.limits,
+            detail=f"{custom} custom constraint(s) not checked (the file names them only)" if custom else "")
+    return lo, hi
+
+
+def check_margin(rep, system, curve, lim, n_int, lo, hi, tol):
+    margin = float(lim.get("singularity_margin", 0.0))
+    if margin <= 0:
+        return
+    from .analysis import keep_out_points
+
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        rep.add("singularity margin", math.inf, tol.margin, detail="the curve is not finite")
+        return
+    pts = keep_out_points(system, margin, lo, hi)
+    d = math.inf
+    if len(pts):
+        for td in dense_times(curve.period, n_int * DENSE_PER_INTERVAL + 1):
+            R = curve.sample(td)[0]
+            with np.errstate(all="ignore"):
+                d = -worst(-d, *(-float(np.min(np.linalg.norm(R - s, axis=1))) for s in pts))
+    rep.add("singularity margin", max(margin - d, 0.0), tol.margin,
+            detail=f"closest {d:.4f} rad" if math.isfinite(d) else "none within the margin of the curve")
+
+
+def check_gait_constraints(rep, curve, prob, tol):
+    """rest_at (r(0) = rest_at, rdot(0) = 0) and retrace (r(T - t) = r(t)) on the knots'
+    curve; steady (rho(T) = rho0) holds only to the collocation error and is not checked."""
+    g = prob["gait"]
+    err, what = 0.0, []
+    if g.get("rest_at") is not None:
+        r0, v0, _ = (a[0] for a in curve.sample(0.0))
+        err = worst(err, float(np.max(np.abs(r0 - np.asarray(g["rest_at"], dtype=float)))),
+                    float(np.max(np.abs(v0))))
+        what.append("at rest at rest_at at t = 0")
+    if g.get("retrace") and prob["gait"]["family"] == "dynamic":
+        for t in dense_times(curve.period, 40 * len(curve.breaks) + 1):  # in pieces: a plan may have 2e6 knots
+            a, b = curve.sample(t), curve.sample(curve.period - t)
+            with np.errstate(all="ignore"):
+                err = worst(err, float(np.max(np.abs(a[0] - b[0]))), float(np.max(np.abs(a[1] + b[1]))))
+        what.append("retraced: r(T - t) = r(t)")
+    if what:
+        rep.add("gait constraints", err, tol.limits, detail="; ".join(what))
+
+
+def effort(curve: Curve) -> float:
+    """Integral of |rddot|^2 over one period ((rad/s^2)^2 s), two-point Gauss-Legendre on
+    each piece: exact, rddot being linear there."""
+    b = curve.breaks
+    mid, half = (b[1:] + b[:-1]) / 2, (b[1:] - b[:-1]) / 2
+    total = 0.0
+    for node in (-1 / math.sqrt(3), 1 / math.sqrt(3)):
+        k = np.arange(len(mid))
+        s = (mid + node * half) - b[:-1]
+        c = curve.coefficients
+        with np.errstate(all="ignore"):
+            rdd = 2 * c[k, 2] + 6 * s[:, None] * c[k, 3]
+            total += float(np.sum(np.sum(rdd**2, axis=1) * half))
+    return total
+
+
+def worst(*values) -> float:
+    """The largest of ``values``, infinite if one is NaN (Python's max keeps whichever of a
+    NaN and a number comes first, so a NaN would pass a check)."""
+    out = -math.inf
+    for v in values:
+        v = float(v)
+        if math.isnan(v):
+            return math.inf
+        out = max(out, v)
+    return out

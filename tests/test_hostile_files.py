@@ -2,11 +2,14 @@
 names the file (and the key), raised before any system is built or any integration runs.
 
 Reading (solution.load_json): a directory, a FIFO (never opened: it would block), a file too
-large, bytes that are not UTF-8, JSON nested 100 000 deep, NaN, a key twice. Structure
-(verify_schema.check_structure): a string or a boolean where a number belongs, an infinite
-number, samples of different lengths, knots of the wrong shape, a claim of absurd size
-(cycles 1e9), base names that are not the system's. Random edits of a written file never make
-verify fail otherwise than with an InputError or a report (hypothesis).
+large, bytes that are not UTF-8, JSON nested 100 000 deep, millions of empty tables, NaN, a
+key twice. Structure (verify_schema.check_structure): a string or a boolean where a number
+belongs, an infinite number, samples of different lengths, knots of the wrong shape, a claim
+of absurd size (cycles 1e9), knots and limits of absurd magnitude, negative violations, a
+success without a converged status, collocation points that are not the scheme's, base
+names that are not the system's. Random edits of a written file, and extreme numbers at
+random keys, never make verify fail otherwise than with an InputError or a report, and
+never warn (hypothesis).
 """
 
 import copy
@@ -14,6 +17,7 @@ import json
 import os
 import re
 import threading
+import warnings
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -21,11 +25,20 @@ from hypothesis import strategies as st
 
 import snakeplan as sp
 import snakeplan.verify as verify_module
-from snakeplan import solution
-from snakeplan.bounds import MAX_CYCLES, MAX_JSON_DEPTH
+from snakeplan import solution, verify_schema
+from snakeplan.bounds import (
+    MAX_CYCLES,
+    MAX_INTERVALS,
+    MAX_JSON_DEPTH,
+    MAX_TRANSCRIBED_INTERVALS,
+)
 from snakeplan.solution import SCHEMA, Solution, load_json
 from snakeplan.verify import verify
-from snakeplan.verify_schema import check_structure
+from snakeplan.verify_schema import (
+    MAX_JSON_CONTAINERS,
+    check_structure,
+    collocation_points,
+)
 
 
 @pytest.fixture(scope="module")
@@ -123,6 +136,28 @@ def test_not_a_table_at_the_top_is_a_schema_error(tmp_path):
     refused(tmp_path, write(tmp_path, "[1, 2, 3]"), "schema None is not")
 
 
+def test_millions_of_empty_tables_are_refused_before_parsing(solved, tmp_path, monkeypatch):
+    """A 12 MB file of {} would take ~0.4 GB parsed (10 million: 1.6 GB): the '{' and '['
+    of the text are counted first, and the file is refused unparsed."""
+    n = MAX_JSON_CONTAINERS + 1
+    path = tmp_path / "tables.json"
+    path.write_text(f'{{"schema": "{SCHEMA}", "x": [{"{}," * (n - 3)}{{}}]}}')  # n in all
+
+    def boom(*args, **kwargs):
+        raise AssertionError("the file was parsed")
+    monkeypatch.setattr(solution.json, "loads", boom)
+    refused(tmp_path, path, f"holds {n} tables and lists .*; a snakeplan file holds at most {MAX_JSON_CONTAINERS}")
+    monkeypatch.undo()
+    # the bound is that of the largest file the structure check accepts, far above a real one
+    assert MAX_JSON_CONTAINERS >= 2 * MAX_INTERVALS * MAX_CYCLES  # a plan: a row of r and rdot per knot
+    assert MAX_JSON_CONTAINERS >= 64 * MAX_TRANSCRIBED_INTERVALS  # a solution: a row per state and interval
+    text = solved[0].read_text()
+    assert text.count("{") + text.count("[") < 300
+    monkeypatch.setattr(verify_schema, "MAX_JSON_CONTAINERS", 100)
+    with pytest.raises(sp.InputError, match="tables and lists"):
+        load_json(solved[0])
+
+
 # -- structure ------------------------------------------------------------------------------
 
 
@@ -177,6 +212,77 @@ def test_knots_of_the_wrong_shape_are_refused(solved, tmp_path, monkeypatch):
     refused(tmp_path, data, r"key collocation.states.x\[0\]: must be a list of 24 rows", monkeypatch)
     data = variant(solved, lambda d: d["collocation"].update(grid=d["collocation"]["grid"][::-1]))
     refused(tmp_path, data, "key collocation.grid: must start at 0 and increase strictly", monkeypatch)
+
+
+def _set(path, value):
+    def edit(d):
+        node = d
+        for k in path[:-1]:
+            node = node[k]
+        node[path[-1]] = value
+    return edit
+
+
+@pytest.mark.parametrize("path,value,match", [
+    (("collocation", "r", 0, 0), 1e308, r"key collocation.r\[0\]\[0\]: must be within \+-1000 .*, got 1e\+308"),
+    (("collocation", "r", 3, 1), -1001.0, r"key collocation.r\[3\]\[1\]: must be within \+-1000"),
+    (("collocation", "rdot", 0, 0), 1e308, r"key collocation.rdot\[0\]\[0\]: must be within \+-1e\+06"),
+    (("collocation", "rdot", 5, 1), -1e308, r"key collocation.rdot\[5\]\[1\]: must be within \+-1e\+06"),
+    (("problem", "limits", "alpha"), [-1e5, 1.2], r"key problem.limits.alpha\[0\]: must be within \+-1000"),
+    (("problem", "limits", "alpha_dot"), [-2.0, 1e300], r"key problem.limits.alpha_dot\[1\]: must be within"),
+    (("problem", "limits", "alpha_ddot"), [-1e10, 1.0], r"key problem.limits.alpha_ddot\[0\]: must be within"),
+    (("problem", "gait", "rest_at"), [0.0, 1e4], r"key problem.gait.rest_at\[1\]: must be within \+-1000"),
+])
+def test_knots_and_limits_of_absurd_magnitude_are_refused(solved, tmp_path, monkeypatch, path, value, match):
+    """1e308 in a knot overflowed the cubic and made solve_ivp's initial state infinite
+    (a ValueError and RuntimeWarnings): refused before any work."""
+    refused(tmp_path, variant(solved, _set(path, value)), match, monkeypatch)
+
+
+@pytest.mark.parametrize("path,value,match", [
+    (("violations", "collocation"), -1.0, "key violations.collocation: must be >= 0.0, got -1.0"),
+    (("violations", "collocation"), "0", "key violations.collocation: must be a number"),
+    (("status", "return_status"), 3, "key status.return_status: must be a string, got int 3"),
+    (("status", "return_status"), "Maximum_Iterations_Exceeded",
+     "key status.return_status: must be 'Solve_Succeeded' when status.success is true"),
+    (("status", "solve_time_s"), 1e300, r"key status.solve_time_s: must be <= 1e\+07"),
+    (("status", "solve_time_s"), -1.0, "key status.solve_time_s: must be >= 0.0"),
+    (("status", "iterations"), -1, "key status.iterations: must be >= 0"),
+    (("status", "iterations"), 2.5, "key status.iterations: must be an integer"),
+    (("snakeplan_version",), 1.0, "key snakeplan_version: must be a string, got float 1.0"),
+    (("collocation", "form"), None, "key collocation.form: must be a string, got null"),
+    (("collocation", "points"), "gauss", "key collocation.points: must be one of radau, legendre"),
+    (("problem", "transcription", "scheme"), "gauss", "key problem.transcription.scheme: must be one of"),
+    (("collocation", "tau", 1), 0.2, r"key collocation.tau: must be 0 and the radau points of degree 3 .*differs by"),
+    (("collocation", "tau", 3), 1.5, r"key collocation.tau: must start at 0 and increase strictly within \[0, 1\]"),
+    (("collocation", "tau", 0), 0.1, r"key collocation.tau: must start at 0"),
+])
+def test_stored_status_violations_and_collocation_are_checked(solved, tmp_path, monkeypatch, path, value, match):
+    """Values a mutation fuzz found unchecked (each still verified): refused before any work."""
+    refused(tmp_path, variant(solved, _set(path, value)), match, monkeypatch)
+
+
+def test_an_unconverged_status_may_be_any_string(solved, tmp_path):
+    data = variant(solved, _set(("status",), {"success": False, "return_status": "Maximum_Iterations_Exceeded",
+                                             "iterations": 500, "solve_time_s": 1.0}))
+    assert not verify(write(tmp_path, data), full_model=False).converged
+
+
+def test_tau_must_be_the_points_of_the_stated_scheme(solved, tmp_path, monkeypatch):
+    """verify computes the points itself (numpy: Gauss-Legendre roots, Radau IIA roots of
+    P_d - P_{d-1}); they agree with CasADi's, which the NLP used, for every degree."""
+    import casadi as ca
+
+    for d in range(1, 10):
+        for scheme in ("radau", "legendre"):
+            ours = collocation_points(d, scheme)
+            assert ours[0] == 0.0 and (abs(ours[-1] - 1.0) < 1e-15 if scheme == "radau" else ours[-1] < 1)
+            assert max(abs(ours[1:] - ca.collocation_points(d, scheme))) < 1e-14, (d, scheme)
+    # Radau points stored under the name of Legendre (and in the problem, so consistent)
+    def legendre(d):
+        d["collocation"]["points"] = d["problem"]["transcription"]["scheme"] = "legendre"
+    refused(tmp_path, variant(solved, legendre), "key collocation.tau: must be 0 and the legendre points of degree 3",
+            monkeypatch)
 
 
 def test_base_names_and_boxes_must_fit_the_system(solved, tmp_path):
@@ -315,6 +421,36 @@ def test_random_numbers_anywhere_give_an_input_error_or_a_report(solved, paths, 
         report = verify(file, full_model=False)
     except sp.InputError:
         return
+    assert report.checks and all(isinstance(c.passed, bool) for c in report.checks)
+
+
+#: Numbers at the edges of what JSON holds: the largest floats, the smallest, integers beyond
+#: a float and beyond int64 (a file may hold any), zero, negative.
+EXTREMES = st.sampled_from([1e308, -1e308, 1.7976931348623157e308, -1, 0, 1e-300, -1e-300, 2**63, -(2**70),
+                            10**400, -(10**400)])
+
+
+@pytest.mark.slow
+@settings(max_examples=40, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(st.data())
+def test_extreme_numbers_anywhere_give_an_input_error_or_a_report_and_no_warning(solved, paths, tmp_path, data):
+    """One to three numeric leaves set to extreme values: verify (full model too) returns a
+    report or raises InputError, never another exception, and emits no warning (warnings are
+    errors here: no RuntimeWarning of an overflow, no warning of the system's construction)."""
+    numeric = [p for p in paths if _leaf_is_number(solved[1], p)]
+    edits = data.draw(st.lists(st.tuples(st.sampled_from(numeric), EXTREMES), min_size=1, max_size=3))
+    edited = solved[1]
+    for path, value in edits:
+        edited = _replace(edited, path, value)
+    file = write(tmp_path, edited, "extreme.json")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            report = verify(file)
+        except sp.InputError as exc:
+            assert str(exc).startswith(f"{file}: ") and "\n" not in str(exc)
+            return
     assert report.checks and all(isinstance(c.passed, bool) for c in report.checks)
 
 

@@ -9,13 +9,16 @@ rho_max limit, the problem hash; an empty plan is verified from its start and go
 
 import copy
 import json
+import warnings
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import snakeplan as sp
 from snakeplan import lie
 from snakeplan.cli import PREDICTION_TOL, main
-from snakeplan.solution import SCHEMA, problem_sha256
+from snakeplan.solution import FEASIBILITY_TOL, SCHEMA, problem_sha256
 from snakeplan.verify import VerifyTolerances, verify
 
 #: The fixture's solve: N = 30 and effort 0.2 keep the NLP's prediction within solve's
@@ -322,3 +325,134 @@ def test_verify_exit_codes(solved, tmp_path, capsys):
     assert main(["verify", str(tmp_path / "missing.json")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no such file" in err
+
+
+# -- numbers a file must not be able to claim or overflow with ---------------------------------
+
+
+@pytest.mark.parametrize("where,value,match", [
+    ("both", 1e300, r"key problem.goal.tolerance: must be <= 0.1 \(snakeplan's bound on this value\), got 1e\+300"),
+    ("both", 0.0, "key problem.goal.tolerance: must be > 0, got 0.0"),
+    ("plan", 0.5, r"key plan.tolerance: must be <= 0.1 .*, got 0.5"),
+])
+def test_a_plan_tolerance_beyond_the_bound_is_an_input_error(solved, tmp_path, where, value, match):
+    """`snakeplan plan --tolerance 1e300` wrote an empty plan that verified: the tolerance a
+    plan file states is what its goal is held to, so it must be in (0, MAX_PLAN_TOLERANCE]."""
+    data = empty_plan(solved, goal=(50.0, 0.0, 0.0), tolerance=value if where == "both" else 1e-3)
+    if where == "plan":
+        data["plan"]["tolerance"] = value
+    with pytest.raises(sp.InputError, match=match):
+        verify(write(tmp_path, data))
+
+
+def test_poses_and_obstacles_beyond_the_bound_are_input_errors(solved, tmp_path):
+    with pytest.raises(sp.InputError, match=r"key problem.goal.pose\[0\]: must be within \+-10000 .*, got 20000.0"):
+        verify(write(tmp_path, empty_plan(solved, start=(2e4, 0.0, 0.0))))
+    with pytest.raises(sp.InputError, match=r"key problem.goal.obstacles\[0\]\[1\]: must be within \+-10000"):
+        verify(write(tmp_path, empty_plan(solved, obstacles=[(0.0, -1e5, 1.0)])))
+    data = empty_plan(solved)
+    data["plan"]["start"] = [0.3, -0.2, 1e16]  # a heading whose rounding would hide any turn
+    with pytest.raises(sp.InputError, match=r"key plan.start\[2\]: must be within \+-10000"):
+        verify(write(tmp_path, data))
+
+
+def test_a_non_finite_curve_or_motion_is_a_failed_check_without_warnings(planned, tmp_path):
+    """Bounded numbers can still overflow together: knots 1e-300 s apart give an infinite
+    cubic, a momentum of 1e300 an infinite motion. Each is a failed check (no exception, no
+    RuntimeWarning: warnings are errors here)."""
+    def plant(edit):
+        data = copy.deepcopy(planned[1])
+        edit(data)
+        data["problem_sha256"] = problem_sha256(data["problem"])
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            return verify(write(tmp_path, data))
+
+    report = plant(lambda d: d["collocation"]["grid"].__setitem__(1, 1e-300))
+    assert failed(report) == {"curve"} and "not finite" in check(report, "curve").detail
+    report = plant(lambda d: d["problem"]["gait"].update(rho0=1e300))
+    assert "re-simulation" in failed(report)
+
+
+def test_violations_of_a_converged_solve_are_held_to_the_feasibility_tolerance(solved, tmp_path):
+    def edit(d):
+        d["violations"]["collocation"] = 1e-3
+    path = edited(solved, tmp_path, edit)
+    report = verify(path)
+    assert failed(report) == {"violations"}
+    assert check(report, "violations").tolerance == FEASIBILITY_TOL and "collocation" in check(report, "violations").detail
+    assert verify(path, tol=VerifyTolerances.with_overrides({"feasibility": "1e-2"})).verified
+
+    def unconverged(d):
+        edit(d)
+        d["status"].update(success=False, return_status="Maximum_Iterations_Exceeded")
+    report = verify(edited(solved, tmp_path, unconverged))
+    assert not report.converged and "violations" not in {c.name for c in report.checks}
+
+
+@pytest.mark.parametrize("value", ["1e400", "inf", "-inf", "nan", "0", "-1e-3", "x"])
+def test_a_tolerance_override_must_be_a_finite_positive_number(solved, value, capsys):
+    with pytest.raises(sp.InputError, match="tolerance closure must be"):
+        VerifyTolerances.with_overrides({"closure": value})
+    assert main(["verify", "--tol", f"closure={value}", str(solved[0])]) == 2
+    assert "tolerance closure must be" in capsys.readouterr().err
+
+
+def test_the_stored_verification_block_is_not_trusted(solved, tmp_path):
+    def edit(d):
+        d["displacement"]["x"] += 0.01
+        d["verification"] = {"verified": True, "checks": [], "resimulation": {"displacement_error": 0.0}}
+    assert failed(verify(edited(solved, tmp_path, edit))) == {"displacement"}
+
+
+def test_warnings_of_rebuilding_the_system_become_notes(solved, tmp_path):
+    """A mass of 1e-300 leaves no integrating factor: the system says so in a warning, which
+    verify reports as a note (and a failed check where the motion differs), not on stderr."""
+    def edit(d):
+        for tab in (d["system"], d["problem"]["system"]):
+            tab["params"]["m"] = 1e-300
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        report = verify(edited(solved, tmp_path, edit, rehash=True))
+    assert len(report.notes) == 1 and "no integrating factor" in report.notes[0]
+    assert report.lines()[-1].startswith("  note  ") and report.as_dict()["notes"] == report.notes
+    assert not report.verified
+
+
+@pytest.mark.slow
+@settings(max_examples=25, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(st.data())
+def test_extreme_numbers_in_a_plan_file_give_an_input_error_or_a_report_and_no_warning(planned, tmp_path, data):
+    """As tests/test_hostile_files.py does for a solution file: numeric leaves of the plan file
+    (its plan table, phases and goal too) set to extreme values, warnings as errors."""
+    numeric = list(_numeric_paths(planned[1]))
+    edits = data.draw(st.lists(st.tuples(st.sampled_from(numeric), st.sampled_from(
+        [1e308, -1e308, -1, 0, 1e-300, 2**63, 10**400])), min_size=1, max_size=3))
+    d = copy.deepcopy(planned[1])
+    for path, value in edits:
+        node = d
+        for k in path[:-1]:
+            node = node[k]
+        node[path[-1]] = value
+    file = write(tmp_path, d, "extreme-plan.json")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            report = verify(file)
+        except sp.InputError as exc:
+            assert str(exc).startswith(f"{file}: ")
+            return
+    assert report.checks and all(isinstance(c.passed, bool) for c in report.checks)
+
+
+def _numeric_paths(data, prefix=()):
+    """The path of every number (first and last item of each list)."""
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _numeric_paths(v, (*prefix, k))
+    elif isinstance(data, list) and data:
+        for i in sorted({0, len(data) - 1}):
+            yield from _numeric_paths(data[i], (*prefix, i))
+    elif isinstance(data, (int, float)) and not isinstance(data, bool):
+        yield prefix
