@@ -129,6 +129,8 @@ class PlanProblem:
                 raise InputError(f"plan {key} must be three finite numbers (x, y, theta), got {v!r}")
             if max(abs(v[0]), abs(v[1])) > MAX_POSE:
                 raise InputError(f"plan {key} ({v[0]:g}, {v[1]:g}) is farther than {MAX_POSE:g} m from the origin")
+            if abs(v[2]) > MAX_POSE:  # beyond it rounding hides any turn (verify refuses such files)
+                raise InputError(f"plan {key} heading {v[2]:g} rad is beyond +-{MAX_POSE:g} rad")
             object.__setattr__(self, key, v)
         fams = tuple(self.families)
         bad = sorted({str(f)[:20] for f in fams if f not in PLAN_FAMILIES})
