@@ -77,3 +77,37 @@ def test_a_broken_compiler_warns_once_and_falls_back(cache, monkeypatch, rng):
     p = rng.standard_normal(3)
     np.testing.assert_array_equal(np.array(out[1](p)), np.array(fns[1](p)))
     assert not list(cache.glob("*.so"))
+
+
+@pytest.mark.parametrize("damage", ["truncated", "replaced", "checksum missing", "group-writable"])
+def test_a_damaged_or_foreign_cache_entry_is_rebuilt_not_loaded(cache, rng, damage):
+    import os
+
+    if not compiled.enabled():
+        pytest.skip("no C compiler on this machine")
+    fns = _functions(4.2)
+    compiled._LOADED.clear()  # each case builds into its own cache folder
+    compiled.compile_functions(fns)
+    lib = next(cache.glob("*.so"))
+    good = lib.read_bytes()
+
+    def put(data):  # a new file in its place (this process has the library mapped: never write into it)
+        tmp = lib.with_name("damaged")
+        tmp.write_bytes(data)
+        os.chmod(tmp, 0o700)
+        os.replace(tmp, lib)
+
+    if damage == "truncated":
+        put(good[: len(good) // 3])
+    elif damage == "replaced":
+        put(good[:-1] + bytes([good[-1] ^ 1]))  # one bit: still a file, not the one built
+    elif damage == "checksum missing":
+        lib.with_suffix(".sha256").unlink()
+    else:
+        os.chmod(lib, 0o775)
+    compiled._LOADED.clear()  # as in a new process
+    out = compiled.compile_functions(fns)
+    assert lib.read_bytes() == good  # rebuilt (the build is deterministic), never loaded as it was
+    assert (lib.stat().st_mode & 0o077) == 0 and (cache.stat().st_mode & 0o077) == 0
+    p = rng.standard_normal(3)
+    np.testing.assert_allclose(np.array(out[1](p)), np.array(fns[1](p)), rtol=SAME_TOL, atol=SAME_TOL)

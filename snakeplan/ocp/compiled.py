@@ -5,8 +5,12 @@ collocation point (see :meth:`Transcription.derivative_functions`). In CasADi's 
 machine that function costs most of an IPOPT iteration (8.6 ms of ~20 ms for the named
 kinematic problem at N = 60); compiled with the C compiler it costs 0.7 ms. Only these few
 small functions are compiled (about 1.5 s with ``-O1``, once per machine: the shared library
-is kept under the cache folder, keyed by the SHA-256 of its C source), never the whole NLP,
-whose generated code takes minutes to compile.
+is kept under the cache folder, keyed by the SHA-256 of its C source, the compiler, the flags
+and the CasADi version), never the whole NLP, whose generated code takes minutes to compile.
+
+A cached library is loaded only if it is trusted: the folder, the library and its checksum
+file belong to this user and nobody else can write them, and the library's bytes have the
+SHA-256 recorded when it was built. Anything else (truncated, replaced, foreign) is rebuilt.
 
 Set ``SNAKEPLAN_JIT=0`` to keep everything in the virtual machine; without a C compiler the
 functions are used as they are, with one warning. ``SNAKEPLAN_CACHE`` moves the cache folder
@@ -18,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import stat
 import subprocess
 import tempfile
 import warnings
@@ -88,10 +93,14 @@ def compile_functions(functions: list[ca.Function]) -> list[ca.Function]:
     key = hashlib.sha256("\0".join([source, cc, *CFLAGS, ca.__version__]).encode()).hexdigest()[:24]
     try:
         lib = cache_dir() / f"points-{key}.so"
-        if not lib.exists():
-            _build(source, lib, cc)
         if key not in _LOADED:
-            _LOADED[key] = {f.name(): ca.external(f.name(), str(lib)) for f in functions}
+            if not _trusted(lib):
+                _build(source, lib, cc)
+            try:
+                _LOADED[key] = {f.name(): ca.external(f.name(), str(lib)) for f in functions}
+            except RuntimeError:  # a library that does not load (or lacks a function): rebuilt once
+                _build(source, lib, cc)
+                _LOADED[key] = {f.name(): ca.external(f.name(), str(lib)) for f in functions}
         return [_LOADED[key][f.name()] for f in functions]
     except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
         if not _WARNED:
@@ -101,14 +110,46 @@ def compile_functions(functions: list[ca.Function]) -> list[ca.Function]:
         return list(functions)
 
 
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _private(path: Path) -> bool:
+    """Owned by this user and writable by nobody else (a library another user could have
+    written or replaced is never loaded: loading runs its code)."""
+    st = path.lstat()
+    return (not path.is_symlink() and st.st_uid == os.getuid()
+            and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH))
+
+
+def _trusted(lib: Path) -> bool:
+    """Whether a cached library may be loaded: it, its checksum file and its folder are
+    private (see :func:`_private`), and its bytes have the SHA-256 recorded when it was built.
+    A truncated, replaced or foreign entry is not trusted, and is rebuilt."""
+    sums = lib.with_suffix(".sha256")
+    try:
+        return (_private(lib.parent) and _private(lib) and _private(sums)
+                and sums.read_text().strip() == _digest(lib))
+    except OSError:
+        return False
+
+
 def _build(source: str, lib: Path, cc: str) -> None:
-    """Compile into a temporary file beside ``lib`` and move it into place (atomic, so
-    concurrent processes never load a half-written library)."""
-    lib.parent.mkdir(parents=True, exist_ok=True)
+    """Compile into a temporary file beside ``lib`` and move it into place with its SHA-256
+    (atomic, so concurrent processes never load a half-written library). The folder is
+    made private to this user."""
+    lib.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    if not _private(lib.parent):
+        raise OSError(f"the cache folder {lib.parent} is writable by other users; not using it")
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
         src = Path(tmp) / "points.c"
         src.write_text(source)
         out = Path(tmp) / lib.name
         subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"], check=True,
                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        os.replace(out, lib)
+        os.chmod(out, 0o700)
+        sums = Path(tmp) / lib.with_suffix(".sha256").name
+        sums.write_text(_digest(out) + "\n")
+        os.chmod(sums, 0o600)
+        os.replace(out, lib)  # the library first: a checksum never names a library not yet in place
+        os.replace(sums, lib.with_suffix(".sha256"))
