@@ -21,6 +21,7 @@ from . import __version__
 from .bounds import MAX_CYCLES, MAX_FRAMES, MAX_GRID, MAX_PLAN_CYCLES, check_count
 from .errors import InputError, OptimumError, SnakeplanError, did_you_mean, exit_code
 from .files import check_output
+from .results import PREDICTION_TOL, failed_target, optimum_failure, write_certified
 
 
 class _Parser(argparse.ArgumentParser):
@@ -195,13 +196,6 @@ class _ProgressLine:
             self.stream.write("\n")
 
 
-#: The NLP's predicted displacement must match the re-simulation within this (m, m, rad).
-PREDICTION_TOL = 1e-4
-
-#: Below this net motion (m, rad, over the solved cycles) a gait is motionless.
-MOTIONLESS = 1e-6
-
-
 def _problem_source(name) -> str | None:
     """The file a PROBLEM argument reads (the path itself, or a named problem's installed file)."""
     from .problems import names
@@ -211,56 +205,6 @@ def _problem_source(name) -> str | None:
     from .problems import _packaged
 
     return str(_packaged()[name])
-
-
-def _write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool):
-    """Write ``data`` to ``out`` with its verification report, in one rename: the file is
-    written to a temporary path, verified there, the report added, and only then put in
-    place, so that an interrupt or a failure leaves what was at ``out`` as it was.
-    Returns the report (None without ``verify_it``)."""
-    from .files import atomic_path, json_text, write_text
-
-    report = None
-    with atomic_path(out, ".json", force=force, inputs=inputs) as tmp:
-        write_text(tmp, json_text(data, out))
-        if verify_it:
-            from .verify import verify
-
-            report = verify(tmp)
-            data["verification"] = {**data.get("verification", {}), **report.as_dict()}
-            write_text(tmp, json_text(data, out))
-    return report
-
-
-def _holds_success(path) -> bool:
-    """Whether ``path`` holds a solution or plan file of a successful solve."""
-    from .solution import load_json
-
-    try:
-        return bool(load_json(path)["status"]["success"])
-    except (SnakeplanError, KeyError, TypeError):
-        return False
-
-
-def _failed_target(out: str) -> str:
-    """Where a failed optimum is written: ``out``, unless that holds a successful solve,
-    which a failed one never replaces (then ``STEM.failed.json`` beside it)."""
-    if os.path.exists(out) and _holds_success(out):
-        return f"{os.path.splitext(out)[0]}.failed.json"
-    return out
-
-
-def _optimum_failure(problem, sol, m) -> str | None:
-    """Why a converged optimum is not what was asked for, in words (None if it is)."""
-    d = m.displacement.as_array()
-    if float(abs(d).max()) < MOTIONLESS:
-        return (f"the optimizer found a motionless gait (net motion {float(abs(d).max()):.1e} over {sol.cycles} "
-                f"cycle(s), family {m.family}); try extra random starts (--starts 5), a smaller objective.effort, "
-                "or wider limits")
-    if problem.family != "free" and m.family != problem.family:
-        return (f"the optimizer found a {m.family} gait, not the requested {problem.family} one; try extra "
-                "random starts (--starts 5) or another period or limits")
-    return None
 
 
 def _cmd_solve(args) -> int:
@@ -286,7 +230,7 @@ def _cmd_solve(args) -> int:
         m = sol.motion
     except SnakeplanError as exc:  # the curve cannot be re-simulated: write it, marked failed
         sol.success = False
-        target = _failed_target(out)
+        target = failed_target(out)
         sol.save(target)
         raise SnakeplanError(f"{problem.name}: the solution could not be re-simulated ({_one_line(exc)}); "
                              f"wrote {target}") from None
@@ -295,11 +239,11 @@ def _cmd_solve(args) -> int:
         worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"
         failure = f"the solver did not converge ({sol.return_status}); most violated: {worst}"
     else:
-        failure = _optimum_failure(problem, sol, m)
+        failure = optimum_failure(problem, sol, m)
     if failure is not None:
-        out = _failed_target(out)
+        out = failed_target(out)
     err = max(abs(pred[k] - v) for k, v in m.displacement.as_dict().items())
-    report = _write_certified(out, sol.to_dict(), force=args.force, inputs=[source], verify_it=not args.no_verify)
+    report = write_certified(out, sol.to_dict(), force=args.force, inputs=[source], verify_it=not args.no_verify)
     d = m.displacement
     print(f"{problem.name}: {sol.return_status} after {sol.iterations} iterations, {sol.solve_time:.2f} s"
           f" ({sol.starts_tried} start(s); best from {sol.start})")
@@ -444,10 +388,10 @@ def _cmd_plan(args) -> int:
     pl = plan(pp, progress=say)
     data = plan_to_dict(pl)
     if not pl.success:
-        out = _failed_target(out)
+        out = failed_target(out)
         write_json(out, data, force=args.force, inputs=inputs)
         raise OptimumError(f"{pl.message}; wrote {out} (marked failed)")
-    report = _write_certified(out, data, force=args.force, inputs=inputs, verify_it=not args.no_verify)
+    report = write_certified(out, data, force=args.force, inputs=inputs, verify_it=not args.no_verify)
     d = data.get("displacement", {"x": 0.0, "y": 0.0, "theta": 0.0})  # the empty plan stores no motion
     how = pl.strategy
     rec = pl.refinement
