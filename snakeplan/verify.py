@@ -42,8 +42,8 @@ from .verify_sim import (
     check_margin,
     dense_times,
     effort,
-    full_ivp,
     reduced_ivp,
+    resimulate,
     worst,
 )
 
@@ -253,10 +253,11 @@ def _resimulate(data, system, curve, C, n_int, full_model, plan):
     message) when the reduced model cannot be integrated."""
     rho0 = float(data["problem"]["gait"]["rho0"])
     t_end = C * curve.period
-    red = reduced_ivp(system, curve, t_end, rho0, C * n_int)
+    # both models in one integration (verify_sim.resimulate), or the reduced one alone
+    red, full = (resimulate(system, curve, t_end, rho0, C * n_int) if full_model
+                 else (reduced_ivp(system, curve, t_end, rho0, C * n_int), None))
     if not red.success:
         return None, red.message
-    full = full_ivp(system, curve, t_end, rho0, C * n_int) if full_model else None
     n_p = system.reduced.n_p
     sim = Resimulation(red, full, n_p, red.y[n_p + 1:n_p + 4, -1], red.y[n_p + 4:n_p + 7, -1],
                        red.y[n_p + 7:n_p + 10, -1])

@@ -2,9 +2,11 @@
 
 :class:`Curve` evaluates the stored base curve from its knots alone (not through
 :mod:`snakeplan.gaits`), in numpy for the dense grids and inside the model's CasADi Function
-for the integrator; :func:`reduced_ivp` and :func:`full_ivp` integrate the reduced equations
-and the full unreduced Lagrange-d'Alembert model along it with scipy's DOP853. The checks of
-the curve itself (limits, singularity margin, gait constraints, effort) are here too.
+for the integrator; :func:`resimulate` integrates the reduced equations and the full
+unreduced Lagrange-d'Alembert model along it with scipy's DOP853, both in one integration of
+their stacked states, piece of the curve by piece (:func:`reduced_ivp` and :func:`full_ivp`
+integrate one model alone). The checks of the curve itself (limits, singularity margin, gait
+constraints, effort) are here too.
 
 A file's numbers are bounded (verify_schema), but a hostile combination of them (knots
 1e-300 s apart, a momentum of 1e300) can still overflow: the curve is evaluated under
@@ -21,7 +23,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, OdeSolution, solve_ivp
 
 from . import lie
 from .errors import InputError
@@ -33,13 +35,15 @@ CHUNK = 200_000
 #: Points per collocation interval of the dense grid for limits and margins (>= 10x nodes).
 DENSE_PER_INTERVAL = 20
 
-#: solve_ivp tolerances of the re-simulations.
+#: DOP853 tolerances of the re-simulations (each model's error is held to them on its own).
 IVP_RTOL, IVP_ATOL = 1e-11, 1e-12
 
 #: Right-hand-side evaluations one re-simulation may make, per collocation interval of the
 #: motion (and at least MIN_CALLS): a file's numbers (a period of 1e300 s, knot rates of 1e9
-#: rad/s) must not make the integrator run for hours. Measured: 155-330 per interval on the
-#: reduced model and 490-760 on the full one (N = 24 to 80, gaits and plans).
+#: rad/s) must not make the integrator run for hours. Measured: 32-47 per interval for both
+#: models stacked (vis-kinodynamic-x and vis-kinematic-x, N = 30 and 60; the previous
+#: integration over the whole motion took 155-330 on the reduced model and 490-760 on the
+#: full one).
 CALLS_PER_INTERVAL = 10_000
 MIN_CALLS = 200_000
 
@@ -105,88 +109,240 @@ def dense_times(t_end: float, n: int):
         yield t
 
 
-def _rhs_function(system, curve: Curve, full: bool, budget: int):
-    """The model's right-hand side (t, y) -> ydot along the stored curve, for solve_ivp.
-
-    One CasADi Function takes the local time s and the piece's coefficients and evaluates the
-    cubic and the model; Python only finds the piece (bisection on the knots, O(log n) a call
-    however many knots a plan has)."""
+def _model(system, s, c, full: bool):
+    """(state symbol, its rate) of the reduced (or full) model along the cubic of local time
+    ``s`` and (4, m) coefficients ``c``."""
     import casadi as ca
 
-    m = curve.m
-    s, c = ca.SX.sym("s"), ca.SX.sym("c", 4, m)  # c: the piece's (4, m) coefficients
     r = (c[0, :] + s * (c[1, :] + s * (c[2, :] + s * c[3, :]))).T
     rd = (c[1, :] + s * (2 * c[2, :] + 3 * s * c[3, :])).T
     rdd = (2 * c[2, :] + 6 * s * c[3, :]).T
     if full:
-        y = ca.SX.sym("y", 6)
+        y = ca.SX.sym("g", 6)
         gdd, _ = system.full_model.fiber_acceleration(ca.vertcat(y[:3], r), ca.vertcat(y[3:], rd), rdd)
-        ydot = ca.vertcat(y[3:], gdd)
-    else:
-        red = system.reduced
-        n_p = red.n_p
-        y = ca.SX.sym("y", n_p + 10)
-        rho_dot, eta_dot, xi, xg, xd = red.path_rhs(r, rd, y[:n_p], y[n_p])
-        ydot = ca.vertcat(rho_dot, eta_dot, *lie.body_to_world_rate(y[n_p + 3], xi, ca), xg, xd)
-    F = ca.Function("ydot", [s, ca.vec(c), y], [ydot])
-    T, starts = curve.period, curve.breaks[:-1].tolist()
-    # (n, 4m) in CasADi's column-major order of the (4, m) symbol
-    coef = np.ascontiguousarray(curve.coefficients.transpose(0, 2, 1).reshape(len(starts), 4 * m))
-
-    calls = [0]
-
-    def piece(tt):
-        calls[0] += 1
-        if calls[0] > budget:
-            raise _OverBudget(f"stopped after {budget} evaluations of the model (its bound for this motion)")
-        tau = tt - T * math.floor(tt / T)
-        k = min(max(bisect.bisect_right(starts, tau) - 1, 0), len(starts) - 1)
-        return tau - starts[k], k
-
-    if not hasattr(F, "buffer"):  # CasADi older than the low-overhead call interface
-        def slow(tt, yy):
-            sk, k = piece(tt)
-            return np.array(F(sk, coef[k], yy).full()).ravel()
-        return slow
-    # a FunctionBuffer call skips the per-call numpy -> DM conversions (~90 -> ~13 us a call;
-    # solve_ivp makes ~15 000 calls per model and cycle at these tolerances)
-    buf, call = F.buffer()
-    s_in, c_in, y_in, out = np.zeros(1), np.zeros(4 * m), np.zeros(y.numel()), np.zeros(ydot.numel())
-    for i, a in enumerate((s_in, c_in, y_in)):
-        buf.set_arg(i, memoryview(a))
-    buf.set_res(0, memoryview(out))
-
-    def rhs(tt, yy):
-        s_in[0], k = piece(tt)
-        c_in[:] = coef[k]
-        y_in[:] = yy
-        call()
-        return out.copy()
-
-    rhs.buffer = buf  # keep the buffer alive as long as the right-hand side
-    return rhs
+        return y, ca.vertcat(y[3:], gdd)
+    red = system.reduced
+    n_p = red.n_p
+    y = ca.SX.sym("z", n_p + 10)
+    rho_dot, eta_dot, xi, xg, xd = red.path_rhs(r, rd, y[:n_p], y[n_p])
+    return y, ca.vertcat(rho_dot, eta_dot, *lie.body_to_world_rate(y[n_p + 3], xi, ca), xg, xd)
 
 
-def reduced_ivp(system, curve, t_end, rho0, intervals):
-    """The reduced model along the curve over [0, t_end] from g(0) = identity, rho(0) = rho0;
-    ``intervals`` (the motion's knots x cycles) sets the evaluation budget."""
+def _model_function(system, m: int, models):
+    """One CasADi Function (s, vec(c), y) -> ydot of the given models (``False``: reduced,
+    ``True``: full) stacked in one state: each model's rate depends on its own part of y
+    only (two models in one Function share only the time and the curve)."""
+    import casadi as ca
+
+    s, c = ca.SX.sym("s"), ca.SX.sym("c", 4, m)
+    parts = [_model(system, s, c, full) for full in models]
+    y, ydot = ca.vertcat(*(p[0] for p in parts)), ca.vertcat(*(p[1] for p in parts))
+    return ca.Function("ydot", [s, ca.vec(c), y], [ydot]), [p[0].numel() for p in parts]
+
+
+class _Rhs:
+    """The right-hand side (t, y) -> ydot for scipy: one call of the compiled Function through
+    its FunctionBuffer (no numpy -> DM conversion: ~13 instead of ~90 us a call). The
+    integrator sets the piece of the curve (:meth:`on_piece`); :attr:`calls` counts the
+    evaluations against the budget."""
+
+    def __init__(self, F, coef, budget: int, periodic: Curve | None = None):
+        self.coef, self.budget, self.calls, self.t0 = coef, budget, 0, 0.0
+        self.periodic = periodic  # the previous approach: find the piece in every call
+        n_y, n_out = F.nnz_in(2), F.nnz_out(0)
+        self.s, self.c, self.y, self.out = np.zeros(1), np.zeros(F.nnz_in(1)), np.zeros(n_y), np.zeros(n_out)
+        if hasattr(F, "buffer"):
+            self.buf, self.call = F.buffer()  # the buffer must live as long as the calls
+            for i, a in enumerate((self.s, self.c, self.y)):
+                self.buf.set_arg(i, memoryview(a))
+            self.buf.set_res(0, memoryview(self.out))
+        else:  # CasADi older than the low-overhead call interface
+            def call():
+                self.out[:] = np.array(F(self.s, self.c, self.y).full()).ravel()
+            self.call = call
+        if periodic is not None:
+            self.T, self.starts = periodic.period, periodic.breaks[:-1].tolist()
+
+    def on_piece(self, k: int, t0: float):
+        self.c[:] = self.coef[k]
+        self.t0 = t0
+
+    def __call__(self, t, y):
+        self.calls += 1
+        if self.calls > self.budget:
+            raise _OverBudget(f"stopped after {self.budget} evaluations of the model (its bound for this motion)")
+        if self.periodic is not None:
+            tau = t - self.T * math.floor(t / self.T)
+            k = min(max(bisect.bisect_right(self.starts, tau) - 1, 0), len(self.starts) - 1)
+            self.c[:] = self.coef[k]
+            self.s[0] = tau - self.starts[k]
+        else:
+            self.s[0] = t - self.t0
+        self.y[:] = y
+        self.call()
+        return self.out.copy()
+
+
+class _DOP853(DOP853):
+    """scipy's DOP853 with the error of each model's part of a stacked state measured on its
+    own: a step is accepted when every model's error norm (scipy's, over that model's
+    components) is below 1, so each model is integrated to the tolerance it would be alone."""
+
+    def __init__(self, *args, groups=None, **kwargs):
+        self.groups = groups
+        super().__init__(*args, **kwargs)
+
+    def _estimate_error_norm(self, K, h, scale):
+        if not self.groups or len(self.groups) == 1:
+            return super()._estimate_error_norm(K, h, scale)
+        err5, err3 = np.dot(K.T, self.E5) / scale, np.dot(K.T, self.E3) / scale
+        out = 0.0
+        for a, b in self.groups:
+            e5, e3 = float(np.dot(err5[a:b], err5[a:b])), float(np.dot(err3[a:b], err3[a:b]))
+            if e5 == 0 and e3 == 0:
+                continue
+            out = worst(out, abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * (b - a)))
+        return out
+
+
+def _coefficients(curve: Curve):
+    """(n, 4m) piece coefficients in CasADi's column-major order of the (4, m) symbol."""
+    n = len(curve.breaks) - 1
+    return np.ascontiguousarray(curve.coefficients.transpose(0, 2, 1).reshape(n, 4 * curve.m))
+
+
+def _pieces(curve: Curve, t_end: float):
+    """(piece index, start, end) of the curve's pieces over [0, t_end], cycle after cycle;
+    a piece that rounding leaves empty is skipped."""
+    b, n = curve.breaks, len(curve.breaks) - 1
+    a, cycles = 0.0, max(1, math.ceil(t_end / curve.period - 1e-9))
+    for cycle in range(cycles):
+        for k in range(n):
+            end = t_end if cycle == cycles - 1 and k == n - 1 else min(cycle * curve.period + b[k + 1], t_end)
+            if end > a:
+                yield k, a, end
+                a = end
+            if a >= t_end:
+                return
+
+
+def _integrate(system, curve: Curve, t_end: float, y0, models, budget: int, piecewise: bool = True):
+    """Integrate the stacked models from y0 over [0, t_end] with DOP853 (IVP_RTOL, IVP_ATOL).
+
+    ``piecewise``: one integration per piece of the curve, each from where the last ended
+    with its last step size: the rate of a model is smooth within a piece, but its derivatives
+    (the full model: its value, through rddot) jump at the knots, where an 8th-order method
+    otherwise rejects step after step. Otherwise one solve_ivp over the whole motion, the
+    piece found in every call (the previous approach, kept to compare with).
+
+    Returns an OdeResult-like namespace (t, y, sol, success, message, nfev)."""
+    if not math.isfinite(t_end):
+        return _failed(f"the motion's length {t_end!r} s (cycles x period) is not finite")
+    if not np.all(np.isfinite(y0)):
+        return _failed(f"the initial state is not finite ({np.asarray(y0).tolist()})")
+    F, sizes = _model_function(system, curve.m, models)
+    groups = [(int(a), int(a + n)) for a, n in zip(np.cumsum([0] + sizes[:-1]), sizes)]
+    rhs = _Rhs(F, _coefficients(curve), budget, None if piecewise else curve)
+    try:
+        with np.errstate(all="ignore"):
+            if not piecewise:
+                sol = solve_ivp(rhs, (0.0, t_end), y0, method=_DOP853, rtol=IVP_RTOL, atol=IVP_ATOL,
+                                dense_output=True, groups=groups)
+                if not sol.success:
+                    return sol
+                ts, ys, dense = sol.t, sol.y, sol.sol
+            else:
+                ts, ys, interpolants = [0.0], [np.asarray(y0, dtype=float)], []
+                y, h = ys[0], None
+                for k, a, b in _pieces(curve, t_end):
+                    rhs.on_piece(k, a)
+                    step = _DOP853(rhs, a, y, b, rtol=IVP_RTOL, atol=IVP_ATOL, groups=groups,
+                                   first_step=None if h is None else min(h, b - a))
+                    while step.status == "running":
+                        message = step.step()
+                        if step.status == "failed":
+                            return _failed(message)
+                        ts.append(step.t)
+                        ys.append(step.y)
+                        interpolants.append(step.dense_output())
+                    y, h = step.y, step.h_abs
+                ts, ys = np.array(ts), np.array(ys).T
+                dense = OdeSolution(ts, interpolants)
+    except _OverBudget as exc:
+        return _failed(str(exc))
+    if not np.all(np.isfinite(ys)):
+        return _failed("the re-simulated state is not finite")
+    return SimpleNamespace(t=ts, y=ys, sol=dense, success=True, message="integrated", nfev=rhs.calls)
+
+
+def _reduced_initial_state(system, curve: Curve, rho0: float):
+    """The reduced state at t = 0 (rho0, log h(r(0)), identity pose, zero phases), or a
+    failed result when h(r(0)) is not a positive number."""
     red = system.reduced
     r0 = curve.sample(0.0)[0][0]
     h0 = float(red.h(r0)) if red.scaled else 1.0
     if not (math.isfinite(h0) and h0 > 0):
         return _failed(f"the integrating factor h(r(0)) = {h0!r} is not a positive number")
-    y0 = np.concatenate([np.full(red.n_p, rho0), [math.log(h0)], np.zeros(9)])
-    return _ivp(_rhs_function(system, curve, False, _budget(intervals)), t_end, y0)
+    return np.concatenate([np.full(red.n_p, rho0), [math.log(h0)], np.zeros(9)])
 
 
-def full_ivp(system, curve, t_end, rho0, intervals):
-    """The full unreduced model likewise, from the momentum rho0 / h(r(0))."""
+def _full_initial_state(system, curve: Curve, rho0: float):
+    """The full model's state at t = 0: identity pose, the fiber velocity of the momentum
+    rho0 / h(r(0))."""
     fm, red = system.full_model, system.reduced
     r0, rd0, _ = (v[0] for v in curve.sample(0.0))
     with np.errstate(all="ignore"):
         p0 = np.full(red.n_p, rho0) / (float(red.h(r0)) if red.scaled else 1.0)
     gd0 = np.array(fm.initial_fiber_velocity(np.concatenate([np.zeros(3), r0]), rd0, p0).full()).ravel()
-    return _ivp(_rhs_function(system, curve, True, _budget(intervals)), t_end, np.concatenate([np.zeros(3), gd0]))
+    return np.concatenate([np.zeros(3), gd0])
+
+
+def reduced_ivp(system, curve, t_end, rho0, intervals, piecewise: bool = True):
+    """The reduced model along the curve over [0, t_end] from g(0) = identity, rho(0) = rho0;
+    ``intervals`` (the motion's knots x cycles) sets the evaluation budget."""
+    y0 = _reduced_initial_state(system, curve, rho0)
+    if isinstance(y0, SimpleNamespace):
+        return y0
+    return _integrate(system, curve, t_end, y0, (False,), _budget(intervals), piecewise)
+
+
+def full_ivp(system, curve, t_end, rho0, intervals, piecewise: bool = True):
+    """The full unreduced model likewise, from the momentum rho0 / h(r(0))."""
+    return _integrate(system, curve, t_end, _full_initial_state(system, curve, rho0), (True,), _budget(intervals),
+                      piecewise)
+
+
+class _Part:
+    """One model's rows of a stacked dense solution."""
+
+    def __init__(self, sol, rows: slice):
+        self.whole, self.rows = sol, rows
+
+    def __call__(self, t):
+        return self.whole(t)[self.rows]
+
+
+def resimulate(system, curve, t_end, rho0, intervals):
+    """(reduced result, full result) along the curve, both models in one integration of
+    their stacked states: one Function evaluates both rates a call, and each model's error is
+    held to the tolerances on its own (:class:`_DOP853`); the step sequence is all they share
+    (the equations and states are each model's own). If that integration fails, each model
+    is integrated alone, so that a failure is the failing model's: the reduced one fails
+    ``re-simulation``, the full one ``models``."""
+    y0 = _reduced_initial_state(system, curve, rho0)
+    if isinstance(y0, SimpleNamespace):
+        return y0, None
+    g0 = _full_initial_state(system, curve, rho0)
+    both = _integrate(system, curve, t_end, np.concatenate([y0, g0]), (False, True), _budget(intervals))
+    if not both.success:
+        red = reduced_ivp(system, curve, t_end, rho0, intervals)
+        return red, (full_ivp(system, curve, t_end, rho0, intervals) if red.success else None)
+    n = len(y0)
+    parts = []
+    for rows in (slice(0, n), slice(n, None)):
+        parts.append(SimpleNamespace(t=both.t, y=both.y[rows], sol=_Part(both.sol, rows), success=True,
+                                     message=both.message, nfev=both.nfev))
+    return parts[0], parts[1]
 
 
 def _budget(intervals: int) -> int:
@@ -195,23 +351,6 @@ def _budget(intervals: int) -> int:
 
 def _failed(message):
     return SimpleNamespace(success=False, message=message)
-
-
-def _ivp(rhs, t_end, y0):
-    """solve_ivp's result, or one with success False when the motion's length or the initial
-    state is not finite, the budget ran out or the state left the floating-point range."""
-    if not math.isfinite(t_end):
-        return _failed(f"the motion's length {t_end!r} s (cycles x period) is not finite")
-    if not np.all(np.isfinite(y0)):
-        return _failed(f"the initial state is not finite ({np.asarray(y0).tolist()})")
-    try:
-        with np.errstate(all="ignore"):
-            sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL, dense_output=True)
-    except _OverBudget as exc:
-        return _failed(str(exc))
-    if sol.success and not np.all(np.isfinite(sol.y)):
-        return _failed("the re-simulated state is not finite")
-    return sol
 
 
 @dataclass

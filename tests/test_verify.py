@@ -456,3 +456,63 @@ def _numeric_paths(data, prefix=()):
             yield from _numeric_paths(data[i], (*prefix, i))
     elif isinstance(data, (int, float)) and not isinstance(data, bool):
         yield prefix
+
+
+# -- the re-simulation: both models stacked in one piecewise integration ----------------------
+
+#: Stacked vs each model integrated alone (both piecewise, DOP853 at rtol 1e-11, atol 1e-12),
+#: max over the state on a dense grid: only the step sequence differs (measured 5.2e-11 on
+#: this fixture and on vis-kinodynamic-x at N = 60).
+STACKED_TOL = 1e-9
+#: Piecewise vs the previous approach (one solve_ivp over the whole motion): the previous one
+#: is the less accurate (its steps straddle the knots, where the rates' derivatives jump:
+#: 5.7e-8 from an rtol 1e-13 reference at N = 60, the piecewise one 6e-11); measured 3.9e-9.
+PREVIOUS_TOL = 1e-7
+
+
+def _resimulation_args(path):
+    import numpy as np
+
+    from snakeplan.solution import load_json, system_from_data
+    from snakeplan.verify_sim import Curve
+
+    data = load_json(path)
+    system = system_from_data(data, path)
+    col, T, C = data["collocation"], float(data["period"]), int(data["cycles"])
+    curve = Curve(col["grid"], col["r"], col["rdot"], T)
+    return (system, curve, C * T, float(data["problem"]["gait"]["rho0"]), C * len(col["grid"])), \
+        np.linspace(0.0, C * T, 2001)
+
+
+def test_the_stacked_integration_agrees_with_each_model_alone_and_with_fewer_calls(solved):
+    import numpy as np
+
+    from snakeplan import verify_sim
+
+    args, tt = _resimulation_args(solved[0])
+    red, full = verify_sim.resimulate(*args)
+    alone = verify_sim.reduced_ivp(*args), verify_sim.full_ivp(*args)
+    before = verify_sim.reduced_ivp(*args, piecewise=False), verify_sim.full_ivp(*args, piecewise=False)
+    for mine, other, prev in zip((red, full), alone, before):
+        assert mine.success and other.success and prev.success
+        assert np.max(np.abs(mine.sol(tt) - other.sol(tt))) <= STACKED_TOL
+        assert np.max(np.abs(mine.sol(tt) - prev.sol(tt))) <= PREVIOUS_TOL
+        assert np.allclose(mine.y[:, -1], mine.sol(tt[-1:])[:, 0], rtol=0, atol=1e-12)
+    # one call evaluates both models: fewer calls than the two alone, far fewer than before
+    assert red.nfev == full.nfev < alone[0].nfev + alone[1].nfev
+    assert 5 * red.nfev < before[0].nfev + before[1].nfev
+
+
+def test_a_full_model_that_fails_alone_fails_models_only(solved, monkeypatch):
+    """When the stacked integration fails, each model is integrated alone: a full model that
+    cannot be integrated fails ``models``, and the reduced model's checks still run."""
+    import math
+
+    import numpy as np
+
+    from snakeplan import verify_sim
+
+    monkeypatch.setattr(verify_sim, "_full_initial_state", lambda *a: np.full(6, math.nan))
+    report = verify(solved[0])
+    assert failed(report) == {"models"}, "\n".join(report.lines())
+    assert "not finite" in check(report, "models").detail
