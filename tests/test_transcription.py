@@ -49,3 +49,22 @@ def test_collocation_coefficients_differentiate_and_integrate_polynomials_exactl
     assert np.allclose(vals @ C, np.polyder(p)(tau), atol=EXACT)
     assert abs(vals @ D - p(1.0)) <= EXACT
     assert abs(vals @ B - np.polyint(p)(1.0)) <= EXACT
+
+
+@pytest.mark.parametrize("family,cycles", [("kinodynamic", 2), ("kinematic", 1), ("dynamic", 1)])
+def test_the_mapped_nlp_is_the_inlined_nlp(family, cycles, rng):
+    """nlpsol gets the interval function mapped over the intervals: the same f, g and grad f."""
+    p = Problem(family=family, objective=Objective(maximize="x"), intervals=8, cycles=cycles)
+    tr = Transcription(p, sp.systems.get(p.system))
+    mapped = tr.mapped_nlp()
+    F = ca.Function("mapped", [mapped["x"]], [mapped["f"], mapped["g"]])
+    F_ref = ca.Function("inlined", [tr.x], [tr.nlp["f"], tr.nlp["g"], ca.gradient(tr.nlp["f"], tr.x)])
+    grad = tr.objective_gradient()
+    for _ in range(3):
+        x = np.clip(tr.guess_from_gait(default_guess(p, tr.system)), tr.lbx, tr.ubx) + 0.01 * rng.normal(size=tr.lbx.size)
+        f, g = F(x)
+        f_ref, g_ref, df_ref = F_ref(x)
+        f2, df = grad(x, [])
+        assert abs(float(f) - float(f_ref)) <= EXACT and abs(float(f2) - float(f_ref)) <= EXACT
+        assert float(ca.mmax(ca.fabs(g - g_ref))) <= EXACT
+        assert float(ca.mmax(ca.fabs(df - df_ref))) <= EXACT

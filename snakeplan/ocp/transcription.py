@@ -562,6 +562,33 @@ class Transcription:
         full = np.concatenate([Z, phases], axis=3)
         return {"r": R, "rdot": V, "z": full, "z_end": np.concatenate([Zend, P[:, -1]])}
 
+    def mapped_nlp(self) -> dict:
+        """The same NLP with the interval function *mapped* over the C N intervals (one CasADi
+        map node in an MX graph) instead of inlined in one SX graph: equal functions, but
+        nlpsol builds it in a few hundredths of a second where the inlined graph takes tenths
+        (measured at N = 60: 0.03 against 0.43 s; the iterates are identical). For use with
+        :meth:`derivative_functions` and :meth:`objective_gradient`, which supply every
+        derivative IPOPT asks for, so CasADi never differentiates the mapped graph.
+
+        Returns
+        -------
+        dict
+            ``{"x", "f", "g"}`` MX expressions for :func:`casadi.nlpsol`.
+        """
+        X = ca.MX.sym("x", self.x.numel())
+        idx = np.asarray(self._aux_index)  # (C N, len(w)): where each interval's input w sits in x
+        W = ca.reshape(X[idx.ravel().tolist()], idx.shape[1], idx.shape[0])  # column i: interval i's w
+        A = self.interval.map(idx.shape[0])(W)  # (len(a), C N): the stacked interval outputs, in aux order
+        g = ca.Function("G", [self.x, self.aux], [self._G])(X, ca.vec(A))
+        f = ca.Function("f", [self.x], [self.nlp["f"]])(X)  # f reads few intervals: its SX graph is small
+        return {"x": X, "f": f, "g": g}
+
+    def objective_gradient(self) -> ca.Function:
+        """(x, p) -> (f, grad f), from the objective's own SX graph (nlpsol's ``grad_f``)."""
+        f = self.nlp["f"]
+        return ca.Function("grad_f", [self.x, ca.SX.sym("p", 0)], [f, ca.gradient(f, self.x)], ["x", "p"],
+                           ["f", "grad_f_x"])
+
     @property
     def derivatives(self) -> dict:
         """:meth:`derivative_functions`, built once."""
