@@ -11,6 +11,8 @@ to the integrator's tolerance and about 15x cheaper per step.
 
 from __future__ import annotations
 
+import math
+
 import weakref
 from dataclasses import asdict, dataclass, field
 
@@ -210,6 +212,31 @@ def _check_finite(system, gait, t) -> None:
                              f"{system.base_names[j]} is {values[i, j]} (e.g. the log or sqrt of a negative number)")
 
 
+_INVPHI = (math.sqrt(5.0) - 1.0) / 2.0  # 1/golden ratio
+
+
+def golden_minimum(f, a: float, b: float, xatol: float = 1e-12) -> tuple[float, float]:
+    """(t, f(t)) of a minimum of ``f`` on [a, b] by golden-section search, to ``xatol``.
+
+    This 1-D refinement is all the regularity check needs; scipy.optimize's bounded
+    minimize_scalar does the same, but importing scipy.optimize costs 0.4-0.7 s, more than a
+    whole gait solve's IPOPT time. About 50 evaluations bring an interval of 1e-2 s to 1e-12 s.
+    """
+    x1, x2 = b - _INVPHI * (b - a), a + _INVPHI * (b - a)
+    f1, f2 = f(x1), f(x2)
+    while b - a > xatol:
+        if f1 <= f2:  # the minimum is in [a, x2]
+            b, x2, f2 = x2, x1, f1
+            x1 = b - _INVPHI * (b - a)
+            f1 = f(x1)
+        else:  # in [x1, b]
+            a, x1, f1 = x1, x2, f2
+            x2 = a + _INVPHI * (b - a)
+            f2 = f(x2)
+    best = min(((x1, f1), (x2, f2), (a, f(a)), (b, f(b))), key=lambda p: p[1])
+    return float(best[0]), float(best[1])
+
+
 def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_REGULARITY, dense: int = 1000) -> None:
     """Raise :class:`SingularConfigurationError` if the base curve reaches a singular
     configuration (regularity of K <= threshold) in [0, t_end].
@@ -218,8 +245,6 @@ def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_REGULA
     repeats); every sampled local minimum below ``REFINE_REGULARITY`` is refined by a
     bounded scalar search, so that a curve passing exactly through a singular point between
     samples is caught."""
-    from scipy.optimize import minimize_scalar
-
     t = np.linspace(0.0, min(t_end, gait.period), dense + 1)
     _check_finite(system, gait, t)
     fn, fn_dense = regularity_along(system, gait, t.size)
@@ -229,10 +254,9 @@ def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_REGULA
     idx = [i for i in range(1, len(t) - 1)
            if reg[i] <= reg[i - 1] and reg[i] <= reg[i + 1] and reg[i] < REFINE_REGULARITY]
     for i in sorted(idx, key=lambda i: reg[i])[:16]:
-        res = minimize_scalar(lambda s: float(fn(s)), bounds=(t[i - 1], t[i + 1]), method="bounded",
-                              options={"xatol": 1e-12})
-        if res.fun <= threshold:
-            hits.append((float(res.x), float(res.fun)))
+        t_min, value = golden_minimum(lambda s: float(fn(s)), t[i - 1], t[i + 1], xatol=1e-12)
+        if value <= threshold:
+            hits.append((t_min, value))
     if hits:
         t_hit, value = min(hits)  # the first singular configuration the motion reaches
         r = gait.r([t_hit])[0]

@@ -173,3 +173,20 @@ def test_full_model_falls_back_only_from_its_default_tolerance(monkeypatch):
     assert tried == [simulate.FULL_RTOL, 1e-13] and m.tolerance == 1e-13
     with pytest.raises(IntegrationError, match="forced"):
         sp.evaluate(system, gait, full_model=True, rtol=1e-14, atol=1e-14)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_golden_minimum_finds_what_scipy_finds(seed):
+    """The regularity check's 1-D refinement (golden section, no scipy.optimize import) agrees
+    with scipy's bounded minimize_scalar on random smooth unimodal and kinked functions."""
+    from scipy.optimize import minimize_scalar
+
+    from snakeplan.simulate import golden_minimum
+
+    rng = np.random.default_rng(seed)
+    c, w, k = rng.uniform(-1, 1), rng.uniform(0.5, 3), rng.uniform(0, 2)
+    for f in (lambda s: (s - c) ** 2 * w + k, lambda s: abs(s - c) * w + 0.1 * s ** 2, lambda s: np.cos(w * s + c)):
+        t, v = golden_minimum(f, -1.5, 1.5, xatol=1e-12)
+        ref = minimize_scalar(f, bounds=(-1.5, 1.5), method="bounded", options={"xatol": 1e-12})
+        assert v <= ref.fun + 1e-12
+        assert abs(v - f(t)) == 0.0 and -1.5 <= t <= 1.5
