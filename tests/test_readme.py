@@ -9,6 +9,7 @@ not run again.
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -38,12 +39,14 @@ def test_every_readme_command_block_runs_as_printed(tmp_path):
     _, first = blocks[0]
     newcomer = first.strip().splitlines()[0].split("&&", 1)[1].strip()
     scripts = [("bash", newcomer)] + blocks[1:]
+    # the commands of the environment running the tests (its `snakeplan` and `python`), first
+    env = {**os.environ, "PATH": os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")}
     for i, (lang, body) in enumerate(scripts):
         if lang == "bash":
             cmd = ["bash", "-e", "-o", "pipefail", "-c", body]
         else:
             cmd = [sys.executable, "-c", body]
-        proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
         assert proc.returncode == 0, f"README block {i + 1} ({lang}) failed:\n{body}\n--- stderr:\n{proc.stderr[-3000:]}"
         assert "Traceback" not in proc.stderr
     # what the blocks say they write is there
