@@ -4,9 +4,10 @@
 and nesting, :func:`verify_schema.check_structure` every type and size), rebuilds the system
 from the file alone (its name and parameters, or its robot table), evaluates the stored base
 curve itself (the periodic cubic Hermite spline through the collocation knots) and never
-uses the optimizer or its discretisation. It re-integrates the reduced equations with
-scipy's ``solve_ivp`` (DOP853, tight tolerances) and, where the system has one, the full
-unreduced Lagrange-d'Alembert model. Every number the file stores is either checked, with
+uses the optimizer or its discretisation. It re-integrates the reduced equations and,
+where the system has one, the full unreduced Lagrange-d'Alembert model with scipy's
+``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-12), both models in one integration per knot
+interval, each held to the tolerances on its own (:mod:`snakeplan.verify_sim`). Every number the file stores is either checked, with
 a named tolerance (:class:`VerifyTolerances`), or informational; docs/verification.md lists
 each key and its check.
 
