@@ -196,15 +196,11 @@ class _ProgressLine:
             self.stream.write("\n")
 
 
-def _problem_source(name) -> str | None:
-    """The file a PROBLEM argument reads (the path itself, or a named problem's installed file)."""
-    from .problems import names
+def _problem_source(name) -> str:
+    """The file a PROBLEM argument reads (as the loader resolves it), for the output checks."""
+    from .problems import problem_path
 
-    if os.path.exists(name) or name not in names():
-        return name
-    from .problems import _packaged
-
-    return str(_packaged()[name])
+    return str(problem_path(name))
 
 
 def _cmd_solve(args) -> int:
@@ -234,7 +230,6 @@ def _cmd_solve(args) -> int:
         sol.save(target)
         raise SnakeplanError(f"{problem.name}: the solution could not be re-simulated ({_one_line(exc)}); "
                              f"wrote {target}") from None
-    failure = None
     if not sol.success:
         worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"
         failure = f"the solver did not converge ({sol.return_status}); most violated: {worst}"
@@ -257,7 +252,7 @@ def _cmd_solve(args) -> int:
               f" ({len(report.checks)} checks, independent re-simulation incl. the full model)")
     print(f"  wrote {out}")
     if args.plot:
-        plot.save_figure(plot.gait(sol.system, m, label=problem.name), args.plot, force=args.force)
+        plot.save_figure(plot.gait(sol.system, m, label=problem.name), args.plot, force=args.force, inputs=[source])
         print(f"  wrote {args.plot}")
     if failure is not None:
         raise OptimumError(f"{problem.name}: {failure}; {out} is {'marked failed' if not sol.success else 'written'}")
@@ -271,12 +266,11 @@ def _cmd_solve(args) -> int:
 
 
 def _triple(text, what) -> tuple:
-    from .expressions import constant
+    from .expressions import constant, shown
 
     parts = str(text).replace(" ", "").split(",")
     if len(parts) != 3 or not all(parts):
-        shown = text if len(str(text)) <= 60 else f"{str(text)[:60]}... ({len(str(text))} characters)"
-        raise InputError(f"{what} expects three numbers X,Y,THETA (pi allowed), got {shown!r}")
+        raise InputError(f"{what} expects three numbers X,Y,THETA (pi allowed), got {shown(str(text))}")
     try:
         return tuple(constant(p) for p in parts)
     except InputError as exc:

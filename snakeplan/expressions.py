@@ -158,11 +158,6 @@ def shown_key(name, limit: int = 40) -> str:
     return shown(name, limit)
 
 
-def _shown(text: str) -> str:
-    """An expression's text quoted for a one-line message (a long one is cut, its length given)."""
-    return shown(text, 80)
-
-
 def _quoted(name: str) -> str:
     """``repr(name)``, cut to 40 characters (an unknown name may be thousands long)."""
     return repr(name if len(name) <= 40 else name[:37] + "...")
@@ -265,9 +260,9 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
     """
     if not isinstance(text, str):
         raise InputError(f"{what} must be a string, got {type(text).__name__}")
-    shown = _shown(text)
+    quoted = shown(text)
     if len(text) > MAX_EXPRESSION_CHARS:
-        raise InputError(f"{what} {shown} is longer than {MAX_EXPRESSION_CHARS} characters "
+        raise InputError(f"{what} {quoted} is longer than {MAX_EXPRESSION_CHARS} characters "
                          "(snakeplan's bound on an expression)")
     # "^" is a power, as in the paper's notation; it must bind like "**" (tighter than
     # "*" and unary minus), so it is rewritten before parsing rather than mapped from XOR.
@@ -275,28 +270,28 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
     if not source:
         raise InputError(f"{what} is empty")
     if not source.isascii():
-        raise InputError(f"{what} {shown}: {_non_ascii(source)}")
+        raise InputError(f"{what} {quoted}: {_non_ascii(source)}")
     try:
         tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
         if "integer string conversion" in str(exc.msg):  # a decimal literal of > 4300 digits
-            raise InputError(f"{what} {shown}: an integer literal is too large for a float") from None
-        raise InputError(f"{what} {shown} is not a valid expression: {exc.msg}") from None
+            raise InputError(f"{what} {quoted}: an integer literal is too large for a float") from None
+        raise InputError(f"{what} {quoted} is not a valid expression: {exc.msg}") from None
     except ValueError as exc:  # e.g. null bytes, on some Python versions
-        raise InputError(f"{what} {shown} is not a valid expression: {exc}") from None
+        raise InputError(f"{what} {quoted} is not a valid expression: {exc}") from None
     except (RecursionError, MemoryError):
         # Python's own parser gives up on deep nesting (some thousand levels, or a long flat
         # chain, which its tree nests); both are far beyond the bounds below.
         raise InputError(
-            f"{what} {shown} is nested deeper than {MAX_EXPRESSION_DEPTH} levels or has more than "
+            f"{what} {quoted} is nested deeper than {MAX_EXPRESSION_DEPTH} levels or has more than "
             f"{MAX_EXPRESSION_NODES} nodes (snakeplan's bounds on an expression)"
         ) from None
     depth, nodes = _measure(tree.body)
     if depth > MAX_EXPRESSION_DEPTH:
-        raise InputError(f"{what} {shown} is nested deeper than {MAX_EXPRESSION_DEPTH} levels "
+        raise InputError(f"{what} {quoted} is nested deeper than {MAX_EXPRESSION_DEPTH} levels "
                          "(snakeplan's bound on an expression)")
     if nodes > MAX_EXPRESSION_NODES:
-        raise InputError(f"{what} {shown} has more than {MAX_EXPRESSION_NODES} nodes "
+        raise InputError(f"{what} {quoted} has more than {MAX_EXPRESSION_NODES} nodes "
                          "(snakeplan's bound on an expression)")
     allowed = dict(CONSTANTS)
     allowed.update(_normalised(names, what))
@@ -305,7 +300,7 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
         names_list = ", ".join(sorted(allowed))
         funcs = ", ".join(sorted(FUNCTIONS))
         return InputError(
-            f"{what} {shown}: {reason}; allowed names: {names_list}; allowed functions: {funcs}"
+            f"{what} {quoted}: {reason}; allowed names: {names_list}; allowed functions: {funcs}"
         )
 
     def segment(node) -> str:
@@ -314,7 +309,7 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
         return part if len(part) <= 40 else part[:37] + "..."
 
     def arithmetic(node, cause: str):
-        return InputError(f"{what} {shown}: {segment(node)} {cause}")
+        return InputError(f"{what} {quoted}: {segment(node)} {cause}")
 
     def checked(node, value, overflow: bool):
         """``value`` if it is a finite real number or a symbolic expression that is not a
@@ -414,8 +409,8 @@ def constant(text: str) -> float:
     t = ca.SX.sym("t")
     expr = parse_expression(text, {"t": t}, what="number")
     if ca.depends_on(ca.SX(expr), t):
-        raise InputError(f"{_shown(text)} is not a constant")
+        raise InputError(f"{shown(text)} is not a constant")
     value = float(ca.evalf(ca.SX(expr)))
     if not math.isfinite(value):  # parse_expression refuses these; kept as the last guard
-        raise InputError(f"number {_shown(text)} is not finite")
+        raise InputError(f"number {shown(text)} is not finite")
     return value

@@ -32,7 +32,7 @@ _MAGIC = {"png": (b"\x89PNG",), "pdf": (b"%PDF",), "gif": (b"GIF87a", b"GIF89a")
 _SNIFF_BYTES = 4096
 
 
-def _kind_of(path: str, head: bytes) -> str:
+def _kind_of(head: bytes) -> str:
     """``"json"`` (a snakeplan JSON file), a picture format, or ``"other"``."""
     text = head.lstrip()
     if text.startswith(b"{") and b'"snakeplan.' in head:
@@ -131,7 +131,7 @@ def check_output(path, *, suffix: str | None = None, inputs=(), others=(), force
             head = fh.read(_SNIFF_BYTES)
     except OSError as exc:
         raise InputError(f"{path}: cannot be read to check what it holds ({exc.strerror})") from None
-    kind = _kind_of(path, head)
+    kind = _kind_of(head)
     checked = suffix.lower() in ("json", "svg") or suffix.lower() in _MAGIC  # the kinds users name with -o
     if checked and not _same_kind(kind, suffix) and not force:
         what = "a snakeplan file" if kind == "json" else f"a {kind} picture" if kind != "other" else "not a snakeplan file"

@@ -41,9 +41,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import lie
-from .bounds import MAX_PLAN_TOLERANCE, MAX_POSE
+from .bounds import (MAX_OBSTACLES, MAX_PLAN_CYCLES, MAX_PLAN_TOLERANCE, MAX_POSE, MAX_TRANSCRIBED_INTERVALS,
+                     check_count)
 from .errors import InputError, SnakeplanError
+from .expressions import shown
 from .gaits import HermiteGait
+from .interrupts import reraise
 from .ocp.problem import Objective, Problem
 from .ocp.solve import solve
 
@@ -133,10 +136,9 @@ class PlanProblem:
                 raise InputError(f"plan {key} heading {v[2]:g} rad is beyond +-{MAX_POSE:g} rad")
             object.__setattr__(self, key, v)
         fams = tuple(self.families)
-        bad = sorted({str(f)[:20] for f in fams if f not in PLAN_FAMILIES})
+        bad = [f for f in fams if f not in PLAN_FAMILIES]
         if bad or not fams:
-            shown = ", ".join(repr(b) for b in bad[:5]) + (", ..." if len(bad) > 5 else "") if bad else "none"
-            raise InputError(f"unknown plan families {shown}; valid: {', '.join(PLAN_FAMILIES)}")
+            raise InputError(f"unknown plan families {shown(bad) if bad else 'none'}; valid: {', '.join(PLAN_FAMILIES)}")
         object.__setattr__(self, "families", tuple(dict.fromkeys(fams)))  # each once, in the order given
         if self.strategy not in STRATEGIES:
             raise InputError(f"unknown plan strategy {self.strategy!r}; valid: {', '.join(STRATEGIES)}")
@@ -149,8 +151,6 @@ class PlanProblem:
                                                     for o in self.obstacles))
         if not (math.isfinite(float(self.clearance)) and self.clearance >= 0):
             raise InputError(f"plan clearance must be a finite number >= 0, got {self.clearance}")
-        from .bounds import MAX_OBSTACLES, MAX_PLAN_CYCLES, MAX_TRANSCRIBED_INTERVALS, check_count
-
         check_count(self.max_cycles, MAX_PLAN_CYCLES, "goal.max_cycles", low=1)
         check_count(len(self.obstacles), MAX_OBSTACLES, "goal.obstacles (their count)")
         # a phase with momentum is transcribed over all its cycles: the largest NLP a plan may build
@@ -651,8 +651,6 @@ def _joint(pp, system, junction, items, log, record):
         return _joint_solve(pp, system, junction, items, label, log, record)
     except (RuntimeError, SnakeplanError) as exc:
         # a failed refinement is not a failed plan: the sequential phases stand
-        from .interrupts import reraise
-
         reraise(exc)
         log(f"joint       {label}: no ({type(exc).__name__}: {str(exc).splitlines()[-1] if str(exc) else ''})")
         return None

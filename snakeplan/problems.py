@@ -138,17 +138,23 @@ def _too_long(exc: ValueError) -> str:
     return f"not valid TOML ({shown(' '.join(str(exc).split()), 200)})"
 
 
-def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
-    """(parsed TOML data, source path, default name) of a named problem or a problem file,
-    with ``overrides`` ({dotted key: value}, as ``--set``) applied to the data."""
+def problem_path(name_or_path) -> Path:
+    """The file a problem name or path reads: a named problem's installed file first (as
+    ``snakeplan list`` names them), else the path itself."""
     text = str(name_or_path)
     shipped = _packaged()
     if text in shipped:
-        path = shipped[text]
-    elif text.endswith(".toml") or "\0" in text or os.path.lexists(text):
-        path = Path(text)
-    else:
-        raise InputError(f"unknown problem {shown(text)}{did_you_mean(text, shipped)}; valid: {', '.join(sorted(shipped))} (or a path to a .toml file)")
+        return shipped[text]
+    if text.endswith(".toml") or "\0" in text or os.path.lexists(text):
+        return Path(text)
+    raise InputError(f"unknown problem {shown(text)}{did_you_mean(text, shipped)}; valid: {', '.join(sorted(shipped))} "
+                     "(or a path to a .toml file)")
+
+
+def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
+    """(parsed TOML data, source path, default name) of a named problem or a problem file,
+    with ``overrides`` ({dotted key: value}, as ``--set``) applied to the data."""
+    path = problem_path(name_or_path)
     source = _shown(path)
     data = parse_toml(read_problem_text(path, source), source)
     for key, value in (overrides or {}).items():

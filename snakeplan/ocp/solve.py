@@ -29,7 +29,7 @@ DEFAULT_IPOPT = {"max_iter": 500, "tol": 1e-8, "constr_viol_tol": 1e-10, "print_
 def ipopt_options(problem) -> dict:
     """The IPOPT options a problem asks for: its checked ``solver`` table (files and the CLI
     can set only these), then the Python API's ``unchecked_ipopt``, passed as given."""
-    return {**problem.solver, **dict(getattr(problem, "unchecked_ipopt", None) or {})}
+    return {**problem.solver, **problem.unchecked_ipopt}
 
 
 def _solver(tr: Transcription, options: dict, callback=None):
