@@ -19,8 +19,8 @@ import numpy as np
 
 from . import __version__
 from .bounds import MAX_FILE_BYTES, MAX_JSON_DEPTH
-from .errors import InputError, SnakeplanError, input_error
-from .files import atomic_path
+from .errors import InputError, input_error
+from .files import write_json
 from .gaits import HermiteGait
 from .simulate import FamilyTolerances
 
@@ -325,15 +325,8 @@ def _lagrange_basis(tau: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 def save_json(path, data: dict) -> None:
-    """Write JSON atomically: a temp file in the same folder, flushed, then renamed."""
-    try:
-        text = json.dumps(data, indent=1, allow_nan=False)
-    except ValueError as exc:
-        raise SnakeplanError(f"refusing to write {path}: {exc} (NaN or Inf in the data)") from None
-    with atomic_path(path, ".json") as tmp, open(tmp, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
+    """Write JSON atomically, NaN and Inf refused (:func:`snakeplan.files.write_json`)."""
+    write_json(path, data)
 
 
 def system_from_data(data: dict, source="<file>"):
