@@ -54,22 +54,18 @@ MAX_SAMPLES = 400 * MAX_CYCLES + 1
 
 
 def check_count(value, bound: int, key: str, source="", low: int = 0):
-    """``value`` as an int in ``[low, bound]``, else an InputError naming the key and the bound."""
+    """``value`` as an int in ``[low, bound]``, else an InputError naming the key and the bound
+    (the value cut to one short line: a file may hold an integer of a million digits, or a
+    huge list where a count belongs)."""
+    from .expressions import shown  # expressions imports this module: a late import
+
     if isinstance(value, bool) or not isinstance(value, int):
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         else:
-            raise input_error(source, key, f"must be an integer, got {_short(value)}")
+            raise input_error(source, key, f"must be an integer, got {shown(value)}")
     if value < low:
-        raise input_error(source, key, f"must be >= {low}, got {_short(value)}")
+        raise input_error(source, key, f"must be >= {low}, got {shown(value)}")
     if value > bound:
-        raise input_error(source, key, f"must be <= {bound} (snakeplan's bound on this size), got {_short(value)}")
+        raise input_error(source, key, f"must be <= {bound} (snakeplan's bound on this size), got {shown(value)}")
     return value
-
-
-def _short(value) -> str:
-    """A value for a message: a huge integer by its size (printing it could take seconds)."""
-    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
-        return f"an integer of {value.bit_length()} bits"
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."

@@ -27,11 +27,11 @@ from importlib import resources
 from pathlib import Path
 
 from . import systems
-from .bounds import MAX_PLAN_CYCLES, MAX_PROBLEM_BYTES
+from .bounds import MAX_PLAN_CYCLES, MAX_PROBLEM_BYTES, check_count
 from .errors import InputError, did_you_mean, input_error
 from .expressions import shown, shown_key
 from .ocp.ipopt_options import check_ipopt_options
-from .ocp.problem import Limits, Objective, Problem, check_period, check_sizes, count
+from .ocp.problem import Limits, Objective, Problem, check_period, check_sizes
 from .schema import _BOX, _NUMBER, KEYS, SCHEMA, TYPES, check_choice, check_value  # noqa: F401 - re-exported
 
 
@@ -186,7 +186,7 @@ def load_plan_problem(name_or_path, overrides=None):
     if "pose" not in goal:
         raise InputError(f"{source}: key goal.pose: is required")
     if "max_cycles" in goal:  # before planning.py sizes any phase by it
-        count(goal["max_cycles"], MAX_PLAN_CYCLES, "goal.max_cycles", source, low=1)
+        check_count(goal["max_cycles"], MAX_PLAN_CYCLES, "goal.max_cycles", source, low=1)
     for key, choices in (("strategy", STRATEGIES), ("keep_out", KEEP_OUT)):
         if key in goal:
             check_choice(f"goal.{key}", goal[key], f"plan {key}", choices, source)

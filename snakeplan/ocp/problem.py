@@ -297,17 +297,6 @@ def check_period(period, key: str = "period", source="") -> float:
     return float(period)
 
 
-def count(value, bound: int, key: str, source="", low: int = 0) -> int:
-    """:func:`~snakeplan.bounds.check_count`, with the value cut in the message (a file may
-    hold an integer of a million digits, or a huge list where a count belongs)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise input_error(source, key, f"must be an integer, got {shown(value)}")
-    if isinstance(value, int) and value.bit_length() > 64:
-        side = f"<= {bound} (snakeplan's bound on this size)" if value > 0 else f">= {low}"
-        raise input_error(source, key, f"must be {side}, got {shown(value)}")
-    return check_count(value, bound, key, source, low=low)
-
-
 def check_sizes(intervals, degree, cycles, starts, source="", keys=("intervals", "degree", "cycles", "starts")):
     """Check the sizes of a problem against :mod:`snakeplan.bounds` before anything is built:
     each in its range, and the intervals the NLP would transcribe (N times the cycles).
@@ -318,10 +307,10 @@ def check_sizes(intervals, degree, cycles, starts, source="", keys=("intervals",
         (intervals, degree, cycles, starts), integral floats made ints.
     """
     k_n, k_d, k_c, k_s = keys
-    n = count(intervals, MAX_INTERVALS, k_n, source, low=4)
-    d = count(degree, MAX_DEGREE, k_d, source, low=1)
-    c = count(cycles, MAX_CYCLES, k_c, source, low=1)
-    s = count(starts, MAX_STARTS, k_s, source, low=0)
+    n = check_count(intervals, MAX_INTERVALS, k_n, source, low=4)
+    d = check_count(degree, MAX_DEGREE, k_d, source, low=1)
+    c = check_count(cycles, MAX_CYCLES, k_c, source, low=1)
+    s = check_count(starts, MAX_STARTS, k_s, source, low=0)
     if n * c > MAX_TRANSCRIBED_INTERVALS:
         # ~15 (degree + 1) variables per transcribed interval: 60 at degree 3 (bounds.py)
         raise input_error(source, k_n, f"{n} intervals x {c} cycles = {n * c} transcribed intervals (about "
