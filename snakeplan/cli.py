@@ -304,6 +304,7 @@ def _cmd_sweep(args) -> int:
         from . import plot
 
         plot.check_picture_path(args.plot)
+        check_output(args.plot, inputs=[_problem_source(args.problem)])  # before any work, as solve and plan
 
     def progress(ev):
         if not args.quiet:

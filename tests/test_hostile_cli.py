@@ -418,3 +418,13 @@ def test_plan_and_evaluate_numbers_out_of_range_are_refused(tmp_path, capsys, mo
     code, _, err = _run_main(capsys, *argv)
     assert code == 2 and words in _one_error_line(err)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sweep_picture_onto_a_symlink_is_refused_before_any_point(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "target.png").write_bytes(b"\x89PNG keep")
+    (tmp_path / "link.png").symlink_to(tmp_path / "target.png")
+    code, _, err = _run_main(capsys, "sweep", "vis-kinematic-x", "--vary", "system.params.L=0.5", "--workers", "0",
+                             "--plot", "link.png", "-o", "sw")
+    assert code == 2 and "symbolic link" in _one_error_line(err)
+    assert not (tmp_path / "sw").exists() and (tmp_path / "target.png").read_bytes() == b"\x89PNG keep"
