@@ -381,7 +381,9 @@ def gait_library(pp, system, junction, family) -> dict:
     from .ocp.solve import structure_key
     from .simulate import evaluate
 
-    key = (structure_key(pp.base), family, tuple(np.round(junction, 12)))
+    # (the structure key leaves out the numbers a built NLP takes as arguments; the library's
+    # optima depend on the limits too)
+    key = (structure_key(pp.base), pp.base.limits, family, tuple(np.round(junction, 12)))
     if key in _LIBRARY:
         return _LIBRARY[key]
     seeds = junction_kinematic_seeds(system, junction, pp.base.limits, pp.base.period) if family == "kinematic" else []

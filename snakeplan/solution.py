@@ -121,12 +121,13 @@ class Solution:
 
         tr = transcription
         parts = tr.unpack(x)
+        b = tr.bounds(problem)  # the transcription serves every problem of its structure
         viol = {}
         for grp in tr.groups:
             gi = g[grp.start:grp.stop]
-            v = np.maximum(tr.lbg[grp.start:grp.stop] - gi, gi - tr.ubg[grp.start:grp.stop])
+            v = np.maximum(b["lbg"][grp.start:grp.stop] - gi, gi - b["ubg"][grp.start:grp.stop])
             viol[grp.name] = max(viol.get(grp.name, 0.0), float(np.max(np.maximum(v, 0.0), initial=0.0)))
-        xb = np.maximum(tr.lbx - x, x - tr.ubx)
+        xb = np.maximum(b["lbx"] - x, x - b["ubx"])
         viol["variable bounds"] = float(np.max(np.maximum(xb, 0.0), initial=0.0))
         states = {name: parts["z"][..., i] for i, name in enumerate(tr.state_names)}
         if not np.isfinite(objective):

@@ -66,7 +66,11 @@ def test_kinematic_solution_keeps_rho_zero_on_the_dense_resimulation(kinematic_x
 def test_dynamic_solution_encloses_no_area(dynamic_x):
     m = dynamic_x.motion
     assert dynamic_x.success
-    assert np.max(np.abs(m.I_geo)) <= 1e-9  # retraced: zero area by construction
+    # retraced: zero area by construction, so what the re-simulation measures is its own
+    # error; at the default tolerance (1e-12) that is ~1e-9 on this curve, so it is
+    # integrated tighter
+    exact = sp.evaluate(dynamic_x.system, dynamic_x.to_gait(), rtol=1e-13, atol=1e-13)
+    assert np.max(np.abs(exact.I_geo)) <= 1e-9
     assert abs(m.I_dyn[0]) > 0.5
     assert dynamic_x.family == "dynamic"
     assert m.displacement.x > 0.5

@@ -114,7 +114,10 @@ class JointNLP:
             if any(tr is t for t in self.trs):
                 tr = Transcription(ph.problem, system)
             self.trs.append(tr)
-        self.guess = [np.clip(np.asarray(x, dtype=float), tr.lbx, tr.ubx) for x, tr in zip(guess, self.trs)]
+        # a transcription serves every problem of its structure: each phase's own numbers
+        self._bounds = [tr.bounds(ph.problem) for ph, tr in zip(self.phases, self.trs)]
+        self._params = [ca.DM(b["p"]) for b in self._bounds]
+        self.guess = [np.clip(np.asarray(x, dtype=float), b["lbx"], b["ubx"]) for x, b in zip(guess, self._bounds)]
         self.sizes = [tr.x.numel() for tr in self.trs]
         X = ca.vertcat(*[tr.x for tr in self.trs])
         # where each phase goes: d its transcribed displacement, D = d^repeats
@@ -152,13 +155,15 @@ class JointNLP:
         # f_i is one cycle's effort (the C transcribed cycles share one base curve), so a phase
         # of n cycles weighs n, however many of them are transcribed
         self.weights = [float(ph.cycles) for ph in self.phases]
-        f = sum(w * tr.nlp["f"] for w, tr in zip(self.weights, self.trs))
-        g = ca.vertcat(*[tr.nlp["g"] for tr in self.trs], self.coupling)
+        fs = [ca.substitute(tr.nlp["f"], tr.P, p) for tr, p in zip(self.trs, self._params)]
+        f = sum(w * fi for w, fi in zip(self.weights, fs))
+        g = ca.vertcat(*[ca.substitute(tr.nlp["g"], tr.P, p) for tr, p in zip(self.trs, self._params)], self.coupling)
+        self._phase_f = ca.Function("phase_f", [X], fs)
         self.nlp = {"x": X, "f": f, "g": g}
-        self.lbx = np.concatenate([tr.lbx for tr in self.trs])
-        self.ubx = np.concatenate([tr.ubx for tr in self.trs])
-        self.lbg = np.concatenate([tr.lbg for tr in self.trs] + lb)
-        self.ubg = np.concatenate([tr.ubg for tr in self.trs] + ub)
+        self.lbx = np.concatenate([b["lbx"] for b in self._bounds])
+        self.ubx = np.concatenate([b["ubx"] for b in self._bounds])
+        self.lbg = np.concatenate([b["lbg"] for b in self._bounds] + lb)
+        self.ubg = np.concatenate([b["ubg"] for b in self._bounds] + ub)
         self._X = X
         self.derivatives = self._derivatives()
         self.build_time = time.perf_counter() - t0
@@ -189,10 +194,10 @@ class JointNLP:
         lgs = ca.vertsplit(lgm, np.cumsum([0] + ngs + [nc]).tolist())
         gs, Js, Hs = [], [], []
         for i, (d, xi) in enumerate(zip(per, xs)):
-            gi, Ji = d["jac_g"](xi, pm)
+            gi, Ji = d["jac_g"](xi, self._params[i])
             gs.append(gi)
             Js.append(Ji)
-            Hs.append(d["hess_lag"](xi, pm, self.weights[i] * lfm, lgs[i]))
+            Hs.append(d["hess_lag"](xi, self._params[i], self.weights[i] * lfm, lgs[i]))
         J = ca.vertcat(ca.diagcat(*Js), Jc(xm))
         H = ca.diagcat(*Hs) + Hc(xm, lgs[-1])
         return {
@@ -225,7 +230,7 @@ class JointNLP:
         xb = np.cumsum([0] + self.sizes)
         gb = np.cumsum([0] + [tr.nlp["g"].numel() for tr in self.trs])
         legs = ca.Function("legs", [self._X], [ca.horzcat(*[D for _, D in self._legs])])(x)
-        per_f = [float(ca.Function("f", [tr.x], [tr.nlp["f"]])(x[xb[i]:xb[i + 1]])) for i, tr in enumerate(self.trs)]
+        per_f = [float(v) for v in self._phase_f(x)]
         status = str(stats.get("return_status", "unknown"))
         return JointResult(
             success=bool(stats.get("success", False)) and status == "Solve_Succeeded" and np.isfinite(float(res["f"])),

@@ -113,12 +113,25 @@ def clear_caches() -> None:
 
 
 def structure_key(problem) -> tuple:
-    """Everything that shapes the NLP (not the guess, the starts or the names)."""
+    """Everything that shapes the NLP's expressions: not the guess, the starts or the names,
+    and not the numbers a built NLP takes as arguments (:meth:`Transcription.bounds`): the
+    target, its weights, the effort weight, the kino-dynamic fraction (NLP parameters), the
+    limits, rho0 and rest_at (bounds); a kino-dynamic target's main axis and sign stay in it.
+    So the phases of a plan and the points of a sweep over
+    those share one transcription and one IPOPT instance. The joint box and the margin do
+    shape the NLP when the margin is on: they decide which singular configurations it keeps
+    out of."""
     robot = json.dumps(problem.robot, sort_keys=True) if problem.robot is not None else None
+    obj, lim = problem.objective, problem.limits
+    objective = (obj.maximize, obj.per_cycle, obj.target is None,
+                 obj.target_mode if obj.target is not None else None, obj.effort > 0,
+                 obj.direction if problem.family == "kinodynamic" else None)  # (the parts' sign and axis)
+    margin = float(lim.singularity_margin)
+    limits = (lim.alpha_ddot is None, (tuple(np.ravel(lim.alpha)), margin) if margin > 0 else None)
+    rest = None if problem.rest_at is None else len(problem.rest_at)
     return (problem.system, tuple(sorted(problem.params.items())), robot, problem.family, float(problem.period),
-            problem.cycles, problem.intervals, problem.degree, problem.scheme, problem.objective, problem.limits,
-            float(problem.rho0), problem.steady, problem.retrace, float(problem.kinodynamic_fraction), problem.rest_at,
-            problem.constraints, problem.costs)
+            problem.cycles, problem.intervals, problem.degree, problem.scheme, objective, limits,
+            problem.steady, problem.retrace, rest, problem.constraints, problem.costs)
 
 
 def _remember(cache, key, build):
@@ -155,13 +168,13 @@ def _starting_points(problem, system, tr):
         if same:
             out.append(("warm start", np.asarray(g.x, dtype=float), (g.lam_x, g.lam_g)))
         else:
-            out.append(("previous solution", tr.guess_from_gait(g.to_gait()), None))
+            out.append(("previous solution", tr.guess_from_gait(g.to_gait(), problem), None))
     elif isinstance(g, Gait):
         check_regular(system, g, problem.period)
-        out.append((f"gait {g.name}", tr.guess_from_gait(g), None))
+        out.append((f"gait {g.name}", tr.guess_from_gait(g, problem), None))
     elif g is None:
         seed = best_seed(problem, system) or default_guess(problem, system)
-        out.append((f"seed {seed.name}", tr.guess_from_gait(seed), None))
+        out.append((f"seed {seed.name}", tr.guess_from_gait(seed, problem), None))
     else:
         raise SnakeplanError(f"unsupported initial guess of type {type(g).__name__}; give a Gait or a Solution")
     for i in range(problem.starts):
@@ -171,7 +184,7 @@ def _starting_points(problem, system, tr):
             check_regular(system, gait, problem.period)
         except SnakeplanError:
             continue
-        out.append((f"random start {seed}", tr.guess_from_gait(gait), None))
+        out.append((f"random start {seed}", tr.guess_from_gait(gait, problem), None))
     return out
 
 
@@ -229,8 +242,9 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
     from ..solution import Solution
 
     options = ipopt_options(problem)
-    x0 = np.clip(x0, tr.lbx, tr.ubx)
-    args = {"x0": x0, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg}
+    b = tr.bounds(problem)
+    x0 = np.clip(x0, b["lbx"], b["ubx"])
+    args = {"x0": x0, **b}
     if lam is not None and lam[0] is not None:
         args["lam_x0"], args["lam_g0"] = lam
         options.setdefault("warm_start_init_point", "yes")

@@ -135,46 +135,35 @@ class Transcription:
         self._pos = {}
         count = [0]
 
-        def add(sym, lo, hi, key=None):
+        def add(sym, bounds, key=None):
+            # bounds(problem) -> (lo, hi): the numbers come from the problem solved, so one
+            # transcription serves every problem of its structure (see bounds())
             xs.append(ca.vec(sym))
             n = sym.numel()
             if key is not None:
                 self._pos[key] = np.arange(count[0], count[0] + n)
             count[0] += n
-            lbx.append(np.broadcast_to(lo, (n,)).astype(float))
-            ubx.append(np.broadcast_to(hi, (n,)).astype(float))
+            self._x_bounds.append((n, bounds))
 
-        z_lo = np.full((nz, d + 1), -_INF)
-        z_hi = np.full((nz, d + 1), _INF)
-        if not self.kinematic and lim.rho_max is not None:
-            z_lo[0, :], z_hi[0, :] = -lim.rho_max, lim.rho_max
+        self._x_bounds = []
         rest = problem.rest_at
         if rest is not None and len(rest) != m:
             raise InputError(f"rest_at needs {m} values for {system.name}, got {len(rest)}")
-        a_lo, a_hi = lim.bounds("alpha", m)
-        v_lo, v_hi = lim.bounds("alpha_dot", m)
         for k in range(N):
             if k == 0 and rest is not None:  # at rest at rest_at: fixed variables
-                add(R[:, k], np.asarray(rest), np.asarray(rest), ("R", k))
-                add(V[:, k], 0.0, 0.0, ("V", k))
+                add(R[:, k], lambda P: (np.asarray(P.rest_at, dtype=float),) * 2, ("R", k))
+                add(V[:, k], lambda P: (0.0, 0.0), ("V", k))
             else:
-                add(R[:, k], a_lo, a_hi, ("R", k))
-                add(V[:, k], v_lo, v_hi, ("V", k))
+                add(R[:, k], lambda P: P.limits.bounds("alpha", m), ("R", k))
+                add(V[:, k], lambda P: P.limits.bounds("alpha_dot", m), ("V", k))
             for c in range(C):
-                lo, hi = z_lo.copy(), z_hi.copy()
-                if c == 0 and k == 0:  # g(0) = identity, rho(0) = rho0 (phases start at 0)
-                    for name in self.core_names:
-                        if name == "eta":
-                            continue
-                        v = float(problem.rho0) if name == "rho" else 0.0
-                        lo[self._idx[name], 0] = hi[self._idx[name], 0] = v
-                add(Z[c][k], lo.ravel(order="F"), hi.ravel(order="F"), ("Z", c, k))
-        add(Zend, z_lo[:, 0], z_hi[:, 0])
+                add(Z[c][k], self._z_bounds(start=c == 0 and k == 0), ("Z", c, k))
+        add(Zend, lambda P: tuple(b.reshape(nz, d + 1, order="F")[:, 0] for b in self._z_bounds(False)(P)))
         x = ca.vertcat(*xs)
-        self.lbx, self.ubx = np.concatenate(lbx), np.concatenate(ubx)
 
-        self._g, self._lbg, self._ubg, self.groups = [], [], [], []
+        self._g, self._g_bounds, self.groups = [], [], []
         self._ng = 0
+        self._declare_parameters()
         self._points = []  # (cycle, k, j, t, r, rdot, rddot, z with phases) along the path
         self._cycle_ends = []
         self._collocation()
@@ -189,11 +178,82 @@ class Transcription:
         self._f = ca.SX(f)
         self.aux = ca.vertcat(*self._aux)
         self._A = ca.vertcat(*[self.interval(w) for w in self._aux_w])
-        GF = ca.Function("G", [x, self.aux], [self._G, self._f])
-        g_real, f_real = GF(x, self._A)
-        self.nlp = {"x": x, "f": f_real, "g": g_real}
-        self.lbg = np.concatenate(self._lbg) if self._lbg else np.zeros(0)
-        self.ubg = np.concatenate(self._ubg) if self._ubg else np.zeros(0)
+        GF = ca.Function("G", [x, self.aux, self.P], [self._G, self._f])
+        g_real, f_real = GF(x, self._A, self.P)
+        self.nlp = {"x": x, "f": f_real, "g": g_real, "p": self.P}
+        self._bounds_cache = {}
+        b = self.bounds(problem)
+        self.lbx, self.ubx, self.lbg, self.ubg = b["lbx"], b["ubx"], b["lbg"], b["ubg"]
+
+    # -- the numbers of a problem of this structure --------------------------------------
+    def _declare_parameters(self):
+        """The NLP parameters p: the problem numbers that enter expressions (bounds do not:
+        they are IPOPT's arguments). Their values come from :meth:`bounds`."""
+        obj, fam = self.problem.objective, self.problem.family
+        self._params = {}
+        if obj.maximize is None and obj.target is not None:
+            self._params["target"] = (3, lambda P: np.asarray(P.objective.target, dtype=float))
+            if obj.target_mode != "equality":
+                self._params["sqrt_weights"] = (3, lambda P: np.sqrt(np.asarray(P.objective.target_weights, dtype=float)))
+        if obj.effort > 0:
+            self._params["effort"] = (1, lambda P: np.array([float(P.objective.effort)]))
+        if fam == "kinodynamic":
+            self._params["kinodynamic_fraction"] = (1, lambda P: np.array([float(P.kinodynamic_fraction)]))
+        self._param_sym = {name: ca.SX.sym(name, n) for name, (n, _) in self._params.items()}
+        self.P = ca.vertcat(*self._param_sym.values()) if self._params else ca.SX.zeros(0, 1)
+
+    def _z_bounds(self, start: bool):
+        """bounds(problem) of one interval's fiber states (nz, d + 1), column-major; at the
+        start of the motion g(0) = identity and rho(0) = rho0 (the phases start at 0)."""
+        nz, d = self.nz, self.d
+
+        def bounds(P):
+            lo = np.full((nz, d + 1), -_INF)
+            hi = np.full((nz, d + 1), _INF)
+            if not self.kinematic and P.limits.rho_max is not None:
+                lo[0, :], hi[0, :] = -P.limits.rho_max, P.limits.rho_max
+            if start:
+                for name in self.core_names:
+                    if name != "eta":
+                        v = float(P.rho0) if name == "rho" else 0.0
+                        lo[self._idx[name], 0] = hi[self._idx[name], 0] = v
+            return lo.ravel(order="F"), hi.ravel(order="F")
+        return bounds
+
+    def bounds(self, problem) -> dict:
+        """The numbers of ``problem`` for this transcription's NLP, which must have been built
+        for a problem of the same :func:`~snakeplan.ocp.solve.structure_key`.
+
+        Returns
+        -------
+        dict
+            ``lbx``, ``ubx`` (nx,), ``lbg``, ``ubg`` (ng,) and ``p`` (np,): IPOPT's arguments.
+        """
+        key = id(problem)
+        hit = self._bounds_cache.get(key)
+        if hit is not None and hit[0] is problem:
+            return hit[1]
+        if self.red.n_p != 1 and problem.rho0 != 0.0:
+            raise InputError(f"{self.system.name} is {self.system.kind}: rho0 must be 0")
+        if problem.rest_at is not None and len(problem.rest_at) != self.m:
+            raise InputError(f"rest_at needs {self.m} values for {self.system.name}, got {len(problem.rest_at)}")
+
+        def fill(specs):
+            lo, hi = [], []
+            for n, spec in specs:
+                a, b = spec(problem) if callable(spec) else spec
+                lo.append(np.broadcast_to(np.asarray(a, dtype=float), (n,)))
+                hi.append(np.broadcast_to(np.asarray(b, dtype=float), (n,)))
+            return (np.concatenate(lo) if lo else np.zeros(0)), (np.concatenate(hi) if hi else np.zeros(0))
+
+        lbx, ubx = fill(self._x_bounds)
+        lbg, ubg = fill(self._g_bounds)
+        p = [fn(problem) for _, fn in self._params.values()]
+        out = {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": np.concatenate(p) if p else np.zeros(0)}
+        if len(self._bounds_cache) > 16:
+            self._bounds_cache.clear()
+        self._bounds_cache[key] = (problem, out)
+        return out
 
     # -- pieces --------------------------------------------------------------------------
     def _build_dynamics(self):
@@ -226,7 +286,9 @@ class Transcription:
         rdd = 2 * c2 + 6 * s * c3
         return r, rd, rdd
 
-    def _add(self, name, expr, lb, ub):
+    def _add(self, name, expr, lb, ub=None):
+        """Constraint rows lb <= expr <= ub; ``lb`` is a number or array, or a function of the
+        problem returning (lb, ub) (then ``ub`` is None): the problem's numbers (limits)."""
         expr = ca.vec(ca.SX(expr))
         n = expr.numel()
         if n == 0:
@@ -234,8 +296,7 @@ class Transcription:
         start = self._ng
         self._ng += n
         self._g.append(expr)
-        self._lbg.append(np.broadcast_to(np.asarray(lb, dtype=float), (n,)).copy())
-        self._ubg.append(np.broadcast_to(np.asarray(ub, dtype=float), (n,)).copy())
+        self._g_bounds.append((n, lb if callable(lb) else (lb, ub)))
         if self.groups and self.groups[-1].name == name and self.groups[-1].stop == start:
             self.groups[-1].stop = start + n
         else:
@@ -342,30 +403,39 @@ class Transcription:
             i, s = p.objective.direction
             z = self.Zfull_end
             geo, dyn = s * z[self._idx[f"I_geo{i + 1}"]], s * z[self._idx[f"I_dyn{i + 1}"]]
-            f = float(p.kinodynamic_fraction)
+            f = self._param_sym["kinodynamic_fraction"]
             self._add("kinodynamic", ca.vertcat(geo - f * (geo + dyn), dyn - f * (geo + dyn), geo + dyn),
                       0.0, _INF)
         if p.steady and not self.kinematic:
-            self._add("steady (rho(T) = rho(0))", self.state_at_cycle_end(0)[0] - p.rho0, 0.0, 0.0)
+            # rho(0) is the variable fixed to rho0 by its bounds
+            self._add("steady (rho(T) = rho(0))", self.state_at_cycle_end(0)[0] - self.Z[0][0][0, 0], 0.0, 0.0)
 
     def _limits(self):
-        lim = self.problem.limits
+        lim, m = self.problem.limits, self.m
         N, h = self.N, self.h
-        lo, hi = lim.bounds("alpha", self.m)
-        vlo, vhi = lim.bounds("alpha_dot", self.m)
-        acc = lim.bounds("alpha_ddot", self.m)
+        lo, hi = lim.bounds("alpha", m)
+        acc = lim.bounds("alpha_ddot", m)
+
+        def joint(P):
+            a, b = P.limits.bounds("alpha", m)
+            return np.tile(a, 2), np.tile(b, 2)
+
+        def accel(P):
+            a, b = P.limits.bounds("alpha_ddot", m)
+            return np.tile(a, 2), np.tile(b, 2)
+
         for k in range(N):
             k1 = (k + 1) % N
             R0, R1, V0, V1 = self.R[:, k], self.R[:, k1], self.V[:, k], self.V[:, k1]
             # Bernstein control points of the cubic r (the end points are knots, bounded as
             # variables) and of the quadratic rdot
             P = self._bernstein_points(k)
-            self._add("joint limits", ca.vertcat(P[1], P[2]), np.tile(lo, 2), np.tile(hi, 2))
-            self._add("rate limits", 3 * (R1 - R0) / h - V0 - V1, vlo, vhi)
+            self._add("joint limits", ca.vertcat(P[1], P[2]), joint)
+            self._add("rate limits", 3 * (R1 - R0) / h - V0 - V1, lambda P: P.limits.bounds("alpha_dot", m))
             if acc is not None:
                 _, _, a0 = self.base(k, 0.0)
                 _, _, a1 = self.base(k, h)
-                self._add("acceleration limits", ca.vertcat(a0, a1), np.tile(acc[0], 2), np.tile(acc[1], 2))
+                self._add("acceleration limits", ca.vertcat(a0, a1), accel)
         margin = float(lim.singularity_margin)
         self.singular_points = keep_out_points(self.system, margin, float(np.min(lo)), float(np.max(hi)))
         if margin > 0 and self.singular_points.size:
@@ -373,13 +443,17 @@ class Transcription:
             # (the base is known there exactly, without dynamics). Between two of them a chord
             # of length c <= h |rdot|max / KEEP_OUT_POINTS comes at most c^2 / (8 margin)
             # closer, so the radius imposed is inflated by that much
-            chord = h * float(np.max(np.abs(np.concatenate([vlo, vhi])))) * math.sqrt(self.m) / KEEP_OUT_POINTS
-            radius = margin + chord**2 / (8 * margin)
+            def keep_out(P):
+                vlo, vhi = P.limits.bounds("alpha_dot", m)
+                chord = h * float(np.max(np.abs(np.concatenate([vlo, vhi])))) * math.sqrt(m) / KEEP_OUT_POINTS
+                margin = float(P.limits.singularity_margin)
+                return (margin + chord**2 / (8 * margin)) ** 2, _INF
+
             for k in range(self.N):
                 for s_ in np.arange(KEEP_OUT_POINTS) / KEEP_OUT_POINTS * h:
                     r, _, _ = self.base(k, s_)
                     for s in self.singular_points:
-                        self._add("singularity margin", ca.sumsqr(r - s), radius**2, _INF)
+                        self._add("singularity margin", ca.sumsqr(r - s), keep_out)
 
     def signals(self, t, r, rd, rdd, z):
         """The named symbolic signals custom constraints and costs receive."""
@@ -410,12 +484,11 @@ class Transcription:
             scale = self.C if obj.per_cycle else 1
             f -= s * pose[i] / scale
         elif obj.target_mode == "equality":
-            self._add("target displacement", pose - ca.DM(obj.target), 0.0, 0.0)
+            self._add("target displacement", pose - self._param_sym["target"], 0.0, 0.0)
         else:
-            w = ca.DM(obj.target_weights)
-            f += ca.sumsqr(ca.sqrt(w) * (pose - ca.DM(obj.target)))
+            f += ca.sumsqr(self._param_sym["sqrt_weights"] * (pose - self._param_sym["target"]))
         if obj.effort > 0:
-            f += obj.effort * self.effort_expression() / self.T
+            f += self._param_sym["effort"] * self.effort_expression() / self.T
         for cost in p.costs:
             if cost.where == "end":
                 f += cost.weight * _scalar(cost.fn(self._end_signals()), cost.name)
@@ -499,20 +572,22 @@ class Transcription:
         k = np.arange(self.N)[None, :, None]
         return (c * self.N + k + self.tau[None, None, :]) * self.h
 
-    def guess_from_gait(self, gait) -> np.ndarray:
+    def guess_from_gait(self, gait, problem=None) -> np.ndarray:
         """Decision vector from a gait: knots sampled from it (time-scaled to the period),
-        fiber states integrated along the resulting Hermite curve with the NLP's own ODE."""
+        fiber states integrated along the resulting Hermite curve with the NLP's own ODE from
+        ``problem``'s rho0 (default: the problem the transcription was built for)."""
         scale = gait.period / self.T
         tk = self.knot_times
         Rk = gait.r(tk * scale)
         Vk = gait.rdot(tk * scale) * scale
-        return self.guess_from_knots(Rk, Vk)
+        return self.guess_from_knots(Rk, Vk, problem)
 
-    def guess_from_knots(self, Rk, Vk) -> np.ndarray:
+    def guess_from_knots(self, Rk, Vk, problem=None) -> np.ndarray:
         herm = HermiteGait(np.append(self.knot_times, self.T), Rk, Vk, name="guess")
         times = self.point_times()
         flat = np.unique(np.append(times.ravel(), self.C * self.T))
-        Zs = self._integrate_fiber(herm, flat)
+        rho0 = float((problem or self.problem).rho0)
+        Zs = self._integrate_fiber(herm, flat, rho0)
         lookup = {round(float(t), 12): Zs[i] for i, t in enumerate(flat)}
         parts = []
         for k in range(self.N):
@@ -523,13 +598,13 @@ class Transcription:
         parts.append(lookup[round(self.C * self.T, 12)])
         return np.concatenate(parts)
 
-    def _integrate_fiber(self, gait, times):
+    def _integrate_fiber(self, gait, times, rho0):
         t = ca.SX.sym("t")
         r, rd, _ = gait.function(t)
         z = ca.SX.sym("z", self.nz)
         z0 = np.zeros(self.nz)
         if not self.kinematic:
-            z0[0] = self.problem.rho0
+            z0[0] = rho0
             z0[1] = math.log(float(self.red.h(gait.r([0.0])[0])))
         F = ca.integrator("guess", "cvodes", {"t": t, "x": z, "ode": self.f(r, rd, z)[0]}, 0.0, list(times[1:]),
                           {"abstol": 1e-10, "reltol": 1e-10, "linear_multistep_method": "adams",
@@ -576,17 +651,18 @@ class Transcription:
             ``{"x", "f", "g"}`` MX expressions for :func:`casadi.nlpsol`.
         """
         X = ca.MX.sym("x", self.x.numel())
+        Pm = ca.MX.sym("p", self.P.numel())
         idx = np.asarray(self._aux_index)  # (C N, len(w)): where each interval's input w sits in x
         W = ca.reshape(X[idx.ravel().tolist()], idx.shape[1], idx.shape[0])  # column i: interval i's w
         A = self.interval.map(idx.shape[0])(W)  # (len(a), C N): the stacked interval outputs, in aux order
-        g = ca.Function("G", [self.x, self.aux], [self._G])(X, ca.vec(A))
-        f = ca.Function("f", [self.x], [self.nlp["f"]])(X)  # f reads few intervals: its SX graph is small
-        return {"x": X, "f": f, "g": g}
+        g = ca.Function("G", [self.x, self.aux, self.P], [self._G])(X, ca.vec(A), Pm)
+        f = ca.Function("f", [self.x, self.P], [self.nlp["f"]])(X, Pm)  # f reads few intervals: a small graph
+        return {"x": X, "f": f, "g": g, "p": Pm}
 
     def objective_gradient(self) -> ca.Function:
         """(x, p) -> (f, grad f), from the objective's own SX graph (nlpsol's ``grad_f``)."""
         f = self.nlp["f"]
-        return ca.Function("grad_f", [self.x, ca.SX.sym("p", 0)], [f, ca.gradient(f, self.x)], ["x", "p"],
+        return ca.Function("grad_f", [self.x, self.P], [f, ca.gradient(f, self.x)], ["x", "p"],
                            ["f", "grad_f_x"])
 
     @property
@@ -609,7 +685,7 @@ class Transcription:
         the same. Returns the ``jac_g`` and ``hess_lag`` options for :func:`casadi.nlpsol`,
         or {} when the structure does not hold (CasADi's own derivatives are then used).
         """
-        x, a, G, f = self.x, self.aux, self._G, self._f
+        x, a, G, f, P = self.x, self.aux, self._G, self._f, self.P
         ng, nx = G.numel(), x.numel()
         lam_f = ca.SX.sym("lam_f")
         lam_g = ca.SX.sym("lam_g", ng)
@@ -617,6 +693,7 @@ class Transcription:
         mu = ca.gradient(L, a)
         Gx, Ga, Lxx = ca.jacobian(G, x), ca.jacobian(G, a), ca.hessian(L, x)[0]
         xa = ca.vertcat(x, a)
+        # (the parameters p may enter anywhere: they are constants during a solve)
         if (ca.jacobian(mu, xa).nnz() or ca.depends_on(Ga, xa) or ca.depends_on(Gx, a)
                 or ca.depends_on(Lxx, a)):
             return {}
@@ -692,25 +769,29 @@ class Transcription:
         S = ca.DM.triplet(inv.tolist(), ents.tolist(), ca.DM(coefs), keys.size, n_pts * n_hp + rr.size)
 
         xm = ca.MX.sym("x", nx)
-        pm = ca.MX.sym("p", 0, 1)
+        pm = ca.MX.sym("p", P.numel())
         lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
         W = ca.reshape(xm[idx.ravel().tolist()], nw, nint)
-        g_fn = ca.Function("g", [x], [self.nlp["g"]])
-        Gx_fn = ca.Function("Gx", [x], [Gx])
-        Ga_dm = ca.DM(ca.Function("Ga", [], [Ga])()["o0"])
-        mu_fn = ca.Function("mu", [lam_f, lam_g], [mu])
-        Lxx_fn = ca.Function("Lxx", [x, lam_f, lam_g], [ca.vertcat(*Lxx_triu.nonzeros())])
+        # g through the mapped interval function, like mapped_nlp (not the inlined graph)
+        g_m = ca.Function("g", [x, P], [self.nlp["g"]])(xm, pm)
+        Gx_fn = ca.Function("Gx", [x, P], [Gx])
+        if ca.depends_on(Ga, P):  # e.g. the kino-dynamic fraction weighs the phases
+            Ga_m = ca.Function("Ga", [P], [Ga])(pm)
+        else:
+            Ga_m = ca.DM(ca.Function("Ga", [], [Ga])()["o0"])
+        mu_fn = ca.Function("mu", [lam_f, lam_g, P], [mu])
+        Lxx_fn = ca.Function("Lxx", [x, lam_f, lam_g, P], [ca.vertcat(*Lxx_triu.nonzeros())])
 
         pts = ca.horzcat(*[ca.mtimes(ca.DM(T[j]), W) for j in range(self.d)])
         Jnz = ca.vec(Jp_fn.map(n_pts)(pts))
         A_x = ca.MX(ax_sp, ca.mtimes(SJ, ca.vertcat(Jnz, 1.0)))
-        J = Gx_fn(xm) + ca.mtimes(Ga_dm, A_x)
-        MU = ca.reshape(mu_fn(lfm, lgm), n_out, nint)
+        J = Gx_fn(xm, pm) + ca.mtimes(Ga_m, A_x)
+        MU = ca.reshape(mu_fn(lfm, lgm, pm), n_out, nint)
         nus = ca.horzcat(*[ca.mtimes(ca.DM(M[j]), MU) for j in range(self.d)])
         Hnz = ca.vec(Hp_fn.map(n_pts)(pts, nus))
-        H = ca.MX(h_sp, ca.mtimes(S, ca.vertcat(Hnz, Lxx_fn(xm, lfm, lgm))))
+        H = ca.MX(h_sp, ca.mtimes(S, ca.vertcat(Hnz, Lxx_fn(xm, lfm, lgm, pm))))
         return {
-            "jac_g": ca.Function("jac_g", [xm, pm], [g_fn(xm), J], ["x", "p"], ["g", "jac_g_x"]),
+            "jac_g": ca.Function("jac_g", [xm, pm], [g_m, J], ["x", "p"], ["g", "jac_g_x"]),
             "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [H], ["x", "p", "lam_f", "lam_g"],
                                     ["triu_hess_gamma_x_x"]),
         }
