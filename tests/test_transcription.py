@@ -1,13 +1,19 @@
 """The transcription's interval-by-interval derivatives equal CasADi's own on the full graph."""
 
+import importlib
+
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import snakeplan as sp
-from snakeplan.ocp import Objective, Problem
+from snakeplan.ocp import Limits, Objective, Problem
 from snakeplan.ocp.solve import default_guess
 from snakeplan.ocp.transcription import Transcription, collocation_coefficients
+
+solve_module = importlib.import_module("snakeplan.ocp.solve")  # (snakeplan.ocp.solve is also the function)
 
 #: The assembled derivatives are the same sums of the same terms: round-off only.
 EXACT = 1e-12
@@ -73,13 +79,6 @@ def test_the_mapped_nlp_is_the_inlined_nlp(family, cycles, rng):
 
 
 # -- one transcription per structure -------------------------------------------------------
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from snakeplan.ocp import Limits  # noqa: E402
-import importlib  # noqa: E402
-
-solve_module = importlib.import_module("snakeplan.ocp.solve")  # (snakeplan.ocp.solve is also the function)
 
 
 def _numbers_equal(tr_shared, tr_own, p, rng):

@@ -30,8 +30,8 @@ import numpy as np
 from .. import lie
 from ..analysis import keep_out_points
 from ..errors import InputError
-from ..interrupts import reraise, watch
 from ..gaits import HermiteGait, hermite_coefficients
+from ..interrupts import reraise, watch
 from .compiled import compile_functions
 
 _INF = math.inf
@@ -129,9 +129,7 @@ class Transcription:
         self.R, self.V, self.Z, self.Zend = R, V, Z, Zend
 
         # decision vector, interval by interval (keeps the KKT matrix banded)
-        xs, lbx, ubx = [], [], []
-        lim = problem.limits
-
+        xs = []
         self._pos = {}
         count = [0]
 
