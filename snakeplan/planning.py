@@ -382,8 +382,10 @@ def gait_library(pp, system, junction, family) -> dict:
     from .simulate import evaluate
 
     # (the structure key leaves out the numbers a built NLP takes as arguments; the library's
-    # optima depend on the limits too)
-    key = (structure_key(pp.base), pp.base.limits, family, tuple(np.round(junction, 12)))
+    # problems take the limits, the kino-dynamic fraction, rest_at and the solver options from the base)
+    b = pp.base
+    key = (structure_key(b), b.limits, float(b.kinodynamic_fraction), b.rest_at,
+           tuple(sorted((k, repr(v)) for k, v in b.solver.items())), family, tuple(np.round(junction, 12)))
     if key in _LIBRARY:
         return _LIBRARY[key]
     seeds = junction_kinematic_seeds(system, junction, pp.base.limits, pp.base.period) if family == "kinematic" else []
@@ -434,8 +436,14 @@ def _phase_problem(pp, system, junction, family, cycles, objective, name) -> Pro
     prob = pp.base.replace(family=family, cycles=cycles, rho0=0.0, steady=False, retrace=False,
                            objective=objective, name=name, rest_at=tuple(float(v) for v in junction))
     if family != "kinematic" and system.reduced.n_p == 1:
-        prob = prob.subject_to(lambda s: s.rho == 0.0, name="rho = 0 at the end of the phase", where="end")
+        prob = prob.subject_to(_rho_zero, name="rho = 0 at the end of the phase", where="end")
     return prob
+
+
+def _rho_zero(s):
+    """rho = 0 (one function for every phase: custom constraints are compared by identity, so
+    phases of one structure share a transcription and an IPOPT instance)."""
+    return s.rho == 0.0
 
 
 def junction_kinematic_seeds(system, junction, limits, period) -> list:
@@ -676,7 +684,7 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         specs.append(JointPhase(prob, n // C))
         tr = _transcription(prob, system)
         same = sol.x is not None and sol.cycles == C and len(sol.x) == tr.x.numel()
-        guess.append(sol.x if same else tr.guess_from_gait(sol.to_gait()))
+        guess.append(sol.x if same else tr.guess_from_gait(sol.to_gait(), prob))
     nlp = JointNLP(specs, system, pp.start, pp.displacement, guess,
                    obstacles=[(o.x, o.y, o.radius) for o in pp.obstacles], clearance=pp.clearance,
                    wheels=pp.keep_out == "wheels" and bool(pp.obstacles))

@@ -291,3 +291,34 @@ def test_plan_problem_files_are_checked_strictly(tmp_path):
         from snakeplan.problems import load_problem
 
         load_problem(bad)
+
+
+def test_phase_problems_of_one_structure_share_it_and_the_library_keys_on_the_base_numbers():
+    """Two dynamic phases that differ only in their targets have one NLP structure (their
+    rho = 0 end constraint is one function), and the gait library is not shared by bases that
+    differ in a number the structure key leaves to the built NLP."""
+    import importlib
+
+    from snakeplan import planning
+    from snakeplan.ocp import Objective, Problem
+
+    solve_module = importlib.import_module("snakeplan.ocp.solve")
+    base = Problem(family="kinodynamic", intervals=8)
+    system = base.build_system()
+    pp = planning.PlanProblem(base=base, goal=(1.0, 0.0, 0.0))
+    j = np.zeros(2)
+    a = planning._phase_problem(pp, system, j, "kinodynamic", 2, Objective(target=(0.5, 0, 0)), "a")
+    b = planning._phase_problem(pp, system, j, "kinodynamic", 2, Objective(target=(0.7, 0.1, 0)), "b")
+    assert solve_module.structure_key(a) == solve_module.structure_key(b)
+    planning._LIBRARY.clear()
+    calls = []
+    real = planning.solve
+    try:
+        planning.solve = lambda prob: calls.append(prob.kinodynamic_fraction) or real(prob.replace(solver={"max_iter": 3}))
+        planning.gait_library(pp, system, j, "kinodynamic")
+        n = len(calls)
+        planning.gait_library(planning.PlanProblem(base=base.replace(kinodynamic_fraction=0.3), goal=(1, 0, 0)),
+                              system, j, "kinodynamic")
+    finally:
+        planning.solve = real
+    assert n > 0 and len(calls) == 2 * n and set(calls[n:]) == {0.3}

@@ -157,3 +157,18 @@ def test_a_second_problem_of_the_same_structure_reuses_the_solver_and_gets_its_o
     np.testing.assert_allclose(sb.x, cold.x, rtol=0, atol=1e-12)
     assert sb.objective != sa.objective
     assert np.max(np.abs(sb.rdot)) <= 1.5 + 1e-8  # b's own rate limit holds, not a's
+
+
+@pytest.mark.parametrize("family,cycles", [("kinodynamic", 2), ("kinematic", 1)])
+def test_the_numeric_phases_are_the_symbolic_path_points(family, cycles):
+    """unpack's phases (interval function evaluated for all intervals, increments summed in
+    numpy) equal the NLP's own symbolic phases at every path point and at the end."""
+    p = Problem(family=family, objective=Objective(maximize="x"), intervals=8, cycles=cycles)
+    tr = Transcription(p, sp.systems.get(p.system))
+    x = tr.guess_from_gait(default_guess(p, tr.system))
+    cols = ca.horzcat(*[pt[7][tr.nz:] for pt in tr._points], tr.Zfull_end[tr.nz:])
+    aux = ca.Function("A", [tr.x], [tr._A])(x)
+    ref = np.array(ca.Function("ref", [tr.x, tr.aux], [cols])(x, aux).full())
+    assert tr.phases(x).shape == ref.shape == (tr.nq, cycles * 8 * (tr.d + 1) + 1)
+    assert np.max(np.abs(tr.phases(x) - ref)) <= EXACT
+    assert np.max(np.abs(ref)) > 1e-3  # the guess moves: the comparison is not of zeros

@@ -185,7 +185,7 @@ class JointNLP:
         Jc = ca.Function("Jc", [X], [ca.jacobian(c, X)])
         Hc = ca.Function("Hc", [X, lam_c], [ca.triu(ca.hessian(ca.dot(lam_c, c), X)[0])])
         c_fn = ca.Function("c", [X], [c])
-        ngs = [tr.nlp["g"].numel() for tr in self.trs]
+        ngs = [tr.ng for tr in self.trs]
         xm = ca.MX.sym("x", X.numel())
         pm = ca.MX.sym("p", 0, 1)
         lfm = ca.MX.sym("lam_f")
@@ -228,7 +228,7 @@ class JointNLP:
         lam_x = np.array(res["lam_x"].full()).ravel()
         lam_g = np.array(res["lam_g"].full()).ravel()
         xb = np.cumsum([0] + self.sizes)
-        gb = np.cumsum([0] + [tr.nlp["g"].numel() for tr in self.trs])
+        gb = np.cumsum([0] + [tr.ng for tr in self.trs])
         legs = ca.Function("legs", [self._X], [ca.horzcat(*[D for _, D in self._legs])])(x)
         per_f = [float(v) for v in self._phase_f(x)]
         status = str(stats.get("return_status", "unknown"))

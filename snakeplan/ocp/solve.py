@@ -164,7 +164,7 @@ def _starting_points(problem, system, tr):
         # the iterate and multipliers carry over only to the same NLP layout (a loaded file has
         # no multipliers, and limits or custom constraints can change the number of rows)
         same = (g.layout_key == layout_key(problem) and g.x is not None and g.lam_g is not None
-                and len(g.x) == tr.x.numel() and len(g.lam_g) == tr.nlp["g"].numel())
+                and len(g.x) == tr.x.numel() and len(g.lam_g) == tr.ng)
         if same:
             out.append(("warm start", np.asarray(g.x, dtype=float), (g.lam_x, g.lam_g)))
         else:
@@ -259,7 +259,7 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
             key = (structure_key(problem), tuple(sorted((k, repr(v)) for k, v in options.items())))
             S = _remember(_SOLVERS, key, lambda: _solver(tr, options))
         else:  # the iteration callback is bound when IPOPT is created; keep it alive until done
-            progress = _Progress(tr.x.numel(), tr.nlp["g"].numel(), callback)
+            progress = _Progress(tr.x.numel(), tr.ng, callback)
             S = _solver(tr, options, progress)
         t0 = time.perf_counter()
         with watch():  # Ctrl-C inside IPOPT raises Interrupted here, not a failed optimum
@@ -268,8 +268,8 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
     except RuntimeError as exc:
         reraise(exc)
         # IPOPT threw (e.g. an evaluation error at the first iterate): report it as data
-        res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(tr.nlp["g"].numel()),
-               "lam_x": ca.DM.zeros(x0.size), "lam_g": ca.DM.zeros(tr.nlp["g"].numel())}
+        res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(tr.ng),
+               "lam_x": ca.DM.zeros(x0.size), "lam_g": ca.DM.zeros(tr.ng)}
         text = str(exc)
         status = "Invalid_Option" if "Invalid options" in text or "Unknown option" in text else "Exception"
         stats = {"success": False, "return_status": status, "iter_count": 0, "message": text.splitlines()[-1]}

@@ -159,10 +159,9 @@ class Transcription:
         add(Zend, lambda P: tuple(b.reshape(nz, d + 1, order="F")[:, 0] for b in self._z_bounds(False)(P)))
         x = ca.vertcat(*xs)
 
-        self._g, self._g_bounds, self.groups = [], [], []
+        self._g, self._g_bounds, self._g_linear, self.groups = [], [], [], []
         self._ng = 0
         self._declare_parameters()
-        self._points = []  # (cycle, k, j, t, r, rdot, rddot, z with phases) along the path
         self._cycle_ends = []
         self._collocation()
         self._family_constraints()
@@ -175,13 +174,37 @@ class Transcription:
         self._G = ca.vertcat(*self._g) if self._g else ca.SX.zeros(0, 1)
         self._f = ca.SX(f)
         self.aux = ca.vertcat(*self._aux)
-        self._A = ca.vertcat(*[self.interval(w) for w in self._aux_w])
-        GF = ca.Function("G", [x, self.aux, self.P], [self._G, self._f])
-        g_real, f_real = GF(x, self._A, self.P)
-        self.nlp = {"x": x, "f": f_real, "g": g_real, "p": self.P}
+        self.ng = self._G.numel()
         self._bounds_cache = {}
         b = self.bounds(problem)
         self.lbx, self.ubx, self.lbg, self.ubg = b["lbx"], b["ubx"], b["lbg"], b["ubg"]
+
+    @property
+    def _A(self):
+        """The interval outputs a as SX expressions of x: every interval inlined (tenths of a
+        second; only the inlined NLP needs it)."""
+        if not hasattr(self, "_A_expr"):
+            self._A_expr = ca.vertcat(*[self.interval(w) for w in self._aux_w])
+        return self._A_expr
+
+    @property
+    def nlp(self) -> dict:
+        """``{"x", "f", "g", "p"}``: the NLP as one SX graph, every interval inlined, for CasADi's
+        own derivatives (when :meth:`derivative_functions` cannot assemble them) and for the
+        joint NLP of a plan. Built on first use; a solve with assembled derivatives uses
+        :meth:`mapped_nlp` instead."""
+        if not hasattr(self, "_nlp"):
+            g, f = ca.Function("G", [self.x, self.aux, self.P], [self._G, self._f])(self.x, self._A, self.P)
+            self._nlp = {"x": self.x, "f": f, "g": g, "p": self.P}
+        return self._nlp
+
+    @property
+    def _f_x(self):
+        """The objective as an expression of x and p (f reads the interval outputs only
+        through custom terms on the phases; then those intervals are inlined)."""
+        if not hasattr(self, "_f_x_expr"):
+            self._f_x_expr = self.nlp["f"] if ca.depends_on(self._f, self.aux) else self._f
+        return self._f_x_expr
 
     # -- the numbers of a problem of this structure --------------------------------------
     def _declare_parameters(self):
@@ -227,8 +250,7 @@ class Transcription:
         dict
             ``lbx``, ``ubx`` (nx,), ``lbg``, ``ubg`` (ng,) and ``p`` (np,): IPOPT's arguments.
         """
-        key = id(problem)
-        hit = self._bounds_cache.get(key)
+        hit = self._bounds_cache.get("last")  # (the problem just solved, asked again by its Solution)
         if hit is not None and hit[0] is problem:
             return hit[1]
         if self.red.n_p != 1 and problem.rho0 != 0.0:
@@ -248,9 +270,9 @@ class Transcription:
         lbg, ubg = fill(self._g_bounds)
         p = [fn(problem) for _, fn in self._params.values()]
         out = {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": np.concatenate(p) if p else np.zeros(0)}
-        if len(self._bounds_cache) > 16:
-            self._bounds_cache.clear()
-        self._bounds_cache[key] = (problem, out)
+        for v in out.values():
+            v.setflags(write=False)  # shared with every caller
+        self._bounds_cache["last"] = (problem, out)
         return out
 
     # -- pieces --------------------------------------------------------------------------
@@ -284,9 +306,12 @@ class Transcription:
         rdd = 2 * c2 + 6 * s * c3
         return r, rd, rdd
 
-    def _add(self, name, expr, lb, ub=None):
+    def _add(self, name, expr, lb, ub=None, linear=False):
         """Constraint rows lb <= expr <= ub; ``lb`` is a number or array, or a function of the
-        problem returning (lb, ub) (then ``ub`` is None): the problem's numbers (limits)."""
+        problem returning (lb, ub) (then ``ub`` is None): the problem's numbers (limits).
+        ``linear``: affine in the decision variables and the interval outputs, so the rows
+        add nothing to L_xx (:meth:`derivative_functions` leaves them out of its Hessian;
+        its test against CasADi's full Hessian would catch a wrong flag)."""
         expr = ca.vec(ca.SX(expr))
         n = expr.numel()
         if n == 0:
@@ -295,6 +320,7 @@ class Transcription:
         self._ng += n
         self._g.append(expr)
         self._g_bounds.append((n, lb if callable(lb) else (lb, ub)))
+        self._g_linear.append(np.full(n, bool(linear)))
         if self.groups and self.groups[-1].name == name and self.groups[-1].stop == start:
             self.groups[-1].stop = start + n
         else:
@@ -340,7 +366,7 @@ class Transcription:
         n_out = int(self._aux_slices[-1])
         self._aux, self._aux_w, self._aux_index, self._kin_aux = [], [], [], []
         Q = ca.SX.zeros(self.nq)  # phases at the start of the current interval
-        self._phase_points = []
+        self._records = []  # (c, k, a, Q) of every interval, for the path points (_points)
         for c in range(C):
             for k in range(N):
                 k1 = (k + 1) % N
@@ -353,14 +379,8 @@ class Transcription:
                                                        self._pos[("V", k1)], self._pos[("Z", c, k)]]))
                 if c == 0:
                     self._kin_aux.append(self._aux_part(a, "kin"))
-                self._add("collocation", self._aux_part(a, "res"), 0.0, 0.0)
-                rel = ca.reshape(self._aux_part(a, "rel"), self.nq, d + 1)
-                t0 = (c * N + k) * h
-                for j in range(d + 1):
-                    r, rd, rdd = self.base(k, self.tau[j] * h)
-                    phase = Q + rel[:, j]
-                    self._points.append((c, k, j, t0 + self.tau[j] * h, r, rd, rdd, ca.vertcat(Zk[:, j], phase)))
-                    self._phase_points.append(phase)
+                self._add("collocation", self._aux_part(a, "res"), 0.0, 0.0, linear=True)
+                self._records.append((c, k, a, Q))
                 Q = Q + self._aux_part(a, "dQ")
                 if k + 1 < N:
                     nxt = self.Z[c][k + 1][:, 0]
@@ -368,12 +388,30 @@ class Transcription:
                     nxt = self.Z[c + 1][0][:, 0]
                 else:
                     nxt = self.Zend
-                self._add("continuity", self._aux_part(a, "end") - nxt, 0.0, 0.0)
+                self._add("continuity", self._aux_part(a, "end") - nxt, 0.0, 0.0, linear=True)
                 if k + 1 == N:
                     self._cycle_ends.append(ca.vertcat(nxt, Q))
         self.Zfull_end = self._cycle_ends[-1]
         if not self.kinematic:  # eta(0) = ln h(r(0)); rho = h p needs h at the start
             self._add("initial state", self.Z[0][0][1, 0] - ca.log(red.h(self.R[:, 0])), 0.0, 0.0)
+
+    @property
+    def _points(self) -> list:
+        """(cycle, k, j, t, r, rdot, rddot, z with phases) at every point of every interval,
+        symbolic: for custom constraints and costs and the planner's keep-out, built on first
+        use (most NLPs never need them)."""
+        if not hasattr(self, "_points_list"):
+            out = []
+            d, h, N = self.d, self.h, self.N
+            for c, k, a, Q in self._records:
+                rel = ca.reshape(self._aux_part(a, "rel"), self.nq, d + 1)
+                Zk = self.Z[c][k]
+                t0 = (c * N + k) * h
+                for j in range(d + 1):
+                    r, rd, rdd = self.base(k, self.tau[j] * h)
+                    out.append((c, k, j, t0 + self.tau[j] * h, r, rd, rdd, ca.vertcat(Zk[:, j], Q + rel[:, j])))
+            self._points_list = out
+        return self._points_list
 
     def state_at_cycle_end(self, c):
         """Symbolic fiber state (core states and phases) at the end of cycle c (0-based)."""
@@ -386,54 +424,60 @@ class Transcription:
             kin = ca.vertcat(*self._kin_aux)
             if p.rest_at is not None and self.tau[-1] == 1.0:
                 kin = kin[:-1]  # t = T: rdot = 0 there, the condition holds identically (degenerate)
-            self._add("kinematic (rho_dot = 0)", kin, -KINEMATIC_BAND, KINEMATIC_BAND)
+            self._add("kinematic (rho_dot = 0)", kin, -KINEMATIC_BAND, KINEMATIC_BAND, linear=True)
         if p.family == "dynamic":
             if p.retrace:
                 for k in range(0, N // 2 + 1):
                     k2 = (N - k) % N
                     if k2 != k:
-                        self._add("retrace", self.R[:, k2] - self.R[:, k], 0.0, 0.0)
-                    self._add("retrace", self.V[:, k2] + self.V[:, k] if k2 != k else self.V[:, k], 0.0, 0.0)
+                        self._add("retrace", self.R[:, k2] - self.R[:, k], 0.0, 0.0, linear=True)
+                    self._add("retrace", self.V[:, k2] + self.V[:, k] if k2 != k else self.V[:, k], 0.0, 0.0, linear=True)
             else:
                 z1 = self.state_at_cycle_end(0)
-                self._add("zero area (I_GEO = 0)", z1[[self._idx[f"I_geo{i}"] for i in (1, 2, 3)]], 0.0, 0.0)
+                self._add("zero area (I_GEO = 0)", z1[[self._idx[f"I_geo{i}"] for i in (1, 2, 3)]], 0.0, 0.0, linear=True)
         if p.family == "kinodynamic":
             i, s = p.objective.direction
             z = self.Zfull_end
             geo, dyn = s * z[self._idx[f"I_geo{i + 1}"]], s * z[self._idx[f"I_dyn{i + 1}"]]
             f = self._param_sym["kinodynamic_fraction"]
             self._add("kinodynamic", ca.vertcat(geo - f * (geo + dyn), dyn - f * (geo + dyn), geo + dyn),
-                      0.0, _INF)
+                      0.0, _INF, linear=True)
         if p.steady and not self.kinematic:
             # rho(0) is the variable fixed to rho0 by its bounds
-            self._add("steady (rho(T) = rho(0))", self.state_at_cycle_end(0)[0] - self.Z[0][0][0, 0], 0.0, 0.0)
+            self._add("steady (rho(T) = rho(0))", self.state_at_cycle_end(0)[0] - self.Z[0][0][0, 0], 0.0, 0.0, linear=True)
+
+    def _pieces(self):
+        """The cubic pieces of the base curve as (m, N) SX matrices, column k on interval k:
+        (c0, c1, c2, c3) of r = c0 + c1 s + c2 s^2 + c3 s^3 in the local time s, built with
+        whole-matrix operations (one per coefficient, not one per interval)."""
+        if not hasattr(self, "_piece_matrices"):
+            R, V, h = self.R, self.V, self.h
+            R1 = ca.horzcat(R[:, 1:], R[:, :1])  # r_{k+1}, closing onto r_0
+            V1 = ca.horzcat(V[:, 1:], V[:, :1])
+            D = R1 - R
+            self._piece_matrices = (R, V, 3 * D / h**2 - (2 * V + V1) / h, -2 * D / h**3 + (V + V1) / h**2)
+        return self._piece_matrices
 
     def _limits(self):
         lim, m = self.problem.limits, self.m
         N, h = self.N, self.h
         lo, hi = lim.bounds("alpha", m)
         acc = lim.bounds("alpha_ddot", m)
+        c0, c1, c2, c3 = self._pieces()
+        R1, V1 = c0 + h * (c1 + h * (c2 + h * c3)), c1 + h * (2 * c2 + 3 * h * c3)  # the next knots
 
-        def joint(P):
-            a, b = P.limits.bounds("alpha", m)
-            return np.tile(a, 2), np.tile(b, 2)
+        def tiled(name, copies):
+            def bounds(P):
+                a, b = P.limits.bounds(name, m)
+                return np.tile(a, copies * N), np.tile(b, copies * N)
+            return bounds
 
-        def accel(P):
-            a, b = P.limits.bounds("alpha_ddot", m)
-            return np.tile(a, 2), np.tile(b, 2)
-
-        for k in range(N):
-            k1 = (k + 1) % N
-            R0, R1, V0, V1 = self.R[:, k], self.R[:, k1], self.V[:, k], self.V[:, k1]
-            # Bernstein control points of the cubic r (the end points are knots, bounded as
-            # variables) and of the quadratic rdot
-            P = self._bernstein_points(k)
-            self._add("joint limits", ca.vertcat(P[1], P[2]), joint)
-            self._add("rate limits", 3 * (R1 - R0) / h - V0 - V1, lambda P: P.limits.bounds("alpha_dot", m))
-            if acc is not None:
-                _, _, a0 = self.base(k, 0.0)
-                _, _, a1 = self.base(k, h)
-                self._add("acceleration limits", ca.vertcat(a0, a1), accel)
+        # Bernstein control points of the cubic r (the end points are knots, bounded as
+        # variables) and of the quadratic rdot, interval by interval (column-major vec)
+        self._add("joint limits", ca.vec(ca.vertcat(c0 + h * c1 / 3, R1 - h * V1 / 3)), tiled("alpha", 2), linear=True)
+        self._add("rate limits", ca.vec(3 * (R1 - c0) / h - c1 - V1), tiled("alpha_dot", 1), linear=True)
+        if acc is not None:
+            self._add("acceleration limits", ca.vec(ca.vertcat(2 * c2, 2 * c2 + 6 * h * c3)), tiled("alpha_ddot", 2), linear=True)
         margin = float(lim.singularity_margin)
         self.singular_points = keep_out_points(self.system, margin, float(np.min(lo)), float(np.max(hi)))
         if margin > 0 and self.singular_points.size:
@@ -447,11 +491,12 @@ class Transcription:
                 margin = float(P.limits.singularity_margin)
                 return (margin + chord**2 / (8 * margin)) ** 2, _INF
 
-            for k in range(self.N):
-                for s_ in np.arange(KEEP_OUT_POINTS) / KEEP_OUT_POINTS * h:
-                    r, _, _ = self.base(k, s_)
-                    for s in self.singular_points:
-                        self._add("singularity margin", ca.sumsqr(r - s), keep_out)
+            rows = []  # (KEEP_OUT_POINTS * points, N): interval by interval, then time, then point
+            for s_ in np.arange(KEEP_OUT_POINTS) / KEEP_OUT_POINTS * h:
+                r = c0 + s_ * (c1 + s_ * (c2 + s_ * c3))
+                for pt in self.singular_points:
+                    rows.append(ca.sum1((r - ca.DM(pt)) ** 2))
+            self._add("singularity margin", ca.vec(ca.vertcat(*rows)), keep_out)
 
     def signals(self, t, r, rd, rdd, z):
         """The named symbolic signals custom constraints and costs receive."""
@@ -482,7 +527,7 @@ class Transcription:
             scale = self.C if obj.per_cycle else 1
             f -= s * pose[i] / scale
         elif obj.target_mode == "equality":
-            self._add("target displacement", pose - self._param_sym["target"], 0.0, 0.0)
+            self._add("target displacement", pose - self._param_sym["target"], 0.0, 0.0, linear=True)
         else:
             f += ca.sumsqr(self._param_sym["sqrt_weights"] * (pose - self._param_sym["target"]))
         if obj.effort > 0:
@@ -499,14 +544,11 @@ class Transcription:
         return f
 
     def effort_expression(self):
-        """Integral of |rddot|^2 over one period, exact for the piecewise-linear rddot."""
-        total = 0
-        h = self.h
-        for k in range(self.N):
-            _, _, a = self.base(k, 0.0)
-            _, _, b = self.base(k, h)
-            total += ca.sumsqr(a) * h / 3 + ca.dot(a, b) * h / 3 + ca.sumsqr(b) * h / 3
-        return total
+        """Integral of |rddot|^2 over one period, exact for the piecewise-linear rddot:
+        h/3 (a^2 + a b + b^2) per interval and joint, a and b its end values."""
+        _, _, c2, c3 = self._pieces()
+        a, b = 2 * c2, 2 * c2 + 6 * self.h * c3
+        return self.h / 3 * ca.sum1(ca.sum2(a * a + a * b + b * b))
 
     def _custom_constraints(self):
         for con in self.problem.constraints:
@@ -630,7 +672,7 @@ class Transcription:
             for c in range(C):
                 Z[c, k] = x[pos:pos + nz * (d + 1)].reshape(d + 1, nz); pos += nz * (d + 1)
         Zend = x[pos:pos + nz]
-        P = np.array(self.phase_function(x).full())  # (nq, C N (d+1) + 1)
+        P = self.phases(x)  # (nq, C N (d+1) + 1)
         phases = P[:, :-1].T.reshape(C, N, d + 1, self.nq)
         full = np.concatenate([Z, phases], axis=3)
         return {"r": R, "rdot": V, "z": full, "z_end": np.concatenate([Zend, P[:, -1]])}
@@ -654,12 +696,12 @@ class Transcription:
         W = ca.reshape(X[idx.ravel().tolist()], idx.shape[1], idx.shape[0])  # column i: interval i's w
         A = self.interval.map(idx.shape[0])(W)  # (len(a), C N): the stacked interval outputs, in aux order
         g = ca.Function("G", [self.x, self.aux, self.P], [self._G])(X, ca.vec(A), Pm)
-        f = ca.Function("f", [self.x, self.P], [self.nlp["f"]])(X, Pm)  # f reads few intervals: a small graph
+        f = ca.Function("f", [self.x, self.P], [self._f_x])(X, Pm)  # f reads few intervals: a small graph
         return {"x": X, "f": f, "g": g, "p": Pm}
 
     def objective_gradient(self) -> ca.Function:
         """(x, p) -> (f, grad f), from the objective's own SX graph (nlpsol's ``grad_f``)."""
-        f = self.nlp["f"]
+        f = self._f_x
         return ca.Function("grad_f", [self.x, self.P], [f, ca.gradient(f, self.x)], ["x", "p"],
                            ["f", "grad_f_x"])
 
@@ -689,7 +731,11 @@ class Transcription:
         lam_g = ca.SX.sym("lam_g", ng)
         L = lam_f * f + ca.dot(lam_g, G)
         mu = ca.gradient(L, a)
-        Gx, Ga, Lxx = ca.jacobian(G, x), ca.jacobian(G, a), ca.hessian(L, x)[0]
+        # L_xx from the rows not affine in (x, a) alone: most of G is collocation, continuity
+        # and limits, and differentiating it twice costs more than all the rest
+        nonlinear = np.flatnonzero(~np.concatenate(self._g_linear)) if self._g_linear else np.zeros(0, int)
+        L_nl = lam_f * f + ca.dot(lam_g[nonlinear.tolist()], ca.vertcat(*self._g)[nonlinear.tolist()])
+        Gx, Ga, Lxx = ca.jacobian(G, x), ca.jacobian(G, a), ca.hessian(L_nl, x)[0]
         xa = ca.vertcat(x, a)
         # (the parameters p may enter anywhere: they are constants during a solve)
         if (ca.jacobian(mu, xa).nnz() or ca.depends_on(Ga, xa) or ca.depends_on(Gx, a)
@@ -771,7 +817,7 @@ class Transcription:
         lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
         W = ca.reshape(xm[idx.ravel().tolist()], nw, nint)
         # g through the mapped interval function, like mapped_nlp (not the inlined graph)
-        g_m = ca.Function("g", [x, P], [self.nlp["g"]])(xm, pm)
+        g_m = ca.Function("G", [x, a, P], [G])(xm, ca.vec(self.interval.map(nint)(W)), pm)
         Gx_fn = ca.Function("Gx", [x, P], [Gx])
         if ca.depends_on(Ga, P):  # e.g. the kino-dynamic fraction weighs the phases
             Ga_m = ca.Function("Ga", [P], [Ga])(pm)
@@ -858,14 +904,23 @@ class Transcription:
             M.append(Ml)
         return Hp_fn, Hp.sparsity(), T, M
 
-    @property
-    def phase_function(self) -> ca.Function:
-        """x -> phases at every path point and at the end, (nq, C N (d+1) + 1)."""
-        if not hasattr(self, "_phase_fn"):
-            cols = ca.horzcat(*self._phase_points, self.Zfull_end[self.nz:])
-            inner = ca.Function("phases_aux", [self.x, self.aux], [cols])
-            self._phase_fn = ca.Function("phases", [self.x], [inner(self.x, self._A)])
-        return self._phase_fn
+    def phases(self, x) -> np.ndarray:
+        """The phases I_GEO, I_DYN at every path point and at the end of the motion, (nq,
+        C N (d+1) + 1), from a decision vector: each interval's phases relative to its start
+        (from the interval function, evaluated for all intervals at once) plus the sum of the
+        increments of the intervals before it."""
+        if not hasattr(self, "_interval_map"):
+            self._interval_map = self.interval.map(len(self._aux_index))
+        x = np.asarray(x, dtype=float).ravel()
+        idx = np.asarray(self._aux_index)  # (C N, len(w))
+        A = np.array(self._interval_map(x[idx].T).full())  # (len(a), C N)
+        sl, nq, d = self._aux_slices, self.nq, self.d
+        dQ = A[int(sl[2]):int(sl[3])]  # (nq, C N)
+        rel = A[int(sl[3]):int(sl[4])].reshape(d + 1, nq, -1)  # column-major (nq, d + 1) per interval
+        start = np.cumsum(dQ, axis=1) - dQ  # phases at each interval's start
+        pts = start[None, :, :] + rel  # (d + 1, nq, C N)
+        cols = pts.transpose(1, 2, 0).reshape(nq, -1)  # interval by interval, point by point
+        return np.hstack([cols, np.sum(dQ, axis=1, keepdims=True)])
 
 
 def _integration_matrices(points):

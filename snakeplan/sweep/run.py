@@ -388,8 +388,9 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
     verify : bool
         Verify every converged point independently (reduced and full model re-simulation).
     jit : bool
-        Compile the point derivatives to C. Off by default: every parameter value is a new NLP
-        structure, and compiling it (~1.4 s) costs more than a warm start's few iterations save.
+        Compile the point derivatives to C. Off by default: over the system's parameters every
+        value is a new point function, and compiling it (~1.4 s) costs more than a warm start's
+        few iterations save (values of limits, targets or weights share one built NLP).
     retry : bool
         Retry a failed point with a fresh multi-start, then from its other solved neighbours.
     progress : callable, optional
