@@ -33,6 +33,7 @@ from ..errors import InputError
 from ..gaits import HermiteGait, hermite_coefficients
 from ..interrupts import reraise, watch
 from .compiled import compile_functions
+from .compiled import enabled as compiled_enabled
 
 _INF = math.inf
 
@@ -750,10 +751,8 @@ class Transcription:
 
         # Jacobian, point by point as well: d out / d w = sum_j M_j^T Jphi(p_j) T_j + K with
         # K constant (the collocation and continuity terms linear in Z)
-        Hp_fn, Hp_sp, T, M = self._point_hessian()
-        Jp_fn, Jp_sp = self._point_jacobian()
-        # these two small functions are evaluated at every collocation point each iteration
-        Hp_fn, Jp_fn = compile_functions([Hp_fn, Jp_fn])
+        Hp_fn, Hp_sp, Jp_fn, Jp_sp = self._point_derivatives()
+        T, M = self._point_maps()
         n_pts = self.d * nint
         K = self._constant_jacobian(Jw, w, Jp_fn, Jp_sp, T, M)
         jr_, jc_ = (np.array(v) for v in Jp_sp.get_triplet())
@@ -847,11 +846,27 @@ class Transcription:
         kin = [self.kin_residual(p[:m], p[m:2 * m])] if self.kin_residual is not None else []
         return p, ca.vertcat(zdot, qdot, *kin)
 
-    def _point_jacobian(self):
-        """(Function p -> nonzeros of d phi / d p, their sparsity)."""
-        p, phi = self._point_function()
-        Jp = ca.jacobian(phi, p)
-        return ca.Function("point_jacobian", [p], [_cse(ca.vertcat(*Jp.nonzeros()))]), Jp.sparsity()
+    def _point_derivatives(self):
+        """The point function phi(p) = (zdot, qdot, rdot^T sigma rdot) of p = (r, rdot, z)
+        differentiated: (Function (p, nu) -> nonzeros of Hess(nu^T phi), its sparsity,
+        Function p -> nonzeros of d phi / d p, its sparsity), compiled (:mod:`.compiled`).
+
+        phi depends on the system and the family alone (not on N, the period or the problem's
+        numbers), so the pair is built once per system and family and shared by every
+        transcription of them in the process: a plan's phases, a sweep's points."""
+        memo = self.red.__dict__.setdefault("_point_derivatives", {})
+        key = (self.kinematic, self.kin_residual is not None, compiled_enabled())
+        if key not in memo:
+            p, phi = self._point_function()
+            nu = ca.SX.sym("nu", phi.numel())
+            Hp = ca.hessian(ca.dot(nu, phi), p)[0]
+            Hp_fn = ca.Function("point_hessian", [p, nu], [_cse(ca.vertcat(*Hp.nonzeros()))])
+            Jp = ca.jacobian(phi, p)
+            Jp_fn = ca.Function("point_jacobian", [p], [_cse(ca.vertcat(*Jp.nonzeros()))])
+            # these two small functions are evaluated at every collocation point each iteration
+            Hp_fn, Jp_fn = compile_functions([Hp_fn, Jp_fn])
+            memo[key] = (Hp_fn, Hp.sparsity(), Jp_fn, Jp.sparsity())
+        return memo[key]
 
     def _constant_jacobian(self, Jw, w, Jp_fn, Jp_sp, T, M) -> np.ndarray:
         """K = d out / d w - sum_j M_j^T Jphi(p_j) T_j, which is constant; checked at two points."""
@@ -869,16 +884,12 @@ class Transcription:
         K[np.abs(K) < 1e-14] = 0.0
         return K
 
-    def _point_hessian(self):
-        """The point function phi(p) = (zdot, qdot, rdot^T sigma rdot) of p = (r, rdot, z):
-        (Function (p, nu) -> nonzeros of Hess(nu^T phi), their sparsity, T_j with p_j = T_j w,
-        M_j with nu_j = M_j mu)."""
+    def _point_maps(self):
+        """The linear maps of the point function's inputs and multipliers: (T_j with
+        p_j = T_j w, M_j with nu_j = M_j mu), j = 1..d."""
         m, nz, nq, d, h = self.m, self.nz, self.nq, self.d, self.h
-        p, phi = self._point_function()
         kin = [True] if self.kin_residual is not None else []
-        nu = ca.SX.sym("nu", phi.numel())
-        Hp = ca.hessian(ca.dot(nu, phi), p)[0]
-        Hp_fn = ca.Function("point_hessian", [p, nu], [_cse(ca.vertcat(*Hp.nonzeros()))])
+        n_phi = nz + nq + len(kin)  # zdot, qdot and the kinematic residual
         # the linear maps w -> p_j and mu -> nu_j
         w = ca.SX.sym("w", self.interval.size1_in(0))
         R0, R1, V0, V1 = w[:m], w[m:2 * m], w[2 * m:3 * m], w[3 * m:4 * m]
@@ -893,7 +904,7 @@ class Transcription:
         n_out = int(sl[-1])
         M = []
         for l in range(d):
-            Ml = np.zeros((phi.numel(), n_out))
+            Ml = np.zeros((n_phi, n_out))
             Ml[:nz, sl[0] + l * nz:sl[0] + (l + 1) * nz] = h * np.eye(nz)  # res_l = h zdot_l - ...
             Ml[nz:nz + nq, sl[2]:sl[3]] += h * self.Bint[l] * np.eye(nq)  # dQ
             for jj in range(1, d + 1):  # rel column jj (column 0 is zero)
@@ -902,7 +913,7 @@ class Transcription:
             if kin:
                 Ml[nz + nq, sl[4] + l] = 1.0
             M.append(Ml)
-        return Hp_fn, Hp.sparsity(), T, M
+        return T, M
 
     def phases(self, x) -> np.ndarray:
         """The phases I_GEO, I_DYN at every path point and at the end of the motion, (nq,
