@@ -1,60 +1,332 @@
-"""Benchmark: solving gait NLPs with snakeplan vs. a Fourier + SLSQP + solve_ivp baseline.
+"""Benchmark: where snakeplan's solve time goes as N grows, re-solves of one structure, and peers.
 
 Prints, in one run:
-  * build time (seed search + transcription + derivative assembly) and solve time (IPOPT
-    iterations, wall time, share in function evaluations) for the named problems
-    vis-kinematic-x and vis-kinodynamic-x at N = 60;
-  * the same for N = 30, 60, 120, 240 (vis-kinodynamic-x), to show how the cost grows with N;
-  * the kinematic-x goal solved the way a user would without snakeplan: a Fourier-parameterised
-    gait under the same limits optimized by scipy.optimize.minimize (SLSQP) around a
-    solve_ivp simulation of a hand-written numpy model, and the time ratio.
 
-Usage: python scripts/bench_solve.py [--baseline-iterations 40] [--skip-baseline]
+* for N = 30, 60, 120, 240, 480 and the named problems vis-kinodynamic-x and vis-kinematic-x:
+  IPOPT iterations, IPOPT seconds (``Solution.solve_time``), ms per iteration, the NLP build
+  split into transcription (``Transcription`` and its derivative assembly,
+  ``tr.derivatives``) and nlpsol creation (``Solution.build_time``), the rest of ``solve()``
+  (seed search, guess), the return status and x per cycle; whether build <= IPOPT holds;
+  and the exponent p of a least-squares fit ms/iteration ~ N^p (log-log) per problem. Every
+  row starts from ``clear_caches()`` (a cold NLP build) with the compile cache warm: each row
+  is preceded by an untimed solve of the same problem and N with IPOPT stopped after 3
+  iterations, which builds (and if need be compiles) everything a full solve does. IPOPT's
+  ``max_iter`` is capped (``--max-iter``, default 300) so that vis-kinematic-x at N = 480,
+  which may not converge, stays within minutes; an unconverged row is marked so;
+* a second solve of vis-kinodynamic-x at N = 80 (its own) with another rate box (``limits.alpha_dot``)
+  and effort weight: both are NLP bounds and parameters, so the transcription and the IPOPT
+  instance of the first solve serve it (``len(_SOLVERS)`` stays 1); its NLP build time
+  against the target of 50 ms, and the rest of its ``solve()`` wall besides IPOPT;
+* peers, in the same run: rockit (``bench_rockit.solve_rockit``, same problem, same IPOPT
+  options and seed, limits at its nodes) against snakeplan's ``solve()`` wall at N = 80, and
+  the Fourier + SLSQP + ``solve_ivp`` baseline (``baseline``) against snakeplan on
+  vis-kinematic-x; then ``python -m snakeplan.cli solve vis-kinodynamic-x --intervals 80``
+  end to end in a fresh process (median of 3) against rockit's total wall, with the largest
+  violation of the limits between the nodes for both curves (20 points per interval);
+* the targets as met / NOT met, with the numbers.
+
+rockit's wall is measured in this process with rockit imported and the system built
+beforehand, so the end-to-end ratio charges Python's start and snakeplan's imports to
+snakeplan alone.
+
+Usage: python scripts/bench_solve.py [--problems vis-kinodynamic-x,vis-kinematic-x] [--max-n 480]
+       [--max-iter 300] [--skip-rockit] [--skip-baseline] [--baseline-iterations 40]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import importlib
 import math
 import os
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
 
+import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize
 
 import snakeplan as sp
-from snakeplan.ocp import clear_caches, solve
-
-# builds are timed from nothing: a fresh folder for the compiled derivative functions, so
-# that "build" includes compiling them (once per problem structure)
-os.environ["SNAKEPLAN_CACHE"] = tempfile.mkdtemp(prefix="snakeplan-bench-")
+from snakeplan.analysis import keep_out_points
+from snakeplan.ocp import Objective, clear_caches
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from bench_evaluate import numpy_vis_rhs  # noqa: E402
+from bench_evaluate import numpy_vis_rhs
+
+# the module, not the function snakeplan.ocp re-exports under the same name: its
+# _transcription and best_seed are wrapped with timers, and its _SOLVERS counted
+solve_mod = importlib.import_module("snakeplan.ocp.solve")
 
 #: Effort weight of the baseline's objective (that of the named problem vis-kinematic-x).
 EFFORT = 0.01
 KIN_BAND = 1e-4
 
+INTERVALS = (30, 60, 120, 240, 480)
+PROBLEMS = ("vis-kinodynamic-x", "vis-kinematic-x")
+#: N of the re-solve and of the peer comparisons: the named problem's own, whose file verifies
+#: (at N = 60 its prediction error, 1.2e-4, is just over verify's tolerance).
+PEER_N = 80
+#: IPOPT iterations of the untimed solve before each row (enough to build everything).
+WARM_ITERATIONS = 3
+#: Points per interval at which the limits are checked between the nodes (as bench_rockit).
+REFINE = 20
+#: A violation of the limits below this (rad, rad/s) counts as holding them.
+LIMIT_TOL = 1e-6
 
-def run(problem):
-    """Solve from a cold cache: returns (build s, Solution)."""
-    clear_caches()
+TARGET_RESOLVE_BUILD = 0.050
+TARGET_ROCKIT_RATIO = 10.0
+
+
+# -- timing one solve ------------------------------------------------------------------------
+
+SPENT = {"transcription": 0.0, "seed search": 0.0}
+
+
+def _instrument():
+    """Wrap solve's transcription and seed search with timers (into SPENT).
+
+    The wrapped transcription also assembles the derivatives: ``tr.derivatives`` is built
+    lazily, inside nlpsol's creation, so without this ``Solution.build_time`` would hold
+    both the assembly and nlpsol. Returns a function that restores the originals."""
+    originals = solve_mod._transcription, solve_mod.best_seed
+
+    def transcription(problem, system):
+        t0 = time.perf_counter()
+        try:
+            tr = originals[0](problem, system)
+            tr.derivatives  # noqa: B018  (assembled here, timed as transcription)
+            return tr
+        finally:
+            SPENT["transcription"] += time.perf_counter() - t0
+
+    def seed(*a, **k):
+        t0 = time.perf_counter()
+        try:
+            return originals[1](*a, **k)
+        finally:
+            SPENT["seed search"] += time.perf_counter() - t0
+
+    solve_mod._transcription, solve_mod.best_seed = transcription, seed
+
+    def restore():
+        solve_mod._transcription, solve_mod.best_seed = originals
+    return restore
+
+
+def timed_solve(problem, cold=True) -> dict:
+    """One ``solve(problem)``, timed by step; ``cold`` clears the NLP caches first.
+
+    Returns
+    -------
+    dict
+        ``sol``, ``wall`` (the solve() call), ``ipopt``, ``transcription``, ``nlpsol``,
+        ``build`` (the two together), ``seeds``, ``rest`` (wall - IPOPT - build: seed search,
+        guess, bounds, unpacking) and ``resim`` (the re-simulation, which Solution does
+        lazily on first use of ``motion``; timed after the call).
+    """
+    if cold:
+        clear_caches()
+    for k in SPENT:
+        SPENT[k] = 0.0
     t0 = time.perf_counter()
-    sol = solve(problem)
-    total = time.perf_counter() - t0
-    return total - sol.solve_time, sol
+    sol = solve_mod.solve(problem)
+    wall = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    try:
+        sol.motion  # noqa: B018
+    except sp.SnakeplanError:
+        pass  # an unconverged curve may not re-simulate; x is then reported as nan
+    resim = time.perf_counter() - t1
+    build = SPENT["transcription"] + sol.build_time
+    return {"sol": sol, "wall": wall, "ipopt": sol.solve_time, "transcription": SPENT["transcription"],
+            "nlpsol": sol.build_time, "build": build, "seeds": SPENT["seed search"],
+            "rest": wall - sol.solve_time - build, "resim": resim}
 
 
-def row(label, build, sol):
-    share = sol.function_time / sol.solve_time if sol.solve_time else float("nan")
-    x = sol.displacement.x
-    print(f"  {label:<22} build {build:6.2f} s  solve {sol.solve_time:6.2f} s  {sol.iterations:4d} it  "
-          f"fn share {share:4.0%}  x/cycle {x:+.4f} m  {sol.return_status}  family {sol.family}")
+def x_per_cycle(sol) -> float:
+    try:
+        return float(sol.displacement.x)
+    except sp.SnakeplanError:
+        return math.nan
 
+
+def curve_violation(sol, problem, system) -> float:
+    """Largest violation (>= 0, rad or rad/s) of the joint and rate boxes and the keep-out on
+    REFINE points per interval of the solution's curve, between the nodes included."""
+    m = system.m
+    lim = problem.limits
+    lo, hi = lim.bounds("alpha", m)
+    vlo, vhi = lim.bounds("alpha_dot", m)
+    t = np.linspace(0.0, float(problem.period), REFINE * int(problem.intervals), endpoint=False)
+    R, V, _ = sol.to_gait().sample(t)
+    viol = max(0.0, float(np.max(R - hi)), float(np.max(lo - R)), float(np.max(V - vhi)), float(np.max(vlo - V)))
+    margin = float(lim.singularity_margin)
+    if margin > 0:
+        for s in keep_out_points(system, margin, float(np.min(lo)), float(np.max(hi))):
+            viol = max(viol, float(np.max(margin - np.linalg.norm(R - s, axis=1))))
+    return viol
+
+
+def verdict(ok: bool) -> str:
+    return "met    " if ok else "NOT met"
+
+
+# -- 1. cost growth with N ----------------------------------------------------------------------
+
+def scaling(names, ns, max_iter, targets):
+    print(f"1. cost growth with N (cold NLP build, compile cache warm; IPOPT max_iter {max_iter}; "
+          f"build = transcription + nlpsol; rest = seed search, guess)")
+    print(f"  {'problem':<18} {'N':>4} {'it':>4} {'IPOPT s':>8} {'ms/it':>7} {'transcr s':>9} {'nlpsol s':>8} "
+          f"{'build s':>8} {'build<=IPOPT':>12} {'rest s':>6} {'wall s':>7}  {'x/cycle m':>9}  status")
+    for name in names:
+        pts = []
+        for n in ns:
+            problem = sp.load_problem(name).replace(intervals=n, solver={"max_iter": max_iter})
+            clear_caches()
+            solve_mod.solve(problem.replace(solver={"max_iter": WARM_ITERATIONS}))  # untimed: warms the compile cache
+            m = timed_solve(problem)
+            sol = m["sol"]
+            ms = 1e3 * sol.solve_time / sol.iterations if sol.iterations else math.nan
+            ok = m["build"] <= m["ipopt"]
+            status = sol.return_status if sol.success else f"{sol.return_status} (NOT converged)"
+            print(f"  {name:<18} {n:4d} {sol.iterations:4d} {m['ipopt']:8.2f} {ms:7.1f} {m['transcription']:9.2f} "
+                  f"{m['nlpsol']:8.3f} {m['build']:8.2f} {'met' if ok else 'NOT met':>12} {m['rest']:6.2f} "
+                  f"{m['wall']:7.2f}  {x_per_cycle(sol):+9.4f}  {status}", flush=True)
+            targets.append((f"build <= IPOPT, {name} N={n}", ok,
+                            f"build {m['build']:.2f} s vs IPOPT {m['ipopt']:.2f} s"))
+            if sol.iterations:
+                pts.append((n, ms, m["build"]))
+        if len(pts) >= 2:
+            logn = np.log([p[0] for p in pts])
+            p_it = np.polyfit(logn, np.log([p[1] for p in pts]), 1)[0]
+            p_build = np.polyfit(logn, np.log([p[2] for p in pts]), 1)[0]
+            print(f"  {name}: IPOPT time per iteration ~ N^{p_it:.2f}, build ~ N^{p_build:.2f} "
+                  f"(least squares in log-log over N = {', '.join(str(p[0]) for p in pts)})")
+
+
+# -- 2. a second solve of the same structure --------------------------------------------------
+
+def resolve(targets):
+    base = sp.load_problem("vis-kinodynamic-x").replace(intervals=PEER_N)
+    other = base.replace(limits=dataclasses.replace(base.limits, alpha_dot=(-1.8, 1.8)),
+                         objective=Objective(maximize="x", effort=0.08))
+    system = base.build_system()
+    print(f"2. second solve of the same structure with new parameters (vis-kinodynamic-x, N = {PEER_N}): "
+          f"alpha_dot {base.limits.alpha_dot} -> {other.limits.alpha_dot}, effort {base.objective.effort} -> "
+          f"{other.objective.effort}")
+    first = timed_solve(base)
+    second = timed_solve(other, cold=False)
+    same_key = solve_mod.structure_key(base) == solve_mod.structure_key(other)
+    n_solvers, n_tr = len(solve_mod._SOLVERS), len(solve_mod._TRANSCRIPTIONS)
+    for label, m in (("first (cold)", first), ("second", second)):
+        sol = m["sol"]
+        print(f"  {label:<13} NLP build {1e3 * m['build']:7.1f} ms (transcription {1e3 * m['transcription']:6.1f}, "
+              f"nlpsol {1e3 * m['nlpsol']:6.1f})  IPOPT {m['ipopt']:5.2f} s {sol.iterations:3d} it  "
+              f"wall - IPOPT {m['wall'] - m['ipopt']:5.2f} s (seed search {m['seeds']:.2f}, other "
+              f"{m['wall'] - m['ipopt'] - m['build'] - m['seeds']:.2f}; re-simulation afterwards "
+              f"{m['resim']:.2f})  x/cycle {x_per_cycle(sol):+.4f}  {sol.return_status}")
+    vmax = float(np.max(np.abs(second["sol"].to_gait().sample(
+        np.linspace(0, float(other.period), REFINE * PEER_N, endpoint=False))[1])))
+    print(f"  structure keys equal: {same_key}; after both solves len(_SOLVERS) = {n_solvers}, "
+          f"len(_TRANSCRIPTIONS) = {n_tr} ({'reused' if n_solvers == 1 and n_tr == 1 else 'NOT reused'}); "
+          f"second solve max |alpha_dot| {vmax:.4f} rad/s (box 1.8), limits violation "
+          f"{curve_violation(second['sol'], other, system):.1e}")
+    reused = n_solvers == 1 and n_tr == 1
+    targets.append(("second solve reuses the transcription and the IPOPT instance (len(_SOLVERS) == 1)", reused,
+                    f"_SOLVERS {n_solvers}, _TRANSCRIPTIONS {n_tr}"))
+    targets.append((f"second solve NLP build < {1e3 * TARGET_RESOLVE_BUILD:.0f} ms",
+                    second["build"] < TARGET_RESOLVE_BUILD,
+                    (f"{1e3 * second['build']:.1f} ms; rest of solve() besides IPOPT "
+                     f"{second['wall'] - second['ipopt']:.2f} s")))
+
+
+# -- 3. peers -----------------------------------------------------------------------------
+
+def cli_wall(args: list[str], repeats: int) -> tuple[float, int, str]:
+    """Median wall (s) of ``python -m snakeplan.cli ARGS`` in a fresh process, the last
+    return code and the last line of its stderr."""
+    times, rc, err = [], 0, ""
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, "-m", "snakeplan.cli", *args], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True, check=False)
+        times.append(time.perf_counter() - t0)
+        rc = done.returncode
+        err = (done.stderr.strip().splitlines() or [""])[-1]
+    return statistics.median(times), rc, err
+
+
+def peers(args, targets):
+    print(f"3. peers (N = {PEER_N}, measured in this run)")
+    kd = sp.load_problem("vis-kinodynamic-x").replace(intervals=PEER_N)
+    system = kd.build_system()  # built once, outside every timing
+    ro = None
+    if args.skip_rockit:
+        print("  rockit: skipped (--skip-rockit)")
+    else:
+        try:
+            from bench_rockit import _rockit_version, solve_rockit
+        except ImportError as exc:
+            print(f'  rockit is not installed ({exc}); pip install ".[bench]" to compare; skipped')
+        else:
+            ro = solve_rockit(kd, PEER_N)
+            ours = timed_solve(kd)
+            viol = curve_violation(ours["sol"], kd, system)
+            print(f"  rockit {_rockit_version()} vis-kinodynamic-x: wall {ro['wall_s']:.2f} s (build {ro['build_s']:.2f}, "
+                  f"IPOPT {ro['solve_s']:.2f} s, {ro['iterations']} it), x/cycle {ro['x']:+.4f}, {ro['status']}, "
+                  f"limits violated between nodes by up to {ro['limit_violation']:.1e}")
+            print(f"  snakeplan solve(): wall {ours['wall']:.2f} s (build {ours['build']:.2f}, IPOPT {ours['ipopt']:.2f} s, "
+                  f"{ours['sol'].iterations} it; re-simulation afterwards {ours['resim']:.2f} s), x/cycle "
+                  f"{x_per_cycle(ours['sol']):+.4f}, {ours['sol'].return_status}, limits violated by up to {viol:.1e}")
+            print(f"  wall rockit / snakeplan solve(): {ro['wall_s'] / ours['wall']:.1f}x")
+
+    if args.skip_baseline:
+        print("  SLSQP baseline: skipped (--skip-baseline)")
+    else:
+        kin = sp.load_problem("vis-kinematic-x")
+        wall, res, x, rho_res = baseline(kin, args.baseline_iterations)
+        ours = timed_solve(kin)
+        print(f"  baseline Fourier(4) + SLSQP (<= {args.baseline_iterations} iterations) + solve_ivp, vis-kinematic-x: "
+              f"{wall:.1f} s, {res.nit} it, status {res.status} ({res.message}), x/cycle {x:+.4f}, "
+              f"max |p| at the 24 samples {rho_res:.1e}")
+        x_ours = x_per_cycle(ours["sol"])
+        print(f"  snakeplan solve() vis-kinematic-x N={kin.intervals}: wall {ours['wall']:.2f} s "
+              f"({ours['sol'].iterations} it), x/cycle {x_ours:+.4f}, {ours['sol'].return_status}")
+        print(f"  wall baseline / snakeplan solve(): {wall / ours['wall']:.1f}x; x snakeplan / baseline "
+              f"{x_ours / x if x else math.nan:.1f}")
+
+    if ro is None:
+        return
+    folder = tempfile.mkdtemp(prefix="snakeplan-bench-solve-")
+    cmd = ["solve", "vis-kinodynamic-x", "--intervals", str(PEER_N), "--quiet", "-o", os.path.join(folder, "kd.json")]
+    cli_wall(cmd, 1)  # the compile cache for this N, should no row above have warmed it
+    wall, rc, err = cli_wall(cmd, 3)
+    # the command exits 1 also when it wrote a solution that failed its verification (e.g. a
+    # prediction error just over tolerance): its wall is then still the whole pipeline's, so
+    # the written file, not the exit code, says whether the run counts
+    try:
+        written = sp.Solution.load(os.path.join(folder, "kd.json"))
+        viol = curve_violation(written, kd, system)
+    except Exception as exc:  # noqa: BLE001  (reported, not fatal: a benchmark prints what it can)
+        viol = math.nan
+        err = err or f"{type(exc).__name__}: {exc}"
+    ratio = ro["wall_s"] / wall
+    ok = ratio >= TARGET_ROCKIT_RATIO and viol <= LIMIT_TOL
+    print(f"  end to end: `snakeplan solve vis-kinodynamic-x --intervals {PEER_N}` in a fresh process {wall:.2f} s "
+          f"(median of 3, exit {rc}{'' if rc == 0 else ': ' + err}), its curve violates the limits by up to {viol:.1e}; "
+          f"rockit {ro['wall_s']:.2f} s in this process, violating them between nodes by up to "
+          f"{ro['limit_violation']:.1e}: {ratio:.1f}x, target >= {TARGET_ROCKIT_RATIO:.0f}x {verdict(ok).strip()}")
+    targets.append((f"end to end >= {TARGET_ROCKIT_RATIO:.0f}x faster than rockit, limits on the whole curve", ok,
+                    (f"CLI {wall:.2f} s vs rockit {ro['wall_s']:.2f} s = {ratio:.1f}x; violation snakeplan "
+                     f"{viol:.1e}, rockit between nodes {ro['limit_violation']:.1e}; CLI exit {rc}")))
+
+
+# -- the SLSQP baseline ------------------------------------------------------------------------
 
 def baseline(problem, iterations):
     """Fourier (4 harmonics) + SLSQP + solve_ivp, finite-difference gradients, same limits;
@@ -97,7 +369,7 @@ def baseline(problem, iterations):
         return cache[key]
 
     def objective(p):
-        mean, a, b = unpack(p)
+        _, a, b = unpack(p)
         w = 2 * math.pi / T
         k = np.arange(1, K + 1)
         effort = 0.5 * np.sum((a**2 + b**2) * (k * w) ** 4)  # (1/T) integral |rddot|^2
@@ -131,33 +403,34 @@ def baseline(problem, iterations):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--problems", default=",".join(PROBLEMS),
+                    help=f"comma-separated named problems of the N table (default {','.join(PROBLEMS)})")
+    ap.add_argument("--max-n", type=int, default=INTERVALS[-1], help="largest N of the table (default 480)")
+    ap.add_argument("--max-iter", type=int, default=300, help="IPOPT max_iter in the table (default 300)")
+    ap.add_argument("--skip-rockit", action="store_true", help="no rockit, hence no end-to-end comparison")
+    ap.add_argument("--skip-baseline", action="store_true", help="no SLSQP baseline")
     ap.add_argument("--baseline-iterations", type=int, default=40)
-    ap.add_argument("--skip-baseline", action="store_true")
-    ap.add_argument("--baseline-only", action="store_true", help="skip the snakeplan scaling table")
     args = ap.parse_args(argv)
+    names = [n.strip() for n in args.problems.split(",") if n.strip()]
+    ns = [n for n in INTERVALS if n <= args.max_n]
 
-    print("snakeplan, variable inertia snakeboard, Radau-3, IPOPT + MUMPS (cold caches; build includes compiling the point derivatives)")
-    results = {}
-    for fam in ("kinematic", "kinodynamic"):
-        build, sol = run(sp.load_problem(f"vis-{fam}-x").replace(intervals=60))
-        results[fam] = (build, sol)
-        row(f"vis-{fam}-x N=60", build, sol)
-    if not args.baseline_only:
-        print("cost growth with N (vis-kinodynamic-x):")
-        for n in (30, 60, 120, 240):
-            build, sol = run(sp.load_problem("vis-kinodynamic-x").replace(intervals=n))
-            row(f"N={n}", build, sol)
-    if args.skip_baseline:
-        return 0
-    print(f"baseline: Fourier(4) + SLSQP (<= {args.baseline_iterations} iterations) + solve_ivp, kinematic-x")
-    wall, res, x, rho_res = baseline(sp.load_problem("vis-kinematic-x"), args.baseline_iterations)
-    build, sol = results["kinematic"]
-    print(f"  SLSQP: {wall:.1f} s, {res.nit} iterations, status {res.status} ({res.message}), x/cycle {x:+.4f} m, "
-          f"max |p| at the 24 samples {rho_res:.1e}")
-    ours = build + sol.solve_time
-    print(f"  snakeplan kinematic-x N=60: {ours:.2f} s (build + solve), x/cycle {sol.displacement.x:+.4f} m")
-    print(f"  time ratio baseline / snakeplan: {wall / ours:.1f} x;  objective ratio (x): "
-          f"{sol.displacement.x / x if x else float('nan'):.2f}")
+    t_start = time.perf_counter()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+    print(f"snakeplan, Radau-3, IPOPT + MUMPS (CasADi {ca.__version__}); {os.cpu_count()} cores, load average "
+          f"{load:.2f}; compile cache {os.environ.get('SNAKEPLAN_CACHE') or '~/.cache/snakeplan'}", flush=True)
+    targets = []
+    restore = _instrument()
+    try:
+        if ns and names:
+            scaling(names, ns, args.max_iter, targets)
+        resolve(targets)
+        peers(args, targets)
+    finally:
+        restore()
+    print("targets:")
+    for label, ok, value in targets:
+        print(f"  {verdict(ok)}  {label} ({value})")
+    print(f"(benchmark run {time.perf_counter() - t_start:.0f} s)")
     return 0
 
 
