@@ -18,7 +18,7 @@ Prints, in one run:
   instance of the first solve serve it (``len(_SOLVERS)`` stays 1); its NLP build time
   against the target of 50 ms, and the rest of its ``solve()`` wall besides IPOPT;
 * peers, in the same run: rockit (``bench_rockit.solve_rockit``, same problem, same IPOPT
-  options and seed, limits at its nodes) against snakeplan's ``solve()`` wall at N = 80, and
+  options and seed, limits at its nodes) against snakeplan's ``solve()`` wall at N = 60 and 80, and
   the Fourier + SLSQP + ``solve_ivp`` baseline (``baseline``) against snakeplan on
   vis-kinematic-x; then ``python -m snakeplan.cli solve vis-kinodynamic-x --intervals 80``
   end to end in a fresh process (median of 3) against rockit's total wall, with the largest
@@ -71,6 +71,8 @@ PROBLEMS = ("vis-kinodynamic-x", "vis-kinematic-x")
 #: N of the re-solve and of the peer comparisons: the named problem's own, whose file verifies
 #: (at N = 60 its prediction error, 1.2e-4, is just over verify's tolerance).
 PEER_N = 80
+#: N at which rockit is compared in this process (at 80 it stops at IPOPT's iteration limit).
+ROCKIT_N = (60, 80)
 #: IPOPT iterations of the untimed solve before each row (enough to build everything).
 WARM_ITERATIONS = 3
 #: Points per interval at which the limits are checked between the nodes (as bench_rockit).
@@ -262,7 +264,7 @@ def cli_wall(args: list[str], repeats: int) -> tuple[float, int, str]:
 
 
 def peers(args, targets):
-    print(f"3. peers (N = {PEER_N}, measured in this run)")
+    print(f"3. peers (N = {', '.join(map(str, ROCKIT_N))}, measured in this run)")
     kd = sp.load_problem("vis-kinodynamic-x").replace(intervals=PEER_N)
     system = kd.build_system()  # built once, outside every timing
     ro = None
@@ -274,16 +276,22 @@ def peers(args, targets):
         except ImportError as exc:
             print(f'  rockit is not installed ({exc}); pip install ".[bench]" to compare; skipped')
         else:
-            ro = solve_rockit(kd, PEER_N)
-            ours = timed_solve(kd)
-            viol = curve_violation(ours["sol"], kd, system)
-            print(f"  rockit {_rockit_version()} vis-kinodynamic-x: wall {ro['wall_s']:.2f} s (build {ro['build_s']:.2f}, "
-                  f"IPOPT {ro['solve_s']:.2f} s, {ro['iterations']} it), x/cycle {ro['x']:+.4f}, {ro['status']}, "
-                  f"limits violated between nodes by up to {ro['limit_violation']:.1e}")
-            print(f"  snakeplan solve(): wall {ours['wall']:.2f} s (build {ours['build']:.2f}, IPOPT {ours['ipopt']:.2f} s, "
-                  f"{ours['sol'].iterations} it; re-simulation afterwards {ours['resim']:.2f} s), x/cycle "
-                  f"{x_per_cycle(ours['sol']):+.4f}, {ours['sol'].return_status}, limits violated by up to {viol:.1e}")
-            print(f"  wall rockit / snakeplan solve(): {ro['wall_s'] / ours['wall']:.1f}x")
+            for n in ROCKIT_N:
+                prob = kd.replace(intervals=n)
+                r = solve_rockit(prob, n)
+                ours = timed_solve(prob)
+                viol = curve_violation(ours["sol"], prob, system)
+                print(f"  N={n}: rockit {_rockit_version()} vis-kinodynamic-x: wall {r['wall_s']:.2f} s (build "
+                      f"{r['build_s']:.2f}, IPOPT {r['solve_s']:.2f} s, {r['iterations']} it), x/cycle {r['x']:+.4f}, "
+                      f"{r['status']}, limits violated between nodes by up to {r['limit_violation']:.1e}")
+                print(f"  N={n}: snakeplan solve(): wall {ours['wall']:.2f} s (build {ours['build']:.2f}, IPOPT "
+                      f"{ours['ipopt']:.2f} s, {ours['sol'].iterations} it; re-simulation afterwards {ours['resim']:.2f} s), "
+                      f"x/cycle {x_per_cycle(ours['sol']):+.4f}, {ours['sol'].return_status}, limits violated by up to "
+                      f"{viol:.1e}")
+                print(f"  N={n}: wall rockit / snakeplan solve(): {r['wall_s'] / ours['wall']:.1f}x"
+                      + ("" if r["success"] else " (rockit did not converge: its time to give up)"))
+                if n == PEER_N:
+                    ro = r
 
     if args.skip_baseline:
         print("  SLSQP baseline: skipped (--skip-baseline)")
@@ -316,14 +324,17 @@ def peers(args, targets):
         viol = math.nan
         err = err or f"{type(exc).__name__}: {exc}"
     ratio = ro["wall_s"] / wall
-    ok = ratio >= TARGET_ROCKIT_RATIO and viol <= LIMIT_TOL
+    # a rockit run that stops at its iteration limit gives no answer: its wall is not a time
+    # to the same result, so the target counts only against a converged rockit
+    ok = ratio >= TARGET_ROCKIT_RATIO and viol <= LIMIT_TOL and bool(ro["success"])
     print(f"  end to end: `snakeplan solve vis-kinodynamic-x --intervals {PEER_N}` in a fresh process {wall:.2f} s "
           f"(median of 3, exit {rc}{'' if rc == 0 else ': ' + err}), its curve violates the limits by up to {viol:.1e}; "
           f"rockit {ro['wall_s']:.2f} s in this process, violating them between nodes by up to "
           f"{ro['limit_violation']:.1e}: {ratio:.1f}x, target >= {TARGET_ROCKIT_RATIO:.0f}x {verdict(ok).strip()}")
     targets.append((f"end to end >= {TARGET_ROCKIT_RATIO:.0f}x faster than rockit, limits on the whole curve", ok,
                     (f"CLI {wall:.2f} s vs rockit {ro['wall_s']:.2f} s = {ratio:.1f}x; violation snakeplan "
-                     f"{viol:.1e}, rockit between nodes {ro['limit_violation']:.1e}; CLI exit {rc}")))
+                     f"{viol:.1e}, rockit between nodes {ro['limit_violation']:.1e}; CLI exit {rc}; rockit "
+                     f"{ro['status']}")))
 
 
 # -- the SLSQP baseline ------------------------------------------------------------------------

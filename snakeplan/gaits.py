@@ -178,6 +178,23 @@ class FourierGait(Gait):
             rows.append(e)
         return ca.vertcat(*rows)
 
+    @property
+    def m(self) -> int:
+        return int(self.mean.size)
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r, rdot, rddot) at times ``t`` (s), each (n, m), in closed form with numpy (the
+        same sums as :meth:`expression`, without building a CasADi function: seeds and
+        guesses sample dozens of these curves once each)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
+        w = 2 * math.pi / self.period
+        kw = w * np.arange(1, self.cos.shape[1] + 1)  # (K,)
+        c, s = np.cos(np.outer(t, kw)), np.sin(np.outer(t, kw))  # (n, K)
+        r = self.mean + c @ self.cos.T + s @ self.sin.T
+        rd = (s * -kw) @ self.cos.T + (c * kw) @ self.sin.T
+        rdd = (c * -kw**2) @ self.cos.T + (s * -kw**2) @ self.sin.T
+        return r, rd, rdd
+
     @classmethod
     def fit(cls, gait: Gait, harmonics: int, samples: int = 256, name: str | None = None) -> "FourierGait":
         """The least-squares (FFT) Fourier approximation of another gait."""

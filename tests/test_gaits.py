@@ -4,8 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import snakeplan as sp
+from snakeplan.gaits import Gait
 from snakeplan.expressions import parse_expression
 
 EXACT = 1e-14
@@ -153,3 +156,17 @@ def test_hermite_gait_interpolates_knots_and_is_C1(rng):
         assert np.max(np.abs(g.r([tk - eps]) - g.r([tk + eps]))) <= 1e-8
         assert np.max(np.abs(g.rdot([tk - eps]) - g.rdot([tk + eps]))) <= 1e-7
     g.check_closed()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 3), st.integers(1, 5), st.floats(0.5, 20.0), st.integers(0, 2**16))
+def test_fourier_closed_form_equals_the_symbolic_curve(m, K, period, seed):
+    """FourierGait.sample (numpy, closed form) is Gait.sample (CasADi, differentiated from
+    the expression) for r, rdot and rddot, at times past the period too."""
+    rng = np.random.default_rng(seed)
+    g = sp.FourierGait(rng.normal(size=m), rng.normal(size=(m, K)), rng.normal(size=(m, K)), period)
+    t = rng.uniform(-0.5 * period, 2.5 * period, 37)
+    for ours, ref in zip(g.sample(t), Gait.sample(g, t)):
+        assert ours.shape == ref.shape == (37, m)
+        np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-11 * max(1.0, (2 * np.pi * K / period) ** 2))
+    assert g.m == m
