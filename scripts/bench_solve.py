@@ -255,8 +255,10 @@ def cli_wall(args: list[str], repeats: int) -> tuple[float, int, str]:
     times, rc, err = [], 0, ""
     for _ in range(repeats):
         t0 = time.perf_counter()
+        # (with Python's bytecode cache, as an installed copy runs; see bench_cli.CHILD_ENV)
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         done = subprocess.run([sys.executable, "-m", "snakeplan.cli", *args], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, text=True, check=False)
+                              stderr=subprocess.PIPE, text=True, check=False, env=env)
         times.append(time.perf_counter() - t0)
         rc = done.returncode
         err = (done.stderr.strip().splitlines() or [""])[-1]
