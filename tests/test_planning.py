@@ -93,9 +93,20 @@ def test_goals_along_each_direction_are_reached_on_the_full_model(mixed, goal, a
     assert all(p.family in ("kinodynamic", "dynamic") for p in pl.phases) and pl.cycles <= 2
 
 
+@pytest.fixture(scope="module")
+def mixed_kinodynamic(mixed):
+    """The mixed plan with kino-dynamic phases only. The obstacle tests place their discs on
+    the free plan's trace and check that the keep-out, not another family's path, avoids
+    them: so the free and the constrained plan must choose among the same phases (with every
+    family allowed, whether a one-cycle purely dynamic phase reaches the goal depends on the
+    floating-point path of its solve)."""
+    pp = mixed[0].replace(families=("kinodynamic",))
+    return pp, plan(pp), None
+
+
 @pytest.mark.slow
-def test_an_obstacle_in_the_way_is_kept_out_on_the_dense_trace(mixed, tmp_path):
-    pp, free, _ = mixed
+def test_an_obstacle_in_the_way_is_kept_out_on_the_dense_trace(mixed_kinodynamic, tmp_path):
+    pp, free, _ = mixed_kinodynamic
     # a disc of 0.15 m centred 5 cm beyond the free plan's farthest swing along x: the free
     # trace runs 0.1 m deep into it
     W = free.motion(start=pp.start).pose
@@ -130,8 +141,8 @@ def _wheel_traces(pl, motion):
 
 
 @pytest.mark.slow
-def test_wheels_keep_out_when_asked(mixed, tmp_path):
-    pp, free, _ = mixed
+def test_wheels_keep_out_when_asked(mixed_kinodynamic, tmp_path):
+    pp, free, _ = mixed_kinodynamic
     # a disc of 0.1 m beside the swing of the free plan's rear wheel (1.5 m from the body
     # origin), which the body origin passes 0.41 m away from
     ob = Obstacle(-0.188, -0.435, 0.1)

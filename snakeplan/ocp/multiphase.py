@@ -230,7 +230,7 @@ class JointNLP:
         xb = np.cumsum([0] + self.sizes)
         gb = np.cumsum([0] + [tr.ng for tr in self.trs])
         legs = ca.Function("legs", [self._X], [ca.horzcat(*[D for _, D in self._legs])])(x)
-        per_f = [float(v) for v in self._phase_f(x)]
+        per_f = [float(v) for v in self._phase_f.call([x])]  # (a list, also for one phase)
         status = str(stats.get("return_status", "unknown"))
         return JointResult(
             success=bool(stats.get("success", False)) and status == "Solve_Succeeded" and np.isfinite(float(res["f"])),

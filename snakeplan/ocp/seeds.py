@@ -112,9 +112,8 @@ def kinematic_candidates(problem, system) -> list[Gait]:
     origins = np.array([mid, mid + [0.3 * half[0], 0.0], mid + [0.0, 0.3 * half[1]]])
     dirs = kinematic_directions(system, origins)
     shapes = {"loop": "A B -A -B", "eight-A": "A B -A -B A -B -A B", "eight-B": "B A -B -A B -A -B A"}
-    out = []
+    starts, legs, lengths, names = [], [], [], []
     for label, word in shapes.items():
-        starts, legs, lengths, names = [], [], [], []
         for o, V in zip(origins, dirs):
             if np.any(np.isnan(V)):
                 continue
@@ -126,20 +125,26 @@ def kinematic_candidates(problem, system) -> list[Gait]:
                 legs.append([table[t] for t in word.split()])
                 lengths.append(L)
                 names.append(f"kinematic-{label}-{size:g}")
-        if not starts:
+    if not starts:
+        return []
+    # every shape's legs traced together, leg after leg (the rows are independent: one batch
+    # per leg instead of one per leg and shape)
+    P = np.array(starts)
+    lengths = np.array(lengths)
+    verts = [[p[None, :].copy()] for p in P]  # (copies: P moves on leg by leg)
+    for leg in range(max(len(lg) for lg in legs)):
+        rows = np.array([i for i, lg in enumerate(legs) if len(lg) > leg])
+        seg = trace_kinematic(system, P[rows], np.array([legs[i][leg] for i in rows]), lengths[rows])
+        for i, part in zip(rows, seg):
+            verts[i].append(part[1:])
+        P[rows] = seg[:, -1]
+    out = []
+    for v, name in zip(verts, names):
+        v = np.concatenate(v, axis=0)
+        if np.any(np.isnan(v)) or np.any(v < lo) or np.any(v > hi):
             continue
-        P = np.array(starts)
-        verts = [P[:, None, :]]
-        for leg in range(len(legs[0])):
-            seg = trace_kinematic(system, P, np.array([lg[leg] for lg in legs]), np.array(lengths))
-            verts.append(seg[:, 1:])
-            P = seg[:, -1]
-        verts = np.concatenate(verts, axis=1)
-        for v, name in zip(verts, names):
-            if np.any(np.isnan(v)) or np.any(v < lo) or np.any(v > hi):
-                continue
-            out.append(_polygon_gait(v, problem.period, name))
-            out.append(_polygon_gait(v[::-1], problem.period, f"{name}-rev"))
+        out.append(_polygon_gait(v, problem.period, name))
+        out.append(_polygon_gait(v[::-1], problem.period, f"{name}-rev"))
     return out
 
 
