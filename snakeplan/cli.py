@@ -204,6 +204,23 @@ def _problem_source(name) -> str:
 
 
 def _cmd_solve(args) -> int:
+    from .verify_worker import Verifier
+
+    with Verifier() if not args.no_verify else _NoVerifier() as verifier:  # its import runs beside the solve
+        return _solve_command(args, verifier)
+
+
+class _NoVerifier:
+    """Stands for a Verifier when the command verifies nothing."""
+
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _solve_command(args, verifier) -> int:
     from .ocp import solve
 
     problem = _load(args)
@@ -238,7 +255,8 @@ def _cmd_solve(args) -> int:
     if failure is not None:
         out = failed_target(out)
     err = max(abs(pred[k] - v) for k, v in m.displacement.as_dict().items())
-    report = write_certified(out, sol.to_dict(), force=args.force, inputs=[source], verify_it=not args.no_verify)
+    report = write_certified(out, sol.to_dict(), force=args.force, inputs=[source], verify_it=not args.no_verify,
+                             verifier=verifier)
     d = m.displacement
     print(f"{problem.name}: {sol.return_status} after {sol.iterations} iterations, {sol.solve_time:.2f} s"
           f" ({sol.starts_tried} start(s); best from {sol.start})")
@@ -337,6 +355,13 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_plan(args) -> int:
+    from .verify_worker import Verifier
+
+    with Verifier() if not args.no_verify else _NoVerifier() as verifier:  # its import runs beside the plan
+        return _plan_command(args, verifier)
+
+
+def _plan_command(args, verifier) -> int:
     from .planning import Obstacle, PlanProblem, plan, plan_to_dict
     from .files import write_json
     from .problems import load_plan_problem, load_problem
@@ -386,7 +411,8 @@ def _cmd_plan(args) -> int:
         out = failed_target(out)
         write_json(out, data, force=args.force, inputs=inputs)
         raise OptimumError(f"{pl.message}; wrote {out} (marked failed)")
-    report = write_certified(out, data, force=args.force, inputs=inputs, verify_it=not args.no_verify)
+    report = write_certified(out, data, force=args.force, inputs=inputs, verify_it=not args.no_verify,
+                             verifier=verifier)
     d = data.get("displacement", {"x": 0.0, "y": 0.0, "theta": 0.0})  # the empty plan stores no motion
     how = pl.strategy
     rec = pl.refinement

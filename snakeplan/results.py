@@ -21,20 +21,25 @@ PREDICTION_TOL = 1e-4
 MOTIONLESS = 1e-6
 
 
-def write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool):
+def write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool, verifier=None):
     """Write ``data`` to ``out`` with its verification report, in one rename: the file is
     written to a temporary path, verified there, the report added, and only then put in
     place, so that an interrupt or a failure leaves what was at ``out`` as it was.
-    Returns the report (None without ``verify_it``)."""
+    ``verifier``: a :class:`~snakeplan.verify_worker.Verifier` started with the command
+    (else the file is verified in this process). Returns the report (None without
+    ``verify_it``)."""
     from .files import atomic_path, json_text, write_text
 
     report = None
     with atomic_path(out, ".json", force=force, inputs=inputs) as tmp:
         write_text(tmp, json_text(data, out))
-        if verify_it:
+        if verify_it and verifier is not None:
+            report = verifier.verify(tmp)
+        elif verify_it:
             from .verify import verify
 
             report = verify(tmp)
+        if report is not None:
             data["verification"] = {**data.get("verification", {}), **report.as_dict()}
             write_text(tmp, json_text(data, out))
     return report

@@ -1,0 +1,129 @@
+"""Verification in a process of its own, started when a command starts.
+
+`snakeplan solve` and `snakeplan plan` certify the file they write by an independent
+re-simulation (:func:`snakeplan.verify.verify`), whose import of ``scipy.integrate`` costs
+0.4-0.75 s on the 2-core machine, more than many solves' IPOPT time. A :class:`Verifier`
+started with the command runs a worker (``python -m snakeplan.verify_worker``) that pays that
+import on another core while the command solves; the command then hands it the written file
+and reads back the report. The worker runs the same :func:`~snakeplan.verify.verify` on the
+same file, so the report is the one the command would have made itself; and it shares even
+less with the optimizer than an in-process verification does.
+
+The command verifies in its own process instead when ``scipy.integrate`` is already imported
+there (the Python API, the tests: nothing to hide), when ``SNAKEPLAN_VERIFY_WORKER=0``, or
+when the worker cannot be started or does not answer with a report.
+
+Protocol (one request per worker): the command writes the file's path as one JSON string
+and a newline to the worker's stdin; the worker answers with one JSON line,
+``{"report": VerificationReport.as_dict()}`` or ``{"input_error": message}`` (the file is
+malformed: the command raises the same :class:`~snakeplan.errors.InputError`). The worker
+runs in a session of its own, so a terminal's Ctrl-C reaches the command only, which kills
+the worker when it is done or interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+from .errors import InputError
+
+
+class Verifier:
+    """A verification worker for one file, started now (see the module docstring).
+
+    Use as a context manager; :meth:`verify` returns the report of a file.
+
+    Parameters
+    ----------
+    always : bool
+        Start the worker even if this process has imported ``scipy.integrate`` already.
+    """
+
+    def __init__(self, always: bool = False):
+        self._proc = None
+        if os.environ.get("SNAKEPLAN_VERIFY_WORKER", "1") in ("0", "no", "off"):
+            return
+        if "scipy.integrate" in sys.modules and not always:
+            return
+        try:
+            self._proc = subprocess.Popen([sys.executable, "-m", "snakeplan.verify_worker"], stdin=subprocess.PIPE,
+                                          stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                                          start_new_session=True)
+        except OSError:
+            self._proc = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    @property
+    def started(self) -> bool:
+        """Whether a worker process is running for this verifier."""
+        return self._proc is not None
+
+    def verify(self, path):
+        """The :class:`~snakeplan.verify_report.VerificationReport` of the file at ``path``,
+        from the worker if it answers, else from :func:`snakeplan.verify.verify` here."""
+        answer = None
+        if self._proc is not None:
+            try:
+                self._proc.stdin.write(json.dumps(os.fspath(path)) + "\n")
+                self._proc.stdin.flush()
+                answer = json.loads(self._proc.stdout.readline())
+            except (OSError, ValueError):
+                answer = None
+            finally:
+                self.close()
+        if isinstance(answer, dict) and isinstance(answer.get("input_error"), str):
+            raise InputError(answer["input_error"])
+        if isinstance(answer, dict) and isinstance(answer.get("report"), dict):
+            from .verify_report import report_from_dict
+
+            try:
+                return report_from_dict(str(path), answer["report"])
+            except (KeyError, TypeError, ValueError):
+                pass
+        from .verify import verify
+
+        return verify(path)
+
+    def close(self) -> None:
+        """Stop the worker (if it still runs) and reap it."""
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return
+        for stream in (proc.stdin, proc.stdout):
+            try:
+                stream.close()
+            except OSError:
+                pass
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+
+
+def main() -> int:
+    """The worker: import the verification, then verify the one file asked for."""
+    from .verify import verify  # the import the command does not wait for
+
+    line = sys.stdin.readline()
+    if not line:
+        return 0
+    path = json.loads(line)
+    try:
+        answer = {"report": verify(path).as_dict()}
+    except InputError as exc:
+        answer = {"input_error": str(exc)}
+    sys.stdout.write(json.dumps(answer) + "\n")
+    sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
