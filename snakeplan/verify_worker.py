@@ -3,7 +3,7 @@
 `snakeplan solve` and `snakeplan plan` certify the file they write by an independent
 re-simulation (:func:`snakeplan.verify.verify`), whose import of ``scipy.integrate`` costs
 0.4-0.75 s on the 2-core machine, more than many solves' IPOPT time. A :class:`Verifier`
-started with the command runs a worker (``python -m snakeplan.verify_worker``) that pays that
+started with the command runs a worker (:func:`main`, in a new Python process) that pays that
 import on another core while the command solves; the command then hands it the written file
 and reads back the report. The worker runs the same :func:`~snakeplan.verify.verify` on the
 same file, so the report is the one the command would have made itself; and it shares even
@@ -48,10 +48,15 @@ class Verifier:
             return
         if "scipy.integrate" in sys.modules and not always:
             return
+        # the worker imports this very snakeplan: its folder replaces the current directory at
+        # the head of sys.path (which `python -c` would put there, and where another copy of a
+        # package named snakeplan could be)
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        code = (f"import sys; sys.path[0:1] = [{root!r}]; from snakeplan.verify_worker import main; "
+                "raise SystemExit(main())")
         try:
-            self._proc = subprocess.Popen([sys.executable, "-m", "snakeplan.verify_worker"], stdin=subprocess.PIPE,
-                                          stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                                          start_new_session=True)
+            self._proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                          stderr=subprocess.DEVNULL, text=True, start_new_session=True)
         except OSError:
             self._proc = None
 

@@ -66,3 +66,23 @@ def test_the_worker_answers_one_file_and_exits(solution_file):
                           capture_output=True, text=True, timeout=120, check=True)
     answer = json.loads(proc.stdout)
     assert answer["report"]["verified"] is True
+
+
+def test_the_worker_imports_this_snakeplan_not_one_in_the_current_folder(tmp_path, monkeypatch, solution_file):
+    """A folder named snakeplan where the command runs is not what the worker imports: this
+    decoy would answer every request with an input error."""
+    decoy = tmp_path / "snakeplan"
+    decoy.mkdir()
+    (decoy / "__init__.py").write_text("")
+    (decoy / "verify_worker.py").write_text(
+        "import sys\n"
+        "def main():\n"
+        "    sys.stdin.readline()\n"
+        "    print('{\"input_error\": \"the decoy answered\"}', flush=True)\n"
+        "    return 0\n"
+        "if __name__ == '__main__':\n"
+        "    main()\n")
+    monkeypatch.chdir(tmp_path)
+    with Verifier(always=True) as v:
+        rep = v.verify(solution_file)  # the decoy's answer would raise InputError here
+    assert rep.verified
