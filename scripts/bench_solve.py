@@ -56,6 +56,7 @@ from snakeplan.analysis import keep_out_points
 from snakeplan.ocp import Objective, clear_caches
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_cli import CHILD_ENV
 from bench_evaluate import numpy_vis_rhs
 
 # the module, not the function snakeplan.ocp re-exports under the same name: its
@@ -255,10 +256,9 @@ def cli_wall(args: list[str], repeats: int) -> tuple[float, int, str]:
     times, rc, err = [], 0, ""
     for _ in range(repeats):
         t0 = time.perf_counter()
-        # (with Python's bytecode cache, as an installed copy runs; see bench_cli.CHILD_ENV)
-        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        # (with Python's bytecode cache, as an installed copy runs)
         done = subprocess.run([sys.executable, "-m", "snakeplan.cli", *args], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, text=True, check=False, env=env)
+                              stderr=subprocess.PIPE, text=True, check=False, env=CHILD_ENV)
         times.append(time.perf_counter() - t0)
         rc = done.returncode
         err = (done.stderr.strip().splitlines() or [""])[-1]

@@ -16,6 +16,7 @@ import json
 import math
 import os
 import sys
+from contextlib import nullcontext
 
 from . import __version__
 from .bounds import MAX_CYCLES, MAX_FRAMES, MAX_GRID, MAX_PLAN_CYCLES, check_count
@@ -206,18 +207,8 @@ def _problem_source(name) -> str:
 def _cmd_solve(args) -> int:
     from .verify_worker import Verifier
 
-    with Verifier() if not args.no_verify else _NoVerifier() as verifier:  # its import runs beside the solve
+    with Verifier() if not args.no_verify else nullcontext() as verifier:  # its import runs beside the solve
         return _solve_command(args, verifier)
-
-
-class _NoVerifier:
-    """Stands for a Verifier when the command verifies nothing."""
-
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *exc):
-        return False
 
 
 def _solve_command(args, verifier) -> int:
@@ -357,7 +348,7 @@ def _cmd_sweep(args) -> int:
 def _cmd_plan(args) -> int:
     from .verify_worker import Verifier
 
-    with Verifier() if not args.no_verify else _NoVerifier() as verifier:  # its import runs beside the plan
+    with Verifier() if not args.no_verify else nullcontext() as verifier:  # its import runs beside the plan
         return _plan_command(args, verifier)
 
 

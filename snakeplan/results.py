@@ -33,13 +33,13 @@ def write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool, ve
     report = None
     with atomic_path(out, ".json", force=force, inputs=inputs) as tmp:
         write_text(tmp, json_text(data, out))
-        if verify_it and verifier is not None:
-            report = verifier.verify(tmp)
-        elif verify_it:
-            from .verify import verify
+        if verify_it:
+            if verifier is not None:
+                report = verifier.verify(tmp)
+            else:
+                from .verify import verify
 
-            report = verify(tmp)
-        if report is not None:
+                report = verify(tmp)
             data["verification"] = {**data.get("verification", {}), **report.as_dict()}
             write_text(tmp, json_text(data, out))
     return report

@@ -176,7 +176,7 @@ class Transcription:
         self._f = ca.SX(f)
         self.aux = ca.vertcat(*self._aux)
         self.ng = self._G.numel()
-        self._bounds_cache = {}
+        self._last_bounds = None  # (problem, its bounds): a solve asks again for its Solution
         b = self.bounds(problem)
         self.lbx, self.ubx, self.lbg, self.ubg = b["lbx"], b["ubx"], b["lbg"], b["ubg"]
 
@@ -251,9 +251,8 @@ class Transcription:
         dict
             ``lbx``, ``ubx`` (nx,), ``lbg``, ``ubg`` (ng,) and ``p`` (np,): IPOPT's arguments.
         """
-        hit = self._bounds_cache.get("last")  # (the problem just solved, asked again by its Solution)
-        if hit is not None and hit[0] is problem:
-            return hit[1]
+        if self._last_bounds is not None and self._last_bounds[0] is problem:
+            return self._last_bounds[1]
         if self.red.n_p != 1 and problem.rho0 != 0.0:
             raise InputError(f"{self.system.name} is {self.system.kind}: rho0 must be 0")
         if problem.rest_at is not None and len(problem.rest_at) != self.m:
@@ -273,7 +272,7 @@ class Transcription:
         out = {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": np.concatenate(p) if p else np.zeros(0)}
         for v in out.values():
             v.setflags(write=False)  # shared with every caller
-        self._bounds_cache["last"] = (problem, out)
+        self._last_bounds = (problem, out)
         return out
 
     # -- pieces --------------------------------------------------------------------------
@@ -447,16 +446,19 @@ class Transcription:
             # rho(0) is the variable fixed to rho0 by its bounds
             self._add("steady (rho(T) = rho(0))", self.state_at_cycle_end(0)[0] - self.Z[0][0][0, 0], 0.0, 0.0, linear=True)
 
+    def _next_knots(self):
+        """(r_{k+1}, rdot_{k+1}) as (m, N) SX matrices, column k for interval k (closing onto
+        knot 0)."""
+        R, V = self.R, self.V
+        return ca.horzcat(R[:, 1:], R[:, :1]), ca.horzcat(V[:, 1:], V[:, :1])
+
     def _pieces(self):
         """The cubic pieces of the base curve as (m, N) SX matrices, column k on interval k:
         (c0, c1, c2, c3) of r = c0 + c1 s + c2 s^2 + c3 s^3 in the local time s, built with
         whole-matrix operations (one per coefficient, not one per interval)."""
         if not hasattr(self, "_piece_matrices"):
-            R, V, h = self.R, self.V, self.h
-            R1 = ca.horzcat(R[:, 1:], R[:, :1])  # r_{k+1}, closing onto r_0
-            V1 = ca.horzcat(V[:, 1:], V[:, :1])
-            D = R1 - R
-            self._piece_matrices = (R, V, 3 * D / h**2 - (2 * V + V1) / h, -2 * D / h**3 + (V + V1) / h**2)
+            R1, V1 = self._next_knots()
+            self._piece_matrices = hermite_coefficients(self.R, R1, self.V, V1, self.h)
         return self._piece_matrices
 
     def _limits(self):
@@ -465,7 +467,7 @@ class Transcription:
         lo, hi = lim.bounds("alpha", m)
         acc = lim.bounds("alpha_ddot", m)
         c0, c1, c2, c3 = self._pieces()
-        R1, V1 = c0 + h * (c1 + h * (c2 + h * c3)), c1 + h * (2 * c2 + 3 * h * c3)  # the next knots
+        R1, V1 = self._next_knots()
 
         def tiled(name, copies):
             def bounds(P):
@@ -735,7 +737,7 @@ class Transcription:
         # L_xx from the rows not affine in (x, a) alone: most of G is collocation, continuity
         # and limits, and differentiating it twice costs more than all the rest
         nonlinear = np.flatnonzero(~np.concatenate(self._g_linear)) if self._g_linear else np.zeros(0, int)
-        L_nl = lam_f * f + ca.dot(lam_g[nonlinear.tolist()], ca.vertcat(*self._g)[nonlinear.tolist()])
+        L_nl = lam_f * f + ca.dot(lam_g[nonlinear.tolist()], G[nonlinear.tolist()])
         Gx, Ga, Lxx = ca.jacobian(G, x), ca.jacobian(G, a), ca.hessian(L_nl, x)[0]
         xa = ca.vertcat(x, a)
         # (the parameters p may enter anywhere: they are constants during a solve)
