@@ -1,11 +1,13 @@
 """Benchmark: motion planning to goals at increasing distances.
 
 Prints, for the variable inertia snakeboard (the base of the named problem vis-plan-mixed),
-the time to plan to goals along a ray at increasing distance, the number of phases and
-cycles found, the phase solves tried and the IPOPT iterations, and the time to verify each
-plan (independent re-simulation incl. the full model). The gait library (9 one-cycle
-solves per family set) is built once, first, and reported separately; the ratio column is
-each plan's time over the first goal's (how cost grows with the cycles needed). With
+the time to plan to goals along a ray at increasing distance (all with the same heading),
+the number of phases and cycles found, the phase solves tried and the IPOPT iterations, and
+the time to verify each plan (independent re-simulation incl. the full model). The gait
+library (3 one-cycle solves per family) is built once, first, and reported separately.
+Two ratios: each plan's time over the first goal's (how cost grows with the distance), and
+over one one-cycle gait solve at the same N measured in the same run (vis-kinodynamic-x,
+its NLP built from nothing): what a plan costs in gait solves. With
 ``--strategy turn-move-turn`` the plans have three phases and the joint refinement runs: the
 "refined" column gives the cycles before -> after and the time it took.
 
@@ -32,8 +34,8 @@ from snakeplan.verify import verify  # noqa: E402
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--families", default="kinematic,dynamic,kinodynamic")
-    ap.add_argument("--distances", default="0.5,1,2,4", help="goal distances along the ray (m)")
-    ap.add_argument("--heading", type=float, default=math.pi / 4, help="goal heading (rad) at distance 1 m, scaled")
+    ap.add_argument("--distances", default="0.5,1,2,5,10", help="goal distances along the ray (m)")
+    ap.add_argument("--heading", type=float, default=math.pi / 4, help="goal heading (rad)")
     ap.add_argument("--strategy", default="auto", choices=("auto", "direct", "turn-move-turn"))
     ap.add_argument("--intervals", type=int, default=None, help="collocation intervals (default the problem's, 60)")
     args = ap.parse_args(argv)
@@ -49,19 +51,30 @@ def main(argv=None):
     for fam in fams:
         gait_library(base, system, junction, fam)
     print(f"gait library ({', '.join(fams)}): {time.perf_counter() - t0:.1f} s")
-    print(f"{'goal (x, y, theta)':<28} {'plan s':>7} {'ratio':>6} {'phases':>6} {'cycles':>6} {'solves':>6} "
+    from snakeplan.ocp.solve import clear_caches, solve
+    from snakeplan.problems import load_problem
+
+    one = load_problem("vis-kinodynamic-x", {"transcription.intervals": base.base.intervals})
+    clear_caches()  # the one-cycle solve pays its NLP build, as a plan's first phase does
+    t1 = time.perf_counter()
+    ref = solve(one)
+    gait_s = time.perf_counter() - t1
+    print(f"one one-cycle gait solve (vis-kinodynamic-x, N = {one.intervals}): {gait_s:.2f} s, "
+          f"{ref.iterations} iterations, {ref.return_status}")
+    print(f"{'goal (x, y, theta)':<28} {'plan s':>7} {'ratio':>6} {'x gait':>6} {'phases':>6} {'cycles':>6} {'solves':>6} "
           f"{'IPOPT it':>8} {'verify s':>8} {'refined':>14}  goal error (full model)")
     first = None
     with tempfile.TemporaryDirectory() as tmp:
         for dist in (float(v) for v in args.distances.split(",")):
-            goal = (dist * math.cos(math.atan2(0.5, 1.0)), dist * math.sin(math.atan2(0.5, 1.0)), args.heading * dist)
+            goal = (dist * math.cos(math.atan2(0.5, 1.0)), dist * math.sin(math.atan2(0.5, 1.0)), args.heading)
             t1 = time.perf_counter()
             pl = plan(base.replace(goal=goal, name=f"bench-{dist:g}"))
             dt = time.perf_counter() - t1
             first = first or dt
             label = f"({goal[0]:.2f}, {goal[1]:.2f}, {goal[2]:.2f})"
             if not pl.success:
-                print(f"{label:<28} {dt:7.1f} {dt / first:6.2f}  not reachable ({len(pl.tried)} solves)")
+                print(f"{label:<28} {dt:7.1f} {dt / first:6.2f} {dt / gait_s:6.1f}  not reachable "
+                      f"({len(pl.tried)} solves)")
                 continue
             path = os.path.join(tmp, "p.json")
             save_plan(pl, path)
@@ -72,7 +85,7 @@ def main(argv=None):
             solves = sum((" n = " in t) or t.startswith("joint") for t in pl.tried)  # phase and joint solves
             rec = pl.refinement
             refined = "-" if rec is None else f"{rec['cycles_before']}->{rec['cycles_after']} {rec['time_s']:.0f}s"
-            print(f"{label:<28} {dt:7.1f} {dt / first:6.2f} {len(pl.phases):6d} {pl.cycles:6d} {solves:6d} "
+            print(f"{label:<28} {dt:7.1f} {dt / first:6.2f} {dt / gait_s:6.1f} {len(pl.phases):6d} {pl.cycles:6d} {solves:6d} "
                   f"{pl.iterations:8d} {vt:8.1f} {refined:>14}  {err:.1e} "
                   f"{'verified' if rep.verified else 'NOT VERIFIED'}")
 

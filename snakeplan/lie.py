@@ -97,12 +97,35 @@ def log(g):
     return np.concatenate([np.linalg.solve(_V(w), g[:2]), [w]])
 
 
-def power(g, n):
-    """g^n for a pose g and a whole number n >= 0 (repeated group product)."""
-    out = np.zeros(3)
-    for _ in range(int(n)):
-        out = compose(out, g)
-    return out
+def power(g, n, lib=np):
+    """g^n for a pose g and a whole number n >= 0, in closed form (any n at the cost of one).
+
+    The heading turns by n theta and the translation is the geometric sum
+    sum_(j < n) R(j theta) t = R((n - 1) theta / 2) t sin(n theta / 2) / sin(theta / 2): no
+    repeated product, so ``n`` may be an NLP parameter (``lib = casadi``) and the expression's
+    size does not grow with it. The ratio tends to n where sin(theta / 2) -> 0; below
+    _SMALL_ANGLE its Taylor series n (1 - (n^2 - 1) x^2 / 6) is used (first omitted term
+    ~ (n x)^4 / 120 relative, x = theta / 2). Exact only for headings away from 2 pi k, k != 0
+    (a full turn per cycle), where the closed form divides 0 by 0 too: snakeplan's cycles turn
+    by less than pi.
+    """
+    x, y, th = g[0], g[1], g[2]
+    if lib is np:
+        x, y, th, n = float(x), float(y), float(th), float(n)
+        if n != int(n) or n < 0:
+            raise ValueError(f"power needs a whole number n >= 0, got {n}")
+    half = th / 2
+    s_half = lib.sin(half)
+    small = n * (1 - (n * n - 1) * half * half / 6)
+    if lib is np:
+        ratio = small if abs(s_half) < _SMALL_ANGLE else np.sin(n * half) / s_half
+    else:
+        safe = lib.if_else(lib.fabs(s_half) < _SMALL_ANGLE, _SMALL_ANGLE, s_half)  # no 0/0 in either branch
+        ratio = lib.if_else(lib.fabs(s_half) < _SMALL_ANGLE, small, lib.sin(n * half) / safe)
+    phi = (n - 1) * half
+    c, s = lib.cos(phi), lib.sin(phi)
+    out = [ratio * (c * x - s * y), ratio * (s * x + c * y), n * th]
+    return np.array(out) if lib is np else lib.vertcat(*out)
 
 
 def root(g, n: int):

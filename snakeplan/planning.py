@@ -2,10 +2,12 @@
 
 A plan is a sequence of phases; each phase is a whole number of cycles of one closed gait of
 an allowed family. All phases start and end at rest at one *junction* configuration
-(r = junction, rdot = 0) with rho = 0 (steady gaits), so consecutive phases join
-continuously in r, rdot and rho, and the whole plan is itself one closed base curve. A steady
-gait repeats its per-cycle displacement d exactly, so n cycles move the robot by d^n on SE(2),
-and a phase needs only a one-cycle NLP with the target d = exp(log(g) / n).
+(r = junction, rdot = 0) with rho = 0, so consecutive phases join continuously in r, rdot
+and rho, and the whole plan is itself one closed base curve. A purely kinematic gait repeats
+its per-cycle displacement d exactly, so n cycles move the robot by d^n on SE(2), and a phase
+needs only a one-cycle NLP with the target d = exp(log(g) / n). A phase with momentum is a
+start-up cycle, n - 2 steady cycles and a stopping cycle (:mod:`snakeplan.ocp.steady`): one
+NLP of three cycles whatever n is.
 
 Strategies:
 
@@ -153,7 +155,7 @@ class PlanProblem:
             raise InputError(f"plan clearance must be a finite number >= 0, got {self.clearance}")
         check_count(self.max_cycles, MAX_PLAN_CYCLES, "goal.max_cycles", low=1)
         check_count(len(self.obstacles), MAX_OBSTACLES, "goal.obstacles (their count)")
-        # a phase with momentum is transcribed over all its cycles: the largest NLP a plan may build
+        # a phase's curve (its knots, samples and keep-out rows) grows with its cycles
         if self.max_cycles * self.base.intervals > MAX_TRANSCRIBED_INTERVALS:
             raise InputError(f"key goal.max_cycles: {self.max_cycles} cycles of {self.base.intervals} intervals "
                              f"would transcribe {self.max_cycles * self.base.intervals} intervals in one phase; "
@@ -180,9 +182,13 @@ class PlanProblem:
 
 @dataclass
 class PlanPhase:
-    """One phase: ``cycles`` repetitions of the gait of ``solution``, moving the robot by
-    ``leg`` (its target, relative to the phase's start), starting at time ``t_start`` (s)
-    from world pose ``pose_start``."""
+    """One phase: ``cycles`` cycles moving the robot by ``leg`` (its target, relative to the
+    phase's start), starting at time ``t_start`` (s) from world pose ``pose_start``.
+
+    ``solution`` is the phase's NLP solution: one cycle repeated ``cycles`` times
+    (``repeats`` None), or, for a phase with momentum of two or more cycles, the start-up,
+    steady and stopping cycles with the steady one repeated ``repeats`` = cycles - 2 times
+    (:mod:`snakeplan.ocp.steady`)."""
 
     family: str
     cycles: int
@@ -190,6 +196,42 @@ class PlanPhase:
     solution: object
     t_start: float
     pose_start: np.ndarray
+    repeats: int | None = None
+
+    @property
+    def period(self) -> float:
+        """The period of each of the phase's cycles (s)."""
+        from .ocp.steady import SEGMENTS
+
+        return self.solution.period / (SEGMENTS if self.repeats is not None else 1)
+
+    @property
+    def duration(self) -> float:
+        return self.cycles * self.period
+
+    @property
+    def effort(self) -> float:
+        """The phase's effort term: its NLP objective (the steady cycle already weighed
+        ``repeats`` times), or one cycle's times the cycles."""
+        obj = float(self.solution.objective)
+        return obj if self.repeats is not None else self.cycles * obj
+
+    def knots(self, t0: float = 0.0):
+        """(breaks (K,), r (K, m), rdot (K, m)) of the phase's whole curve from time t0: its
+        Hermite knots, cycle after cycle (the curve closes at t0 + duration)."""
+        from .ocp.steady import phase_gait
+
+        s = self.solution
+        if self.repeats is not None:
+            g = phase_gait(s, self.repeats)
+            return t0 + g.breaks[:-1], g.knot_r, g.knot_rdot
+        t = np.concatenate([t0 + c * s.period + s.t_knots for c in range(self.cycles)])
+        return t, np.vstack([s.r] * self.cycles), np.vstack([s.rdot] * self.cycles)
+
+    def gait(self) -> HermiteGait:
+        """The phase's whole curve as one closed gait of period ``duration``."""
+        t, r, rd = self.knots()
+        return HermiteGait(np.append(t, self.duration), r, rd, name=f"{self.solution.problem.name}-phase")
 
 
 @dataclass
@@ -217,7 +259,7 @@ class Plan:
 
     @property
     def duration(self) -> float:
-        return sum(p.cycles * p.solution.period for p in self.phases)
+        return sum(p.duration for p in self.phases)
 
     @property
     def predicted_final(self) -> np.ndarray:
@@ -234,12 +276,11 @@ class Plan:
         breaks, R, V = [], [], []
         t0 = 0.0
         for p in self.phases:
-            s = p.solution
-            for _ in range(p.cycles):
-                breaks.append(t0 + s.t_knots)
-                R.append(s.r)
-                V.append(s.rdot)
-                t0 += s.period
+            t, r, rd = p.knots(t0)
+            breaks.append(t)
+            R.append(r)
+            V.append(rd)
+            t0 += p.duration
         return HermiteGait(np.append(np.concatenate(breaks), t0), np.vstack(R), np.vstack(V),
                            name=f"{self.problem.name}-plan")
 
@@ -339,9 +380,9 @@ def _chain(pp, system, junction, legs, log, iterations):
         if found is None:
             return None
         fam, n, sol = found
-        phases.append(PlanPhase(fam, n, np.asarray(leg, dtype=float), sol, t, pose.copy()))
+        phases.append(PlanPhase(fam, n, np.asarray(leg, dtype=float), sol, t, pose.copy(), _repeats(sol)))
         pose = lie.compose(pose, leg)
-        t += n * sol.period
+        t += phases[-1].duration
     return phases
 
 
@@ -412,6 +453,16 @@ def gait_library(pp, system, junction, family) -> dict:
                                                            for g in both[len(seeds):]])]
     _LIBRARY[key] = lib
     return lib
+
+
+def _is_steady(system, family, n) -> bool:
+    """A phase of n cycles is start-up, steady and stopping cycles: momentum, n >= 2."""
+    return family != "kinematic" and n >= 2 and system.reduced.n_p == 1
+
+
+def _repeats(sol):
+    """The steady cycle's repetitions of a phase solution (None: one cycle repeated)."""
+    return getattr(sol.problem, "repeats", None)
 
 
 def _rest_start(gait, junction, knots: int) -> HermiteGait:
@@ -563,37 +614,68 @@ def _reversed(gait) -> HermiteGait:
     return HermiteGait(T - b[::-1], r, -rd, name=f"{gait.name}-reversed")
 
 
+#: IPOPT iterations of one phase attempt unless the plan's solver table sets max_iter (measured
+#: at N = 40: converged attempts took 20-250 iterations, the snakeboard's 1.25 rad turn in one
+#: cycle 250; failed ones ran on to IPOPT's 500).
+PHASE_MAX_ITER = 300
+
+
 def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations):
-    """A phase of n cycles of ``family`` that moves the robot by ``leg``.
+    """A phase of n cycles of ``family`` that moves the robot by ``leg``, or None.
 
-    Purely kinematic gaits repeat exactly (rho = 0), so one cycle with the per-cycle target
-    leg^(1/n) is solved; gaits with momentum are solved over all n cycles with the target on
-    the last (rho need only return to 0 at the phase's end). Obstacles are kept out along all
-    n cycles. Accepted when n re-simulated cycles reach the leg within ``tol``."""
+    A phase with momentum of n >= 2 cycles is first tried as start-up, n - 2 steady and
+    stopping cycles (:mod:`snakeplan.ocp.steady`): one NLP of three cycles whatever n is,
+    with the steady cycle coasting at the momentum it keeps. Otherwise (purely kinematic
+    phases, one cycle, or the steady NLP failed) one rest-to-rest cycle with the per-cycle
+    target leg^(1/n) is solved and repeated: it repeats exactly (rho returns to 0 each
+    cycle). Obstacles are kept out along all n cycles. Accepted when the phase, re-simulated
+    in one piece, reaches the leg within ``tol`` and measures as its family."""
+    if _is_steady(system, family, n):
+        sol = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations, steady=True)
+        if sol is not None:
+            return sol
+    return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations, steady=False)
+
+
+def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations, steady):
+    """One NLP of :func:`_solve_phase`: steady (a s^(n-2) b) or one cycle repeated n times."""
+    from .ocp.steady import phase_gait, steady_phase_problem, three_cycle_guess
     from .simulate import evaluate
-    from .solution import SOLUTION_FAMILY_TOL
+    from .solution import SOLUTION_FAMILY_TOL, Solution
 
-    per_cycle = family == "kinematic"
-    C = 1 if per_cycle else n
-    target = lie.root(leg, n) if per_cycle else leg
-    obj = Objective(target=tuple(float(v) for v in target), target_mode="equality", effort=FAMILY_EFFORT[family])
-    prob = _phase_problem(pp, system, junction, family, C, obj, f"{pp.name}-{family}-{n}").replace(guess=guess)
-    for k, ob in enumerate(pp.obstacles):
-        W = pose.copy()
-        for c in range(n // C):
-            prob = prob.subject_to(_keep_out(W, ob, pp.clearance, system if pp.keep_out == "wheels" else None),
-                                   name=f"obstacle {k + 1}", where="path")
-            W = lie.compose(W, target)
+    if steady:
+        target = np.asarray(leg, dtype=float)
+        prob = steady_phase_problem(
+            pp.base, family, junction, target, n - 2, FAMILY_EFFORT[family], f"{pp.name}-{family}-{n}",
+            obstacles=tuple((o.x, o.y, o.radius + pp.clearance) for o in pp.obstacles), pose_start=tuple(pose),
+            wheels=pp.keep_out == "wheels" and bool(pp.obstacles))
+        if not isinstance(guess, Solution):
+            guess = three_cycle_guess(guess)
+        prob = prob.replace(guess=guess)
+    else:
+        target = lie.root(leg, n)
+        obj = Objective(target=tuple(float(v) for v in target), target_mode="equality", effort=FAMILY_EFFORT[family])
+        prob = _phase_problem(pp, system, junction, family, 1, obj, f"{pp.name}-{family}-{n}").replace(guess=guess)
+        for k, ob in enumerate(pp.obstacles):
+            W = pose.copy()
+            for _ in range(n):
+                prob = prob.subject_to(_keep_out(W, ob, pp.clearance, system if pp.keep_out == "wheels" else None),
+                                       name=f"obstacle {k + 1}", where="path")
+                W = lie.compose(W, target)
+    # an attempt that has not converged by then rarely does: the search tries another count
+    prob = prob.replace(solver={"max_iter": PHASE_MAX_ITER, **pp.base.solver})
     sol = solve(prob)
     iterations[0] += sol.iterations
     ok, why = sol.success, sol.return_status
     if ok:
-        m = evaluate(system, sol.to_gait(), cycles=n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
+        gait = phase_gait(sol, n - 2) if steady else sol.to_gait()
+        m = evaluate(system, gait, cycles=1 if steady else n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
         err = lie.pose_error(m.displacement.as_array(), leg)
         ok = err <= tol and m.family == family
         why = f"{sol.iterations} it, {n}-cycle error {err:.1e}, measured {m.family}"
-    log(f"{family:<11} n = {n:3d}  target ({', '.join(f'{v:+.4f}' for v in target)})"
-        f"{' per cycle' if per_cycle else ''}: {'ok' if ok else 'no'} ({why})")
+    shape = f"start-up, steady x {n - 2}, stop" if steady else "per cycle"
+    log(f"{family:<11} n = {n:3d}  target ({', '.join(f'{v:+.4f}' for v in target)}) {shape}: "
+        f"{'ok' if ok else 'no'} ({why})")
     return sol if ok else None
 
 
@@ -649,7 +731,7 @@ def _effort(phases) -> float:
     """The plan's total effort: each phase's cycles times its per-cycle effort term (the phase
     NLPs' objective: their targets are constraints, and every transcribed cycle follows the
     same base curve, whose effort is integrated over one period)."""
-    return float(sum(p.cycles * p.solution.objective for p in phases))
+    return float(sum(p.effort for p in phases))
 
 
 def _joint(pp, system, junction, items, log, record):
@@ -670,21 +752,30 @@ def _joint_solve(pp, system, junction, items, label, log, record):
     """Build and solve one joint NLP (see :func:`_joint`), and check its phases."""
     from .ocp.multiphase import JointNLP, JointPhase
     from .ocp.solve import _transcription, ipopt_options
+    from .ocp.steady import steady_phase_problem, three_cycle_guess
     from .simulate import evaluate
     from .solution import SOLUTION_FAMILY_TOL, Solution
 
     specs, guess = [], []
     for i, (fam, n, sol) in enumerate(items):
-        C = 1 if fam == "kinematic" else n  # as _solve_phase: purely kinematic cycles repeat exactly
+        name = f"{pp.name}-joint-{i + 1}-{fam}-{n}"
         # no target term (weights 0): the joint NLP constrains the composition; the target keeps
         # the kino-dynamic constraint's direction that of the sequential leg
-        obj = Objective(target=sol.problem.objective.target, target_mode="least_squares",
-                        target_weights=(0.0, 0.0, 0.0), effort=FAMILY_EFFORT[fam])
-        prob = _phase_problem(pp, system, junction, fam, C, obj, f"{pp.name}-joint-{i + 1}-{fam}-{n}")
-        specs.append(JointPhase(prob, n // C))
+        target = sol.problem.objective.target
+        if _is_steady(system, fam, n):
+            prob = steady_phase_problem(pp.base, fam, junction, target, n - 2, FAMILY_EFFORT[fam], name,
+                                        weights=(0.0, 0.0, 0.0))
+            specs.append(JointPhase(prob, 1))
+            start = sol.to_gait() if _repeats(sol) is not None else three_cycle_guess(sol.to_gait())
+        else:
+            obj = Objective(target=target, target_mode="least_squares", target_weights=(0.0, 0.0, 0.0),
+                            effort=FAMILY_EFFORT[fam])
+            prob = _phase_problem(pp, system, junction, fam, 1, obj, name)
+            specs.append(JointPhase(prob, n))
+            start = sol.to_gait() if _repeats(sol) is None else _rest_start(sol.to_gait(), junction, pp.base.intervals)
         tr = _transcription(prob, system)
-        same = sol.x is not None and sol.cycles == C and len(sol.x) == tr.x.numel()
-        guess.append(sol.x if same else tr.guess_from_gait(sol.to_gait(), prob))
+        same = sol.x is not None and type(sol.problem) is type(prob) and len(sol.x) == tr.x.numel()
+        guess.append(sol.x if same else tr.guess_from_gait(start, prob))
     nlp = JointNLP(specs, system, pp.start, pp.displacement, guess,
                    obstacles=[(o.x, o.y, o.radius) for o in pp.obstacles], clearance=pp.clearance,
                    wheels=pp.keep_out == "wheels" and bool(pp.obstacles))
@@ -701,14 +792,15 @@ def _joint_solve(pp, system, junction, items, label, log, record):
                                 lam_g=res.lam_g[i], success=True, return_status=res.return_status,
                                 iterations=res.iterations, solve_time=res.solve_time, build_time=res.build_time,
                                 function_time=0.0, start="joint refinement")
-        m = evaluate(system, sol.to_gait(), cycles=n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
+        phase = PlanPhase(fam, n, res.legs[i], sol, t, pose.copy(), _repeats(sol))
+        m = evaluate(system, phase.gait(), cycles=1, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
         if m.family != fam:
             log(f"joint       {label}: no (phase {i + 1} measured {m.family})")
             return None
         moved = lie.compose(moved, m.displacement.as_array())
-        phases.append(PlanPhase(fam, n, res.legs[i], sol, t, pose.copy()))
+        phases.append(phase)
         pose = lie.compose(pose, res.legs[i])
-        t += n * sol.period
+        t += phase.duration
     err = lie.pose_error(moved, pp.displacement)
     if err <= 0.5 * pp.tolerance:
         # and the whole plan in one re-simulation, as verify does: a phase ends with rho = 0 only
@@ -790,8 +882,8 @@ def plan_to_dict(pl: Plan) -> dict:
         samples[k] = m.pose[:, i].tolist()
     for p in pl.phases:
         s = p.solution
-        plan_tab["phases"].append({"family": p.family, "cycles": p.cycles, "period": s.period,
-                                   "t_start": p.t_start, "t_end": p.t_start + p.cycles * s.period,
+        plan_tab["phases"].append({"family": p.family, "cycles": p.cycles, "period": p.period,
+                                   "t_start": p.t_start, "t_end": p.t_start + p.duration,
                                    "leg": p.leg.tolist(), "pose_start": p.pose_start.tolist(),
                                    "iterations": s.iterations, "return_status": s.return_status})
     rel = lie.relative(np.array(pp.start), pl.predicted_final)

@@ -5,15 +5,17 @@ starts and ends at rest at the plan's junction with rho = 0, so consecutive phas
 join continuously in r, rdot and rho. What couples them is where they go on SE(2):
 
 * the phases' displacements compose to the goal, D_1 D_2 ... D_P = start^-1 goal, where a
-  phase transcribed over C cycles and repeated q times moves the robot by D = d^q with d its
-  transcribed displacement (purely kinematic phases: one cycle repeated n times, as it
-  repeats exactly; phases with momentum: all n cycles, q = 1);
+  phase of one transcribed cycle repeated q times moves the robot by D = d^q with d its
+  transcribed displacement (purely kinematic cycles, and rest-to-rest cycles with
+  momentum, repeat exactly), and a phase of start-up, steady and stopping cycles
+  (:mod:`snakeplan.ocp.steady`) by D = D_a D_s^k D_b;
 * with obstacles, every collocation point of every phase, placed at the world pose
-  start D_1 ... D_(i-1) d^j the phases before it reached, keeps out of every disc.
+  start D_1 ... D_(i-1) d^j the phases before it reached (a steady cycle's points once per
+  repetition), keeps out of every disc.
 
-The objective is the plan's total effort, the sum over phases of its cycles times its
-per-cycle effort (every cycle of a phase follows the same base curve), so the optimizer may
-trade displacement between the phases.
+The objective is the plan's total effort: per phase its cycles times its per-cycle effort
+(one repeated cycle), or its own objective (a steady phase weighs its steady cycle k
+times), so the optimizer may trade displacement between the phases.
 
 Derivatives: each phase keeps its exact interval-by-interval Jacobian and Hessian
 (:meth:`Transcription.derivative_functions`); the coupling rows touch only the phases' poses,
@@ -33,7 +35,7 @@ import numpy as np
 from .. import lie
 from ..interrupts import reraise, watch
 from .solve import DEFAULT_IPOPT, _transcription
-from .transcription import Transcription
+from .steady import SteadyTranscription
 
 
 def keep_out_points(pose, r, robot=None) -> list:
@@ -112,7 +114,7 @@ class JointNLP:
         for ph in self.phases:
             tr = _transcription(ph.problem, system)
             if any(tr is t for t in self.trs):
-                tr = Transcription(ph.problem, system)
+                tr = type(tr)(ph.problem, system)
             self.trs.append(tr)
         # a transcription serves every problem of its structure: each phase's own numbers
         self._bounds = [tr.bounds(ph.problem) for ph, tr in zip(self.phases, self.trs)]
@@ -122,7 +124,11 @@ class JointNLP:
         X = ca.vertcat(*[tr.x for tr in self.trs])
         # where each phase goes: d its transcribed displacement, D = d^repeats
         self._legs = []
-        for ph, tr in zip(self.phases, self.trs):
+        for ph, tr, p in zip(self.phases, self.trs, self._params):
+            if isinstance(tr, SteadyTranscription):  # a s^k b, k the phase's own number
+                D = ca.substitute(tr.leg_expression(), tr.P, p)
+                self._legs.append((None, D))
+                continue
             d = self._pose(tr, tr.state_at_cycle_end(tr.C - 1))
             D = d
             for _ in range(ph.repeats - 1):
@@ -138,22 +144,28 @@ class JointNLP:
         rows, lb, ub = [total - ca.DM(target)], [np.zeros(3)], [np.zeros(3)]
         r2s = [(float(o[2]) + clearance) ** 2 for o in obstacles]
         W = ca.DM(np.asarray(start, dtype=float))
-        for (d, D), ph, tr in zip(self._legs, self.phases, self.trs):
-            Wq = W
-            for _ in range(ph.repeats):
-                for (_c, _k, _j, _t, r, _rd, _rdd, z) in tr._points:
-                    pts = keep_out_points(lie.compose(Wq, self._pose(tr, z), ca), r,
-                                          system.robot if wheels else None)
-                    for o, r2 in zip(obstacles, r2s):
-                        for p in pts:
-                            rows.append((p[0] - float(o[0])) ** 2 + (p[1] - float(o[1])) ** 2)
-                            lb.append(np.array([r2]))
-                            ub.append(np.array([np.inf]))
-                Wq = lie.compose(Wq, d, ca)
+        for (d, D), ph, tr, p in zip(self._legs, self.phases, self.trs, self._params):
+            if not r2s:
+                break
+            if isinstance(tr, SteadyTranscription):
+                placed = [(r, ca.substitute(pose, tr.P, p)) for r, pose in tr.world_points(W, ph.problem.repeats)]
+            else:
+                placed, Wq = [], W
+                for _ in range(ph.repeats):
+                    placed += [(r, lie.compose(Wq, self._pose(tr, z), ca)) for (_c, _k, _j, _t, r, _rd, _rdd, z)
+                               in tr._points]
+                    Wq = lie.compose(Wq, d, ca)
+            for r, pose in placed:
+                pts = keep_out_points(pose, r, system.robot if wheels else None)
+                for o, r2 in zip(obstacles, r2s):
+                    for q in pts:
+                        rows.append((q[0] - float(o[0])) ** 2 + (q[1] - float(o[1])) ** 2)
+                        lb.append(np.array([r2]))
+                        ub.append(np.array([np.inf]))
             W = lie.compose(W, D, ca)
         self.coupling = ca.vertcat(*rows)
-        # f_i is one cycle's effort (the C transcribed cycles share one base curve), so a phase
-        # of n cycles weighs n, however many of them are transcribed
+        # f_i is one cycle's effort for a repeated cycle, so a phase of n cycles weighs n; a
+        # steady phase's objective is already its whole effort (cycles = repeats = 1 here)
         self.weights = [float(ph.cycles) for ph in self.phases]
         fs = [ca.substitute(tr.nlp["f"], tr.P, p) for tr, p in zip(self.trs, self._params)]
         f = sum(w * fi for w, fi in zip(self.weights, fs))

@@ -20,6 +20,7 @@ from ..interrupts import reraise, watch
 from ..simulate import check_regular
 from .problem import Problem
 from .seeds import best_seed
+from .steady import SteadyPhaseProblem, SteadyTranscription
 from .transcription import Transcription
 
 #: IPOPT options unless the problem says otherwise.
@@ -129,9 +130,10 @@ def structure_key(problem) -> tuple:
     margin = float(lim.singularity_margin)
     limits = (lim.alpha_ddot is None, (tuple(np.ravel(lim.alpha)), margin) if margin > 0 else None)
     rest = None if problem.rest_at is None else len(problem.rest_at)
-    return (problem.system, tuple(sorted(problem.params.items())), robot, problem.family, float(problem.period),
-            problem.cycles, problem.intervals, problem.degree, problem.scheme, objective, limits,
-            problem.steady, problem.retrace, rest, problem.constraints, problem.costs)
+    return (type(problem).__name__, problem.system, tuple(sorted(problem.params.items())), robot, problem.family,
+            float(problem.period), problem.cycles, problem.intervals, problem.degree, problem.scheme, objective, limits,
+            problem.steady, problem.retrace, rest, problem.constraints, problem.costs,
+            getattr(problem, "extra_structure", ()))
 
 
 def _remember(cache, key, build):
@@ -146,7 +148,8 @@ def _remember(cache, key, build):
 
 
 def _transcription(problem, system) -> Transcription:
-    return _remember(_TRANSCRIPTIONS, structure_key(problem), lambda: Transcription(problem, system))
+    kind = SteadyTranscription if isinstance(problem, SteadyPhaseProblem) else Transcription
+    return _remember(_TRANSCRIPTIONS, structure_key(problem), lambda: kind(problem, system))
 
 
 def _better(a, b) -> bool:
@@ -194,7 +197,7 @@ def layout_key(problem) -> tuple:
     period do not change them, so a neighbour in a sweep warm-starts primal-dual (measured on
     an L sweep of vis-kinematic-x, N = 30: 103 iterations over six points, against 272 from
     the neighbour's curve alone and 437 cold)."""
-    return (problem.system, tuple(sorted(problem.params)),
+    return (type(problem).__name__, problem.system, tuple(sorted(problem.params)),
             json.dumps(problem.robot, sort_keys=True) if problem.robot is not None else None, problem.family,
             problem.intervals,
             problem.degree, problem.scheme, problem.cycles, problem.retrace, problem.steady, problem.rest_at is not None,
