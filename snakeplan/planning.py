@@ -618,6 +618,16 @@ def _reversed(gait) -> HermiteGait:
 #: at N = 40: converged attempts took 20-250 iterations, the snakeboard's 1.25 rad turn in one
 #: cycle 250; failed ones ran on to IPOPT's 500).
 PHASE_MAX_ITER = 300
+#: ... and this many seconds: a diverging attempt can spend minutes in MUMPS refactorizing an
+#: ill-conditioned KKT matrix with ever more memory (measured: vis-plan-mixed at N = 60, its
+#: first steady attempt from the unscaled library gait, > 5 min in 100 iterations; a
+#: converged attempt takes 0.5-7 s there).
+PHASE_MAX_SECONDS = 30.0
+#: Steady phases start from the library's rest-to-rest gait three times, its excursion from
+#: the junction scaled by this: the steady cycles coast, so they need less than the one-cycle
+#: optimum (measured, vis-plan-mixed at N = 60, 3 cycles: unscaled 1.0 stalls (wall-time
+#: limit), 0.7 and 0.5 converge in 166 and 181 iterations).
+STEADY_GUESS_SCALE = 0.7
 
 
 def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations):
@@ -650,7 +660,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterat
             obstacles=tuple((o.x, o.y, o.radius + pp.clearance) for o in pp.obstacles), pose_start=tuple(pose),
             wheels=pp.keep_out == "wheels" and bool(pp.obstacles))
         if not isinstance(guess, Solution):
-            guess = three_cycle_guess(guess)
+            guess = three_cycle_guess(guess, STEADY_GUESS_SCALE, junction)
         prob = prob.replace(guess=guess)
     else:
         target = lie.root(leg, n)
@@ -663,7 +673,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterat
                                        name=f"obstacle {k + 1}", where="path")
                 W = lie.compose(W, target)
     # an attempt that has not converged by then rarely does: the search tries another count
-    prob = prob.replace(solver={"max_iter": PHASE_MAX_ITER, **pp.base.solver})
+    prob = prob.replace(solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **pp.base.solver})
     sol = solve(prob)
     iterations[0] += sol.iterations
     ok, why = sol.success, sol.return_status

@@ -262,11 +262,14 @@ def phase_gait(solution, repeats: int, name: str | None = None) -> HermiteGait:
     return HermiteGait(np.arange(Rk.shape[0] + 1) * h, Rk, Vk, name=name or f"{solution.problem.name}-phase")
 
 
-def three_cycle_guess(gait: HermiteGait) -> HermiteGait:
+def three_cycle_guess(gait: HermiteGait, scale: float = 1.0, about=None) -> HermiteGait:
     """A start for the steady NLP from a rest-to-rest cycle g: g three times (a = s = b = g;
-    the steady cycle's ends then agree in r and rdot, not yet in rho)."""
+    the steady cycle's ends then agree in r and rdot, not yet in rho), its excursion from
+    ``about`` (m,) (default r(0)) scaled by ``scale``."""
     T = gait.period
     b = gait.breaks[:-1]
     r, rd, _ = gait.sample(b)
+    centre = r[0] if about is None else np.asarray(about, dtype=float)
+    r, rd = centre + scale * (r - centre), scale * rd
     t = np.concatenate([b, b + T, b + 2 * T, [3 * T]])
     return HermiteGait(t, np.vstack([r] * 3), np.vstack([rd] * 3), name=f"{gait.name}-x3")
