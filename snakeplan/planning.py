@@ -636,11 +636,13 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, it
     A phase with momentum of n >= 2 cycles is first tried as start-up, n - 2 steady and
     stopping cycles (:mod:`snakeplan.ocp.steady`): one NLP of three cycles whatever n is,
     with the steady cycle coasting at the momentum it keeps. Otherwise (purely kinematic
-    phases, one cycle, or the steady NLP failed) one rest-to-rest cycle with the per-cycle
+    phases, one cycle, obstacles, or the steady NLP failed) one rest-to-rest cycle with the per-cycle
     target leg^(1/n) is solved and repeated: it repeats exactly (rho returns to 0 each
     cycle). Obstacles are kept out along all n cycles. Accepted when the phase, re-simulated
     in one piece, reaches the leg within ``tol`` and measures as its family."""
-    if _is_steady(system, family, n):
+    # (not yet with obstacles: the keep-out rows, one per point, repetition and disc, made each
+    # steady attempt run into the wall-time limit in the wheels test, 35 s twice)
+    if _is_steady(system, family, n) and not pp.obstacles:
         sol = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations, steady=True)
         if sol is not None:
             return sol
@@ -789,7 +791,7 @@ def _joint_solve(pp, system, junction, items, label, log, record):
     nlp = JointNLP(specs, system, pp.start, pp.displacement, guess,
                    obstacles=[(o.x, o.y, o.radius) for o in pp.obstacles], clearance=pp.clearance,
                    wheels=pp.keep_out == "wheels" and bool(pp.obstacles))
-    res = nlp.solve(ipopt_options(pp.base))
+    res = nlp.solve({"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **ipopt_options(pp.base)})
     record["solves"] += 1
     record["iterations"] += res.iterations
     if not res.success:
