@@ -407,7 +407,9 @@ _LIBRARY: dict = {}
 def gait_library(pp, system, junction, family) -> dict:
     """The planner's gait library for a family under the plan's limits: for each body
     direction x, y, theta, (the most a one-cycle gait moves along it, a guess for phases
-    along it that starts at rest at the junction). Cached per base problem, family, junction.
+    along it that starts at rest at the junction). Cached per base problem, family and
+    junction, in memory and on disk (:mod:`snakeplan.library_store`: a new process loads it
+    instead of solving it again).
 
     The capability comes from the unconstrained one-cycle optimum ("maximize d", as the
     named problems), so it bounds what a gait tied to the junction can do; it sets where the
@@ -429,6 +431,14 @@ def gait_library(pp, system, junction, family) -> dict:
            tuple(sorted((k, repr(v)) for k, v in b.solver.items())), family, tuple(np.round(junction, 12)))
     if key in _LIBRARY:
         return _LIBRARY[key]
+    from . import __version__, library_store
+
+    # on disk too (keyed by everything above and the planner's effort weight for the family)
+    text = library_store.key_text(key + (FAMILY_EFFORT[family],))
+    stored = library_store.load(text, __version__, system.m) if text is not None else None
+    if stored is not None:
+        _LIBRARY[key] = stored
+        return stored
     seeds = junction_kinematic_seeds(system, junction, pp.base.limits, pp.base.period) if family == "kinematic" else []
     moves = [evaluate(system, g).displacement.as_array() for g in seeds]
     lib = {}
@@ -452,6 +462,11 @@ def gait_library(pp, system, junction, family) -> dict:
     lib["seeds"] = [(g, mv) for g, mv in zip(both, moves + [evaluate(system, g).displacement.as_array()
                                                            for g in both[len(seeds):]])]
     _LIBRARY[key] = lib
+    if text is not None:
+        try:
+            library_store.save(text, lib, __version__)
+        except OSError:  # a cache that cannot be written costs the next process the solves, nothing else
+            pass
     return lib
 
 

@@ -1,0 +1,146 @@
+"""The planner's gait libraries on disk, so that a new process does not solve them again.
+
+A library (per family: the capability along x, y, theta and a guess gait for each, plus the
+traced junction polygons with their displacements) costs 3 one-cycle solves per family,
+10-12 s for the three families at N = 40-60. It depends on the system and its parameters, the
+limits, the junction, the transcription (N, degree, scheme, period), the solver options and
+the planner's own rules; all of these are in the key the planner passes
+(:func:`snakeplan.planning.gait_library`), and the entry also records the snakeplan version
+and this format. The file is ``$SNAKEPLAN_CACHE/library/library-<sha256 of the key>.json``
+(default ``~/.cache/snakeplan``).
+
+An entry is plain JSON (numbers only, never code) and is used only if it is trusted: a
+regular file and folder owned by this user that nobody else can write, at most
+``MAX_ENTRY_BYTES``, valid UTF-8 JSON without NaN, of this format, version and key, with the
+SHA-256 of its content it records, and curves that make valid gaits of the right shape. A
+corrupt, stale or foreign entry is rebuilt (and replaced atomically), never trusted.
+Libraries whose base problem has custom constraints or costs (Python callables) stay in
+memory only: their key has no stable text.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import stat
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SnakeplanError
+from .files import atomic_path, json_text, write_text
+from .gaits import HermiteGait
+
+#: Format of an entry; bumped when the planner's library rules change what an entry means.
+FORMAT = "snakeplan.gait-library/1"
+#: Largest entry read (a library of 16 polygons at N = 480 is about 2 MB).
+MAX_ENTRY_BYTES = 32 * 2**20
+DIRECTIONS = ("x", "y", "theta")
+
+
+def folder() -> Path:
+    root = os.environ.get("SNAKEPLAN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "snakeplan")
+    return Path(root) / "library"
+
+
+def key_text(key) -> str | None:
+    """The key as stable text (its repr: numbers, strings, tuples), or None when it holds
+    objects whose repr names an address (custom constraints and costs)."""
+    text = repr(key)
+    return None if " at 0x" in text or "<" in text else text
+
+
+def path_for(text: str) -> Path:
+    return folder() / f"library-{hashlib.sha256(text.encode()).hexdigest()[:40]}.json"
+
+
+def _gait_data(g: HermiteGait) -> dict:
+    return {"breaks": g.breaks.tolist(), "r": np.asarray(g.knot_r).tolist(), "rdot": np.asarray(g.knot_rdot).tolist(),
+            "name": g.name}
+
+
+def _content_digest(body: dict) -> str:
+    return hashlib.sha256(json.dumps(body, sort_keys=True, allow_nan=False).encode()).hexdigest()
+
+
+def save(text: str, lib: dict, version: str) -> None:
+    """Write the library ``lib`` (as :func:`snakeplan.planning.gait_library` makes it) under
+    the key ``text``, atomically, in a folder private to this user."""
+    body = {"format": FORMAT, "snakeplan_version": version, "key": text,
+            "directions": {d: {"capability": float(lib[d][0]), "guess": _gait_data(lib[d][1])} for d in DIRECTIONS},
+            "seeds": [{"gait": _gait_data(g), "displacement": [float(v) for v in mv]} for g, mv in lib["seeds"]]}
+    data = {**body, "content_sha256": _content_digest(body)}
+    path = path_for(text)
+    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    with atomic_path(path, ".json", force=True) as tmp:
+        write_text(tmp, json_text(data, path))
+    os.chmod(path, 0o600)  # (whatever the umask: load trusts only what nobody else can write)
+
+
+def load(text: str, version: str, m: int):
+    """The library stored under the key ``text`` for a base of ``m`` joints, or None when
+    there is none or it is not trusted (see the module docstring)."""
+    path = path_for(text)
+    try:
+        if not (_private(path.parent) and _private(path)) or path.stat().st_size > MAX_ENTRY_BYTES:
+            return None
+        with open(path, "rb") as fh:
+            data = json.loads(fh.read().decode("utf-8"), parse_constant=_no_constant)
+        return _checked(data, text, version, m)
+    except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError, IndexError, AttributeError,
+            SnakeplanError):
+        return None
+
+
+def _private(path: Path) -> bool:
+    """A regular file or folder (not a link) of this user that nobody else can write."""
+    st = path.lstat()
+    kind = stat.S_ISDIR(st.st_mode) or stat.S_ISREG(st.st_mode)
+    return kind and st.st_uid == os.getuid() and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+
+
+def _no_constant(name):
+    raise ValueError(f"{name} in a library entry")
+
+
+def _checked(data, text: str, version: str, m: int):
+    if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("snakeplan_version") != version:
+        return None
+    if data.get("key") != text:
+        return None
+    body = {k: v for k, v in data.items() if k != "content_sha256"}
+    if data.get("content_sha256") != _content_digest(body):
+        return None
+    lib = {}
+    for d in DIRECTIONS:
+        entry = data["directions"][d]
+        cap = entry["capability"]
+        if isinstance(cap, bool) or not isinstance(cap, (int, float)) or not math.isfinite(cap) or cap < 0:
+            return None
+        lib[d] = (float(cap), _gait(entry["guess"], m))
+    seeds = data["seeds"]
+    if not isinstance(seeds, list):
+        return None
+    lib["seeds"] = []
+    for s in seeds:
+        mv = np.asarray(s["displacement"], dtype=float)
+        if mv.shape != (3,) or not np.all(np.isfinite(mv)):
+            return None
+        lib["seeds"].append((_gait(s["gait"], m), mv))
+    return lib
+
+
+def _gait(d: dict, m: int) -> HermiteGait:
+    """A Hermite gait from an entry's curve; ValueError unless it is well formed."""
+    breaks = np.asarray(d["breaks"], dtype=float)
+    r, rd = np.asarray(d["r"], dtype=float), np.asarray(d["rdot"], dtype=float)
+    k = breaks.size - 1
+    if k < 1 or r.shape != (k, m) or rd.shape != (k, m) or not isinstance(d["name"], str):
+        raise ValueError("a library curve of the wrong shape")
+    if not (np.all(np.isfinite(breaks)) and np.all(np.isfinite(r)) and np.all(np.isfinite(rd))):
+        raise ValueError("a library curve with a non-finite number")
+    if np.max(np.abs(r)) > 1e3 or np.max(np.abs(rd)) > 1e6:
+        raise ValueError("a library curve out of range")
+    return HermiteGait(breaks, r, rd, name=d["name"])

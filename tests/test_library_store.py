@@ -1,0 +1,111 @@
+"""The gait library on disk: a new process loads it instead of solving it again, and a
+corrupt, stale or foreign entry is rebuilt, never trusted."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from snakeplan import __version__, library_store, planning
+from snakeplan.ocp import Limits, Problem
+
+BASE = Problem(family="kinodynamic", intervals=12)
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SNAKEPLAN_CACHE", str(tmp_path))
+    monkeypatch.setattr(planning, "_LIBRARY", {})
+    return tmp_path / "library"
+
+
+def _library(pp):
+    system = pp.base.build_system()
+    return planning.gait_library(pp, system, planning._junction(pp, system), "kinodynamic")
+
+
+def _entry(cache):
+    (path,) = cache.glob("library-*.json")
+    return path
+
+
+def test_a_new_process_loads_the_library_instead_of_solving(cache, monkeypatch):
+    pp = planning.PlanProblem(base=BASE, goal=(1.0, 0.0, 0.0))
+    built = _library(pp)
+    path = _entry(cache)
+    assert oct(path.parent.stat().st_mode & 0o777) == "0o700"
+    # a new process: nothing in memory, and no solve may run
+    monkeypatch.setattr(planning, "_LIBRARY", {})
+    monkeypatch.setattr(planning, "solve", lambda *a, **k: pytest.fail("the library was solved again"))
+    loaded = _library(pp)
+    for d in ("x", "y", "theta"):
+        assert loaded[d][0] == built[d][0]
+        np.testing.assert_array_equal(loaded[d][1].knot_r, built[d][1].knot_r)
+        np.testing.assert_array_equal(loaded[d][1].knot_rdot, built[d][1].knot_rdot)
+        np.testing.assert_array_equal(loaded[d][1].breaks, built[d][1].breaks)
+    assert loaded["seeds"] == [] == built["seeds"]  # (momentum families have no traced polygons)
+    # another limit is another key: it is solved, not loaded
+    other = pp.replace(base=BASE.replace(limits=Limits(alpha=(-1.0, 1.0))))
+    with pytest.raises(pytest.fail.Exception, match="solved again"):
+        _library(other)
+
+
+def _corruptions():
+    def truncate(path):
+        path.write_bytes(path.read_bytes()[:-50])
+
+    def edit_number(path):  # the checksum no longer matches
+        data = json.loads(path.read_text())
+        data["directions"]["x"]["capability"] *= 2
+        path.write_text(json.dumps(data))
+
+    def resign(path):  # a forged entry with a fresh checksum but a curve of the wrong shape
+        data = json.loads(path.read_text())
+        data["directions"]["y"]["guess"]["r"] = data["directions"]["y"]["guess"]["r"][:-1]
+        body = {k: v for k, v in data.items() if k != "content_sha256"}
+        data["content_sha256"] = library_store._content_digest(body)
+        path.write_text(json.dumps(data))
+
+    def old_version(path):
+        data = json.loads(path.read_text())
+        data["snakeplan_version"] = "0.0.1"
+        body = {k: v for k, v in data.items() if k != "content_sha256"}
+        data["content_sha256"] = library_store._content_digest(body)
+        path.write_text(json.dumps(data))
+
+    def nan(path):
+        path.write_text(path.read_text().replace('"capability": ', '"capability": NaN, "x": ', 1))
+
+    def world_writable(path):
+        os.chmod(path, 0o666)
+
+    def not_json(path):
+        path.write_bytes(b"\xff\xfe not json")
+
+    return [truncate, edit_number, resign, old_version, nan, world_writable, not_json]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("corrupt", _corruptions(), ids=lambda f: f.__name__)
+def test_a_corrupt_entry_is_rebuilt_not_trusted(cache, monkeypatch, corrupt):
+    pp = planning.PlanProblem(base=BASE, goal=(1.0, 0.0, 0.0))
+    built = _library(pp)
+    path = _entry(cache)
+    text = library_store.key_text(next(iter(planning._LIBRARY)) + (planning.FAMILY_EFFORT["kinodynamic"],))
+    assert library_store.load(text, __version__, 2) is not None
+    corrupt(path)
+    assert library_store.load(text, __version__, 2) is None
+    monkeypatch.setattr(planning, "_LIBRARY", {})
+    solves = []
+    real = planning.solve
+    monkeypatch.setattr(planning, "solve", lambda p: solves.append(p) or real(p))
+    rebuilt = _library(pp)
+    assert len(solves) == 3  # x, y and theta solved again
+    assert rebuilt["x"][0] == pytest.approx(built["x"][0], rel=1e-9)
+    assert library_store.load(text, __version__, 2) is not None  # and the entry is good again
+
+
+def test_keys_with_callables_stay_in_memory():
+    assert library_store.key_text(("a", 1.0, (2, 3))) == "('a', 1.0, (2, 3))"
+    assert library_store.key_text(("a", lambda s: s)) is None
