@@ -16,6 +16,7 @@ import json
 import math
 import os
 import sys
+import time
 from contextlib import nullcontext
 
 from . import __version__
@@ -402,8 +403,10 @@ def _plan_command(args, verifier) -> int:
         out = failed_target(out)
         write_json(out, data, force=args.force, inputs=inputs)
         raise OptimumError(f"{pl.message}; wrote {out} (marked failed)")
+    t_verify = time.perf_counter()
     report = write_certified(out, data, force=args.force, inputs=inputs, verify_it=not args.no_verify,
                              verifier=verifier)
+    t_verify = time.perf_counter() - t_verify
     d = data.get("displacement", {"x": 0.0, "y": 0.0, "theta": 0.0})  # the empty plan stores no motion
     how = pl.strategy
     rec = pl.refinement
@@ -422,6 +425,8 @@ def _plan_command(args, verifier) -> int:
         bad = [c.name for c in report.checks if not c.passed]
         print(f"  verification   {'verified' if report.verified else 'FAILED: ' + ', '.join(bad)}; goal error "
               + ", ".join(f"{c.name[6:-1]} {c.worst:.1e}" for c in goal) + f" (tolerance {pp.tolerance:g})")
+    stages = {**pl.stages, "write and verify": t_verify}
+    print("  time           " + ", ".join(f"{k} {v:.1f} s" for k, v in stages.items()))
     print(f"  wrote {out}")
     if args.plot and not pl.phases:
         print(f"  no picture: the plan is empty ({args.plot} not written)")

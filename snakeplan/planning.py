@@ -252,6 +252,8 @@ class Plan:
     #: cycles (effort_same_cycles), the final effort and cycles, joint solves, IPOPT
     #: iterations, time (s), and whether a refinement was kept (accepted).
     refinement: dict | None = None
+    #: Seconds per stage: library, phase solves, refinement, search (see :func:`_stages`).
+    stages: dict = field(default_factory=dict)
 
     @property
     def cycles(self) -> int:
@@ -320,7 +322,7 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
     junction = _junction(pp, system)
     t0 = time.perf_counter()
     tried: list = []
-    iterations = [0]
+    iterations = [0, 0.0, 0.0]  # IPOPT iterations, seconds in the gait library, seconds in phase solves
     if lie.pose_error(np.array(pp.start), np.array(pp.goal)) <= pp.tolerance:
         # nothing to do: the empty plan (no phases, no curve) reaches the goal, and verifies
         return Plan(pp, system, [], True, "the start is the goal (within the tolerance): an empty plan",
@@ -355,9 +357,19 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
         msg = (f"goal ({', '.join(f'{v:g}' for v in pp.goal)}) from ({', '.join(f'{v:g}' for v in pp.start)}) "
                f"is not reachable with {fams} gaits in at most {pp.max_cycles} cycles per phase under these "
                f"limits ({sum(' n = ' in t for t in tried)} phase solves tried; plan.tried says why)")
-        return Plan(pp, system, [], False, msg, pp.strategy, elapsed, iterations[0], tried)
+        return Plan(pp, system, [], False, msg, pp.strategy, elapsed, iterations[0], tried,
+                    stages=_stages(iterations, None, elapsed))
     return Plan(pp, system, result, True, f"{len(result)} phase(s), {sum(p.cycles for p in result)} cycles",
-                strategy, elapsed, iterations[0], tried, refinement)
+                strategy, elapsed, iterations[0], tried, refinement, _stages(iterations, refinement, elapsed))
+
+
+def _stages(tally, refinement, elapsed) -> dict:
+    """Seconds per stage of a plan: the gait library (solved or loaded), the phase solves,
+    the joint refinement and the search around them (the rest)."""
+    ref = float(refinement["time_s"]) if refinement is not None else 0.0
+    out = {"library": tally[1], "phase solves": tally[2], "refinement": ref}
+    out["search"] = max(0.0, elapsed - sum(out.values()))
+    return out
 
 
 def _junction(pp, system) -> np.ndarray:
@@ -571,7 +583,9 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
     for fam in sorted(pp.families, key=SEARCH_ORDER.index):
         if best is not None and best[1] == 1:
             break  # nothing beats one cycle
+        t_lib = time.perf_counter()
         lib = gait_library(pp, system, junction, fam)
+        iterations[1] += time.perf_counter() - t_lib
         caps = np.array([lib[d][0] for d in ("x", "y", "theta")])
         need = np.abs(v)
         if np.any((need > NEGLIGIBLE) & (caps <= NEGLIGIBLE)):
@@ -594,7 +608,9 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
             if fam == "kinematic" and lib["seeds"]:
                 guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
             for g in guesses:
+                t_ph = time.perf_counter()
                 sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, iterations)
+                iterations[2] += time.perf_counter() - t_ph
                 if sol is not None:
                     break
             if sol is not None:

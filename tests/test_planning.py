@@ -58,6 +58,10 @@ def mixed(tmp_path_factory):
 def test_mixed_goal_is_reached_on_the_full_model(mixed):
     pp, pl, path = mixed
     assert pl.success, pl.message
+    # the time per stage adds up to the plan's time
+    assert set(pl.stages) == {"library", "phase solves", "refinement", "search"}
+    assert all(v >= 0 for v in pl.stages.values()) and pl.stages["phase solves"] > 0
+    assert sum(pl.stages.values()) == pytest.approx(pl.solve_time, rel=1e-9)
     # the phases' targets compose to the goal exactly; the re-simulation reaches it in tolerance
     np.testing.assert_allclose(pl.predicted_final, pp.goal, atol=GROUP)
     rep = verify(path)
