@@ -353,6 +353,39 @@ def _cmd_plan(args) -> int:
         return _plan_command(args, verifier)
 
 
+def _cmd_library(args) -> int:
+    """Print the gait library (capabilities per family along x, y, theta) of a system."""
+    from .planning import PLAN_FAMILIES, PlanProblem, _junction, gait_library
+    from .problems import load_problem
+
+    base = load_problem(args.base, _overrides(args.set))
+    if args.system or args.param:
+        base = base.replace(system=args.system or base.system, params=_params(args.param) or {}, robot=None)
+    system = base.build_system()
+    fams = PLAN_FAMILIES if args.families is None else tuple(f.strip() for f in args.families.split(","))
+    pp = PlanProblem(base=base, families=fams, name=f"{system.name}-library")
+    junction = _junction(pp, system)
+    rows = []
+    for fam in pp.families:
+        if fam != "kinematic" and system.reduced.n_p != 1:
+            continue  # momentum families need a mixed system with one momentum
+        t0 = time.perf_counter()
+        lib = gait_library(pp, system, junction, fam)
+        rows.append({"family": fam, "x": lib["x"][0], "y": lib["y"][0], "theta": lib["theta"][0],
+                     "seeds": len(lib["seeds"]), "source": lib["source"], "time_s": time.perf_counter() - t0})
+    if args.json:
+        print(json.dumps({"system": system.name, "params": dict(system.params), "junction": junction.tolist(),
+                          "intervals": base.intervals, "period": base.period, "families": rows}, indent=1))
+        return 0
+    print(f"{system.name} ({', '.join(f'{k}={v:g}' for k, v in system.params.items())}): the most one cycle "
+          f"moves along each body direction, from rest at the junction ({', '.join(f'{v:g}' for v in junction)}), "
+          f"N = {base.intervals}")
+    print(f"  {'family':<12} {'x (m)':>8} {'y (m)':>8} {'theta (rad)':>11}  source")
+    for r in rows:
+        print(f"  {r['family']:<12} {r['x']:8.4f} {r['y']:8.4f} {r['theta']:11.4f}  {r['source']} ({r['time_s']:.1f} s)")
+    return 0
+
+
 def _plan_command(args, verifier) -> int:
     from .planning import Obstacle, PlanProblem, plan, plan_to_dict
     from .files import write_json
@@ -648,6 +681,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no per-phase progress")
     p.add_argument("--no-verify", action="store_true", help="skip the independent verification")
     p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser("library", help="the planner's gait library of a system: how far each family moves along "
+                                       "x, y, theta in one cycle (solved once, then loaded from the cache)")
+    p.add_argument("system", nargs="?", help="built-in system (default that of --base)")
+    p.add_argument("--param", action="append", metavar="KEY=VALUE", help="system parameter (repeatable)")
+    p.add_argument("--base", default="vis-kinodynamic-x",
+                   help="problem whose period, limits and transcription the library uses")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the problem file")
+    p.add_argument("--families", metavar="F1,F2", help="families (default all three)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_library)
 
     p = sub.add_parser("sweep", help="solve a problem over a grid of parameter or limit values, warm-starting "
                                      "each point from its neighbour, on Dask (exit 0 all solved, 1 some unverified, "

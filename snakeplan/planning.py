@@ -431,7 +431,8 @@ def gait_library(pp, system, junction, family) -> dict:
     junction at rest (:func:`_rest_start`). (Maximizing d with the junction imposed stalls at
     the motionless curve: it satisfies the junction, and its gradient vanishes.) Key
     ``"seeds"``: the traced polygons, both ways round, with their one-cycle displacements
-    (purely kinematic families; empty otherwise).
+    (purely kinematic families; empty otherwise); ``"source"``: whether it was solved or
+    loaded from the cache.
     """
     from .ocp.solve import structure_key
     from .simulate import evaluate
@@ -449,6 +450,7 @@ def gait_library(pp, system, junction, family) -> dict:
     text = library_store.key_text(key + (FAMILY_EFFORT[family],))
     stored = library_store.load(text, __version__, system.m) if text is not None else None
     if stored is not None:
+        stored["source"] = "loaded from the cache"
         _LIBRARY[key] = stored
         return stored
     seeds = junction_kinematic_seeds(system, junction, pp.base.limits, pp.base.period) if family == "kinematic" else []
@@ -473,6 +475,7 @@ def gait_library(pp, system, junction, family) -> dict:
     both = seeds + [_reversed(g) for g in seeds]
     lib["seeds"] = [(g, mv) for g, mv in zip(both, moves + [evaluate(system, g).displacement.as_array()
                                                            for g in both[len(seeds):]])]
+    lib["source"] = "solved"
     _LIBRARY[key] = lib
     if text is not None:
         try:
@@ -576,23 +579,27 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
     """(family, n, Solution) with the fewest cycles n found for this leg over the allowed
     families. Each family's search starts at the lower bound its gait library gives,
     n >= max_i |log(leg)_i| / capability_i, and grows n by GROWTH up to max_cycles (or to
-    one less than the best family so far)."""
+    one less than the best family so far). The family with the lowest bound is searched
+    first (ties: the most capable first), so that a family whose bound is already beaten
+    costs no attempt."""
     best = None
     v = lie.log(leg)
-    # the most capable families first: once one needs n cycles, the others only try fewer
+    need = np.abs(v)
+    order = []
     for fam in sorted(pp.families, key=SEARCH_ORDER.index):
-        if best is not None and best[1] == 1:
-            break  # nothing beats one cycle
         t_lib = time.perf_counter()
         lib = gait_library(pp, system, junction, fam)
         iterations[1] += time.perf_counter() - t_lib
         caps = np.array([lib[d][0] for d in ("x", "y", "theta")])
-        need = np.abs(v)
         if np.any((need > NEGLIGIBLE) & (caps <= NEGLIGIBLE)):
             log(f"{fam:<11} cannot move along {', '.join(d for d, a, c in zip(('x', 'y', 'theta'), need, caps) if a > NEGLIGIBLE and c <= NEGLIGIBLE)}")
             continue
         with np.errstate(divide="ignore", invalid="ignore"):
             n = max(1, int(math.ceil(np.max(np.where(need > NEGLIGIBLE, need / caps, 0.0)) - 1e-9)))
+        order.append((n, SEARCH_ORDER.index(fam), fam, lib, caps))
+    for n, _, fam, lib, caps in sorted(order, key=lambda o: o[:2]):
+        if best is not None and best[1] == 1:
+            break  # nothing beats one cycle
         limit = pp.max_cycles if best is None else best[1] - 1
         if n > limit:
             log(f"{fam:<11} needs >= {n} cycles (library: {', '.join(f'{c:.3g}' for c in caps)} per cycle; "

@@ -109,3 +109,22 @@ def test_a_corrupt_entry_is_rebuilt_not_trusted(cache, monkeypatch, corrupt):
 def test_keys_with_callables_stay_in_memory():
     assert library_store.key_text(("a", 1.0, (2, 3))) == "('a', 1.0, (2, 3))"
     assert library_store.key_text(("a", lambda s: s)) is None
+
+
+def test_the_library_command_shows_the_capabilities_and_reuses_the_cache(cache, monkeypatch, capsys):
+    from snakeplan.cli import main
+
+    args = ["library", "--families", "kinodynamic", "--set", "transcription.intervals=12", "--json"]
+    assert main(args) == 0
+    first = json.loads(capsys.readouterr().out)
+    (row,) = first["families"]
+    assert first["system"] == "variable_inertia_snakeboard" and first["intervals"] == 12
+    assert row["family"] == "kinodynamic" and row["source"] == "solved"
+    assert row["x"] > 0.1 and row["y"] >= 0 and row["theta"] > 0  # it moves along every direction
+    monkeypatch.setattr(planning, "_LIBRARY", {})  # as a new process
+    assert main(args) == 0
+    (again,) = json.loads(capsys.readouterr().out)["families"]
+    assert again["source"] == "loaded from the cache"
+    assert (again["x"], again["y"], again["theta"]) == (row["x"], row["y"], row["theta"])
+    assert main(["library", "--families", "walking"]) == 2
+    assert "unknown plan families" in capsys.readouterr().err
