@@ -163,7 +163,8 @@ def test_wheels_keep_out_when_asked(mixed_kinodynamic, tmp_path):
 
     assert gap(m.pose) > 0.3  # so keeping the origin out changes nothing
     assert min(gap(w) for w in _wheel_traces(free, m)) < -0.05  # but a wheel runs through it
-    pl = plan(pp.replace(obstacles=(ob,), keep_out="wheels"))
+    # (the phases alone: the joint refinement's wheel rows are checked in test_multiphase)
+    pl = plan(pp.replace(obstacles=(ob,), keep_out="wheels", refine=False))
     assert pl.success, pl.message
     path = tmp_path / "wheels.json"
     save_plan(pl, path)
