@@ -353,14 +353,22 @@ def _cmd_plan(args) -> int:
         return _plan_command(args, verifier)
 
 
-def _cmd_library(args) -> int:
-    """Print the gait library (capabilities per family along x, y, theta) of a system."""
-    from .planning import PLAN_FAMILIES, PlanProblem, _junction, gait_library
+def _base_problem(args):
+    """The problem ``--base`` names (with ``--set``), on ``--system`` / ``--param`` if given:
+    the period, limits and transcription of a plan's phases or a gait library."""
     from .problems import load_problem
 
     base = load_problem(args.base, _overrides(args.set))
     if args.system or args.param:
         base = base.replace(system=args.system or base.system, params=_params(args.param) or {}, robot=None)
+    return base
+
+
+def _cmd_library(args) -> int:
+    """Print the gait library (capabilities per family along x, y, theta) of a system."""
+    from .planning import PLAN_FAMILIES, PlanProblem, _junction, gait_library
+
+    base = _base_problem(args)
     system = base.build_system()
     fams = PLAN_FAMILIES if args.families is None else tuple(f.strip() for f in args.families.split(","))
     pp = PlanProblem(base=base, families=fams, name=f"{system.name}-library")
@@ -396,10 +404,8 @@ def _plan_command(args, verifier) -> int:
     else:
         if not args.goal:
             raise InputError("give a planning problem (see `snakeplan list`, marked [plan]) or --goal X,Y,THETA")
-        base = load_problem(args.base, _overrides(args.set))
-        if args.system or args.param:
-            base = base.replace(system=args.system or base.system, params=_params(args.param) or {}, robot=None)
-            base.build_system()  # unknown systems and bad parameters fail here, before any solve
+        base = _base_problem(args)
+        base.build_system()  # unknown systems and bad parameters fail here, before any solve
         pp = PlanProblem(base=base, goal=(0.0, 0.0, 0.0), name="plan")
     changes = {}
     if args.goal:

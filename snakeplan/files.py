@@ -173,6 +173,13 @@ def atomic_path(path, suffix: str = "", *, force: bool = False, inputs=()):
         raise
 
 
+def cache_root():
+    """The folder of snakeplan's caches: ``$SNAKEPLAN_CACHE`` or ``~/.cache/snakeplan``."""
+    from pathlib import Path
+
+    return Path(os.environ.get("SNAKEPLAN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "snakeplan"))
+
+
 def json_text(data: dict, path="") -> str:
     """``data`` as JSON text: floats with full precision, NaN and Inf refused with an error
     that names ``path`` and the first key holding one."""

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SnakeplanError
-from .files import atomic_path, json_text, write_text
+from .files import atomic_path, cache_root, json_text, write_text
 from .gaits import HermiteGait
 
 #: Format of an entry; bumped when the planner's library rules change what an entry means.
@@ -41,8 +41,7 @@ DIRECTIONS = ("x", "y", "theta")
 
 
 def folder() -> Path:
-    root = os.environ.get("SNAKEPLAN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "snakeplan")
-    return Path(root) / "library"
+    return cache_root() / "library"
 
 
 def key_text(key) -> str | None:

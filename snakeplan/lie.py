@@ -22,16 +22,17 @@ def compose(g, h, lib=np):
     return np.array(out) if lib is np else lib.vertcat(*out)
 
 
-def inverse(g):
-    """Group inverse g^-1 of a pose ``(x, y, theta)``."""
-    x, y, th = g
-    c, s = np.cos(th), np.sin(th)
-    return np.array([-c * x - s * y, s * x - c * y, -th])
+def inverse(g, lib=np):
+    """Group inverse g^-1 of a pose ``(x, y, theta)`` (``lib`` as for :func:`compose`)."""
+    x, y, th = g[0], g[1], g[2]
+    c, s = lib.cos(th), lib.sin(th)
+    out = [-c * x - s * y, s * x - c * y, -th]
+    return np.array(out) if lib is np else lib.vertcat(*out)
 
 
-def relative(g0, g1):
+def relative(g0, g1, lib=np):
     """The displacement g0^-1 g1 that takes pose g0 to pose g1 (left invariant)."""
-    return compose(inverse(g0), g1)
+    return compose(inverse(g0, lib), g1, lib)
 
 
 def body_to_world_rate(theta, xi, lib=np):

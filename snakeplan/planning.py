@@ -196,14 +196,16 @@ class PlanPhase:
     solution: object
     t_start: float
     pose_start: np.ndarray
-    repeats: int | None = None
+
+    @property
+    def repeats(self) -> int | None:
+        """The steady cycle's repetitions (None: one cycle repeated), from the solution's problem."""
+        return _repeats(self.solution)
 
     @property
     def period(self) -> float:
         """The period of each of the phase's cycles (s)."""
-        from .ocp.steady import SEGMENTS
-
-        return self.solution.period / (SEGMENTS if self.repeats is not None else 1)
+        return self.solution.problem.cycle_period if self.repeats is not None else self.solution.period
 
     @property
     def duration(self) -> float:
@@ -392,7 +394,7 @@ def _chain(pp, system, junction, legs, log, iterations):
         if found is None:
             return None
         fam, n, sol = found
-        phases.append(PlanPhase(fam, n, np.asarray(leg, dtype=float), sol, t, pose.copy(), _repeats(sol)))
+        phases.append(PlanPhase(fam, n, np.asarray(leg, dtype=float), sol, t, pose.copy()))
         pose = lie.compose(pose, leg)
         t += phases[-1].duration
     return phases
@@ -695,10 +697,8 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterat
 
     if steady:
         target = np.asarray(leg, dtype=float)
-        prob = steady_phase_problem(
-            pp.base, family, junction, target, n - 2, FAMILY_EFFORT[family], f"{pp.name}-{family}-{n}",
-            obstacles=tuple((o.x, o.y, o.radius + pp.clearance) for o in pp.obstacles), pose_start=tuple(pose),
-            wheels=pp.keep_out == "wheels" and bool(pp.obstacles))
+        prob = steady_phase_problem(pp.base, family, junction, target, n - 2, FAMILY_EFFORT[family],
+                                    f"{pp.name}-{family}-{n}")
         if not isinstance(guess, Solution):
             guess = three_cycle_guess(guess, STEADY_GUESS_SCALE, junction)
         prob = prob.replace(guess=guess)
@@ -842,7 +842,7 @@ def _joint_solve(pp, system, junction, items, label, log, record):
                                 lam_g=res.lam_g[i], success=True, return_status=res.return_status,
                                 iterations=res.iterations, solve_time=res.solve_time, build_time=res.build_time,
                                 function_time=0.0, start="joint refinement")
-        phase = PlanPhase(fam, n, res.legs[i], sol, t, pose.copy(), _repeats(sol))
+        phase = PlanPhase(fam, n, res.legs[i], sol, t, pose.copy())
         m = evaluate(system, phase.gait(), cycles=1, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
         if m.family != fam:
             log(f"joint       {label}: no (phase {i + 1} measured {m.family})")

@@ -31,6 +31,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from ..files import cache_root
+
 #: Compiler flags: -O1 gives nearly all of -O2's speed (0.74 vs 0.73 ms) at 3/4 of its compile time.
 CFLAGS = ("-O1", "-fPIC", "-shared")
 
@@ -60,8 +62,7 @@ def jit(flag: bool):
 
 def cache_dir() -> Path:
     """The folder of compiled libraries: ``$SNAKEPLAN_CACHE/jit`` or ``~/.cache/snakeplan/jit``."""
-    root = os.environ.get("SNAKEPLAN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "snakeplan")
-    return Path(root) / "jit"
+    return cache_root() / "jit"
 
 
 def _compiler() -> str | None:

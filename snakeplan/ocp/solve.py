@@ -132,8 +132,7 @@ def structure_key(problem) -> tuple:
     rest = None if problem.rest_at is None else len(problem.rest_at)
     return (type(problem).__name__, problem.system, tuple(sorted(problem.params.items())), robot, problem.family,
             float(problem.period), problem.cycles, problem.intervals, problem.degree, problem.scheme, objective, limits,
-            problem.steady, problem.retrace, rest, problem.constraints, problem.costs,
-            getattr(problem, "extra_structure", ()))
+            problem.steady, problem.retrace, rest, problem.constraints, problem.costs)
 
 
 def _remember(cache, key, build):

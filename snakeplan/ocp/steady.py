@@ -46,20 +46,12 @@ class SteadyPhaseProblem(Problem):
     """
 
     repeats: int = 1
-    #: Discs (x, y, radius) (m) every collocation point of the phase keeps out of, the radius
-    #: grown by the clearance; the phase starts at world pose ``pose_start``; ``wheels``: every
-    #: wheel's contact point keeps out too (systems built from bodies and wheels).
-    obstacles: tuple = ()
-    pose_start: tuple = (0.0, 0.0, 0.0)
-    wheels: bool = False
 
     def __post_init__(self):
         super().__post_init__()
         if isinstance(self.repeats, bool) or not isinstance(self.repeats, (int, np.integer)) or self.repeats < 0:
             raise InputError(f"a steady phase's repeats must be a whole number >= 0, got {self.repeats!r}")
         object.__setattr__(self, "repeats", int(self.repeats))
-        object.__setattr__(self, "obstacles", tuple(tuple(float(v) for v in o) for o in self.obstacles))
-        object.__setattr__(self, "pose_start", tuple(float(v) for v in self.pose_start))
         if self.intervals % SEGMENTS:
             raise InputError(f"a steady phase transcribes {SEGMENTS} cycles: intervals must be a multiple of "
                              f"{SEGMENTS}, got {self.intervals}")
@@ -68,12 +60,6 @@ class SteadyPhaseProblem(Problem):
                              "from rest at rest_at")
         if self.objective.target is None or self.costs or self.steady or self.retrace:
             raise InputError("a steady phase has a target displacement and no custom costs, steady or retrace")
-
-    @property
-    def extra_structure(self) -> tuple:
-        """What shapes the NLP beyond :func:`~snakeplan.ocp.solve.structure_key`: with
-        obstacles, the keep-out rows (one per point, repetition and disc) and where they sit."""
-        return (self.obstacles, self.pose_start, self.wheels, self.repeats) if self.obstacles else ()
 
     @property
     def cycle_period(self) -> float:
@@ -87,7 +73,7 @@ class SteadyPhaseProblem(Problem):
 
 
 def steady_phase_problem(base: Problem, family: str, junction, leg, repeats: int, effort: float,
-                         name: str, weights=None, **keep_out) -> SteadyPhaseProblem:
+                         name: str, weights=None) -> SteadyPhaseProblem:
     """The steady phase of ``base``'s system, limits, cycle period and intervals per cycle
     that moves the robot by ``leg`` (3,) in ``repeats`` + 2 cycles from rest at ``junction``.
     ``weights``: least-squares target weights instead of the equality (0s: the target gives
@@ -99,7 +85,7 @@ def steady_phase_problem(base: Problem, family: str, junction, leg, repeats: int
     fields.update(family=family, cycles=1, rho0=0.0, steady=False, retrace=False, objective=obj, name=name,
                   rest_at=tuple(float(v) for v in junction), period=SEGMENTS * float(base.period),
                   intervals=SEGMENTS * int(base.intervals), guess=None, starts=0)
-    return SteadyPhaseProblem(**fields, repeats=int(repeats), **keep_out)
+    return SteadyPhaseProblem(**fields, repeats=int(repeats))
 
 
 class SteadyTranscription(Transcription):
@@ -139,7 +125,7 @@ class SteadyTranscription(Transcription):
         """(D_a, D_s, D_b): each cycle's displacement (3 x 1 SX), relative to its own start."""
         Ns = self.Ns
         P1, P2, P3 = self._pose_at(Ns), self._pose_at(2 * Ns), self._pose_at(3 * Ns)
-        return P1, lie.compose(_inverse(P1), P2, ca), lie.compose(_inverse(P2), P3, ca)
+        return P1, lie.relative(P1, P2, ca), lie.relative(P2, P3, ca)
 
     def leg_expression(self, repeats=None):
         """D_a D_s^k D_b (3 x 1 SX): where the phase takes the robot (k the parameter, or a number)."""
@@ -191,24 +177,7 @@ class SteadyTranscription(Transcription):
             f += ca.sumsqr(self._param_sym["sqrt_weights"] * (leg - self._param_sym["target"]))
         if obj.effort > 0:
             f += self._param_sym["effort"] * self.phase_effort() / (self.T / SEGMENTS)
-        self._keep_out()
         return f
-
-    def _keep_out(self):
-        P = self.problem
-        if not P.obstacles:
-            return
-        from .multiphase import keep_out_points
-
-        robot = self.system.robot if P.wheels else None
-        rows, bounds = [], []
-        for r, pose in self.world_points(ca.DM(P.pose_start), P.repeats):
-            for p in keep_out_points(pose, r, robot):
-                for (ox, oy, rad) in P.obstacles:
-                    rows.append((p[0] - ox) ** 2 + (p[1] - oy) ** 2)
-                    bounds.append(rad * rad)
-        # (the discs are part of the structure, extra_structure: their radii are fixed here)
-        self._add("obstacles", ca.vertcat(*rows), np.array(bounds), _INF)
 
     def phase_effort(self):
         """Integral of |rddot|^2 over the whole phase a s^k b (SX; k the parameter; k = 0 weighs
@@ -233,20 +202,14 @@ class SteadyTranscription(Transcription):
             if k < Ns:
                 out.append((r, lie.compose(W, pose, ca)))
             elif k < 2 * Ns:
-                local = lie.compose(_inverse(P1), pose, ca)
+                local = lie.relative(P1, pose, ca)
                 for j in range(repeats):
                     out.append((r, lie.compose(lie.compose(lie.compose(W, D_a, ca), lie.power(D_s, j, ca), ca),
                                                local, ca)))
             else:
                 start = lie.compose(lie.compose(W, D_a, ca), lie.power(D_s, repeats, ca), ca)
-                out.append((r, lie.compose(start, lie.compose(_inverse(P2), pose, ca), ca)))
+                out.append((r, lie.compose(start, lie.relative(P2, pose, ca), ca)))
         return out
-
-
-def _inverse(g):
-    """g^-1 of a 3 x 1 SX pose."""
-    c, s = ca.cos(g[2]), ca.sin(g[2])
-    return ca.vertcat(-c * g[0] - s * g[1], s * g[0] - c * g[1], -g[2])
 
 
 def phase_gait(solution, repeats: int, name: str | None = None) -> HermiteGait:
