@@ -32,6 +32,8 @@ MAX_PLAN_TOLERANCE = 0.1
 MAX_POSE = 1e4
 #: Obstacles of one plan (each adds a path constraint at every collocation point).
 MAX_OBSTACLES = 100
+#: Vertices of one convex polygon obstacle (each adds a term to every keep-out row).
+MAX_POLYGON_VERTICES = 64
 #: Points per axis of a picture's base-space grid.
 MAX_GRID = 1000
 #: Frames of an animation.

@@ -395,7 +395,8 @@ def _cmd_library(args) -> int:
 
 
 def _plan_command(args, verifier) -> int:
-    from .planning import Obstacle, PlanProblem, plan, plan_to_dict
+    from .obstacles import from_text
+    from .planning import PlanProblem, plan, plan_to_dict
     from .files import write_json
     from .problems import load_plan_problem, load_problem
 
@@ -417,7 +418,7 @@ def _plan_command(args, verifier) -> int:
     if args.max_cycles is not None:
         changes["max_cycles"] = check_count(args.max_cycles, MAX_PLAN_CYCLES, "--max-cycles", low=1)
     if args.obstacle:
-        changes["obstacles"] = tuple(Obstacle(*_triple(o, "--obstacle")) for o in args.obstacle)
+        changes["obstacles"] = tuple(from_text(o) for o in args.obstacle)
     if args.strategy:
         changes["strategy"] = args.strategy
     if args.keep_out:
@@ -669,10 +670,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", metavar="X,Y,THETA", help="start pose (default 0,0,0)")
     p.add_argument("--families", metavar="F1,F2", help="allowed gait families (kinematic, dynamic, kinodynamic)")
     p.add_argument("--max-cycles", type=int, help="most cycles of one phase (default 40)")
-    p.add_argument("--obstacle", action="append", metavar="X,Y,R", help="a disc the body origin keeps out of (repeatable)")
-    p.add_argument("--strategy", choices=("auto", "direct", "turn-move-turn"), help="phase structure (default auto)")
-    p.add_argument("--keep-out", choices=("origin", "wheels"),
-                   help="what keeps out of the obstacles: the body origin (default) or also every wheel")
+    p.add_argument("--obstacle", action="append", metavar="SHAPE",
+                   help="an obstacle (repeatable): a disc X,Y,R, box:XMIN,YMIN,XMAX,YMAX or polygon:X1,Y1,X2,Y2,... "
+                        "(convex)")
+    p.add_argument("--strategy", choices=("auto", "direct", "turn-move-turn", "corridor"),
+                   help="phase structure (default auto)")
+    p.add_argument("--keep-out", choices=("origin", "wheels", "body"),
+                   help="what keeps out of the obstacles: the body origin (default), also every wheel, "
+                        "or the whole body (origin, wheels and links)")
     p.add_argument("--tolerance", type=float, help="allowed final pose error, m and rad (default 1e-3)")
     p.add_argument("--no-refine", action="store_true",
                    help="keep the phases as solved one after another (no joint refinement in one NLP)")

@@ -49,32 +49,18 @@ from .errors import InputError, SnakeplanError
 from .expressions import shown
 from .gaits import HermiteGait
 from .interrupts import reraise
+from .obstacles import from_data as obstacle_from_data
 from .ocp.problem import Objective, Problem
 from .ocp.solve import solve
 
 #: Families a plan may use.
 PLAN_FAMILIES = ("kinematic", "dynamic", "kinodynamic")
-STRATEGIES = ("auto", "direct", "turn-move-turn")
-#: What keeps out of the obstacles: the body origin, or the body origin and every wheel's
-#: contact point.
-KEEP_OUT = ("origin", "wheels")
+STRATEGIES = ("auto", "direct", "turn-move-turn", "corridor")
+#: What keeps out of the obstacles: the body origin; the body origin and every wheel's
+#: contact point; or the whole body: origin, wheels and the links of the robot's drawing.
+KEEP_OUT = ("origin", "wheels", "body")
 #: Below this (m, rad) a turn or translation of turn-move-turn is skipped.
 NEGLIGIBLE = 1e-9
-
-
-@dataclass(frozen=True)
-class Obstacle:
-    """A disc in the plane the body origin keeps out of: centre (x, y) (m), radius (m)."""
-
-    x: float
-    y: float
-    radius: float
-
-    def __post_init__(self):
-        if not (math.isfinite(self.x) and math.isfinite(self.y) and math.isfinite(self.radius) and self.radius > 0):
-            raise InputError(f"an obstacle needs a finite centre and a positive radius, got {self}")
-        if max(abs(self.x), abs(self.y), self.radius) > MAX_POSE:
-            raise InputError(f"an obstacle must lie within {MAX_POSE:g} m of the origin, got {self}")
 
 
 @dataclass(frozen=True)
@@ -94,12 +80,14 @@ class PlanProblem:
         Most cycles of one phase.
     tolerance : float
         Allowed final pose error (m and rad), checked on the full unreduced model.
-    obstacles : tuple of Obstacle
+    obstacles : tuple of snakeplan.obstacles.Disc or Polygon
+        Discs, boxes and convex polygons (or their data forms, :mod:`snakeplan.obstacles`).
     clearance : float
         Extra distance (m) from every obstacle at the collocation points.
     keep_out : str
         ``origin``: the body origin keeps out of the obstacles; ``wheels``: the body origin
-        and every wheel's contact point (systems built from bodies and wheels).
+        and every wheel's contact point; ``body``: and every link of the robot's drawing
+        (``wheels`` and ``body``: systems built from bodies and wheels).
     junction : (m,) or None
         The rest configuration shared by all phases (rad); default the centre of the joint box.
     strategy : str
@@ -149,27 +137,27 @@ class PlanProblem:
         if not (math.isfinite(float(self.tolerance)) and 0 < self.tolerance <= MAX_PLAN_TOLERANCE):
             # verify holds a plan file's goal to the tolerance it states: it must mean something
             raise InputError(f"plan tolerance must be in (0, {MAX_PLAN_TOLERANCE:g}] m and rad, got {self.tolerance}")
-        object.__setattr__(self, "obstacles", tuple(o if isinstance(o, Obstacle) else Obstacle(*o)
-                                                    for o in self.obstacles))
+        check_count(len(self.obstacles), MAX_OBSTACLES, "goal.obstacles (their count)")
+        object.__setattr__(self, "obstacles", tuple(obstacle_from_data(o, f"obstacle {k + 1}")
+                                                    for k, o in enumerate(self.obstacles)))
         if not (math.isfinite(float(self.clearance)) and self.clearance >= 0):
             raise InputError(f"plan clearance must be a finite number >= 0, got {self.clearance}")
         check_count(self.max_cycles, MAX_PLAN_CYCLES, "goal.max_cycles", low=1)
-        check_count(len(self.obstacles), MAX_OBSTACLES, "goal.obstacles (their count)")
         # a phase's curve (its knots, samples and keep-out rows) grows with its cycles
         if self.max_cycles * self.base.intervals > MAX_TRANSCRIBED_INTERVALS:
             raise InputError(f"key goal.max_cycles: {self.max_cycles} cycles of {self.base.intervals} intervals "
                              f"would transcribe {self.max_cycles * self.base.intervals} intervals in one phase; "
                              f"at most {MAX_TRANSCRIBED_INTERVALS} (lower max_cycles or the intervals)")
-        # the robot rests at the start and at the goal, with its origin kept out of every disc
-        # grown by the clearance: a pose inside one cannot be planned from or to
+        # the robot rests at the start and at the goal, with its origin kept out of every
+        # obstacle by the clearance: a pose inside one cannot be planned from or to
         for key in ("start", "goal"):
             pose = getattr(self, key)
             for k, ob in enumerate(self.obstacles):
-                gap = math.hypot(pose[0] - ob.x, pose[1] - ob.y) - ob.radius - self.clearance
+                gap = float(ob.distance(pose[:2])[0]) - self.clearance
                 if gap < 0:
                     raise InputError(f"the plan's {key} ({pose[0]:g}, {pose[1]:g}) lies inside obstacle {k + 1} "
-                                     f"(centre ({ob.x:g}, {ob.y:g}), radius {ob.radius:g} + clearance "
-                                     f"{self.clearance:g}); move it or the obstacle")
+                                     f"({ob.describe()}, grown by the clearance {self.clearance:g}); "
+                                     "move it or the obstacle")
 
     def replace(self, **changes) -> "PlanProblem":
         return replace(self, **changes)
@@ -319,12 +307,14 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
         ``max_cycles`` per phase satisfies the limits.
     """
     system = pp.base.build_system()
-    if pp.keep_out == "wheels" and pp.obstacles and system.robot is None:
-        raise InputError(f"keep_out = 'wheels' needs a system built from bodies and wheels; {system.name} has none")
+    if pp.keep_out != "origin" and pp.obstacles and system.robot is None:
+        raise InputError(f"keep_out = {pp.keep_out!r} needs a system built from bodies and wheels; "
+                         f"{system.name} has none")
     junction = _junction(pp, system)
     t0 = time.perf_counter()
     tried: list = []
-    iterations = [0, 0.0, 0.0]  # IPOPT iterations, seconds in the gait library, seconds in phase solves
+    # IPOPT iterations, seconds in the gait library, in phase solves, in the corridor search
+    tally = [0, 0.0, 0.0, 0.0]
     if lie.pose_error(np.array(pp.start), np.array(pp.goal)) <= pp.tolerance:
         # nothing to do: the empty plan (no phases, no curve) reaches the goal, and verifies
         return Plan(pp, system, [], True, "the start is the goal (within the tolerance): an empty plan",
@@ -337,39 +327,104 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
 
     g = pp.displacement
     result = None
-    if pp.strategy in ("auto", "direct"):
-        result = _chain(pp, system, junction, [g], log, iterations)
+    # with the straight line blocked, a direct plan or turn-move-turn cannot exist (their
+    # paths stay near the line): the corridor search comes first
+    in_way = _in_the_way(pp, system)
+    if pp.strategy == "corridor" or (pp.strategy == "auto" and in_way):
+        result = _corridor_plan(pp, system, junction, in_way, log, tally)
+        strategy = "corridor"
+    if result is None and pp.strategy in ("auto", "direct") and not in_way:
+        result = _chain(pp, system, junction, [g], log, tally)
         strategy = "direct"
-    if result is None and pp.strategy in ("auto", "turn-move-turn"):
-        phi1 = math.atan2(g[1], g[0]) if math.hypot(g[0], g[1]) > NEGLIGIBLE else 0.0
-        d = math.hypot(g[0], g[1])
-        phi2 = float(lie.wrap_angle(g[2] - phi1))
-        legs = [np.array(v) for v in ([0, 0, phi1], [d, 0, 0], [0, 0, phi2]) if np.max(np.abs(v)) > NEGLIGIBLE]
+    if result is None and pp.strategy in ("auto", "turn-move-turn") and not (in_way and pp.strategy == "auto"):
+        legs = _turn_move_turn(g)
         if pp.strategy == "auto" and len(legs) == 1 and lie.pose_error(legs[0], g) <= NEGLIGIBLE:
             log("turn-move-turn is the direct leg here (a pure turn or a move along the heading): not repeated")
         else:
-            result = _chain(pp, system, junction, legs, log, iterations)
+            result = _chain(pp, system, junction, legs, log, tally)
         strategy = "turn-move-turn"
     refinement = None
     if result is not None and pp.refine and len(result) > 1:
-        result, refinement = _refine(pp, system, junction, result, log, iterations)
+        result, refinement = _refine(pp, system, junction, result, log, tally)
     elapsed = time.perf_counter() - t0
     if result is None:
         fams = ", ".join(pp.families)
         msg = (f"goal ({', '.join(f'{v:g}' for v in pp.goal)}) from ({', '.join(f'{v:g}' for v in pp.start)}) "
                f"is not reachable with {fams} gaits in at most {pp.max_cycles} cycles per phase under these "
                f"limits ({sum(' n = ' in t for t in tried)} phase solves tried; plan.tried says why)")
-        return Plan(pp, system, [], False, msg, pp.strategy, elapsed, iterations[0], tried,
-                    stages=_stages(iterations, None, elapsed))
+        return Plan(pp, system, [], False, msg, pp.strategy, elapsed, tally[0], tried,
+                    stages=_stages(tally, None, elapsed))
     return Plan(pp, system, result, True, f"{len(result)} phase(s), {sum(p.cycles for p in result)} cycles",
-                strategy, elapsed, iterations[0], tried, refinement, _stages(iterations, refinement, elapsed))
+                strategy, elapsed, tally[0], tried, refinement, _stages(tally, refinement, elapsed))
+
+
+def _in_the_way(pp, system) -> list:
+    """The obstacles (1-based) that the straight line start -> goal passes closer than the
+    robot's footprint (:mod:`snakeplan.corridor`)."""
+    from .corridor import blocked, reach
+
+    if not pp.obstacles:
+        return []
+    return blocked(pp.start, pp.goal, pp.obstacles, reach(system, pp.base.limits, pp.keep_out) + pp.clearance)
+
+
+def _corridor_plan(pp, system, junction, in_way, log, tally):
+    """Phases along a corridor around the obstacles (:func:`snakeplan.corridor.corridor`):
+    one leg per segment, its heading turned in proportion to the length travelled; a leg with
+    no phase of its own is tried as turn-move-turn. None if there is no corridor or a leg fails."""
+    from .corridor import CORRIDOR_MARGIN, corridor, reach, waypoint_poses
+
+    t0 = time.perf_counter()
+    footprint = reach(system, pp.base.limits, pp.keep_out) + pp.clearance
+    if not pp.obstacles:
+        W = np.array([pp.start[:2], pp.goal[:2]])
+    else:
+        W = corridor(pp.start, pp.goal, pp.obstacles, footprint + CORRIDOR_MARGIN)
+        if W is None:  # a gap narrower than the margin: the footprint alone
+            W = corridor(pp.start, pp.goal, pp.obstacles, footprint)
+    tally[3] += time.perf_counter() - t0
+    blocking = f" (the straight line passes obstacle {', '.join(map(str, in_way))})" if in_way else ""
+    if W is None:
+        log(f"corridor    none found for a footprint of {footprint:.3g} m{blocking}")
+        return None
+    poses = waypoint_poses(W, pp.start[2], pp.goal[2])
+    log(f"corridor    {len(W) - 2} waypoint(s){blocking}: "
+        + " -> ".join(f"({x:.2f}, {y:.2f})" for x, y in W) + f", {time.perf_counter() - t0:.2f} s")
+    phases, t = [], 0.0
+    for k in range(len(poses) - 1):
+        leg = lie.relative(poses[k], poses[k + 1])
+        tol = 0.5 * pp.tolerance / (len(poses) - 1)
+        found = _fewest_cycles(pp, system, junction, leg, poses[k], tol, log, tally)
+        parts = [(leg, found)]
+        if found is None:
+            parts = [(piece, None) for piece in _turn_move_turn(leg)]
+        pose = poses[k].copy()
+        for piece, found in parts:
+            if found is None:
+                found = _fewest_cycles(pp, system, junction, piece, pose, tol / len(parts), log, tally)
+            if found is None:
+                return None
+            fam, n, sol = found
+            phases.append(PlanPhase(fam, n, np.asarray(piece, dtype=float), sol, t, pose.copy()))
+            pose = lie.compose(pose, piece)
+            t += phases[-1].duration
+    return phases
+
+
+def _turn_move_turn(g) -> list:
+    """The legs turn towards g, translate along the body x axis, turn to g's heading (the
+    negligible ones left out)."""
+    phi1 = math.atan2(g[1], g[0]) if math.hypot(g[0], g[1]) > NEGLIGIBLE else 0.0
+    d = math.hypot(g[0], g[1])
+    phi2 = float(lie.wrap_angle(g[2] - phi1))
+    return [np.array(v) for v in ([0, 0, phi1], [d, 0, 0], [0, 0, phi2]) if np.max(np.abs(v)) > NEGLIGIBLE]
 
 
 def _stages(tally, refinement, elapsed) -> dict:
     """Seconds per stage of a plan: the gait library (solved or loaded), the phase solves,
     the joint refinement and the search around them (the rest)."""
     ref = float(refinement["time_s"]) if refinement is not None else 0.0
-    out = {"library": tally[1], "phase solves": tally[2], "refinement": ref}
+    out = {"library": tally[1], "corridor": tally[3], "phase solves": tally[2], "refinement": ref}
     out["search"] = max(0.0, elapsed - sum(out.values()))
     return out
 
@@ -384,13 +439,13 @@ def _junction(pp, system) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def _chain(pp, system, junction, legs, log, iterations):
+def _chain(pp, system, junction, legs, log, tally):
     """Solve the legs one after another (each the fewest cycles it admits); None if one fails.
     Each leg may use an equal share of the plan's tolerance (checked over its n cycles)."""
     phases, pose, t = [], np.array(pp.start), 0.0
     tol = 0.5 * pp.tolerance / len(legs)
     for leg in legs:
-        found = _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations)
+        found = _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally)
         if found is None:
             return None
         fam, n, sol = found
@@ -577,7 +632,7 @@ def _rest_to_rest(legs, period, name) -> HermiteGait:
     return HermiteGait(np.arange(R.shape[0] + 1) * dt, R, V, name=name)
 
 
-def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
+def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
     """(family, n, Solution) with the fewest cycles n found for this leg over the allowed
     families. Each family's search starts at the lower bound its gait library gives,
     n >= max_i |log(leg)_i| / capability_i, and grows n by GROWTH up to max_cycles (or to
@@ -591,7 +646,7 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
     for fam in sorted(pp.families, key=SEARCH_ORDER.index):
         t_lib = time.perf_counter()
         lib = gait_library(pp, system, junction, fam)
-        iterations[1] += time.perf_counter() - t_lib
+        tally[1] += time.perf_counter() - t_lib
         caps = np.array([lib[d][0] for d in ("x", "y", "theta")])
         if np.any((need > NEGLIGIBLE) & (caps <= NEGLIGIBLE)):
             log(f"{fam:<11} cannot move along {', '.join(d for d, a, c in zip(('x', 'y', 'theta'), need, caps) if a > NEGLIGIBLE and c <= NEGLIGIBLE)}")
@@ -618,8 +673,8 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, iterations):
                 guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
             for g in guesses:
                 t_ph = time.perf_counter()
-                sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, iterations)
-                iterations[2] += time.perf_counter() - t_ph
+                sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally)
+                tally[2] += time.perf_counter() - t_ph
                 if sol is not None:
                     break
             if sol is not None:
@@ -670,7 +725,7 @@ PHASE_MAX_SECONDS = 30.0
 STEADY_GUESS_SCALE = 0.7
 
 
-def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations):
+def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, tally):
     """A phase of n cycles of ``family`` that moves the robot by ``leg``, or None.
 
     A phase with momentum of n >= 2 cycles is first tried as start-up, n - 2 steady and
@@ -683,13 +738,13 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, it
     # (not yet with obstacles: the keep-out rows, one per point, repetition and disc, made each
     # steady attempt run into the wall-time limit in the wheels test, 35 s twice)
     if _is_steady(system, family, n) and not pp.obstacles:
-        sol = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations, steady=True)
+        sol = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=True)
         if sol is not None:
             return sol
-    return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations, steady=False)
+    return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
 
 
-def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterations, steady):
+def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady):
     """One NLP of :func:`_solve_phase`: steady (a s^(n-2) b) or one cycle repeated n times."""
     from .ocp.steady import phase_gait, steady_phase_problem, three_cycle_guess
     from .simulate import evaluate
@@ -709,13 +764,13 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterat
         for k, ob in enumerate(pp.obstacles):
             W = pose.copy()
             for _ in range(n):
-                prob = prob.subject_to(_keep_out(W, ob, pp.clearance, system if pp.keep_out == "wheels" else None),
+                prob = prob.subject_to(_keep_out(W, ob, pp.clearance, system.robot, pp.keep_out),
                                        name=f"obstacle {k + 1}", where="path")
                 W = lie.compose(W, target)
     # an attempt that has not converged by then rarely does: the search tries another count
     prob = prob.replace(solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **pp.base.solver})
     sol = solve(prob)
-    iterations[0] += sol.iterations
+    tally[0] += sol.iterations
     ok, why = sol.success, sol.return_status
     if ok:
         gait = phase_gait(sol, n - 2) if steady else sol.to_gait()
@@ -734,7 +789,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, iterat
 MAX_REDUCTIONS = 4
 
 
-def _refine(pp, system, junction, phases, log, iterations):
+def _refine(pp, system, junction, phases, log, tally):
     """Refine a sequential plan in one NLP: the least total effort with only the composed
     displacement fixed, then one cycle fewer at a time while a joint solve still reaches the
     goal. Returns (phases, record); the sequential phases stand if no joint solve succeeds."""
@@ -768,7 +823,7 @@ def _refine(pp, system, junction, phases, log, iterations):
                 break
             if tries >= MAX_REDUCTIONS:
                 break
-    iterations[0] += record["iterations"]
+    tally[0] += record["iterations"]
     record["time_s"] = time.perf_counter() - t0
     if best is None:
         record.update(effort_after=record["effort_before"], cycles_after=record["cycles_before"])
@@ -827,8 +882,7 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         same = sol.x is not None and type(sol.problem) is type(prob) and len(sol.x) == tr.x.numel()
         guess.append(sol.x if same else tr.guess_from_gait(start, prob))
     nlp = JointNLP(specs, system, pp.start, pp.displacement, guess,
-                   obstacles=[(o.x, o.y, o.radius) for o in pp.obstacles], clearance=pp.clearance,
-                   wheels=pp.keep_out == "wheels" and bool(pp.obstacles))
+                   obstacles=pp.obstacles, clearance=pp.clearance, keep_out=pp.keep_out)
     res = nlp.solve({"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **ipopt_options(pp.base)})
     record["solves"] += 1
     record["iterations"] += res.iterations
@@ -864,21 +918,20 @@ def _joint_solve(pp, system, junction, items, label, log, record):
     return phases if ok else None
 
 
-def _keep_out(W, ob, clearance, wheels_of=None):
-    """Path constraint: the body origin, at world pose W * (x, y, theta), stays outside the
-    disc (grown by the clearance); with ``wheels_of`` (a system built from bodies and wheels)
-    every wheel's contact point c_w(r) too."""
+def _keep_out(W, ob, clearance, robot, keep_out):
+    """Path constraint: at world pose W * (x, y, theta), the body origin (and, by
+    ``keep_out``, the wheels' contact points and the links of ``robot``) keeps at least the
+    clearance from the obstacle ``ob`` (:func:`snakeplan.ocp.multiphase.keep_out_rows`)."""
     import casadi as ca
 
-    from .ocp.multiphase import keep_out_points
+    from .ocp.multiphase import keep_out_rows
 
-    r2 = (ob.radius + clearance) ** 2
     W = ca.DM(np.asarray(W, dtype=float))
-    robot = wheels_of.robot if wheels_of is not None else None
 
     def fn(sig):
-        points = keep_out_points(lie.compose(W, ca.vertcat(sig.x, sig.y, sig.theta), ca), sig.r, robot)
-        return ca.vertcat(*[(p[0] - ob.x) ** 2 + (p[1] - ob.y) ** 2 for p in points]) >= r2
+        rows, lbs = keep_out_rows(lie.compose(W, ca.vertcat(sig.x, sig.y, sig.theta), ca), sig.r, robot, keep_out,
+                                  [ob], clearance)
+        return ca.vertcat(*rows) - ca.DM(lbs) >= 0
 
     return fn
 
@@ -892,7 +945,7 @@ def plan_problem_to_dict(pp: PlanProblem) -> dict:
     d["name"] = pp.name
     d["goal"] = {"pose": list(pp.goal), "start": list(pp.start), "families": list(pp.families),
                  "max_cycles": int(pp.max_cycles), "tolerance": float(pp.tolerance), "strategy": pp.strategy,
-                 "obstacles": [[o.x, o.y, o.radius] for o in pp.obstacles], "clearance": float(pp.clearance),
+                 "obstacles": [o.to_data() for o in pp.obstacles], "clearance": float(pp.clearance),
                  "keep_out": pp.keep_out, "refine": bool(pp.refine),
                  "junction": None if pp.junction is None else [float(v) for v in pp.junction]}
     return d
@@ -910,7 +963,7 @@ def plan_to_dict(pl: Plan) -> dict:
     prob = plan_problem_to_dict(pp)
     plan_tab = {"goal": list(pp.goal), "start": list(pp.start), "tolerance": float(pp.tolerance),
                 "strategy": pl.strategy, "message": pl.message, "tried": list(pl.tried),
-                "obstacles": [[o.x, o.y, o.radius] for o in pp.obstacles], "clearance": float(pp.clearance),
+                "obstacles": [o.to_data() for o in pp.obstacles], "clearance": float(pp.clearance),
                 "keep_out": pp.keep_out, "refinement": pl.refinement, "phases": []}
     out = {"schema": SCHEMA, "snakeplan_version": __version__, "problem": prob, "problem_sha256": problem_sha256(prob),
            "system": {"name": pl.system.name, "params": dict(pl.system.params),

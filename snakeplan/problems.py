@@ -196,9 +196,7 @@ def load_plan_problem(name_or_path, overrides=None):
         reason = f"unknown plan families {shown(bad)}" if bad else "must list at least one family"
         raise InputError(f"{source}: key goal.families: {reason}; valid: {', '.join(PLAN_FAMILIES)}")
     # the table's keys are PlanProblem's fields, except pose (the goal pose)
-    kwargs = {("goal" if k == "pose" else k): (tuple(tuple(o) for o in v) if k == "obstacles"
-                                               else tuple(v) if isinstance(v, list) else v)
-              for k, v in goal.items()}
+    kwargs = {("goal" if k == "pose" else k): (tuple(v) if isinstance(v, list) else v) for k, v in goal.items()}
     try:
         return PlanProblem(base=base, name=base.name, **kwargs)
     except InputError as exc:

@@ -21,8 +21,9 @@ from __future__ import annotations
 import math
 import sys
 
-from .bounds import MAX_OBSTACLES, MAX_PLAN_TOLERANCE, MAX_POSE
-from .errors import input_error
+from . import obstacles
+from .bounds import MAX_OBSTACLES, MAX_PLAN_TOLERANCE, MAX_POLYGON_VERTICES, MAX_POSE
+from .errors import InputError, input_error
 from .expressions import shown
 from .ocp.problem import (
     BOX_BOUNDS,
@@ -62,7 +63,8 @@ _TRIPLE = "three numbers [x, y, theta]"
 _TABLE = "a table"
 _STRINGS = "a list of strings"
 _NUMBERS = "a list of numbers"
-_DISCS = "a list of [x, y, radius] triples"
+_OBSTACLES = ("a list of obstacles: [x, y, radius], {disc = [x, y, radius]}, "
+              "{box = [x_min, y_min, x_max, y_max]} or {polygon = [[x, y], ...]}")
 
 #: Expected type of every leaf key.
 TYPES = {
@@ -77,7 +79,7 @@ TYPES = {
     "transcription.intervals": _INT, "transcription.degree": _INT, "transcription.scheme": _STR,
     "solver.starts": _INT, "solver.seed": _INT, "solver.ipopt": _TABLE,
     "goal.pose": _TRIPLE, "goal.start": _TRIPLE, "goal.families": _STRINGS, "goal.max_cycles": _INT,
-    "goal.tolerance": _NUMBER, "goal.strategy": _STR, "goal.obstacles": _DISCS, "goal.clearance": _NUMBER,
+    "goal.tolerance": _NUMBER, "goal.strategy": _STR, "goal.obstacles": _OBSTACLES, "goal.clearance": _NUMBER,
     "goal.junction": _NUMBERS, "goal.keep_out": _STR, "goal.refine": _BOOL,
 }
 
@@ -144,11 +146,25 @@ def _shape(value, kind) -> bool:
         return all(isinstance(v, str) for v in value)
     if kind == _NUMBERS:
         return all(_is_number(v) for v in value)
-    if kind == _DISCS:
-        return all(_shape(v, _TRIPLE) for v in value)
+    if kind == _OBSTACLES:
+        return all(_shape(v, _TRIPLE) or _obstacle_shape(v) for v in value)
     if kind == _BOX:
         return _shape(value, _PAIR) or (bool(value) and all(_shape(v, _PAIR) for v in value))
     return len(value) == (2 if kind == _PAIR else 3) and all(_is_number(v) for v in value)
+
+
+def _obstacle_shape(v) -> bool:
+    """{disc = [3 numbers]}, {box = [4 numbers]} or {polygon = [[x, y], ... at most
+    MAX_POLYGON_VERTICES]}."""
+    if not (isinstance(v, dict) and len(v) == 1):
+        return False
+    (kind, data), = v.items()
+    if kind == "disc":
+        return _shape(data, _TRIPLE)
+    if kind == "box":
+        return _shape(data, _NUMBERS) and len(data) == 4
+    return (kind == "polygon" and isinstance(data, list) and 3 <= len(data) <= MAX_POLYGON_VERTICES
+            and all(_shape(q, _PAIR) for q in data))
 
 
 def describe_range(rng) -> str:
@@ -207,11 +223,17 @@ def check_value(key: str, value, source="") -> None:
         return
     if kind == _NUMBER:
         _number(value, key, source, rng)
-    elif kind == _DISCS:
-        for i, disc in enumerate(value):
-            for v in disc[:2]:
-                _number(v, f"{key}[{i}]", source, rng, shown(disc), name="the centre ")
-            _number(disc[2], f"{key}[{i}]", source, RADIUS, shown(disc), name="the radius ")
+    elif kind == _OBSTACLES:
+        for i, ob in enumerate(value):
+            if isinstance(ob, dict):  # a box or polygon: its own checks (convex, within MAX_POSE)
+                try:
+                    obstacles.from_data(ob)
+                except InputError as exc:
+                    raise input_error(source, f"{key}[{i}]", str(exc)) from None
+                continue
+            for v in ob[:2]:
+                _number(v, f"{key}[{i}]", source, rng, shown(ob), name="the centre ")
+            _number(ob[2], f"{key}[{i}]", source, RADIUS, shown(ob), name="the radius ")
     elif kind == _BOX:
         pairs = [(key, value)] if _shape(value, _PAIR) else [(f"{key}[{i}]", p) for i, p in enumerate(value)]
         for where, (low, high) in pairs:

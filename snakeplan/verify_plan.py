@@ -8,7 +8,8 @@ cycles, period, time window, leg and start pose). The checks here read that tabl
 * ``goal (reduced model)``, ``goal (full model)``: the start composed with the re-simulated
   motion ends within the plan's tolerance of the goal;
 * ``obstacles``: the body origin (and, with ``keep_out = "wheels"``, every wheel's contact
-  point) stays outside every disc on the dense re-simulated trace;
+  point; with ``"body"``, also every link of the robot's drawing) stays outside every disc,
+  box and polygon on the dense re-simulated trace, by exact geometry (shapely);
 * ``junctions``: the phases meet at rest;
 * ``family``: each phase, over its own time window, is measured to be of its family, and
   the whole plan's label is the measured one;
@@ -35,10 +36,12 @@ import math
 import numpy as np
 
 from . import lie
-from .bounds import MAX_CYCLES, MAX_PLAN_CYCLES, MAX_PLAN_TOLERANCE, MAX_POSE
+from .bounds import MAX_CYCLES, MAX_OBSTACLES, MAX_PLAN_CYCLES, MAX_PLAN_TOLERANCE, MAX_POLYGON_VERTICES, MAX_POSE
 from .simulate import FamilyTolerances, classify
 from .verify_schema import MAX_ANGLE, PLAN_FAMILIES, POSE, SEQUENCE, _kind
 
+#: What keeps out of the obstacles (the plan's keep_out).
+KEEP_OUT = ("origin", "wheels", "body")
 #: Samples per cycle of a phase's window for its family (as planning.Plan.motion samples).
 PHASE_SAMPLES_PER_CYCLE = 400
 
@@ -48,7 +51,7 @@ def goal_structure(rd, goal) -> None:
     _poses(rd, goal, "problem.goal", ("pose", "start"))
     rd.number(goal, "tolerance", "problem.goal", positive=True, high=MAX_PLAN_TOLERANCE)
     _obstacles(rd, goal, "problem.goal")
-    rd.string(goal, "keep_out", "problem.goal", choices=("origin", "wheels"))
+    rd.string(goal, "keep_out", "problem.goal", choices=KEEP_OUT)
     fams, key = rd.get(goal, "families", "problem.goal")
     if not (isinstance(fams, SEQUENCE) and all(isinstance(f, str) for f in fams)):
         rd.fail(key, f"must be a list of family names, got {_kind(fams)}")
@@ -66,7 +69,7 @@ def plan_structure(rd, plan, success) -> list:
     _poses(rd, plan, "plan", ("goal", "start"))
     rd.number(plan, "tolerance", "plan", positive=True, high=MAX_PLAN_TOLERANCE)
     _obstacles(rd, plan, "plan")
-    rd.string(plan, "keep_out", "plan", choices=("origin", "wheels"))
+    rd.string(plan, "keep_out", "plan", choices=KEEP_OUT)
     v, key = rd.get(plan, "phases", "plan")
     if not isinstance(v, SEQUENCE):
         rd.fail(key, f"must be a list of tables, got {_kind(v)}")
@@ -94,43 +97,131 @@ def _poses(rd, tab, where, names):
 
 
 def _obstacles(rd, tab, where):
-    """Discs [x, y, radius]: centre within MAX_POSE, radius in (0, MAX_POSE] (planning.Obstacle)."""
+    """The obstacles, by their data form (:mod:`snakeplan.obstacles`): a disc [x, y, radius],
+    or a table {disc = [x, y, radius]}, {box = [x_min, y_min, x_max, y_max]} or {polygon =
+    [[x, y], ...]}; every coordinate within MAX_POSE, a radius > 0, a box with min < max, a
+    polygon of 3 to MAX_POLYGON_VERTICES vertices that is simple (shapely)."""
     v, key = rd.get(tab, "obstacles", where)
     if not isinstance(v, SEQUENCE):
-        rd.fail(key, f"must be a list of [x, y, radius], got {_kind(v)}")
+        rd.fail(key, f"must be a list of obstacles, got {_kind(v)}")
+    if len(v) > MAX_OBSTACLES:
+        rd.fail(key, f"must have at most {MAX_OBSTACLES} obstacles (snakeplan's bound on this size), got {len(v)}")
     for i, ob in enumerate(v):
-        rd.series(ob, f"{key}[{i}]", length=3, high=MAX_POSE)
-        if not ob[2] > 0:
-            rd.fail(f"{key}[{i}]", f"an obstacle's radius must be > 0, got {ob[2]!r}")
+        at = f"{key}[{i}]"
+        if isinstance(ob, dict):
+            if len(ob) != 1 or next(iter(ob)) not in ("disc", "box", "polygon"):
+                rd.fail(at, f"must be one of {{disc = ...}}, {{box = ...}}, {{polygon = ...}}, got keys {sorted(ob)}")
+            (kind, data), = ob.items()
+            at = f"{at}.{kind}"
+        else:
+            kind, data = "disc", ob
+        if kind == "disc":
+            rd.series(data, at, length=3, high=MAX_POSE)
+            if not data[2] > 0:
+                rd.fail(at, f"an obstacle's radius must be > 0, got {data[2]!r}")
+        elif kind == "box":
+            rd.series(data, at, length=4, high=MAX_POSE)
+            if not (data[0] < data[2] and data[1] < data[3]):
+                rd.fail(at, f"a box needs x_min < x_max and y_min < y_max, got {list(data)!r}")
+        else:
+            if not isinstance(data, SEQUENCE) or not 3 <= len(data) <= MAX_POLYGON_VERTICES:
+                rd.fail(at, f"must be a list of 3 to {MAX_POLYGON_VERTICES} [x, y] vertices, got {_kind(data)}")
+            for j, q in enumerate(data):
+                rd.series(q, f"{at}[{j}]", length=2, high=MAX_POSE)
+            if not _shape_of({kind: data}).is_valid:
+                rd.fail(at, "must be a simple polygon with a positive area")
     return v
 
 
+def _shape_of(ob):
+    """An obstacle's data form as geometry: a box or polygon as its shapely region, a disc as
+    its centre and radius (:class:`_Disc`: distances to it stay exact)."""
+    import shapely
+
+    if isinstance(ob, dict):
+        (kind, data), = ob.items()
+        if kind == "box":
+            return shapely.box(*data)
+        if kind == "polygon":
+            return shapely.Polygon(data)
+        ob = data
+    return _Disc(ob)
+
+
+class _Disc:
+    """A disc: its centre as a shapely point, its radius."""
+
+    is_valid = True
+
+    def __init__(self, data):
+        import shapely
+
+        self.centre, self.radius = shapely.Point(float(data[0]), float(data[1])), float(data[2])
+
+
+def signed_gaps(geoms, ob) -> np.ndarray:
+    """Exact signed distances (m) of shapely points or segments (n,) to an obstacle's data form:
+    the distance outside; inside (or crossing) minus the depth (a disc: radius minus the
+    distance to the centre; a region: the largest distance to its boundary of the part inside,
+    over nine points along it)."""
+    import shapely
+
+    shape = _shape_of(ob)
+    if isinstance(shape, _Disc):
+        return shapely.distance(geoms, shape.centre) - shape.radius
+    gap = shapely.distance(geoms, shape)
+    hit = np.flatnonzero(gap <= 0.0)
+    if hit.size:
+        inside = shapely.intersection(geoms[hit], shape)
+        fractions = np.linspace(0.0, 1.0, 9)
+        depth = [float(np.max(shapely.distance(shapely.line_interpolate_point(g, fractions, normalized=True)
+                                               if g.geom_type == "LineString" else g, shape.boundary)))
+                 if not g.is_empty else 0.0 for g in inside]
+        gap[hit] = -np.asarray(depth)
+    return gap
+
+
 class Obstacles:
-    """The closest approach to the plan's obstacles, accumulated over the dense grid."""
+    """The closest approach to the plan's obstacles, accumulated over the dense grid: of the
+    body origin, and by ``keep_out`` of every wheel's contact point (``wheels``) and every link
+    of the robot's drawing (``body``), with exact geometry (shapely)."""
 
     def __init__(self, data, system, curve):
         plan = data["plan"]
         self.start = np.asarray(plan["start"], dtype=float)
-        self.obstacles = [tuple(map(float, o)) for o in plan["obstacles"]]
-        self.wheels = plan["keep_out"] == "wheels" and system.robot is not None
+        self.obstacles = list(plan["obstacles"])
+        robot = system.robot
+        self.mode = plan["keep_out"] if robot is not None else "origin"
         self.system, self.curve = system, curve
         self.gap = math.inf
         self.what = "the body origin"
+        if self.mode != "origin":
+            self.what += f" and {len(robot.wheels)} wheels"
+        if self.mode == "body":
+            self.what = f"the body origin, {len(robot.wheels)} wheels and {len(robot.links)} links"
 
     def add(self, t, pose):
         """Times t (n,) s and the re-simulated body poses (3, n) from g(0) = identity."""
+        import shapely
+
         if not self.obstacles:
             return
         world = lie.compose(self.start, pose)  # (3, n): the body frame in the world
-        points = [world[:2]]
-        if self.wheels:
-            # the wheel contact points c_w(r), body frame, placed by the body's world pose
-            Cw = self.system.robot.drawing(self.curve.sample(t)[0])["wheel_contacts"]  # (n, nw, 2)
-            points += [lie.compose(world, (Cw[:, j, 0], Cw[:, j, 1], 0.0))[:2] for j in range(Cw.shape[1])]
-            self.what = f"the body origin and {Cw.shape[1]} wheels"
-        for ox, oy, rad in self.obstacles:
-            for px, py in points:
-                self.gap = min(self.gap, float(np.min(np.hypot(px - ox, py - oy) - rad)))
+
+        def place(P):  # body-frame points (n, 2) at each pose -> world (n, 2)
+            return np.stack(lie.compose(world, (P[:, 0], P[:, 1], 0.0))[:2], axis=1)
+
+        geoms = [shapely.points(world[:2].T)]
+        if self.mode != "origin":
+            d = self.system.robot.drawing(self.curve.sample(t)[0])  # body frame, (n, nw, 2), (n, nl, 2, 2)
+            Cw, L = d["wheel_contacts"], d["links"]
+            geoms += [shapely.points(place(Cw[:, j])) for j in range(Cw.shape[1])]
+            if self.mode == "body":
+                geoms += [shapely.linestrings(np.stack([place(L[:, j, 0]), place(L[:, j, 1])], axis=1))
+                          for j in range(L.shape[1])]
+        for ob in self.obstacles:
+            for g in geoms:
+                self.gap = min(self.gap, float(np.min(signed_gaps(g, ob))))
 
 
 def label_reason(label, rho, geo, dyn, ftol: FamilyTolerances):
@@ -229,9 +320,12 @@ def check_empty(rep, data):
     rep.add("goal", lie.pose_error(start, goal), float(plan["tolerance"]),
             detail=f"no phases: the start ({start[0]:+.5f}, {start[1]:+.5f}, {start[2]:+.5f}) is the goal")
     if plan["obstacles"]:
-        gap = min(math.hypot(start[0] - ox, start[1] - oy) - rad for ox, oy, rad in plan["obstacles"])
-        note = "; the wheels are not checked: an empty plan stores no base configuration" \
-            if plan["keep_out"] == "wheels" else ""
+        import shapely
+
+        origin = shapely.points(start[None, :2])
+        gap = min(float(signed_gaps(origin, ob)[0]) for ob in plan["obstacles"])
+        note = "; the wheels and links are not checked: an empty plan stores no base configuration" \
+            if plan["keep_out"] != "origin" else ""
         rep.add("obstacles", max(-gap, 0.0), 0.0, detail=f"the start's body origin is {gap:+.4f} m clear{note}")
 
 

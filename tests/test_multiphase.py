@@ -10,6 +10,7 @@ import pytest
 import snakeplan as sp
 from snakeplan import lie
 from snakeplan.ocp import Objective, Problem
+from snakeplan.obstacles import Disc, Polygon
 from snakeplan.ocp.multiphase import JointNLP, JointPhase
 from snakeplan.ocp.solve import _transcription, default_guess
 
@@ -26,10 +27,9 @@ def _phase(family, cycles, name):
     return p
 
 
-@pytest.fixture(scope="module")
-def joint():
-    """A kino-dynamic phase of 2 cycles, then a kinematic cycle repeated 3 times, with an
-    obstacle kept out by the origin and the wheels."""
+def _joint(obstacles, keep_out):
+    """A kino-dynamic phase of 2 cycles, then a kinematic cycle repeated 3 times, with
+    obstacles kept out by ``keep_out``."""
     system = sp.systems.get("variable_inertia_snakeboard")
     phases = [JointPhase(_phase("kinodynamic", 2, "a"), 1), JointPhase(_phase("kinematic", 1, "b"), 3)]
     guesses = []
@@ -37,12 +37,26 @@ def joint():
         tr = _transcription(ph.problem, system)
         guesses.append(tr.guess_from_gait(default_guess(ph.problem, system, seed=3)))
     nlp = JointNLP(phases, system, START, lie.relative(np.array(START), np.array(GOAL)), guesses,
-                   obstacles=[(0.5, 0.2, 0.1)], clearance=0.05, wheels=True)
+                   obstacles=obstacles, clearance=0.05, keep_out=keep_out)
     return system, phases, nlp
 
 
-def test_joint_derivatives_equal_casadi_derivatives(joint, rng):
-    _, _, nlp = joint
+@pytest.fixture(scope="module")
+def joint():
+    """One disc kept out by the origin and the wheels."""
+    return _joint([Disc(0.5, 0.2, 0.1)], "wheels")
+
+
+@pytest.fixture(scope="module")
+def joint_body():
+    """A disc and a box kept out by the whole body: points and links, squared distances and
+    the smooth separating-axis rows."""
+    return _joint([Disc(0.5, 0.2, 0.1), Polygon.from_box((-0.4, 0.6, 0.2, 0.9))], "body")
+
+
+@pytest.mark.parametrize("which", ["joint", "joint_body"])
+def test_joint_derivatives_equal_casadi_derivatives(which, request, rng):
+    _, _, nlp = request.getfixturevalue(which)
     d = nlp.derivatives
     assert set(d) == {"jac_g", "hess_lag"}
     X, g, f = nlp.nlp["x"], nlp.nlp["g"], nlp.nlp["f"]

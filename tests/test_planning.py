@@ -12,7 +12,8 @@ import pytest
 
 from snakeplan import lie
 from snakeplan.cli import main
-from snakeplan.planning import Obstacle, plan, plan_to_dict, save_plan
+from snakeplan.obstacles import Disc
+from snakeplan.planning import plan, plan_to_dict, save_plan
 from snakeplan.problems import load_plan_problem
 from snakeplan.verify import verify
 
@@ -115,7 +116,7 @@ def test_an_obstacle_in_the_way_is_kept_out_on_the_dense_trace(mixed_kinodynamic
     # trace runs 0.1 m deep into it
     W = free.motion(start=pp.start).pose
     k = int(np.argmax(W[:, 0]))
-    ob = Obstacle(float(W[k, 0]) + 0.05, float(W[k, 1]), 0.15)
+    ob = Disc(float(W[k, 0]) + 0.05, float(W[k, 1]), 0.15)
 
     def gap(pose):
         return float(np.min(np.hypot(pose[:, 0] - ob.x, pose[:, 1] - ob.y) - ob.radius))
@@ -156,7 +157,7 @@ def test_wheels_keep_out_when_asked(mixed_kinodynamic, tmp_path):
     far = np.min(np.hypot(wheels[:, None, 0] - m.pose[None, ::8, 0], wheels[:, None, 1] - m.pose[None, ::8, 1]), axis=1)
     clear = np.min(np.hypot(wheels[:, None, 0] - rest[None, :, 0], wheels[:, None, 1] - rest[None, :, 1]), axis=1)
     k = int(np.argmax(np.where(far > 0.4, clear, -np.inf)))
-    ob = Obstacle(float(wheels[k, 0]), float(wheels[k, 1]), 0.1)
+    ob = Disc(float(wheels[k, 0]), float(wheels[k, 1]), 0.1)
 
     def gap(points):
         return float(np.min(np.hypot(points[:, 0] - ob.x, points[:, 1] - ob.y) - ob.radius))
@@ -259,7 +260,7 @@ def test_joint_refinement_trades_motion_between_phases_and_removes_cycles(tmp_pa
     # refined plan must go around it (measured: 3 -> 2 cycles, 0.0497 m clear, clearance 0.05)
     W = pl.motion().pose
     k = int(np.argmin(np.hypot(W[:, 0] - 0.75, W[:, 1] - 0.25)))
-    ob = Obstacle(float(W[k, 0]), float(W[k, 1]), 0.1)
+    ob = Disc(float(W[k, 0]), float(W[k, 1]), 0.1)
     around = plan(pp.replace(obstacles=(ob,)))
     assert around.success and around.refinement["accepted"], around.message
     assert around.refinement["cycles_after"] < around.refinement["cycles_before"]
@@ -302,7 +303,7 @@ def test_plan_problem_files_are_checked_strictly(tmp_path):
     with pytest.raises(Exception, match=r"bad.toml: unknown key 'goal.colour'; valid keys of \[goal\]: pose"):
         load_plan_problem(bad)
     bad.write_text(text + "obstacles = [[1.0, 2.0]]\n")
-    with pytest.raises(Exception, match=r"key goal.obstacles: must be a list of \[x, y, radius\] triples"):
+    with pytest.raises(Exception, match=r"key goal.obstacles: must be a list of obstacles: \[x, y, radius\]"):
         load_plan_problem(bad)
     bad.write_text(text + 'families = ["kinematic", "wiggle"]\n')
     with pytest.raises(Exception, match="unknown plan families"):

@@ -11,7 +11,8 @@ join continuously in r, rdot and rho. What couples them is where they go on SE(2
   (:mod:`snakeplan.ocp.steady`) by D = D_a D_s^k D_b;
 * with obstacles, every collocation point of every phase, placed at the world pose
   start D_1 ... D_(i-1) d^j the phases before it reached (a steady cycle's points once per
-  repetition), keeps out of every disc.
+  repetition), keeps the robot's points and links out of every obstacle
+  (:mod:`snakeplan.obstacles`).
 
 The objective is the plan's total effort: per phase its cycles times its per-cycle effort
 (one repeated cycle), or its own objective (a steady phase weighs its steady cycle k
@@ -34,20 +35,47 @@ import numpy as np
 
 from .. import lie
 from ..interrupts import reraise, watch
+from ..obstacles import keep_out_row
 from .solve import DEFAULT_IPOPT, _transcription
 from .steady import SteadyTranscription
 
 
-def keep_out_points(pose, r, robot=None) -> list:
-    """The points that keep out of obstacles, as 2 x 1 CasADi expressions in the world frame:
-    the body origin at ``pose`` (3 x 1), and with ``robot`` (a system's bodies-and-wheels
-    description) every wheel's contact point c_w(r), placed by the body pose."""
-    points = [pose[:2]]
-    if robot is not None:
-        for w in robot.wheels:
-            cw = robot.point(w.contact, r, f"wheel {w.name!r} contact")
-            points.append(lie.compose(pose, ca.vertcat(cw[0], cw[1], 0.0), ca)[:2])
-    return points
+def body_geometry(pose, r, robot=None, keep_out="origin"):
+    """What keeps out of obstacles, in the world frame, as CasADi expressions: (points, a list
+    of 2 x 1; segments, a list of (a, b) pairs of 2 x 1). ``origin``: the body origin at
+    ``pose`` (3 x 1); ``wheels``: and every wheel's contact point c_w(r) of ``robot`` (a
+    system's bodies-and-wheels description); ``body``: and every link of the robot's drawing,
+    as a segment."""
+    points, segments = [pose[:2]], []
+    if robot is None or keep_out == "origin":
+        return points, segments
+
+    def place(spec, what):
+        c = robot.point(spec, r, what)
+        return lie.compose(pose, ca.vertcat(c[0], c[1], 0.0), ca)[:2]
+
+    points += [place(w.contact, f"wheel {w.name!r} contact") for w in robot.wheels]
+    if keep_out == "body":
+        segments += [(place(k.start, f"link {j + 1} start"), place(k.end, f"link {j + 1} end"))
+                     for j, k in enumerate(robot.links)]
+    return points, segments
+
+
+def keep_out_rows(pose, r, robot, keep_out, obstacles, margin) -> tuple:
+    """(rows, lower bounds): each point and segment of :func:`body_geometry` at least
+    ``margin`` (m) from every obstacle (:func:`snakeplan.obstacles.keep_out_row`)."""
+    points, segments = body_geometry(pose, r, robot, keep_out)
+    rows, lbs = [], []
+    for ob in obstacles:
+        for q in points:
+            e, lb = keep_out_row(ob, margin, point=q)
+            rows.append(e)
+            lbs.append(lb)
+        for seg in segments:
+            e, lb = keep_out_row(ob, margin, segment=seg)
+            rows.append(e)
+            lbs.append(lb)
+    return rows, lbs
 
 
 @dataclass(frozen=True)
@@ -99,13 +127,13 @@ class JointNLP:
         representative nearest to the guess's heading).
     guess : sequence of (n_i,) arrays
         A decision vector per phase (e.g. the phases solved one after another).
-    obstacles : sequence of (x, y, radius)
-        Discs (m) the trace keeps out of, grown by ``clearance`` (m).
-    wheels : bool
-        Keep every wheel's contact point out too (systems built from bodies and wheels).
+    obstacles : sequence of snakeplan.obstacles.Disc or Polygon
+        What the trace keeps out of, by ``clearance`` (m).
+    keep_out : str
+        What keeps out: ``origin``, ``wheels`` or ``body`` (:func:`body_geometry`).
     """
 
-    def __init__(self, phases, system, start, displacement, guess, obstacles=(), clearance=0.0, wheels=False):
+    def __init__(self, phases, system, start, displacement, guess, obstacles=(), clearance=0.0, keep_out="origin"):
         t0 = time.perf_counter()
         self.phases = list(phases)
         # a transcription is cached by structure, and two phases of the same structure (the two
@@ -142,10 +170,9 @@ class JointNLP:
         target[2] += 2 * math.pi * round((heading - target[2]) / (2 * math.pi))
         self.target = target
         rows, lb, ub = [total - ca.DM(target)], [np.zeros(3)], [np.zeros(3)]
-        r2s = [(float(o[2]) + clearance) ** 2 for o in obstacles]
         W = ca.DM(np.asarray(start, dtype=float))
         for (d, D), ph, tr, p in zip(self._legs, self.phases, self.trs, self._params):
-            if not r2s:
+            if not obstacles:
                 break
             if isinstance(tr, SteadyTranscription):
                 placed = [(r, ca.substitute(pose, tr.P, p)) for r, pose in tr.world_points(W, ph.problem.repeats)]
@@ -156,12 +183,10 @@ class JointNLP:
                                in tr._points]
                     Wq = lie.compose(Wq, d, ca)
             for r, pose in placed:
-                pts = keep_out_points(pose, r, system.robot if wheels else None)
-                for o, r2 in zip(obstacles, r2s):
-                    for q in pts:
-                        rows.append((q[0] - float(o[0])) ** 2 + (q[1] - float(o[1])) ** 2)
-                        lb.append(np.array([r2]))
-                        ub.append(np.array([np.inf]))
+                es, lbs = keep_out_rows(pose, r, system.robot, keep_out, obstacles, clearance)
+                rows += es
+                lb += [np.array([v]) for v in lbs]
+                ub += [np.array([np.inf])] * len(lbs)
             W = lie.compose(W, D, ca)
         self.coupling = ca.vertcat(*rows)
         # f_i is one cycle's effort for a repeated cycle, so a phase of n cycles weighs n; a

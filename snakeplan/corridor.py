@@ -1,0 +1,142 @@
+"""A collision-free corridor around the obstacles: OMPL's geometric planner in the plane.
+
+When the straight line from the start to the goal passes an obstacle closer than the robot's
+footprint allows, the planner (:mod:`snakeplan.planning`, strategy ``corridor``) asks for a
+corridor: a polyline of waypoints from the start to the goal whose every point keeps the
+robot's footprint clear of every obstacle. Each segment becomes a leg of the plan, solved as
+a phase with the obstacles kept out at its collocation points; the joint refinement then
+polishes all phases together.
+
+The footprint is a disc about the body origin: the clearance alone when only the origin
+keeps out (``keep_out = "origin"``), else the robot's reach (the farthest wheel contact or
+link end from the body origin over the joint box) plus the clearance, so that the robot can
+take any heading on the way. The corridor is planned for the footprint grown by a margin
+(CORRIDOR_MARGIN): a gait's path wanders off the chord between its cycle ends.
+
+OMPL (its PyPI package ``ompl``, the ``search`` extra) runs RRT-Connect in a box around the
+start, the goal and the obstacles, with its random generator seeded (the same problem gives
+the same corridor), then shortcuts the path (``simplifySolution``). Every segment of the
+result is checked again with exact geometry (OMPL checks states along a motion at a fixed
+resolution, which could step over an obstacle's corner).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import SnakeplanError
+
+#: Extra width (m) of the corridor beyond the footprint (see the module docstring).
+CORRIDOR_MARGIN = 0.1
+#: Seconds OMPL may search for one corridor; attempts (each with its own seed).
+SEARCH_SECONDS = 2.0
+ATTEMPTS = 3
+#: Joint-box samples per joint for the robot's reach.
+REACH_SAMPLES = 9
+
+
+def segment_clearance(obstacle, a, b) -> float:
+    """Exact distance (m) from the segment [a, b] (two (2,) points) to the obstacle; <= 0 if
+    they meet."""
+    import shapely
+
+    from .obstacles import Disc
+
+    line = shapely.LineString([tuple(a), tuple(b)]) if np.any(a != b) else shapely.Point(tuple(a))
+    if isinstance(obstacle, Disc):
+        return float(shapely.distance(line, shapely.Point(obstacle.x, obstacle.y))) - obstacle.radius
+    return float(shapely.distance(line, shapely.Polygon(obstacle.vertices)))
+
+
+def reach(system, limits, keep_out: str) -> float:
+    """The footprint's radius before the clearance (m): 0 for ``origin``; else the largest
+    distance from the body origin of a wheel contact (``wheels``) or of a wheel contact or
+    link end (``body``) over a grid of the joint box."""
+    if keep_out == "origin" or system.robot is None:
+        return 0.0
+    lo, hi = limits.bounds("alpha", system.m)
+    axes = [np.linspace(a, b, REACH_SAMPLES) for a, b in zip(lo, hi)]
+    R = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, system.m)
+    d = system.robot.drawing(R)
+    pts = [d["wheel_contacts"].reshape(len(R), -1, 2)]
+    if keep_out == "body":
+        pts.append(d["links"].reshape(len(R), -1, 2))
+    P = np.concatenate(pts, axis=1)
+    return float(np.max(np.linalg.norm(P, axis=2))) if P.size else 0.0
+
+
+def blocked(start, goal, obstacles, footprint: float) -> list:
+    """The obstacles (1-based indices) that the straight segment start -> goal passes closer
+    than ``footprint`` (m)."""
+    a, b = np.asarray(start[:2], dtype=float), np.asarray(goal[:2], dtype=float)
+    return [k + 1 for k, ob in enumerate(obstacles) if segment_clearance(ob, a, b) < footprint]
+
+
+def corridor(start, goal, obstacles, footprint: float, seed: int = 0):
+    """Waypoints ((K + 1, 2), m) from start to goal (their x, y) whose segments keep at least
+    ``footprint`` (m) from every obstacle, or None if OMPL found none in its time.
+
+    Raises
+    ------
+    SnakeplanError
+        OMPL is not installed (the one-line hint names the extra).
+    """
+    try:
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+    except ImportError:
+        raise SnakeplanError("planning around an obstacle on the straight line needs OMPL: "
+                             "pip install 'snakeplan[search]'") from None
+    a, b = np.asarray(start[:2], dtype=float), np.asarray(goal[:2], dtype=float)
+    ext = np.array([ob_.extent() for ob_ in obstacles] + [(*a, *a), (*b, *b)])
+    pad = 2.0 * footprint + max(1.0, 0.25 * float(np.max(ext[:, 2:] - ext[:, :2])))
+    lo, hi = ext[:, :2].min(axis=0) - pad, ext[:, 2:].max(axis=0) + pad
+
+    def clear(x, y):
+        p = np.array([[x, y]])
+        return all(float(o.distance(p)[0]) >= footprint for o in obstacles)
+
+    ou.setLogLevel(ou.LOG_NONE)
+    for attempt in range(ATTEMPTS):
+        ou.RNG.setSeed(int(seed) + attempt + 1)
+        space = ob.RealVectorStateSpace(2)
+        bounds = ob.RealVectorBounds(2)
+        for i in range(2):
+            bounds.setLow(i, float(lo[i]))
+            bounds.setHigh(i, float(hi[i]))
+        space.setBounds(bounds)
+        si = ob.SpaceInformation(space)
+        si.setStateValidityChecker(lambda s: clear(s[0], s[1]))
+        # states checked along a motion every ~footprint / 4 (a fraction of the box's extent)
+        si.setStateValidityCheckingResolution(max(1e-4, min(0.05, 0.25 * max(footprint, 0.02)
+                                                            / float(np.max(hi - lo)))))
+        si.setup()
+        s0, s1 = si.allocState(), si.allocState()
+        s0[0], s0[1], s1[0], s1[1] = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+        ss = og.SimpleSetup(si)
+        ss.setStartAndGoalStates(s0, s1)
+        ss.setPlanner(og.RRTConnect(si))
+        if not ss.solve(SEARCH_SECONDS) or not ss.haveExactSolutionPath():
+            continue
+        ss.simplifySolution()
+        path = ss.getSolutionPath()
+        W = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+        W[0], W[-1] = a, b
+        if all(min(segment_clearance(o, W[i], W[i + 1]) for o in obstacles) >= footprint
+               for i in range(len(W) - 1)):
+            return W
+    return None
+
+
+def waypoint_poses(W, start_heading: float, goal_heading: float) -> np.ndarray:
+    """Poses (K + 1, 3) at the waypoints W (K + 1, 2): the heading turns from the start's to
+    the goal's (the shorter way round) in proportion to the length travelled, so each leg
+    turns a little and its path stays near its chord."""
+    seg = np.linalg.norm(np.diff(W, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(np.sum(seg)), 1e-300)
+    turn = math.remainder(goal_heading - start_heading, 2 * math.pi)
+    th = start_heading + s * turn  # ends at the goal's heading modulo 2 pi
+    return np.column_stack([W, th])

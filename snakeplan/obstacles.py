@@ -1,0 +1,284 @@
+"""Obstacles in the plane: discs, axis-aligned boxes and convex polygons.
+
+Each shape gives what the planner needs of it:
+
+* its **exact signed distance** to points (numpy; negative inside), for the start and goal
+  checks and the corridor search (:mod:`snakeplan.corridor`);
+* **keep-out rows** for the NLP (CasADi): an expression that is a *lower bound* of the
+  distance from a point, or from a segment (a link of the robot's drawing), to the shape,
+  smooth enough for IPOPT, so that ``row >= margin`` keeps the point or link at least
+  ``margin`` away.
+
+For a disc the rows are exact: |p - c| - R for a point and the distance from the centre to
+the segment (its closest point by a clamped projection; the squared distance to a convex set
+is C1). For a convex polygon with outward unit normals n_i and supports c_i = max_v n_i . v:
+
+* a point p is at distance >= max_i (n_i . p - c_i) (each half-plane contains the polygon),
+  exact inside and on the edges' normal strips, a lower bound near the corners;
+* a segment [a, b] is at distance >= the largest gap of the separating-axis test over the
+  polygon's normals and the segment's normal u (projections onto a unit axis do not
+  lengthen distances): n_i . {a, b} - c_i, and min_v u . v - u . a (and with -u).
+
+max and min are replaced by the log-sum-exp bounds max_k(z) = (1/k) log sum exp(k z) -
+log(m) / k <= max z and min_k(z) = -(1/k) log sum exp(-k z) <= min z, so every row stays a
+lower bound of the true distance. At SHARPNESS = 200 / m, where one term dominates, a point
+row is conservative by at most log(m) / 200 m (7 mm for a box) and a segment row by at most
+(log(m + 2) + log(max(m, 2))) / 200 m (12 mm for a box), less than the plan's clearance.
+Near a corner the bounds are the mitred ones: at most 1 - 1/sqrt(2) of the distance.
+
+The data form, in problem and plan files (``goal.obstacles``): a disc ``[x, y, radius]`` (or
+``{disc = [x, y, radius]}``), a box ``{box = [x_min, y_min, x_max, y_max]}``, a convex polygon
+``{polygon = [[x1, y1], [x2, y2], ...]}`` (three or more vertices, either orientation). On the
+command line: ``--obstacle X,Y,R``, ``--obstacle box:XMIN,YMIN,XMAX,YMAX``, ``--obstacle
+polygon:X1,Y1,X2,Y2,...``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bounds import MAX_POLYGON_VERTICES, MAX_POSE
+from .errors import InputError
+
+#: Sharpness (1/m) of the smooth max and min in the polygon rows (see the module docstring).
+SHARPNESS = 200.0
+#: Guards the normalisation of a segment's direction (m^2).
+_EPS2 = 1e-12
+
+
+def _finite(values, what) -> tuple:
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be numbers, got {values!r}") from None
+    if not all(math.isfinite(v) for v in out):
+        raise InputError(f"{what} must be finite numbers, got {values!r}")
+    if max(abs(v) for v in out) > MAX_POSE:
+        raise InputError(f"{what} must lie within {MAX_POSE:g} m of the origin, got {values!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class Disc:
+    """A disc: centre (x, y) (m) and radius (m)."""
+
+    x: float
+    y: float
+    radius: float
+
+    def __post_init__(self):
+        x, y, r = _finite((self.x, self.y, self.radius), "a disc's centre and radius")
+        if not r > 0:
+            raise InputError(f"a disc needs a positive radius, got {self.radius!r}")
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "y", y)
+        object.__setattr__(self, "radius", r)
+
+    def describe(self) -> str:
+        return f"disc centre ({self.x:g}, {self.y:g}), radius {self.radius:g}"
+
+    def to_data(self) -> list:
+        return [self.x, self.y, self.radius]
+
+    def extent(self) -> tuple:
+        """(x_min, y_min, x_max, y_max) (m)."""
+        return (self.x - self.radius, self.y - self.radius, self.x + self.radius, self.y + self.radius)
+
+    def distance(self, points) -> np.ndarray:
+        """Exact signed distance (m) from points (n, 2) or (2,); negative inside."""
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        return np.hypot(P[:, 0] - self.x, P[:, 1] - self.y) - self.radius
+
+    def point_row(self, p, lib):
+        """Squared distance from the centre to the point p (CasADi or numpy)."""
+        return (p[0] - self.x) ** 2 + (p[1] - self.y) ** 2
+
+    def segment_row(self, a, b, lib):
+        """Squared distance from the centre to the segment [a, b] (CasADi or numpy)."""
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        t = ((self.x - a[0]) * ex + (self.y - a[1]) * ey) / (ex * ex + ey * ey + _EPS2)
+        t = lib.fmin(lib.fmax(t, 0.0), 1.0)
+        dx, dy = a[0] + t * ex - self.x, a[1] + t * ey - self.y
+        return dx * dx + dy * dy
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A convex polygon: vertices ((x, y), ...) (m), stored counter-clockwise. ``box`` is set
+    for an axis-aligned box (x_min, y_min, x_max, y_max), which keeps its data form."""
+
+    vertices: tuple
+    box: tuple | None = None
+
+    def __post_init__(self):
+        try:
+            V = [tuple(v) for v in self.vertices]
+        except TypeError:
+            raise InputError(f"a polygon needs a list of [x, y] vertices, got {self.vertices!r}") from None
+        if not 3 <= len(V) <= MAX_POLYGON_VERTICES:
+            raise InputError(f"a polygon needs 3 to {MAX_POLYGON_VERTICES} vertices, got {len(V)}")
+        if any(len(v) != 2 for v in V):
+            raise InputError(f"a polygon's vertices are [x, y] pairs, got {self.vertices!r}")
+        V = np.array([_finite(v, "a polygon's vertices") for v in V])
+        scale = float(np.max(np.abs(V - V.mean(axis=0)))) or 1.0
+        if np.any(np.hypot(*(np.roll(V, -1, axis=0) - V).T) <= 1e-9 * scale):
+            raise InputError("a polygon has two equal consecutive vertices")
+        area2 = float(np.sum(V[:, 0] * np.roll(V[:, 1], -1) - np.roll(V[:, 0], -1) * V[:, 1]))
+        if area2 < 0:
+            V = V[::-1].copy()  # clockwise: stored counter-clockwise
+        e = np.roll(V, -1, axis=0) - V
+        e_next = np.roll(e, -1, axis=0)
+        cross = e[:, 0] * e_next[:, 1] - e[:, 1] * e_next[:, 0]
+        # convex: no turn to the right, and the boundary winds once (a star turns left too)
+        turns = np.arctan2(cross, np.sum(e * e_next, axis=1))
+        if abs(area2) <= 1e-9 * scale**2 or np.any(cross < -1e-12 * scale**2) or abs(float(np.sum(turns)) - 2 * math.pi) > 1e-6:
+            raise InputError(f"a polygon must be convex with a positive area, got {self.vertices!r}")
+        object.__setattr__(self, "vertices", tuple((float(x), float(y)) for x, y in V))
+
+    @classmethod
+    def from_box(cls, bounds) -> "Polygon":
+        """The box (x_min, y_min, x_max, y_max) (m)."""
+        if len(bounds) != 4:
+            raise InputError(f"a box needs [x_min, y_min, x_max, y_max], got {bounds!r}")
+        x0, y0, x1, y1 = _finite(bounds, "a box's [x_min, y_min, x_max, y_max]")
+        if not (x1 > x0 and y1 > y0):
+            raise InputError(f"a box needs x_min < x_max and y_min < y_max, got {list(bounds)!r}")
+        return cls(((x0, y0), (x1, y0), (x1, y1), (x0, y1)), box=(x0, y0, x1, y1))
+
+    def describe(self) -> str:
+        if self.box is not None:
+            return "box [{:g}, {:g}] x [{:g}, {:g}]".format(self.box[0], self.box[2], self.box[1], self.box[3])
+        return f"polygon of {len(self.vertices)} vertices from ({self.vertices[0][0]:g}, {self.vertices[0][1]:g})"
+
+    def to_data(self) -> dict:
+        if self.box is not None:
+            return {"box": list(self.box)}
+        return {"polygon": [list(v) for v in self.vertices]}
+
+    def extent(self) -> tuple:
+        V = np.array(self.vertices)
+        return (*V.min(axis=0), *V.max(axis=0))
+
+    def halfplanes(self):
+        """(normals (m, 2), supports (m,)): the polygon is {p : normals p <= supports}."""
+        V = np.array(self.vertices)
+        e = np.roll(V, -1, axis=0) - V
+        n = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
+        return n, np.sum(n * V, axis=1)
+
+    def distance(self, points) -> np.ndarray:
+        """Exact signed distance (m) from points (n, 2) or (2,); negative inside."""
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        V = np.array(self.vertices)
+        n, c = self.halfplanes()
+        inside = np.max(P @ n.T - c, axis=1)  # = -(distance to the boundary) inside
+        a, e = V, np.roll(V, -1, axis=0) - V
+        t = np.clip(np.einsum("nmk,mk->nm", P[:, None, :] - a[None], e) / np.sum(e * e, axis=1), 0.0, 1.0)
+        closest = a[None] + t[..., None] * e[None]
+        outside = np.min(np.linalg.norm(P[:, None, :] - closest, axis=2), axis=1)
+        return np.where(inside > 0, outside, inside)
+
+    def point_row(self, p, lib):
+        """A smooth lower bound of the distance from the point p (see the module docstring)."""
+        n, c = self.halfplanes()
+        return _softmax([n[i, 0] * p[0] + n[i, 1] * p[1] - c[i] for i in range(len(c))], lib)
+
+    def segment_row(self, a, b, lib):
+        """A smooth lower bound of the distance from the segment [a, b] (separating axes)."""
+        n, c = self.halfplanes()
+        gaps = [_softmin([n[i, 0] * q[0] + n[i, 1] * q[1] for q in (a, b)], lib) - c[i] for i in range(len(c))]
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        norm = lib.sqrt(ex * ex + ey * ey + _EPS2)  # >= |b - a|: the axis is at most unit
+        ux, uy = -ey / norm, ex / norm
+        proj = [ux * vx + uy * vy for vx, vy in self.vertices]
+        ua = ux * a[0] + uy * a[1]
+        gaps.append(_softmin(proj, lib) - ua)
+        gaps.append(ua - (-_softmin([-q for q in proj], lib)))  # u.a - max_v u.v, max <= -min(-.)
+        return _softmax(gaps, lib)
+
+
+def _softmax(z, lib):
+    """(1/k) log sum exp(k z) - log(m) / k <= max z, computed stably."""
+    k = SHARPNESS
+    top = z[0]
+    for v in z[1:]:
+        top = lib.fmax(top, v)
+    s = 0.0
+    for v in z:
+        s = s + lib.exp(k * (v - top))
+    return top + lib.log(s) / k - math.log(len(z)) / k
+
+
+def _softmin(z, lib):
+    """-(1/k) log sum exp(-k z) <= min z."""
+    k = SHARPNESS
+    low = z[0]
+    for v in z[1:]:
+        low = lib.fmin(low, v)
+    s = 0.0
+    for v in z:
+        s = s + lib.exp(-k * (v - low))
+    return low - lib.log(s) / k
+
+
+def keep_out_row(obstacle, margin: float, point=None, segment=None, lib=None):
+    """(expression, lower bound): ``expression >= lower bound`` keeps ``point`` (2-vector) or
+    ``segment`` ((a, b), two 2-vectors) at least ``margin`` (m) from the obstacle."""
+    import casadi as ca
+
+    lib = ca if lib is None else lib
+    if isinstance(obstacle, Disc):  # the squared distance: smooth at the centre too
+        bound = (obstacle.radius + margin) ** 2
+    else:
+        bound = margin
+    return (obstacle.point_row(point, lib) if segment is None else obstacle.segment_row(*segment, lib)), bound
+
+
+def from_data(value, where: str | None = None):
+    """An obstacle from its data form (see the module docstring); an InputError says why (after
+    ``where: ``, when given)."""
+    try:
+        if isinstance(value, (list, tuple)):
+            if len(value) != 3:
+                raise InputError(f"a disc is [x, y, radius], got {len(value)} values")
+            return Disc(*value)
+        if isinstance(value, dict) and len(value) == 1:
+            (kind, v), = value.items()
+            if kind == "disc" and isinstance(v, (list, tuple)) and len(v) == 3:
+                return Disc(*v)
+            if kind == "box" and isinstance(v, (list, tuple)):
+                return Polygon.from_box(v)
+            if kind == "polygon" and isinstance(v, (list, tuple)):
+                return Polygon(tuple(v))
+        if isinstance(value, (Disc, Polygon)):
+            return value
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}" if where else str(exc)) from None
+    raise InputError(f"{where + ': ' if where else ''}an obstacle is [x, y, radius], {{disc = [x, y, radius]}}, "
+                     "{box = [x_min, y_min, x_max, y_max]} or {polygon = [[x, y], ...]}")
+
+
+def from_text(text: str):
+    """An obstacle from its command-line form: ``X,Y,R``, ``disc:X,Y,R``, ``box:XMIN,YMIN,XMAX,YMAX``
+    or ``polygon:X1,Y1,X2,Y2,...``."""
+    kind, _, rest = text.partition(":") if ":" in text else ("disc", "", text)
+    parts = [p.strip() for p in rest.split(",")]
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"--obstacle {text!r}: expected numbers separated by commas") from None
+    if kind.strip() == "polygon":
+        if len(nums) % 2:
+            raise InputError(f"--obstacle {text!r}: a polygon needs x, y pairs")
+        return from_data({"polygon": [nums[i:i + 2] for i in range(0, len(nums), 2)]}, f"--obstacle {text!r}")
+    if kind.strip() not in ("disc", "box"):
+        raise InputError(f"--obstacle {text!r}: unknown shape {kind!r}; valid: disc, box, polygon")
+    return from_data({kind.strip(): nums}, f"--obstacle {text!r}")
+
+
+def signed_distance(obstacles, points) -> np.ndarray:
+    """(n_obstacles, n) exact signed distances (m) from points (n, 2)."""
+    return np.array([ob.distance(points) for ob in obstacles]).reshape(len(obstacles), -1)
