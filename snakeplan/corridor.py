@@ -1,17 +1,16 @@
 """A collision-free corridor around the obstacles: OMPL's geometric planner in the plane.
 
-When the straight line from the start to the goal passes an obstacle closer than the robot's
-footprint allows, the planner (:mod:`snakeplan.planning`, strategy ``corridor``) asks for a
-corridor: a polyline of waypoints from the start to the goal whose every point keeps the
-robot's footprint clear of every obstacle. Each segment becomes a leg of the plan, solved as
+When the straight line from the start to the goal passes an obstacle closer than the plan's
+clearance, the planner (:mod:`snakeplan.planning`, strategy ``corridor``) asks for a
+corridor: a polyline of waypoints from the start to the goal whose every point keeps a
+width from every obstacle. Each segment becomes a leg of the plan, solved as
 a phase with the obstacles kept out at its collocation points; the joint refinement then
 polishes all phases together.
 
-The footprint is a disc about the body origin: the clearance alone when only the origin
-keeps out (``keep_out = "origin"``), else the robot's reach (the farthest wheel contact or
-link end from the body origin over the joint box) plus the clearance, so that the robot can
-take any heading on the way. The corridor is planned for the footprint grown by a margin
-(CORRIDOR_MARGIN): a gait's path wanders off the chord between its cycle ends.
+The corridor is the set of points at least a width from every obstacle, the width chosen
+by the planner (the robot's reach with a margin where the space allows, down to the
+clearance of the body origin): the phases' NLP rows keep the wheels and links out wherever
+the corridor is narrower than the robot.
 
 OMPL (its PyPI package ``ompl``, the ``search`` extra) runs RRT-Connect in a box around the
 start, the goal and the obstacles, with its random generator seeded (the same problem gives
@@ -28,11 +27,12 @@ import numpy as np
 
 from .errors import SnakeplanError
 
-#: Extra width (m) of the corridor beyond the footprint (see the module docstring).
+#: Extra width (m) beyond the robot's reach and the clearance: a gait's path wanders off
+#: the chord between its cycle ends.
 CORRIDOR_MARGIN = 0.1
 #: Seconds OMPL may search for one corridor; attempts (each with its own seed).
-SEARCH_SECONDS = 2.0
-ATTEMPTS = 3
+SEARCH_SECONDS = 1.0
+ATTEMPTS = 2
 #: Joint-box samples per joint for the robot's reach.
 REACH_SAMPLES = 9
 
@@ -51,7 +51,7 @@ def segment_clearance(obstacle, a, b) -> float:
 
 
 def reach(system, limits, keep_out: str) -> float:
-    """The footprint's radius before the clearance (m): 0 for ``origin``; else the largest
+    """The robot's reach (m): 0 for ``origin``; else the largest
     distance from the body origin of a wheel contact (``wheels``) or of a wheel contact or
     link end (``body``) over a grid of the joint box."""
     if keep_out == "origin" or system.robot is None:
@@ -67,16 +67,17 @@ def reach(system, limits, keep_out: str) -> float:
     return float(np.max(np.linalg.norm(P, axis=2))) if P.size else 0.0
 
 
-def blocked(start, goal, obstacles, footprint: float) -> list:
+def blocked(start, goal, obstacles, width: float) -> list:
     """The obstacles (1-based indices) that the straight segment start -> goal passes closer
-    than ``footprint`` (m)."""
+    than ``width`` (m)."""
     a, b = np.asarray(start[:2], dtype=float), np.asarray(goal[:2], dtype=float)
-    return [k + 1 for k, ob in enumerate(obstacles) if segment_clearance(ob, a, b) < footprint]
+    return [k + 1 for k, ob in enumerate(obstacles) if segment_clearance(ob, a, b) < width]
 
 
-def corridor(start, goal, obstacles, footprint: float, seed: int = 0):
+def corridor(start, goal, obstacles, width: float, seed: int = 0):
     """Waypoints ((K + 1, 2), m) from start to goal (their x, y) whose segments keep at least
-    ``footprint`` (m) from every obstacle, or None if OMPL found none in its time.
+    ``width`` (m) from every obstacle, or None if the start or the goal is nearer an obstacle
+    or OMPL found none in its time.
 
     Raises
     ------
@@ -92,13 +93,15 @@ def corridor(start, goal, obstacles, footprint: float, seed: int = 0):
                              "pip install 'snakeplan[search]'") from None
     a, b = np.asarray(start[:2], dtype=float), np.asarray(goal[:2], dtype=float)
     ext = np.array([ob_.extent() for ob_ in obstacles] + [(*a, *a), (*b, *b)])
-    pad = 2.0 * footprint + max(1.0, 0.25 * float(np.max(ext[:, 2:] - ext[:, :2])))
+    pad = 2.0 * width + max(1.0, 0.25 * float(np.max(ext[:, 2:] - ext[:, :2])))
     lo, hi = ext[:, :2].min(axis=0) - pad, ext[:, 2:].max(axis=0) + pad
 
     def clear(x, y):
         p = np.array([[x, y]])
-        return all(float(o.distance(p)[0]) >= footprint for o in obstacles)
+        return all(float(o.distance(p)[0]) >= width for o in obstacles)
 
+    if not (clear(*a) and clear(*b)):  # the start or the goal is nearer an obstacle than that
+        return None
     ou.setLogLevel(ou.LOG_NONE)
     for attempt in range(ATTEMPTS):
         ou.RNG.setSeed(int(seed) + attempt + 1)
@@ -110,8 +113,8 @@ def corridor(start, goal, obstacles, footprint: float, seed: int = 0):
         space.setBounds(bounds)
         si = ob.SpaceInformation(space)
         si.setStateValidityChecker(lambda s: clear(s[0], s[1]))
-        # states checked along a motion every ~footprint / 4 (a fraction of the box's extent)
-        si.setStateValidityCheckingResolution(max(1e-4, min(0.05, 0.25 * max(footprint, 0.02)
+        # states checked along a motion every ~width / 4 (a fraction of the box's extent)
+        si.setStateValidityCheckingResolution(max(1e-4, min(0.05, 0.25 * max(width, 0.02)
                                                             / float(np.max(hi - lo)))))
         si.setup()
         s0, s1 = si.allocState(), si.allocState()
@@ -125,7 +128,7 @@ def corridor(start, goal, obstacles, footprint: float, seed: int = 0):
         path = ss.getSolutionPath()
         W = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
         W[0], W[-1] = a, b
-        if all(min(segment_clearance(o, W[i], W[i + 1]) for o in obstacles) >= footprint
+        if all(min(segment_clearance(o, W[i], W[i + 1]) for o in obstacles) >= width
                for i in range(len(W) - 1)):
             return W
     return None

@@ -139,7 +139,7 @@ class Polygon:
         object.__setattr__(self, "vertices", tuple((float(x), float(y)) for x, y in V))
 
     @classmethod
-    def from_box(cls, bounds) -> "Polygon":
+    def from_box(cls, bounds) -> Polygon:
         """The box (x_min, y_min, x_max, y_max) (m)."""
         if len(bounds) != 4:
             raise InputError(f"a box needs [x_min, y_min, x_max, y_max], got {bounds!r}")
@@ -150,7 +150,7 @@ class Polygon:
 
     def describe(self) -> str:
         if self.box is not None:
-            return "box [{:g}, {:g}] x [{:g}, {:g}]".format(self.box[0], self.box[2], self.box[1], self.box[3])
+            return f"box [{self.box[0]:g}, {self.box[2]:g}] x [{self.box[1]:g}, {self.box[3]:g}]"
         return f"polygon of {len(self.vertices)} vertices from ({self.vertices[0][0]:g}, {self.vertices[0][1]:g})"
 
     def to_data(self) -> dict:

@@ -329,7 +329,7 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
     result = None
     # with the straight line blocked, a direct plan or turn-move-turn cannot exist (their
     # paths stay near the line): the corridor search comes first
-    in_way = _in_the_way(pp, system)
+    in_way = _in_the_way(pp)
     if pp.strategy == "corridor" or (pp.strategy == "auto" and in_way):
         result = _corridor_plan(pp, system, junction, in_way, log, tally)
         strategy = "corridor"
@@ -358,38 +358,44 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
                 strategy, elapsed, tally[0], tried, refinement, _stages(tally, refinement, elapsed))
 
 
-def _in_the_way(pp, system) -> list:
+def _in_the_way(pp) -> list:
     """The obstacles (1-based) that the straight line start -> goal passes closer than the
-    robot's footprint (:mod:`snakeplan.corridor`)."""
-    from .corridor import blocked, reach
+    clearance: a direct or turn-move-turn plan's body origin stays near that line."""
+    from .corridor import blocked
 
-    if not pp.obstacles:
-        return []
-    return blocked(pp.start, pp.goal, pp.obstacles, reach(system, pp.base.limits, pp.keep_out) + pp.clearance)
+    return blocked(pp.start, pp.goal, pp.obstacles, pp.clearance) if pp.obstacles else []
 
 
 def _corridor_plan(pp, system, junction, in_way, log, tally):
     """Phases along a corridor around the obstacles (:func:`snakeplan.corridor.corridor`):
     one leg per segment, its heading turned in proportion to the length travelled; a leg with
-    no phase of its own is tried as turn-move-turn. None if there is no corridor or a leg fails."""
-    from .corridor import CORRIDOR_MARGIN, corridor, reach, waypoint_poses
+    no phase of its own is tried as turn-move-turn. None if there is no corridor or a leg fails.
+
+    The corridor is as wide as the space allows, the widest first: the robot's whole reach
+    (``keep_out`` wheels or body) plus the clearance and CORRIDOR_MARGIN, then the clearance
+    and the margin, then the clearance alone; the phases' NLP rows keep the wheels and links
+    out wherever the corridor is narrower than the robot."""
+    from .corridor import CORRIDOR_MARGIN, corridor, reach
 
     t0 = time.perf_counter()
-    footprint = reach(system, pp.base.limits, pp.keep_out) + pp.clearance
-    if not pp.obstacles:
-        W = np.array([pp.start[:2], pp.goal[:2]])
-    else:
-        W = corridor(pp.start, pp.goal, pp.obstacles, footprint + CORRIDOR_MARGIN)
-        if W is None:  # a gap narrower than the margin: the footprint alone
-            W = corridor(pp.start, pp.goal, pp.obstacles, footprint)
+    widths = sorted({pp.clearance + reach(system, pp.base.limits, pp.keep_out) + CORRIDOR_MARGIN,
+                     pp.clearance + CORRIDOR_MARGIN, pp.clearance}, reverse=True)
+    W = None
+    for width in widths:
+        W = corridor(pp.start, pp.goal, pp.obstacles, width) if pp.obstacles else \
+            np.array([pp.start[:2], pp.goal[:2]])
+        if W is not None:
+            break
     tally[3] += time.perf_counter() - t0
     blocking = f" (the straight line passes obstacle {', '.join(map(str, in_way))})" if in_way else ""
     if W is None:
-        log(f"corridor    none found for a footprint of {footprint:.3g} m{blocking}")
+        log(f"corridor    none found, {pp.clearance:.3g} m wide or wider{blocking}")
         return None
-    poses = waypoint_poses(W, pp.start[2], pp.goal[2])
-    log(f"corridor    {len(W) - 2} waypoint(s){blocking}: "
+    from .corridor import waypoint_poses
+
+    log(f"corridor    {len(W) - 2} waypoint(s), {width:.3g} m clear{blocking}: "
         + " -> ".join(f"({x:.2f}, {y:.2f})" for x, y in W) + f", {time.perf_counter() - t0:.2f} s")
+    poses = waypoint_poses(W, pp.start[2], pp.goal[2])
     phases, t = [], 0.0
     for k in range(len(poses) - 1):
         leg = lie.relative(poses[k], poses[k + 1])
@@ -744,21 +750,69 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
 
 
+#: A converged phase whose re-simulation misses its leg by more than the tolerance but less
+#: than CORRECTABLE (m, rad) misses by the collocation error (1e-3 to 3e-3 over a few cycles
+#: at N = 40): it is solved again, warm, for the leg pre-compensated by the miss, at most
+#: MAX_CORRECTIONS times (see :func:`_attempt`).
+CORRECTABLE = 0.05
+MAX_CORRECTIONS = 2
+
+
 def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady):
-    """One NLP of :func:`_solve_phase`: steady (a s^(n-2) b) or one cycle repeated n times."""
-    from .ocp.steady import phase_gait, steady_phase_problem, three_cycle_guess
+    """One NLP of :func:`_solve_phase`: steady (a s^(n-2) b) or one cycle repeated n times.
+
+    The NLP's displacement A (its aim, at first the leg L) and the re-simulated one M differ
+    by the collocation error. When only that keeps M from L, the NLP is solved again from its
+    solution for the aim A M^-1 L (the miss, in the body frame, added to the aim), a fixed
+    point iteration that converges as fast as M depends smoothly on A. The phase records
+    the leg L it reaches; its solution's problem carries the aim."""
     from .simulate import evaluate
-    from .solution import SOLUTION_FAMILY_TOL, Solution
+    from .solution import SOLUTION_FAMILY_TOL
+    from .ocp.steady import phase_gait
+
+    aim, ok, why, done = np.asarray(leg, dtype=float), False, "", 0
+    iters = 0
+    for correction in range(MAX_CORRECTIONS + 1):
+        prob = _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady)
+        sol = solve(prob)
+        tally[0] += sol.iterations
+        iters += sol.iterations
+        done = correction
+        if not sol.success:
+            why = sol.return_status if correction == 0 else f"correction {correction}: {sol.return_status}"
+            break
+        gait = phase_gait(sol, n - 2) if steady else sol.to_gait()
+        m = evaluate(system, gait, cycles=1 if steady else n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
+        M = m.displacement.as_array()
+        err = lie.pose_error(M, leg)
+        ok = err <= tol and m.family == family
+        fixes = f" + {correction} correction{'s' if correction > 1 else ''}" if correction else ""
+        why = f"{iters} it{fixes}, {n}-cycle error {err:.1e}, measured {m.family}"
+        if ok or m.family != family or err > CORRECTABLE:
+            break
+        aim = lie.compose(aim, lie.relative(M, leg))
+        guess = sol
+    shape = f"start-up, steady x {n - 2}, stop" if steady else "per cycle"
+    target = np.asarray(leg, dtype=float) if steady else lie.root(leg, n)
+    log(f"{family:<11} n = {n:3d}  target ({', '.join(f'{v:+.4f}' for v in target)}) {shape}: "
+        f"{'ok' if ok else 'no'} ({why})")
+    return sol if ok else None
+
+
+def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady):
+    """The NLP of one attempt: a steady phase for the leg ``aim``, or one cycle for its n-th
+    root with the obstacles kept out along all n cycles; ``guess`` a gait or a Solution."""
+    from .ocp.steady import steady_phase_problem, three_cycle_guess
+    from .solution import Solution
 
     if steady:
-        target = np.asarray(leg, dtype=float)
-        prob = steady_phase_problem(pp.base, family, junction, target, n - 2, FAMILY_EFFORT[family],
+        prob = steady_phase_problem(pp.base, family, junction, aim, n - 2, FAMILY_EFFORT[family],
                                     f"{pp.name}-{family}-{n}")
         if not isinstance(guess, Solution):
             guess = three_cycle_guess(guess, STEADY_GUESS_SCALE, junction)
         prob = prob.replace(guess=guess)
     else:
-        target = lie.root(leg, n)
+        target = lie.root(aim, n)
         obj = Objective(target=tuple(float(v) for v in target), target_mode="equality", effort=FAMILY_EFFORT[family])
         prob = _phase_problem(pp, system, junction, family, 1, obj, f"{pp.name}-{family}-{n}").replace(guess=guess)
         for k, ob in enumerate(pp.obstacles):
@@ -768,20 +822,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
                                        name=f"obstacle {k + 1}", where="path")
                 W = lie.compose(W, target)
     # an attempt that has not converged by then rarely does: the search tries another count
-    prob = prob.replace(solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **pp.base.solver})
-    sol = solve(prob)
-    tally[0] += sol.iterations
-    ok, why = sol.success, sol.return_status
-    if ok:
-        gait = phase_gait(sol, n - 2) if steady else sol.to_gait()
-        m = evaluate(system, gait, cycles=1 if steady else n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
-        err = lie.pose_error(m.displacement.as_array(), leg)
-        ok = err <= tol and m.family == family
-        why = f"{sol.iterations} it, {n}-cycle error {err:.1e}, measured {m.family}"
-    shape = f"start-up, steady x {n - 2}, stop" if steady else "per cycle"
-    log(f"{family:<11} n = {n:3d}  target ({', '.join(f'{v:+.4f}' for v in target)}) {shape}: "
-        f"{'ok' if ok else 'no'} ({why})")
-    return sol if ok else None
+    return prob.replace(solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **pp.base.solver})
 
 
 #: At most this many joint solves try a plan with one cycle fewer (each takes one cycle from

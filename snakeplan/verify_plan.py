@@ -36,7 +36,14 @@ import math
 import numpy as np
 
 from . import lie
-from .bounds import MAX_CYCLES, MAX_OBSTACLES, MAX_PLAN_CYCLES, MAX_PLAN_TOLERANCE, MAX_POLYGON_VERTICES, MAX_POSE
+from .bounds import (
+    MAX_CYCLES,
+    MAX_OBSTACLES,
+    MAX_PLAN_CYCLES,
+    MAX_PLAN_TOLERANCE,
+    MAX_POLYGON_VERTICES,
+    MAX_POSE,
+)
 from .simulate import FamilyTolerances, classify
 from .verify_schema import MAX_ANGLE, PLAN_FAMILIES, POSE, SEQUENCE, _kind
 

@@ -11,7 +11,7 @@ import pytest
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, QhullError
 
 from snakeplan import obstacles as O
 from snakeplan.errors import InputError
@@ -31,7 +31,7 @@ def convex_polygons(draw):
     P = rng.uniform(-1.0, 1.0, (draw(st.integers(3, 12)), 2)) * draw(st.floats(0.1, 2.0)) + rng.uniform(-1, 1, 2)
     try:
         hull = ConvexHull(P)
-    except Exception:  # collinear draw
+    except QhullError:  # collinear draw
         return O.Polygon.from_box((0.0, 0.0, 1.0, 0.5))
     if hull.volume < 1e-3:
         return O.Polygon.from_box((0.0, 0.0, 1.0, 0.5))

@@ -9,6 +9,7 @@ import re
 
 import numpy as np
 import pytest
+import shapely
 
 from snakeplan import lie
 from snakeplan.cli import main
@@ -60,7 +61,7 @@ def test_mixed_goal_is_reached_on_the_full_model(mixed):
     pp, pl, path = mixed
     assert pl.success, pl.message
     # the time per stage adds up to the plan's time
-    assert set(pl.stages) == {"library", "phase solves", "refinement", "search"}
+    assert set(pl.stages) == {"library", "corridor", "phase solves", "refinement", "search"}
     assert all(v >= 0 for v in pl.stages.values()) and pl.stages["phase solves"] > 0
     assert sum(pl.stages.values()) == pytest.approx(pl.solve_time, rel=1e-9)
     # the phases' targets compose to the goal exactly; the re-simulation reaches it in tolerance
@@ -183,6 +184,93 @@ def test_wheels_keep_out_when_asked(mixed_kinodynamic, tmp_path):
     bad.write_text(json.dumps(data))
     checks = {c.name: c for c in verify(bad).checks}
     assert not checks["obstacles"].passed and checks["obstacles"].worst > 0.05
+
+
+def _link_traces(pl, motion):
+    """shapely segments (n,) of each link of the robot's drawing along a motion of a plan."""
+    L = pl.system.robot.drawing(motion.r)["links"]  # (n, nl, 2, 2), body frame
+    x, y, th = motion.pose.T
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    out = []
+    for j in range(L.shape[1]):
+        P = L[:, j]  # (n, 2 ends, 2)
+        world = np.stack([x[:, None] + c * P[..., 0] - s * P[..., 1], y[:, None] + s * P[..., 0] + c * P[..., 1]],
+                         axis=-1)
+        out.append(shapely.linestrings(world))
+    return out
+
+
+@pytest.mark.slow
+def test_a_link_is_kept_out_when_asked(mixed_kinodynamic, tmp_path):
+    """A disc that the free plan's links sweep through, clear of its body origin's and wheels'
+    traces: keep_out = "body" keeps the links out (the NLP's segment rows), and verify's
+    exact geometry agrees; the free plan's file, checked for the body, fails."""
+    pp, free, _ = mixed_kinodynamic
+    m = free.motion(start=pp.start)
+    points = np.vstack([m.pose[:, :2], *_wheel_traces(free, m)])
+    # the middle of an outer link (a rotor arm, 0.5-1.5 m from the body origin) at the sample
+    # farthest from every traced point
+    L = free.system.robot.drawing(m.r)["links"][:, 1]  # (n, 2, 2): link 2, body frame
+    mid = 0.5 * (L[:, 0] + L[:, 1])
+    x, y, th = m.pose.T
+    world = np.column_stack([x + np.cos(th) * mid[:, 0] - np.sin(th) * mid[:, 1],
+                             y + np.sin(th) * mid[:, 0] + np.cos(th) * mid[:, 1]])
+    far = np.min(np.hypot(world[:, None, 0] - points[None, ::4, 0], world[:, None, 1] - points[None, ::4, 1]), axis=1)
+    k = int(np.argmax(far))
+    ob = Disc(float(world[k, 0]), float(world[k, 1]), 0.06)
+
+    def gaps(pl, motion):
+        pts = np.vstack([motion.pose[:, :2], *_wheel_traces(pl, motion)])
+        point_gap = float(np.min(np.hypot(pts[:, 0] - ob.x, pts[:, 1] - ob.y)) - ob.radius)
+        link_gap = min(float(np.min(shapely.distance(seg, shapely.Point(ob.x, ob.y)))) for seg in _link_traces(pl, motion))
+        return point_gap, link_gap - ob.radius
+
+    point_gap, link_gap = gaps(free, m)
+    assert point_gap > 0.1 and link_gap < -0.03  # a link, not a point, runs through it
+    pl = plan(pp.replace(obstacles=(ob,), keep_out="body", refine=False))
+    assert pl.success, pl.message
+    path = tmp_path / "body.json"
+    save_plan(pl, path)
+    rep = verify(path)
+    assert rep.verified, rep.lines()
+    assert "3 links" in next(c.detail for c in rep.checks if c.name == "obstacles")
+    full = pl.motion(full_model=True, start=pp.start)  # independently, on the full model
+    assert min(gaps(pl, full)) > 0.0
+    assert pl.goal_error(full) <= pp.tolerance
+    data = plan_to_dict(free)
+    data["plan"].update(obstacles=[[ob.x, ob.y, ob.radius]], keep_out="body")
+    bad = tmp_path / "free-body.json"
+    bad.write_text(json.dumps(data))
+    checks = {c.name: c for c in verify(bad).checks}
+    assert not checks["obstacles"].passed and checks["obstacles"].worst > 0.03
+
+
+@pytest.mark.slow
+def test_a_detour_around_a_disc_on_the_straight_line(mixed, tmp_path):
+    """A disc on the straight line from the start to the goal: the corridor search (OMPL)
+    finds a way round, the phases follow it with the disc kept out, and the plan verifies
+    (the full model's dense trace stays clear of the disc and reaches the goal)."""
+    pytest.importorskip("ompl")
+    pp = mixed[0]
+    a, b = np.array(pp.start[:2]), np.array(pp.goal[:2])
+    c = 0.5 * (a + b)
+    ob = Disc(float(c[0]), float(c[1]), 0.12)
+    pl = plan(pp.replace(obstacles=(ob,), refine=False))
+    assert pl.success, pl.message
+    assert pl.strategy == "corridor" and len(pl.phases) >= 2
+    assert any("the straight line passes obstacle 1" in t for t in pl.tried)
+    assert pl.stages["corridor"] > 0
+    path = tmp_path / "detour.json"
+    save_plan(pl, path)
+    rep = verify(path)
+    assert rep.verified, rep.lines()
+    full = pl.motion(full_model=True, start=pp.start)
+    assert float(np.min(ob.distance(full.pose[:, :2]))) > 0.0
+    assert pl.goal_error(full) <= pp.tolerance
+    # the detour: the trace leaves the straight line by more than the disc's radius
+    u = (b - a) / np.linalg.norm(b - a)
+    off = (full.pose[:, 0] - a[0]) * u[1] - (full.pose[:, 1] - a[1]) * u[0]
+    assert float(np.max(np.abs(off))) > ob.radius
 
 
 @pytest.mark.slow
