@@ -43,8 +43,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import lie
-from .bounds import (MAX_OBSTACLES, MAX_PLAN_CYCLES, MAX_PLAN_TOLERANCE, MAX_POSE, MAX_TRANSCRIBED_INTERVALS,
-                     check_count)
+from .bounds import (
+    MAX_OBSTACLES,
+    MAX_PLAN_CYCLES,
+    MAX_PLAN_TOLERANCE,
+    MAX_POSE,
+    MAX_TRANSCRIBED_INTERVALS,
+    check_count,
+)
 from .errors import InputError, SnakeplanError
 from .expressions import shown
 from .gaits import HermiteGait
@@ -159,7 +165,7 @@ class PlanProblem:
                                      f"({ob.describe()}, grown by the clearance {self.clearance:g}); "
                                      "move it or the obstacle")
 
-    def replace(self, **changes) -> "PlanProblem":
+    def replace(self, **changes) -> PlanProblem:
         return replace(self, **changes)
 
     @property
@@ -766,18 +772,16 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
     solution for the aim A M^-1 L (the miss, in the body frame, added to the aim), a fixed
     point iteration that converges as fast as M depends smoothly on A. The phase records
     the leg L it reaches; its solution's problem carries the aim."""
+    from .ocp.steady import phase_gait
     from .simulate import evaluate
     from .solution import SOLUTION_FAMILY_TOL
-    from .ocp.steady import phase_gait
 
-    aim, ok, why, done = np.asarray(leg, dtype=float), False, "", 0
-    iters = 0
+    aim, ok, why, iters = np.asarray(leg, dtype=float), False, "", 0
     for correction in range(MAX_CORRECTIONS + 1):
         prob = _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady)
         sol = solve(prob)
         tally[0] += sol.iterations
         iters += sol.iterations
-        done = correction
         if not sol.success:
             why = sol.return_status if correction == 0 else f"correction {correction}: {sol.return_status}"
             break

@@ -9,8 +9,8 @@ import pytest
 
 import snakeplan as sp
 from snakeplan import lie
-from snakeplan.ocp import Objective, Problem
 from snakeplan.obstacles import Disc, Polygon
+from snakeplan.ocp import Objective, Problem
 from snakeplan.ocp.multiphase import JointNLP, JointPhase
 from snakeplan.ocp.solve import _transcription, default_guess
 
