@@ -331,6 +331,15 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
         if progress is not None:
             progress(msg)
 
+    # and IPOPT's own progress during a long solve, to the same reader (not into plan.tried)
+    from .ocp.solve import reporting
+
+    with reporting(progress):
+        return _plan(pp, system, junction, t0, tried, tally, log)
+
+
+def _plan(pp, system, junction, t0, tried, tally, log) -> Plan:
+    """:func:`plan` after its checks: the strategies, the refinement, the result."""
     g = pp.displacement
     result = None
     # with the straight line blocked, a direct plan or turn-move-turn cannot exist (their

@@ -433,3 +433,30 @@ def test_phase_problems_of_one_structure_share_it_and_the_library_keys_on_the_ba
     finally:
         planning.solve = real
     assert n > 0 and len(calls) == 2 * n and set(calls[n:]) == {0.3}
+
+
+def test_long_solves_report_their_progress(monkeypatch):
+    """Inside ``reporting``, an IPOPT solve longer than PROGRESS_SECONDS reports its
+    iterations, time, objective and constraint violation (here every iteration: the period
+    set to 0); the iteration count of the last line is IPOPT's own, and outside nothing is
+    reported."""
+    import importlib
+
+    from snakeplan.problems import load_problem
+
+    solve_mod = importlib.import_module("snakeplan.ocp.solve")
+    monkeypatch.setattr(solve_mod, "PROGRESS_SECONDS", 0.0)
+    prob = load_problem("vis-kinodynamic-x", {"transcription.intervals": 16})
+    lines = []
+    with solve_mod.reporting(lines.append):
+        sol = solve_mod.solve(prob)
+    assert sol.success and lines
+    pat = re.compile(r"^ +\.\.\. (\d+) iterations, \d+ s, objective \S+, constraint violation (\S+)$")
+    found = [pat.match(t) for t in lines]
+    assert all(found), lines[:3]
+    counts = [int(m.group(1)) for m in found]
+    assert counts == sorted(counts) and counts[-1] == sol.iterations + 1  # IPOPT's iterate 0 too
+    assert float(found[-1].group(2)) <= 1e-6  # converged: feasible
+    n = len(lines)
+    solve_mod.solve(prob.replace(name="again"))  # outside: the same reader hears nothing
+    assert len(lines) == n

@@ -36,7 +36,7 @@ import numpy as np
 from .. import lie
 from ..interrupts import reraise, watch
 from ..obstacles import keep_out_row
-from .solve import DEFAULT_IPOPT, _transcription
+from .solve import DEFAULT_IPOPT, _Progress, _start_report, _transcription
 from .steady import SteadyTranscription
 
 
@@ -249,7 +249,10 @@ class JointNLP:
         x0 = np.concatenate(self.guess)
         t0 = time.perf_counter()
         try:
-            S = ca.nlpsol("joint_plan", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False, **self.derivatives})
+            progress = _Progress(self.lbx.size, self.lbg.size)
+            S = ca.nlpsol("joint_plan", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False,
+                                                            "iteration_callback": progress, **self.derivatives})
+            _start_report(progress, self.lbg, self.ubg)
             with watch():  # Ctrl-C inside IPOPT stops the plan, not just this joint attempt
                 res = S(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
             stats = S.stats()

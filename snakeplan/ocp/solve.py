@@ -10,6 +10,7 @@ import json
 import math
 import time
 from collections import OrderedDict
+from contextlib import contextmanager
 
 import casadi as ca
 import numpy as np
@@ -33,12 +34,11 @@ def ipopt_options(problem) -> dict:
     return {**problem.solver, **problem.unchecked_ipopt}
 
 
-def _solver(tr: Transcription, options: dict, callback=None):
+def _solver(tr: Transcription, options: dict, callback):
+    """IPOPT for the transcription, with ``callback`` (a :class:`_Progress`) at every iteration."""
     ipopt = dict(DEFAULT_IPOPT)
     ipopt.update(options)
-    opts = {"ipopt": ipopt, "print_time": False, **tr.derivatives}
-    if callback is not None:
-        opts["iteration_callback"] = callback
+    opts = {"ipopt": ipopt, "print_time": False, "iteration_callback": callback, **tr.derivatives}
     if tr.derivatives:  # every derivative is supplied: the mapped graph builds ~15x faster
         return ca.nlpsol("gait_nlp", "ipopt", tr.mapped_nlp(), {**opts, "grad_f": tr.objective_gradient()})
     return ca.nlpsol("gait_nlp", "ipopt", tr.nlp, opts)
@@ -204,10 +204,39 @@ def layout_key(problem) -> tuple:
             len(problem.constraints))
 
 
-class _Progress(ca.Callback):
-    """IPOPT iteration callback forwarding (iteration, objective) to a Python callable."""
+#: Seconds between two progress lines of one IPOPT solve inside :func:`reporting`.
+PROGRESS_SECONDS = 5.0
+#: The reporter of :func:`reporting`, and the running solve's bounds and clock.
+_REPORT: dict = {"fn": None}
 
-    def __init__(self, nx, ng, fn):
+
+@contextmanager
+def reporting(fn):
+    """While inside, every IPOPT solve that runs longer than PROGRESS_SECONDS calls
+    ``fn(line)`` every PROGRESS_SECONDS: its iterations, wall time, objective and largest
+    constraint violation (so a person can follow a long solve)."""
+    old = _REPORT.get("fn")
+    _REPORT["fn"] = fn
+    try:
+        yield
+    finally:
+        _REPORT["fn"] = old
+
+
+def _start_report(progress, lbg, ubg) -> None:
+    """A solve starts: its iteration count from 0, its bounds for the violation, the clock."""
+    progress.it = 0
+    now = time.perf_counter()
+    _REPORT.update(lbg=np.asarray(lbg, dtype=float).ravel(), ubg=np.asarray(ubg, dtype=float).ravel(),
+                   start=now, last=now)
+
+
+class _Progress(ca.Callback):
+    """IPOPT iteration callback: forwards (iteration, objective) to ``fn`` (the ``callback`` of
+    :func:`solve`), and inside :func:`reporting` a progress line every PROGRESS_SECONDS. One
+    lives with each IPOPT instance (CasADi keeps no reference to it)."""
+
+    def __init__(self, nx, ng, fn=None):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.fn, self.it = nx, ng, fn, 0
         self.construct("progress", {})
@@ -235,9 +264,26 @@ class _Progress(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        self.fn(self.it, float(arg[1]))
+        if self.fn is not None:
+            self.fn(self.it, float(arg[1]))
         self.it += 1
+        report = _REPORT.get("fn")
+        if report is not None:
+            now = time.perf_counter()
+            if now - _REPORT["last"] >= PROGRESS_SECONDS:
+                _REPORT["last"] = now
+                g = np.asarray(arg[2]).ravel()
+                lbg, ubg = _REPORT["lbg"], _REPORT["ubg"]
+                viol = float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)) if g.size == lbg.size else math.nan
+                report(f"            ... {self.it} iterations, {now - _REPORT['start']:.0f} s, objective "
+                       f"{float(arg[1]):.4g}, constraint violation {max(viol, 0.0):.1e}")
         return [0]
+
+
+def _built(tr, options, callback):
+    """(IPOPT instance, its _Progress callback): the two live and are cached together."""
+    progress = _Progress(tr.x.numel(), tr.ng, callback)
+    return _solver(tr, options, progress), progress
 
 
 def _solve_once(problem, system, tr, x0, lam, label, callback):
@@ -259,10 +305,10 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
     try:
         if callback is None:
             key = (structure_key(problem), tuple(sorted((k, repr(v)) for k, v in options.items())))
-            S = _remember(_SOLVERS, key, lambda: _solver(tr, options))
+            S, progress = _remember(_SOLVERS, key, lambda: _built(tr, options, None))
         else:  # the iteration callback is bound when IPOPT is created; keep it alive until done
-            progress = _Progress(tr.x.numel(), tr.ng, callback)
-            S = _solver(tr, options, progress)
+            S, progress = _built(tr, options, callback)
+        _start_report(progress, b["lbg"], b["ubg"])
         t0 = time.perf_counter()
         with watch():  # Ctrl-C inside IPOPT raises Interrupted here, not a failed optimum
             res = S(**args)
