@@ -14,9 +14,9 @@ the corridor is narrower than the robot.
 
 OMPL (its PyPI package ``ompl``, the ``search`` extra) runs RRT-Connect in a box around the
 start, the goal and the obstacles, with its random generator seeded (the same problem gives
-the same corridor), then shortcuts the path (``simplifySolution``). Every segment of the
-result is checked again with exact geometry (OMPL checks states along a motion at a fixed
-resolution, which could step over an obstacle's corner).
+the same corridor), then shortcuts the path (``simplifySolution``, then ``simplifyMax``).
+Every segment of the result is checked again with exact geometry (OMPL checks states along
+a motion at a fixed resolution, which could step over an obstacle's corner).
 """
 
 from __future__ import annotations
@@ -126,6 +126,7 @@ def corridor(start, goal, obstacles, width: float, seed: int = 0):
             continue
         ss.simplifySolution()
         path = ss.getSolutionPath()
+        og.PathSimplifier(si).simplifyMax(path)  # shortcut to near the shortest (measured: 1.31 -> 1.26 m)
         W = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
         W[0], W[-1] = a, b
         if all(min(segment_clearance(o, W[i], W[i + 1]) for o in obstacles) >= width

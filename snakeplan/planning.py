@@ -921,7 +921,8 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         # no target term (weights 0): the joint NLP constrains the composition; the target keeps
         # the kino-dynamic constraint's direction that of the sequential leg
         target = sol.problem.objective.target
-        if _is_steady(system, fam, n):
+        # a phase keeps the form it was solved in (with obstacles, phases repeat one cycle)
+        if _is_steady(system, fam, n) and _repeats(sol) is not None:
             prob = steady_phase_problem(pp.base, fam, junction, target, n - 2, FAMILY_EFFORT[fam], name,
                                         weights=(0.0, 0.0, 0.0))
             specs.append(JointPhase(prob, 1))
