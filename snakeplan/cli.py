@@ -369,16 +369,21 @@ def _cmd_library(args) -> int:
     from .planning import PLAN_FAMILIES, PlanProblem, _junction, gait_library
 
     base = _base_problem(args)
+    if args.plot:
+        from . import plot
+
+        plot.check_picture_path(args.plot)
+        check_output(args.plot, force=args.force)  # before any solve
     system = base.build_system()
     fams = PLAN_FAMILIES if args.families is None else tuple(f.strip() for f in args.families.split(","))
     pp = PlanProblem(base=base, families=fams, name=f"{system.name}-library")
     junction = _junction(pp, system)
-    rows = []
+    rows, libs = [], {}
     for fam in pp.families:
         if fam != "kinematic" and system.reduced.n_p != 1:
             continue  # momentum families need a mixed system with one momentum
         t0 = time.perf_counter()
-        lib = gait_library(pp, system, junction, fam)
+        lib = libs[fam] = gait_library(pp, system, junction, fam)
         rows.append({"family": fam, "x": lib["x"][0], "y": lib["y"][0], "theta": lib["theta"][0],
                      "seeds": len(lib["seeds"]), "source": lib["source"], "time_s": time.perf_counter() - t0})
     if args.json:
@@ -391,6 +396,10 @@ def _cmd_library(args) -> int:
     print(f"  {'family':<12} {'x (m)':>8} {'y (m)':>8} {'theta (rad)':>11}  source")
     for r in rows:
         print(f"  {r['family']:<12} {r['x']:8.4f} {r['y']:8.4f} {r['theta']:11.4f}  {r['source']} ({r['time_s']:.1f} s)")
+    if args.plot:
+        plot.save_figure(plot.library(system, libs, junction, base.limits.bounds("alpha", system.m)), args.plot,
+                         force=args.force)
+        print(f"  wrote {args.plot}")
     return 0
 
 
@@ -702,6 +711,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the problem file")
     p.add_argument("--families", metavar="F1,F2", help="families (default all three)")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--plot", metavar="PICTURE", help="draw the library's gaits over the height functions")
+    p.add_argument("--force", action="store_true", help="replace an existing picture that is not one")
     p.set_defaults(func=_cmd_library)
 
     p = sub.add_parser("sweep", help="solve a problem over a grid of parameter or limit values, warm-starting "

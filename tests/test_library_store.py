@@ -126,5 +126,12 @@ def test_the_library_command_shows_the_capabilities_and_reuses_the_cache(cache, 
     (again,) = json.loads(capsys.readouterr().out)["families"]
     assert again["source"] == "loaded from the cache"
     assert (again["x"], again["y"], again["theta"]) == (row["x"], row["y"], row["theta"])
+    # --plot draws the library's gaits (from the cache: no solve)
+    picture = cache.parent / "library.png"
+    assert main(args[:-1] + ["--plot", str(picture)]) == 0
+    assert "loaded from the cache" in capsys.readouterr().out
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(args[:-1] + ["--plot", str(cache.parent / "library.xyz")]) == 2  # before any work
+    assert "unknown picture format" in capsys.readouterr().err
     assert main(["library", "--families", "walking"]) == 2
     assert "unknown plan families" in capsys.readouterr().err

@@ -16,12 +16,13 @@ Figures are created on the Agg canvas without pyplot, so nothing needs a display
 from ._common import check_picture_path, save_figure
 from .fields import delta_rho, gamma, height
 from .gait import gait, main_direction
-from .plan import plan
+from .library import library
+from .plan import obstacle_patch, plan
 from .robot import animate, draw_robot, motion, world_drawing
 from .sweep import sweep
 
 #: The plot kinds of ``snakeplan plot``.
 KINDS = ("height", "gamma", "delta-rho", "motion", "gait", "plan", "sweep")
 
-__all__ = ["KINDS", "animate", "check_picture_path", "delta_rho", "draw_robot", "gait", "gamma", "height", "main_direction", "motion",
-           "plan", "save_figure", "sweep", "world_drawing"]
+__all__ = ["KINDS", "animate", "check_picture_path", "delta_rho", "draw_robot", "gait", "gamma", "height", "library", "main_direction",
+           "motion", "obstacle_patch", "plan", "save_figure", "sweep", "world_drawing"]

@@ -45,8 +45,8 @@ def plan(system, data: dict):
         last = k == len(bounds) - 1
         draw_robot(ax, system, R[i], world[i], color="k" if last else "0.45", alpha=1.0 if last else 0.6,
                    size=size, tag=f"boundary-{k}")
-    for ox, oy, rad in pl.get("obstacles", []):
-        ax.add_patch(_disc(ox, oy, rad))
+    for ob in pl.get("obstacles", []):
+        ax.add_patch(obstacle_patch(ob))
     goal = np.asarray(pl["goal"], dtype=float)
     L = 0.6 * size
     ax.annotate("", xy=(goal[0] + L * math.cos(goal[2]), goal[1] + L * math.sin(goal[2])), xytext=goal[:2],
@@ -65,7 +65,18 @@ def plan(system, data: dict):
     return fig
 
 
-def _disc(x, y, r):
-    from matplotlib.patches import Circle
+def obstacle_patch(ob):
+    """A patch (gid ``obstacle``) of an obstacle's data form: [x, y, radius], {disc = ...},
+    {box = [x_min, y_min, x_max, y_max]} or {polygon = [[x, y], ...]}."""
+    from matplotlib.patches import Circle, Polygon
 
-    return Circle((x, y), r, color="0.5", alpha=0.5, gid="obstacle")
+    style = {"color": "0.5", "alpha": 0.5, "gid": "obstacle"}
+    if isinstance(ob, dict):
+        (kind, v), = ob.items()
+        if kind == "box":
+            x0, y0, x1, y1 = v
+            return Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], closed=True, **style)
+        if kind == "polygon":
+            return Polygon([tuple(q) for q in v], closed=True, **style)
+        ob = v
+    return Circle((ob[0], ob[1]), ob[2], **style)
