@@ -404,10 +404,10 @@ def _cmd_library(args) -> int:
 
 
 def _plan_command(args, verifier) -> int:
+    from .files import write_json
     from .obstacles import from_text
     from .planning import PlanProblem, plan, plan_to_dict
-    from .files import write_json
-    from .problems import load_plan_problem, load_problem
+    from .problems import load_plan_problem
 
     if args.problem:
         pp = load_plan_problem(args.problem, _overrides(args.set))

@@ -6,7 +6,15 @@ from __future__ import annotations
 import numpy as np
 
 from .. import analysis
-from ._common import DIRECTION_UNITS, DIRECTIONS, base_label, mark_singular, new_figure, require_planar_base, signed_mesh
+from ._common import (
+    DIRECTION_UNITS,
+    DIRECTIONS,
+    base_label,
+    mark_singular,
+    new_figure,
+    require_planar_base,
+    signed_mesh,
+)
 
 
 def library(system, libraries: dict, junction, limits_box=None):
