@@ -361,6 +361,8 @@ def _plan(pp, system, junction, t0, tried, tally, log) -> Plan:
     refinement = None
     if result is not None and pp.refine and len(result) > 1:
         result, refinement = _refine(pp, system, junction, result, log, tally)
+    if result is not None and len(result) > 1 and (refinement is None or not refinement["accepted"]):
+        result = _closed(pp, system, junction, result, log, tally)
     elapsed = time.perf_counter() - t0
     if result is None:
         fams = ", ".join(pp.families)
@@ -692,6 +694,10 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
             guesses = [guess]
             if fam == "kinematic" and lib["seeds"]:
                 guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
+            elif pp.obstacles:
+                # a cycle that moves a fraction of the most one cycle can start from the
+                # optimum's curve shrunk about the junction (its swing shrinks with it)
+                guesses = [_shrunk(guess, _guess_scale(need[i] / n / caps[i]), junction)]
             for g in guesses:
                 t_ph = time.perf_counter()
                 sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally)
@@ -722,6 +728,25 @@ def _nearest_seeds(seeds, target, k: int) -> list:
     return [seeds[i][0] for i in np.argsort(dist, kind="stable")[:k]]
 
 
+#: The shrunk guess of a repeated cycle (with obstacles): its excursion from the junction
+#: scaled by sqrt(f), f the fraction of the library's capability that one cycle must move
+#: (a geometric phase grows with the area a curve encloses), within these bounds.
+GUESS_SCALE_BOUNDS = (0.4, 1.0)
+
+
+def _guess_scale(fraction: float) -> float:
+    lo, hi = GUESS_SCALE_BOUNDS
+    return float(np.clip(math.sqrt(max(fraction, 0.0)), lo, hi))
+
+
+def _shrunk(gait, scale: float, about) -> HermiteGait:
+    """The closed Hermite curve with its excursion from ``about`` (m,) scaled by ``scale``."""
+    b = gait.breaks
+    r, rd, _ = gait.sample(b[:-1])
+    about = np.asarray(about, dtype=float)
+    return HermiteGait(b, about + scale * (r - about), scale * rd, name=f"{gait.name}-x{scale:.2f}")
+
+
 def _reversed(gait) -> HermiteGait:
     """The same closed Hermite curve traversed backwards, exactly (same knots, mirrored in
     time; rates change sign): its geometric phase changes sign."""
@@ -737,8 +762,9 @@ PHASE_MAX_ITER = 300
 #: ... and this many seconds: a diverging attempt can spend minutes in MUMPS refactorizing an
 #: ill-conditioned KKT matrix with ever more memory (measured: vis-plan-mixed at N = 60, its
 #: first steady attempt from the unscaled library gait, > 5 min in 100 iterations; a
-#: converged attempt takes 0.5-7 s there).
-PHASE_MAX_SECONDS = 30.0
+#: converged attempt takes 0.5-7 s there, a converged joint refinement with obstacles 1.5-12 s
+#: at N = 40; one that ran into the former 30 s limit had not converged).
+PHASE_MAX_SECONDS = 20.0
 #: Steady phases start from the library's rest-to-rest gait three times, its excursion from
 #: the junction scaled by this: the steady cycles coast, so they need less than the one-cycle
 #: optimum (measured, vis-plan-mixed at N = 60, 3 cycles: unscaled 1.0 stalls (wall-time
@@ -836,6 +862,52 @@ def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady):
                 W = lie.compose(W, target)
     # an attempt that has not converged by then rarely does: the search tries another count
     return prob.replace(solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **pp.base.solver})
+
+
+def _closed(pp, system, junction, phases, log, tally):
+    """The sequential phases, re-simulated in one piece as verify does, within half the plan's
+    tolerance of the goal: a phase ends with rho = 0 only to the collocation error, and the
+    rest carries into the next phase (measured: two phases 1e-4 from their legs, 4.5e-3 from
+    the goal in one piece). Otherwise the last phase is solved again, warm, for its aim
+    pre-compensated by the whole plan's miss E = final^-1 goal (A <- A E), at most
+    MAX_CORRECTIONS times; the best plan found is returned (verify judges it)."""
+    from .simulate import evaluate
+    from .solution import SOLUTION_FAMILY_TOL
+
+    def miss(ph):
+        whole = Plan(pp, system, ph, True, "", "", 0.0, 0)
+        final = lie.compose(np.array(pp.start), whole.motion().displacement.as_array())
+        return lie.pose_error(final, pp.goal), lie.relative(final, np.array(pp.goal))
+
+    t0 = time.perf_counter()
+    err, E = miss(phases)
+    best = (err, phases)
+    last = phases[-1]
+    steady = last.repeats is not None
+    target = np.asarray(last.solution.problem.objective.target, dtype=float)
+    aim = target if steady else lie.power(target, last.cycles)
+    for k in range(MAX_CORRECTIONS):
+        if best[0] <= 0.5 * pp.tolerance:
+            break
+        aim = lie.compose(aim, E)
+        prob = _attempt_problem(pp, system, junction, last.family, aim, last.cycles, last.pose_start,
+                                last.solution, steady)
+        sol = solve(prob)
+        tally[0] += sol.iterations
+        if not sol.success:
+            log(f"closing     phase {len(phases)}: no ({sol.return_status})")
+            break
+        ph = PlanPhase(last.family, last.cycles, last.leg, sol, last.t_start, last.pose_start)
+        if evaluate(system, ph.gait(), cycles=1, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL).family != last.family:
+            log(f"closing     phase {len(phases)}: no (measured another family)")
+            break
+        err, E = miss(phases[:-1] + [ph])
+        log(f"closing     phase {len(phases)}: the whole plan misses by {best[0]:.1e}; corrected: {err:.1e} "
+            f"({sol.iterations} it)")
+        if err < best[0]:
+            best = (err, phases[:-1] + [ph])
+    tally[2] += time.perf_counter() - t0  # (a phase solve, and the re-simulations that judge it)
+    return best[1]
 
 
 #: At most this many joint solves try a plan with one cycle fewer (each takes one cycle from

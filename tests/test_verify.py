@@ -199,7 +199,7 @@ def empty_plan(solved, start=(0.3, -0.2, 0.5), goal=None, tolerance=1e-3, obstac
     success, ``plan.phases`` empty, no period, collocation or samples."""
     base = json.loads(solved[0].read_text())
     goal = list(start) if goal is None else list(goal)
-    obstacles = [list(o) for o in obstacles]
+    obstacles = [o if isinstance(o, dict) else list(o) for o in obstacles]
     prob = copy.deepcopy(base["problem"])
     prob["name"] = "stay"
     prob["goal"] = {"pose": goal, "start": list(start), "families": ["kinematic", "dynamic", "kinodynamic"],
@@ -354,6 +354,35 @@ def test_poses_and_obstacles_beyond_the_bound_are_input_errors(solved, tmp_path)
     data["plan"]["start"] = [0.3, -0.2, 1e16]  # a heading whose rounding would hide any turn
     with pytest.raises(sp.InputError, match=r"key plan.start\[2\]: must be within \+-10000"):
         verify(write(tmp_path, data))
+
+
+@pytest.mark.parametrize("obstacle, match", [
+    ({"polygon": [[0, 0], [1, 1], [1, 0], [0, 1]]}, r"obstacles\[0\]\.polygon: must be a simple polygon"),
+    ({"box": [1.0, 0.0, 0.0, 1.0]}, r"obstacles\[0\]\.box: a box needs x_min < x_max"),
+    ({"polygon": [[0, 0], [1, 0]]}, r"obstacles\[0\]\.polygon: must be a list of 3 to 64"),
+    ({"ring": [0, 0, 1]}, r"obstacles\[0\]: must be one of \{disc"),
+    ({"box": [0, 0, 1, 2e4]}, r"obstacles\[0\]\.box\[3\]: must be within \+-10000"),
+])
+def test_bad_box_and_polygon_obstacles_are_input_errors(solved, tmp_path, obstacle, match):
+    with pytest.raises(sp.InputError, match=match):
+        verify(write(tmp_path, empty_plan(solved, obstacles=[obstacle])))
+
+
+def test_an_empty_plan_is_checked_against_boxes_and_polygons_exactly(solved, tmp_path):
+    """The start's body origin against a box and a polygon, by exact geometry: 0.2 m clear of
+    a box passes; inside a triangle fails with the depth (the distance to its boundary)."""
+    box = {"box": [0.5, -1.0, 1.0, 1.0]}  # 0.2 m from the start (0.3, -0.2)
+    rep = verify(write(tmp_path, empty_plan(solved, obstacles=[box])))
+    check = next(c for c in rep.checks if c.name == "obstacles")
+    assert rep.verified and check.passed and "+0.2000 m clear" in check.detail
+    tri = {"polygon": [[0.0, -1.0], [1.0, -1.0], [0.3, 1.0]]}  # contains the start
+    rep = verify(write(tmp_path, empty_plan(solved, obstacles=[box, tri])))
+    check = next(c for c in rep.checks if c.name == "obstacles")
+    assert not rep.verified and not check.passed
+    import shapely
+
+    depth = shapely.Polygon(tri["polygon"]).boundary.distance(shapely.Point(0.3, -0.2))
+    assert check.worst == pytest.approx(depth, abs=1e-12)
 
 
 def test_a_non_finite_curve_or_motion_is_a_failed_check_without_warnings(planned, tmp_path):
