@@ -167,3 +167,37 @@ def test_corridor_goes_around_a_disc_on_the_line():
     wall = [O.Polygon.from_box((0.4, -3.0, 0.6, 3.0))]
     W = corridor((0, 0, 0), (1, 0, 0), wall, 0.1, seed=0)
     assert W is not None and np.max(np.abs(W[:, 1])) > 3.0
+
+
+def test_a_goal_or_start_inside_a_box_or_polygon_is_refused_naming_it():
+    from snakeplan.planning import PlanProblem
+
+    box = O.Polygon.from_box((0.9, 0.4, 1.1, 0.6))
+    with pytest.raises(InputError, match=r"the plan's goal \(1, 0.5\) lies inside obstacle 2 \(box \[0.9, 1.1\] x "
+                                         r"\[0.4, 0.6\], grown by the clearance 0.05\)"):
+        PlanProblem(goal=(1.0, 0.5, 0.0), obstacles=([5.0, 5.0, 0.1], box))
+    tri = {"polygon": [[-0.1, -0.1], [0.1, -0.1], [0.0, 0.1]]}
+    with pytest.raises(InputError, match=r"the plan's start \(0, 0\) lies inside obstacle 1 \(polygon of 3 vertices"):
+        PlanProblem(goal=(1.0, 0.5, 0.0), obstacles=(tri,))
+    # just outside the clearance: accepted
+    PlanProblem(goal=(1.0, 0.5, 0.0), obstacles=(O.Polygon.from_box((1.06, 0.4, 1.2, 0.6)),))
+
+
+def test_plan_files_carry_the_obstacles_data_forms(tmp_path):
+    """A problem file's boxes and polygons load through the strict schema and come back in
+    the plan file's data form; a concave polygon names its key."""
+    from snakeplan.planning import plan_problem_to_dict
+    from snakeplan.problems import load_plan_problem
+
+    path = tmp_path / "p.toml"
+    head = ('schema = "snakeplan.problem/1"\n[system]\nname = "variable_inertia_snakeboard"\n'
+            '[goal]\npose = [2.0, 0.0, 0.0]\n')
+    path.write_text(head + 'obstacles = [[1.0, 1.0, 0.2], {box = [0.5, -1.0, 0.7, -0.4]}, '
+                           '{polygon = [[1.2, 0.3], [1.4, 0.3], [1.3, 0.6]]}]\n')
+    pp = load_plan_problem(path)
+    assert [type(o).__name__ for o in pp.obstacles] == ["Disc", "Polygon", "Polygon"]
+    assert plan_problem_to_dict(pp)["goal"]["obstacles"] == [
+        [1.0, 1.0, 0.2], {"box": [0.5, -1.0, 0.7, -0.4]}, {"polygon": [[1.2, 0.3], [1.4, 0.3], [1.3, 0.6]]}]
+    path.write_text(head + 'obstacles = [{polygon = [[0, 0], [2, 0], [1, 0.2], [2, 1], [0, 1]]}]\n')
+    with pytest.raises(InputError, match=r"p.toml: key goal.obstacles\[0\]: a polygon must be convex"):
+        load_plan_problem(path)
