@@ -319,8 +319,9 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
     junction = _junction(pp, system)
     t0 = time.perf_counter()
     tried: list = []
-    # IPOPT iterations, seconds in the gait library, in phase solves, in the corridor search
-    tally = [0, 0.0, 0.0, 0.0]
+    # IPOPT iterations, seconds in the gait library, in phase solves, in the corridor search,
+    # the return status of the last phase attempt
+    tally = [0, 0.0, 0.0, 0.0, ""]
     if lie.pose_error(np.array(pp.start), np.array(pp.goal)) <= pp.tolerance:
         # nothing to do: the empty plan (no phases, no curve) reaches the goal, and verifies
         return Plan(pp, system, [], True, "the start is the goal (within the tolerance): an empty plan",
@@ -694,16 +695,18 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
             guesses = [guess]
             if fam == "kinematic" and lib["seeds"]:
                 guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
-            elif pp.obstacles:
-                # a cycle that moves a fraction of the most one cycle can start from the
-                # optimum's curve shrunk about the junction (its swing shrinks with it)
-                guesses = [_shrunk(guess, _guess_scale(need[i] / n / caps[i]), junction)]
-            for g in guesses:
+            for k, g in enumerate(guesses):
                 t_ph = time.perf_counter()
                 sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally)
                 tally[2] += time.perf_counter() - t_ph
                 if sol is not None:
                     break
+                if len(guesses) == 1 and pp.obstacles and tally[4] == "Infeasible_Problem_Detected" \
+                        and fam != "kinematic":
+                    # IPOPT found the keep-out rows infeasible from this guess: a cycle that
+                    # moves a fraction of the most one cycle can start from the optimum's
+                    # curve shrunk about the junction, and its swing shrinks with it
+                    guesses.append(_shrunk(guess, _guess_scale(need[i] / n / caps[i]), junction))
             if sol is not None:
                 best = (fam, n, sol)
                 break
@@ -728,7 +731,10 @@ def _nearest_seeds(seeds, target, k: int) -> list:
     return [seeds[i][0] for i in np.argsort(dist, kind="stable")[:k]]
 
 
-#: The shrunk guess of a repeated cycle (with obstacles): its excursion from the junction
+#: The shrunk guess of a repeated cycle (with obstacles, after IPOPT found the keep-out rows
+#: infeasible from the library's curve; measured on a 0.5 m box corridor at N = 40: from the
+#: library curve, whose swing is 1.2 m, every momentum attempt infeasible and no plan in 6
+#: min; shrunk, 4 dynamic cycles in 22 s): its excursion from the junction
 #: scaled by sqrt(f), f the fraction of the library's capability that one cycle must move
 #: (a geometric phase grows with the area a curve encloses), within these bounds.
 GUESS_SCALE_BOUNDS = (0.4, 1.0)
@@ -816,6 +822,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
         prob = _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady)
         sol = solve(prob)
         tally[0] += sol.iterations
+        tally[4] = sol.return_status
         iters += sol.iterations
         if not sol.success:
             why = sol.return_status if correction == 0 else f"correction {correction}: {sol.return_status}"
