@@ -54,7 +54,7 @@ def joint_body():
     return _joint([Disc(0.5, 0.2, 0.1), Polygon.from_box((-0.4, 0.6, 0.2, 0.9))], "body")
 
 
-@pytest.mark.parametrize("which", ["joint", "joint_body"])
+@pytest.mark.parametrize("which", ["joint", pytest.param("joint_body", marks=pytest.mark.slow)])
 def test_joint_derivatives_equal_casadi_derivatives(which, request, rng):
     _, _, nlp = request.getfixturevalue(which)
     d = nlp.derivatives

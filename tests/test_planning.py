@@ -246,12 +246,12 @@ def test_a_link_is_kept_out_when_asked(mixed_kinodynamic, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_detour_around_a_disc_on_the_straight_line(mixed, tmp_path):
+def test_a_detour_around_a_disc_on_the_straight_line(mixed_kinodynamic, tmp_path):
     """A disc on the straight line from the start to the goal: the corridor search (OMPL)
     finds a way round, the phases follow it with the disc kept out, and the plan verifies
     (the full model's dense trace stays clear of the disc and reaches the goal)."""
     pytest.importorskip("ompl")
-    pp = mixed[0]
+    pp = mixed_kinodynamic[0]
     a, b = np.array(pp.start[:2]), np.array(pp.goal[:2])
     c = 0.5 * (a + b)
     ob = Disc(float(c[0]), float(c[1]), 0.12)
