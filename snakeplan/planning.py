@@ -781,20 +781,27 @@ STEADY_GUESS_SCALE = 0.7
 def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, tally):
     """A phase of n cycles of ``family`` that moves the robot by ``leg``, or None.
 
-    A phase with momentum of n >= 2 cycles is first tried as start-up, n - 2 steady and
+    A phase with momentum of n >= 3 cycles is first tried as start-up, n - 2 steady and
     stopping cycles (:mod:`snakeplan.ocp.steady`): one NLP of three cycles whatever n is,
-    with the steady cycle coasting at the momentum it keeps. Otherwise (purely kinematic
-    phases, one cycle, obstacles, or the steady NLP failed) one rest-to-rest cycle with the per-cycle
-    target leg^(1/n) is solved and repeated: it repeats exactly (rho returns to 0 each
-    cycle). Obstacles are kept out along all n cycles. Accepted when the phase, re-simulated
+    with the steady cycle coasting at the momentum it keeps (n = 2: second). Otherwise
+    (purely kinematic phases, one cycle, obstacles, n = 2 first, or the steady NLP failed)
+    one rest-to-rest cycle with the per-cycle target leg^(1/n) is solved and repeated: it
+    repeats exactly (rho returns to 0 each cycle). Obstacles are kept out along all n cycles. Accepted when the phase, re-simulated
     in one piece, reaches the leg within ``tol`` and measures as its family."""
     # (not yet with obstacles: the keep-out rows, one per point, repetition and disc, made each
     # steady attempt run into the wall-time limit in the wheels test, 35 s twice)
-    if _is_steady(system, family, n) and not pp.obstacles:
-        sol = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=True)
+    if not (_is_steady(system, family, n) and not pp.obstacles):
+        return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
+    # two cycles: start-up and stop with no steady cycle between, which one cycle of half the
+    # leg, repeated, often does as well from an NLP a third the size (measured, VIS to (1,
+    # 0.5, pi/4) at N = 40: steady 300 iterations in 14 s without converging, repeated 41
+    # iterations in 0.6 s): the repeated cycle first
+    order = (False, True) if n == 2 else (True, False)
+    for steady in order:
+        sol = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=steady)
         if sol is not None:
             return sol
-    return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
+    return None
 
 
 #: A converged phase whose re-simulation misses its leg by more than the tolerance but less
