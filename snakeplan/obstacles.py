@@ -213,15 +213,8 @@ def _softmax(z, lib):
 
 
 def _softmin(z, lib):
-    """-(1/k) log sum exp(-k z) <= min z."""
-    k = SHARPNESS
-    low = z[0]
-    for v in z[1:]:
-        low = lib.fmin(low, v)
-    s = 0.0
-    for v in z:
-        s = s + lib.exp(-k * (v - low))
-    return low - lib.log(s) / k
+    """-(1/k) log sum exp(-k z) <= min z: minus the smooth max of -z, without its shift."""
+    return -(_softmax([-v for v in z], lib) + math.log(len(z)) / SHARPNESS)
 
 
 def keep_out_row(obstacle, margin: float, point=None, segment=None, lib=None):

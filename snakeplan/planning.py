@@ -393,7 +393,7 @@ def _corridor_plan(pp, system, junction, in_way, log, tally):
     (``keep_out`` wheels or body) plus the clearance and CORRIDOR_MARGIN, then the clearance
     and the margin, then the clearance alone; the phases' NLP rows keep the wheels and links
     out wherever the corridor is narrower than the robot."""
-    from .corridor import CORRIDOR_MARGIN, corridor, reach
+    from .corridor import CORRIDOR_MARGIN, corridor, reach, waypoint_poses
 
     t0 = time.perf_counter()
     widths = sorted({pp.clearance + reach(system, pp.base.limits, pp.keep_out) + CORRIDOR_MARGIN,
@@ -409,30 +409,11 @@ def _corridor_plan(pp, system, junction, in_way, log, tally):
     if W is None:
         log(f"corridor    none found, {pp.clearance:.3g} m wide or wider{blocking}")
         return None
-    from .corridor import waypoint_poses
-
     log(f"corridor    {len(W) - 2} waypoint(s), {width:.3g} m clear{blocking}: "
         + " -> ".join(f"({x:.2f}, {y:.2f})" for x, y in W) + f", {time.perf_counter() - t0:.2f} s")
     poses = waypoint_poses(W, pp.start[2], pp.goal[2])
-    phases, t = [], 0.0
-    for k in range(len(poses) - 1):
-        leg = lie.relative(poses[k], poses[k + 1])
-        tol = 0.5 * pp.tolerance / (len(poses) - 1)
-        found = _fewest_cycles(pp, system, junction, leg, poses[k], tol, log, tally)
-        parts = [(leg, found)]
-        if found is None:
-            parts = [(piece, None) for piece in _turn_move_turn(leg)]
-        pose = poses[k].copy()
-        for piece, found in parts:
-            if found is None:
-                found = _fewest_cycles(pp, system, junction, piece, pose, tol / len(parts), log, tally)
-            if found is None:
-                return None
-            fam, n, sol = found
-            phases.append(PlanPhase(fam, n, np.asarray(piece, dtype=float), sol, t, pose.copy()))
-            pose = lie.compose(pose, piece)
-            t += phases[-1].duration
-    return phases
+    legs = [lie.relative(poses[k], poses[k + 1]) for k in range(len(poses) - 1)]
+    return _chain(pp, system, junction, legs, log, tally, split=True)
 
 
 def _turn_move_turn(g) -> list:
@@ -463,19 +444,28 @@ def _junction(pp, system) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def _chain(pp, system, junction, legs, log, tally):
+def _chain(pp, system, junction, legs, log, tally, split=False):
     """Solve the legs one after another (each the fewest cycles it admits); None if one fails.
-    Each leg may use an equal share of the plan's tolerance (checked over its n cycles)."""
+    Each leg may use an equal share of the plan's tolerance (checked over its n cycles). With
+    ``split``, a leg with no phase of its own is tried as turn-move-turn, the three sharing
+    its tolerance."""
     phases, pose, t = [], np.array(pp.start), 0.0
     tol = 0.5 * pp.tolerance / len(legs)
     for leg in legs:
         found = _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally)
-        if found is None:
-            return None
-        fam, n, sol = found
-        phases.append(PlanPhase(fam, n, np.asarray(leg, dtype=float), sol, t, pose.copy()))
-        pose = lie.compose(pose, leg)
-        t += phases[-1].duration
+        parts = [(leg, found)]
+        if found is None and split:
+            pieces = _turn_move_turn(leg)
+            parts = [(piece, None) for piece in pieces]
+        for piece, found in parts:
+            if found is None:
+                found = _fewest_cycles(pp, system, junction, piece, pose, tol / len(parts), log, tally)
+            if found is None:
+                return None
+            fam, n, sol = found
+            phases.append(PlanPhase(fam, n, np.asarray(piece, dtype=float), sol, t, pose.copy()))
+            pose = lie.compose(pose, piece)
+            t += phases[-1].duration
     return phases
 
 

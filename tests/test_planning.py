@@ -137,6 +137,15 @@ def test_an_obstacle_in_the_way_is_kept_out_on_the_dense_trace(mixed_kinodynamic
     assert pl.goal_error(full) <= pp.tolerance
 
 
+def _verified(pl, tmp_path, name):
+    """The plan saved under tmp_path and verified (reduced and full model); its report."""
+    path = tmp_path / f"{name}.json"
+    save_plan(pl, path)
+    rep = verify(path)
+    assert rep.verified, rep.lines()
+    return rep
+
+
 def _wheel_traces(pl, motion):
     """World positions (n, 2) of each wheel's contact point along a motion of a plan."""
     Cw = pl.system.robot.drawing(motion.r)["wheel_contacts"]
@@ -168,10 +177,7 @@ def test_wheels_keep_out_when_asked(mixed_kinodynamic, tmp_path):
     # (the phases alone: the joint refinement's wheel rows are checked in test_multiphase)
     pl = plan(pp.replace(obstacles=(ob,), keep_out="wheels", refine=False))
     assert pl.success, pl.message
-    path = tmp_path / "wheels.json"
-    save_plan(pl, path)
-    rep = verify(path)
-    assert rep.verified, rep.lines()
+    rep = _verified(pl, tmp_path, "wheels")
     assert "2 wheels" in next(c.detail for c in rep.checks if c.name == "obstacles")
     full = pl.motion(full_model=True, start=pp.start)  # independently, on the full model
     worst = min(gap(full.pose), *(gap(w) for w in _wheel_traces(pl, full)))
@@ -229,10 +235,7 @@ def test_a_link_is_kept_out_when_asked(mixed_kinodynamic, tmp_path):
     assert point_gap > 0.1 and link_gap < -0.03  # a link, not a point, runs through it
     pl = plan(pp.replace(obstacles=(ob,), keep_out="body", refine=False))
     assert pl.success, pl.message
-    path = tmp_path / "body.json"
-    save_plan(pl, path)
-    rep = verify(path)
-    assert rep.verified, rep.lines()
+    rep = _verified(pl, tmp_path, "body")
     assert "3 links" in next(c.detail for c in rep.checks if c.name == "obstacles")
     full = pl.motion(full_model=True, start=pp.start)  # independently, on the full model
     assert min(gaps(pl, full)) > 0.0
@@ -260,10 +263,8 @@ def test_a_detour_around_a_disc_on_the_straight_line(mixed_kinodynamic, tmp_path
     assert pl.strategy == "corridor" and len(pl.phases) >= 2
     assert any("the straight line passes obstacle 1" in t for t in pl.tried)
     assert pl.stages["corridor"] > 0
-    path = tmp_path / "detour.json"
-    save_plan(pl, path)
-    rep = verify(path)
-    assert rep.verified, rep.lines()
+    rep = _verified(pl, tmp_path, "detour")
+    assert any(c.name == "obstacles" and c.passed for c in rep.checks)
     full = pl.motion(full_model=True, start=pp.start)
     assert float(np.min(ob.distance(full.pose[:, :2]))) > 0.0
     assert pl.goal_error(full) <= pp.tolerance

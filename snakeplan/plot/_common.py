@@ -61,6 +61,21 @@ def mark_singular(ax, system) -> None:
                 label="singular configuration")
 
 
+def curve_over_base(ax, system, c, bounds, lw: float = 1.5) -> None:
+    """A closed base curve c (n, 2) on a base-space axes: the curve with arrows along its
+    direction of travel (counter-clockwise loops collect +area), the singular configurations,
+    the axes limited to ``bounds`` ((lo, hi) per base variable), equal scales, labels."""
+    ax.plot(c[:, 0], c[:, 1], color="k", lw=lw + 0.5, gid="gait")
+    for k in np.linspace(0, len(c) - 1, 7)[:-1].astype(int):
+        ax.annotate("", xy=c[k + 1], xytext=c[k], arrowprops={"arrowstyle": "->", "color": "k", "lw": lw})
+    mark_singular(ax, system)
+    ax.set_xlim(*bounds[0])
+    ax.set_ylim(*bounds[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel(base_label(system, 0))
+    ax.set_ylabel(base_label(system, 1))
+
+
 def check_picture_path(path, animation: bool = False) -> str:
     """The picture format of ``path`` from its suffix; an InputError naming the file when
     the format is unknown or its folder does not exist."""

@@ -7,7 +7,13 @@ import numpy as np
 
 from .. import analysis
 from ..errors import InputError
-from ._common import DIRECTION_UNITS, DIRECTIONS, base_label, mark_singular, new_figure, signed_mesh
+from ._common import (
+    DIRECTION_UNITS,
+    DIRECTIONS,
+    curve_over_base,
+    new_figure,
+    signed_mesh,
+)
 
 
 def main_direction(mo) -> int:
@@ -92,16 +98,7 @@ def _curve_panel(fig, ax, system, mo, i, grid):
     Z = analysis.height_functions(system, pts)[:, i].reshape(R1.shape)
     mesh = signed_mesh(ax, R1, R2, Z)
     fig.colorbar(mesh, ax=ax, shrink=0.8, location="bottom").set_label(f"F{i + 1} ({DIRECTIONS[i]})")
-    ax.plot(c[:, 0], c[:, 1], color="k", lw=2, gid="gait")
-    # arrows show the direction of travel (counter-clockwise loops collect +area)
-    for k in np.linspace(0, per, 7)[:-1].astype(int):
-        ax.annotate("", xy=c[k + 1], xytext=c[k], arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.5})
+    curve_over_base(ax, system, c, bounds)
     ax.plot(*c[0], "o", color="k", ms=5)
-    mark_singular(ax, system)
-    ax.set_xlim(*bounds[0])
-    ax.set_ylim(*bounds[1])
-    ax.set_aspect("equal")
-    ax.set_xlabel(base_label(system, 0))
-    ax.set_ylabel(base_label(system, 1))
     ax.set_title(f"gait over F{i + 1} ({DIRECTIONS[i]}); I_GEO{i + 1} = {mo.I_geo[i]:+.4f}, "
                  f"I_DYN{i + 1} = {mo.I_dyn[i]:+.4f}", fontsize=9)

@@ -9,8 +9,7 @@ from .. import analysis
 from ._common import (
     DIRECTION_UNITS,
     DIRECTIONS,
-    base_label,
-    mark_singular,
+    curve_over_base,
     new_figure,
     require_planar_base,
     signed_mesh,
@@ -55,20 +54,12 @@ def library(system, libraries: dict, junction, limits_box=None):
                       for k in range(2)]
             R1, R2, pts = analysis.base_grid(system, 61, bounds)
             signed_mesh(ax, R1, R2, analysis.height_functions(system, pts)[:, i].reshape(R1.shape))
-            ax.plot(c[:, 0], c[:, 1], color="k", lw=1.8)
-            for k in np.linspace(0, len(t) - 1, 7)[:-1].astype(int):
-                ax.annotate("", xy=c[k + 1], xytext=c[k], arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.2})
+            curve_over_base(ax, system, c, bounds, lw=1.2)
             ax.plot(*junction, "o", color="tab:orange", ms=7, label="junction (rest)")
             if limits_box is not None:
                 lo, hi = (np.asarray(v, dtype=float) for v in limits_box)
                 ax.plot([lo[0], hi[0], hi[0], lo[0], lo[0]], [lo[1], lo[1], hi[1], hi[1], lo[1]], color="0.4",
                         lw=0.8, ls="--")
-            mark_singular(ax, system)
-            ax.set_xlim(*bounds[0])
-            ax.set_ylim(*bounds[1])
-            ax.set_aspect("equal")
-            ax.set_xlabel(base_label(system, 0))
-            ax.set_ylabel(base_label(system, 1))
             ax.set_gid(f"{fam}:{d}")
             ax.set_title(f"{fam} along {d}: at most {cap:.4g} {DIRECTION_UNITS[i]} per cycle", fontsize=9)
     fig.suptitle(f"gait library of {system.name}: the guess of a phase along each direction, over F_i", fontsize=10)
