@@ -6,8 +6,9 @@ the number of phases and cycles found, the phase solves tried and the IPOPT iter
 the time to verify each plan (independent re-simulation incl. the full model). The gait
 library (3 one-cycle solves per family) is built once, first, and reported separately.
 Two ratios: each plan's time over the first goal's (how cost grows with the distance), and
-over one one-cycle gait solve at the same N measured in the same run (vis-kinodynamic-x,
-its NLP built from nothing): what a plan costs in gait solves. With
+over one one-cycle gait solve at the same N measured in the same run (vis-kinodynamic-x, or
+snakeboard-forward for the snakeboard, its NLP built from nothing): what a plan costs in
+gait solves. With
 ``--strategy turn-move-turn`` the plans have three phases and the joint refinement runs: the
 "refined" column gives the cycles before -> after and the time it took.
 
@@ -66,12 +67,14 @@ def main(argv=None):
     from snakeplan.ocp.solve import clear_caches, solve
     from snakeplan.problems import load_problem
 
-    one = load_problem("vis-kinodynamic-x", {"transcription.intervals": base.base.intervals})
+    # the system's own one-cycle gait problem: kino-dynamic, maximize x
+    reference = {"variable_inertia_snakeboard": "vis-kinodynamic-x", "snakeboard": "snakeboard-forward"}[system.name]
+    one = load_problem(reference, {"transcription.intervals": base.base.intervals})
     clear_caches()  # the one-cycle solve pays its NLP build, as a plan's first phase does
     t1 = time.perf_counter()
     ref = solve(one)
     gait_s = time.perf_counter() - t1
-    print(f"one one-cycle gait solve (vis-kinodynamic-x, N = {one.intervals}): {gait_s:.2f} s, "
+    print(f"one one-cycle gait solve ({reference}, N = {one.intervals}): {gait_s:.2f} s, "
           f"{ref.iterations} iterations, {ref.return_status}")
     print(f"{'goal (x, y, theta)':<28} {'plan s':>7} {'ratio':>6} {'x gait':>6} {'phases':>6} {'cycles':>6} {'solves':>6} "
           f"{'IPOPT it':>8} {'verify s':>8} {'refined':>14} {'stages (lib/corr/phase/ref s)':>29}  goal error (full model)")
