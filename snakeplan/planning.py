@@ -929,11 +929,16 @@ def _refine(pp, system, junction, phases, log, tally):
     best = _joint(pp, system, junction, [(p.family, p.cycles, p.solution) for p in phases], log, record)
     # the trade alone, at the sequential plan's cycles
     record["effort_same_cycles"] = None if best is None else _effort(best)
-    # fewer cycles, from the joint plan (or the sequential one if the joint solve failed: with
-    # fewer cycles less collocation error accumulates)
+    # fewer cycles, from the joint plan (or the sequential one if the joint solve converged but
+    # missed the goal: with fewer cycles less collocation error accumulates). If IPOPT did not
+    # converge at the sequential cycles, where the sequential plan is a feasible start, fewer
+    # cycles are harder still (measured: the snakeboard around a disc, 9 phases, 5 joint
+    # solves in 122 s, none converged): no reductions are tried
     current = best if best is not None else phases
     tries = 0
-    improved = True
+    improved = best is not None or record.get("converged", False)
+    if not improved:
+        log("joint       no fewer cycles tried: the joint NLP did not converge at the sequential cycles")
     while improved and tries < MAX_REDUCTIONS:
         improved = False
         for i in sorted(range(len(current)), key=lambda i: -current[i].cycles):
@@ -954,6 +959,7 @@ def _refine(pp, system, junction, phases, log, tally):
             if tries >= MAX_REDUCTIONS:
                 break
     tally[0] += record["iterations"]
+    record.pop("converged", None)  # (the last joint solve's, for the loop above only)
     record["time_s"] = time.perf_counter() - t0
     if best is None:
         record.update(effort_after=record["effort_before"], cycles_after=record["cycles_before"])
@@ -1017,6 +1023,7 @@ def _joint_solve(pp, system, junction, items, label, log, record):
     res = nlp.solve({"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **ipopt_options(pp.base)})
     record["solves"] += 1
     record["iterations"] += res.iterations
+    record["converged"] = bool(res.success)
     if not res.success:
         log(f"joint       {label}: no ({res.return_status}, {res.iterations} it)")
         return None
