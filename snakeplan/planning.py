@@ -648,15 +648,15 @@ def _rest_to_rest(legs, period, name) -> HermiteGait:
 
 def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
     """(family, n, Solution) with the fewest cycles n found for this leg over the allowed
-    families. Each family's search starts at the lower bound its gait library gives,
-    n >= max_i |log(leg)_i| / capability_i, and grows n by GROWTH up to max_cycles (or to
-    one less than the best family so far). The family with the lowest bound is searched
-    first (ties: the most capable first), so that a family whose bound is already beaten
-    costs no attempt."""
-    best = None
+    families. Each family's cycle counts start at the lower bound its gait library gives,
+    n >= max_i |log(leg)_i| / capability_i, and grow by GROWTH, MAX_TRIES of them up to
+    max_cycles. All families' counts are tried in one sequence by n (ties: the most capable
+    family first), so the first phase found has the fewest cycles of all the counts tried,
+    and a family whose count is beaten costs no attempt (measured, VIS to (4.47, 2.24, pi/4)
+    at N = 60: kino-dynamic fails at 3, dynamic succeeds at 3, kino-dynamic 5 not tried)."""
     v = lie.log(leg)
     need = np.abs(v)
-    order = []
+    candidates = []
     for fam in sorted(pp.families, key=SEARCH_ORDER.index):
         t_lib = time.perf_counter()
         lib = gait_library(pp, system, junction, fam)
@@ -667,14 +667,9 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
             continue
         with np.errstate(divide="ignore", invalid="ignore"):
             n = max(1, int(math.ceil(np.max(np.where(need > NEGLIGIBLE, need / caps, 0.0)) - 1e-9)))
-        order.append((n, SEARCH_ORDER.index(fam), fam, lib, caps))
-    for n, _, fam, lib, caps in sorted(order, key=lambda o: o[:2]):
-        if best is not None and best[1] == 1:
-            break  # nothing beats one cycle
-        limit = pp.max_cycles if best is None else best[1] - 1
-        if n > limit:
+        if n > pp.max_cycles:
             log(f"{fam:<11} needs >= {n} cycles (library: {', '.join(f'{c:.3g}' for c in caps)} per cycle; "
-                f"{'limit ' + str(pp.max_cycles) if best is None else best[0] + ' needs ' + str(best[1])})")
+                f"limit {pp.max_cycles})")
             continue
         # the guess: the library gait of the most demanding direction, reversed for negative legs
         i = int(np.argmax(np.where(caps > 0, need / np.maximum(caps, 1e-300), 0.0)))
@@ -682,28 +677,27 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
         if v[i] < 0:
             guess = _reversed(guess)
         for _ in range(MAX_TRIES):
-            guesses = [guess]
-            if fam == "kinematic" and lib["seeds"]:
-                guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
-            for k, g in enumerate(guesses):
-                t_ph = time.perf_counter()
-                sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally)
-                tally[2] += time.perf_counter() - t_ph
-                if sol is not None:
-                    break
-                if len(guesses) == 1 and pp.obstacles and tally[4] == "Infeasible_Problem_Detected" \
-                        and fam != "kinematic":
-                    # IPOPT found the keep-out rows infeasible from this guess: a cycle that
-                    # moves a fraction of the most one cycle can start from the optimum's
-                    # curve shrunk about the junction, and its swing shrinks with it
-                    guesses.append(_shrunk(guess, _guess_scale(need[i] / n / caps[i]), junction))
-            if sol is not None:
-                best = (fam, n, sol)
-                break
+            candidates.append((n, SEARCH_ORDER.index(fam), fam, lib, guess, need[i] / caps[i]))
             n = max(n + 1, int(math.ceil(GROWTH * n)))
-            if n > limit:
+            if n > pp.max_cycles:
                 break
-    return best
+    for n, _, fam, lib, guess, fraction in sorted(candidates, key=lambda c: c[:2]):
+        guesses = [guess]
+        if fam == "kinematic" and lib["seeds"]:
+            guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
+        for g in guesses:
+            t_ph = time.perf_counter()
+            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally)
+            tally[2] += time.perf_counter() - t_ph
+            if sol is not None:
+                return fam, n, sol
+            if len(guesses) == 1 and pp.obstacles and tally[4] == "Infeasible_Problem_Detected" \
+                    and fam != "kinematic":
+                # IPOPT found the keep-out rows infeasible from this guess: a cycle that moves
+                # a fraction of the most one cycle can start from the optimum's curve shrunk
+                # about the junction, and its swing shrinks with it
+                guesses.append(_shrunk(guess, _guess_scale(fraction / n), junction))
+    return None
 
 
 #: Purely kinematic phases try this many traced polygons at each cycle count, nearest their
@@ -761,6 +755,9 @@ PHASE_MAX_ITER = 300
 #: converged attempt takes 0.5-7 s there, a converged joint refinement with obstacles 1.5-12 s
 #: at N = 40; one that ran into the former 30 s limit had not converged).
 PHASE_MAX_SECONDS = 20.0
+#: ... and this many for one repeated cycle without obstacles: a one-cycle NLP (converged
+#: attempts at N = 60 take 0.5-3 s; the VIS's 5 m goal in 3 cycles ran into 20 s unconverged).
+REPEATED_MAX_SECONDS = 8.0
 #: Steady phases start from the library's rest-to-rest gait three times, its excursion from
 #: the junction scaled by this: the steady cycles coast, so they need less than the one-cycle
 #: optimum (measured, vis-plan-mixed at N = 60, 3 cycles: unscaled 1.0 stalls (wall-time
@@ -865,7 +862,8 @@ def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady):
                                        name=f"obstacle {k + 1}", where="path")
                 W = lie.compose(W, target)
     # an attempt that has not converged by then rarely does: the search tries another count
-    return prob.replace(solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **pp.base.solver})
+    seconds = PHASE_MAX_SECONDS if steady or pp.obstacles else REPEATED_MAX_SECONDS
+    return prob.replace(solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": seconds, **pp.base.solver})
 
 
 def _closed(pp, system, junction, phases, log, tally):
