@@ -146,6 +146,18 @@ def _verified(pl, tmp_path, name):
     return rep
 
 
+def _free_plan_depth(free, ob, keep_out, tmp_path) -> float:
+    """The free plan's file with the disc ``ob`` and ``keep_out`` written in: its obstacles
+    check must fail; the depth it reports (m)."""
+    data = plan_to_dict(free)
+    data["plan"].update(obstacles=[[ob.x, ob.y, ob.radius]], keep_out=keep_out)
+    bad = tmp_path / f"free-{keep_out}.json"
+    bad.write_text(json.dumps(data))
+    check = next(c for c in verify(bad).checks if c.name == "obstacles")
+    assert not check.passed
+    return check.worst
+
+
 def _wheel_traces(pl, motion):
     """World positions (n, 2) of each wheel's contact point along a motion of a plan."""
     Cw = pl.system.robot.drawing(motion.r)["wheel_contacts"]
@@ -184,12 +196,7 @@ def test_wheels_keep_out_when_asked(mixed_kinodynamic, tmp_path):
     assert 0.0 < worst  # clear of the disc the free plan's wheel runs through
     assert pl.goal_error(full) <= pp.tolerance
     # the free plan's file, checked for wheels, fails: the check is not vacuous
-    data = plan_to_dict(free)
-    data["plan"].update(obstacles=[[ob.x, ob.y, ob.radius]], keep_out="wheels")
-    bad = tmp_path / "free-wheels.json"
-    bad.write_text(json.dumps(data))
-    checks = {c.name: c for c in verify(bad).checks}
-    assert not checks["obstacles"].passed and checks["obstacles"].worst > 0.05
+    assert _free_plan_depth(free, ob, "wheels", tmp_path) > 0.05
 
 
 def _link_traces(pl, motion):
@@ -240,12 +247,7 @@ def test_a_link_is_kept_out_when_asked(mixed_kinodynamic, tmp_path):
     full = pl.motion(full_model=True, start=pp.start)  # independently, on the full model
     assert min(gaps(pl, full)) > 0.0
     assert pl.goal_error(full) <= pp.tolerance
-    data = plan_to_dict(free)
-    data["plan"].update(obstacles=[[ob.x, ob.y, ob.radius]], keep_out="body")
-    bad = tmp_path / "free-body.json"
-    bad.write_text(json.dumps(data))
-    checks = {c.name: c for c in verify(bad).checks}
-    assert not checks["obstacles"].passed and checks["obstacles"].worst > 0.03
+    assert _free_plan_depth(free, ob, "body", tmp_path) > 0.03
 
 
 @pytest.mark.slow
