@@ -18,12 +18,21 @@ Strategies:
     in the spirit of Bullo & Lewis's concatenation of kinematic motions: turn towards the
     goal, translate along the body x axis, turn to the goal heading -- three phases, each
     a pure displacement per cycle;
+``corridor``
+    one phase per segment of a polyline around the obstacles (:mod:`snakeplan.corridor`,
+    OMPL), a segment with no phase of its own split into turn-move-turn;
 ``auto``
-    ``direct``, then ``turn-move-turn`` if no direct plan exists within ``max_cycles``.
+    ``corridor`` when the straight line from start to goal passes an obstacle closer than the
+    clearance; else ``direct``, then ``turn-move-turn`` if no direct plan exists within
+    ``max_cycles``.
 
-Obstacles (circles in the plane) keep the body origin out (``keep_out = "wheels"``: and
-every wheel's contact point), at every collocation point of every cycle, with a clearance for
-what happens between the points; the verifier checks the re-simulated trace on a dense grid.
+Obstacles (discs, boxes, convex polygons: :mod:`snakeplan.obstacles`) keep the body origin
+out (``keep_out = "wheels"``: and every wheel's contact point; ``"body"``: and every link of
+the robot's drawing), at every collocation point of every cycle, with a clearance for what
+happens between the points; the verifier checks the re-simulated trace on a dense grid.
+
+A sequential plan that stands is re-simulated in one piece and its last phase re-aimed by
+the whole plan's miss (:func:`_closed`).
 
 Joint refinement (``refine = True``, the default): the strategies solve the phases one after
 another, each with its leg fixed; a plan of two or more phases is then refined in one NLP
