@@ -180,6 +180,16 @@ def cache_root():
     return Path(os.environ.get("SNAKEPLAN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "snakeplan"))
 
 
+def is_private(path) -> bool:
+    """A regular file or folder (not a link, device or pipe) owned by this user that nobody
+    else can write: what a cache may load (loading a compiled library runs its code; a gait
+    library another user could have written is not trusted either). Raises OSError if
+    ``path`` does not exist."""
+    st = os.lstat(path)
+    kind = stat.S_ISDIR(st.st_mode) or stat.S_ISREG(st.st_mode)
+    return kind and st.st_uid == os.getuid() and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+
+
 def json_text(data: dict, path="") -> str:
     """``data`` as JSON text: floats with full precision, NaN and Inf refused with an error
     that names ``path`` and the first key holding one."""

@@ -24,13 +24,12 @@ import hashlib
 import json
 import math
 import os
-import stat
 from pathlib import Path
 
 import numpy as np
 
 from .errors import SnakeplanError
-from .files import atomic_path, cache_root, json_text, write_text
+from .files import atomic_path, cache_root, is_private, json_text, write_text
 from .gaits import HermiteGait
 
 #: Format of an entry; bumped when the planner's library rules change what an entry means.
@@ -83,7 +82,7 @@ def load(text: str, version: str, m: int):
     there is none or it is not trusted (see the module docstring)."""
     path = path_for(text)
     try:
-        if not (_private(path.parent) and _private(path)) or path.stat().st_size > MAX_ENTRY_BYTES:
+        if not (is_private(path.parent) and is_private(path)) or path.stat().st_size > MAX_ENTRY_BYTES:
             return None
         with open(path, "rb") as fh:
             data = json.loads(fh.read().decode("utf-8"), parse_constant=_no_constant)
@@ -91,13 +90,6 @@ def load(text: str, version: str, m: int):
     except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError, IndexError, AttributeError,
             SnakeplanError):
         return None
-
-
-def _private(path: Path) -> bool:
-    """A regular file or folder (not a link) of this user that nobody else can write."""
-    st = path.lstat()
-    kind = stat.S_ISDIR(st.st_mode) or stat.S_ISREG(st.st_mode)
-    return kind and st.st_uid == os.getuid() and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
 
 
 def _no_constant(name):

@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import stat
 import subprocess
 import tempfile
 import warnings
@@ -31,7 +30,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from ..files import cache_root
+from ..files import cache_root, is_private
 
 #: Compiler flags: -O1 gives nearly all of -O2's speed (0.74 vs 0.73 ms) at 3/4 of its compile time.
 CFLAGS = ("-O1", "-fPIC", "-shared")
@@ -115,21 +114,13 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _private(path: Path) -> bool:
-    """Owned by this user and writable by nobody else (a library another user could have
-    written or replaced is never loaded: loading runs its code)."""
-    st = path.lstat()
-    return (not path.is_symlink() and st.st_uid == os.getuid()
-            and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH))
-
-
 def _trusted(lib: Path) -> bool:
     """Whether a cached library may be loaded: it, its checksum file and its folder are
-    private (see :func:`_private`), and its bytes have the SHA-256 recorded when it was built.
+    private (:func:`snakeplan.files.is_private`), and its bytes have the SHA-256 recorded when it was built.
     A truncated, replaced or foreign entry is not trusted, and is rebuilt."""
     sums = lib.with_suffix(".sha256")
     try:
-        return (_private(lib.parent) and _private(lib) and _private(sums)
+        return (is_private(lib.parent) and is_private(lib) and is_private(sums)
                 and sums.read_text().strip() == _digest(lib))
     except OSError:
         return False
@@ -140,7 +131,7 @@ def _build(source: str, lib: Path, cc: str) -> None:
     (atomic, so concurrent processes never load a half-written library). The folder is
     made private to this user."""
     lib.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
-    if not _private(lib.parent):
+    if not is_private(lib.parent):
         raise OSError(f"the cache folder {lib.parent} is writable by other users; not using it")
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
         src = Path(tmp) / "points.c"
