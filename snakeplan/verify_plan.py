@@ -135,12 +135,12 @@ def _obstacles(rd, tab, where):
                 rd.fail(at, f"must be a list of 3 to {MAX_POLYGON_VERTICES} [x, y] vertices, got {_kind(data)}")
             for j, q in enumerate(data):
                 rd.series(q, f"{at}[{j}]", length=2, high=MAX_POSE)
-            if not _shape_of({kind: data}).is_valid:
+            if not obstacle_shape({kind: data}).is_valid:
                 rd.fail(at, "must be a simple polygon with a positive area")
     return v
 
 
-def _shape_of(ob):
+def obstacle_shape(ob):
     """An obstacle's data form as geometry: a box or polygon as its shapely region, a disc as
     its centre and radius (:class:`_Disc`: distances to it stay exact)."""
     import shapely
@@ -158,22 +158,19 @@ def _shape_of(ob):
 class _Disc:
     """A disc: its centre as a shapely point, its radius."""
 
-    is_valid = True
-
     def __init__(self, data):
         import shapely
 
         self.centre, self.radius = shapely.Point(float(data[0]), float(data[1])), float(data[2])
 
 
-def signed_gaps(geoms, ob) -> np.ndarray:
-    """Exact signed distances (m) of shapely points or segments (n,) to an obstacle's data form:
-    the distance outside; inside (or crossing) minus the depth (a disc: radius minus the
-    distance to the centre; a region: the largest distance to its boundary of the part inside,
-    over nine points along it)."""
+def signed_gaps(geoms, shape) -> np.ndarray:
+    """Exact signed distances (m) of shapely points or segments (n,) to an obstacle's
+    :func:`obstacle_shape`: the distance outside; inside (or crossing) minus the depth (a
+    disc: radius minus the distance to the centre; a region: the largest distance to its
+    boundary of the part inside, over nine points along it)."""
     import shapely
 
-    shape = _shape_of(ob)
     if isinstance(shape, _Disc):
         return shapely.distance(geoms, shape.centre) - shape.radius
     gap = shapely.distance(geoms, shape)
@@ -196,22 +193,23 @@ class Obstacles:
     def __init__(self, data, system, curve):
         plan = data["plan"]
         self.start = np.asarray(plan["start"], dtype=float)
-        self.obstacles = list(plan["obstacles"])
+        self.shapes = [obstacle_shape(o) for o in plan["obstacles"]]  # once, not per piece of the grid
         robot = system.robot
         self.mode = plan["keep_out"] if robot is not None else "origin"
         self.system, self.curve = system, curve
         self.gap = math.inf
-        self.what = "the body origin"
-        if self.mode != "origin":
-            self.what += f" and {len(robot.wheels)} wheels"
-        if self.mode == "body":
+        if self.mode == "origin":
+            self.what = "the body origin"
+        elif self.mode == "wheels":
+            self.what = f"the body origin and {len(robot.wheels)} wheels"
+        else:
             self.what = f"the body origin, {len(robot.wheels)} wheels and {len(robot.links)} links"
 
     def add(self, t, pose):
         """Times t (n,) s and the re-simulated body poses (3, n) from g(0) = identity."""
         import shapely
 
-        if not self.obstacles:
+        if not self.shapes:
             return
         world = lie.compose(self.start, pose)  # (3, n): the body frame in the world
 
@@ -226,9 +224,9 @@ class Obstacles:
             if self.mode == "body":
                 geoms += [shapely.linestrings(np.stack([place(L[:, j, 0]), place(L[:, j, 1])], axis=1))
                           for j in range(L.shape[1])]
-        for ob in self.obstacles:
+        for shape in self.shapes:
             for g in geoms:
-                self.gap = min(self.gap, float(np.min(signed_gaps(g, ob))))
+                self.gap = min(self.gap, float(np.min(signed_gaps(g, shape))))
 
 
 def label_reason(label, rho, geo, dyn, ftol: FamilyTolerances):
@@ -330,7 +328,7 @@ def check_empty(rep, data):
         import shapely
 
         origin = shapely.points(start[None, :2])
-        gap = min(float(signed_gaps(origin, ob)[0]) for ob in plan["obstacles"])
+        gap = min(float(signed_gaps(origin, obstacle_shape(ob))[0]) for ob in plan["obstacles"])
         note = "; the wheels and links are not checked: an empty plan stores no base configuration" \
             if plan["keep_out"] != "origin" else ""
         rep.add("obstacles", max(-gap, 0.0), 0.0, detail=f"the start's body origin is {gap:+.4f} m clear{note}")

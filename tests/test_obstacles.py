@@ -15,7 +15,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from snakeplan import obstacles as O
 from snakeplan.errors import InputError
-from snakeplan.verify_plan import signed_gaps
+from snakeplan.verify_plan import obstacle_shape, signed_gaps
 
 #: exact geometry (numpy vs shapely): round-off
 EXACT = 1e-9
@@ -64,7 +64,7 @@ def test_signed_distance_is_exact(ob, seed):
         want = np.where(inside, -shapely.distance(pts, g.boundary), want)
     np.testing.assert_allclose(ob.distance(P), want, atol=EXACT)
     # verify's own exact geometry (shapely, from the data form) agrees
-    np.testing.assert_allclose(signed_gaps(pts, ob.to_data()), want, atol=EXACT)
+    np.testing.assert_allclose(signed_gaps(pts, obstacle_shape(ob.to_data())), want, atol=EXACT)
 
 
 @settings(max_examples=60, deadline=None)
