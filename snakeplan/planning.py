@@ -328,9 +328,7 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
     junction = _junction(pp, system)
     t0 = time.perf_counter()
     tried: list = []
-    # IPOPT iterations, seconds in the gait library, in phase solves, in the corridor search,
-    # the return status of the last phase attempt
-    tally = [0, 0.0, 0.0, 0.0, ""]
+    tally = _Tally()
     if lie.pose_error(np.array(pp.start), np.array(pp.goal)) <= pp.tolerance:
         # nothing to do: the empty plan (no phases, no curve) reaches the goal, and verifies
         return Plan(pp, system, [], True, "the start is the goal (within the tolerance): an empty plan",
@@ -379,10 +377,10 @@ def _plan(pp, system, junction, t0, tried, tally, log) -> Plan:
         msg = (f"goal ({', '.join(f'{v:g}' for v in pp.goal)}) from ({', '.join(f'{v:g}' for v in pp.start)}) "
                f"is not reachable with {fams} gaits in at most {pp.max_cycles} cycles per phase under these "
                f"limits ({sum(' n = ' in t for t in tried)} phase solves tried; plan.tried says why)")
-        return Plan(pp, system, [], False, msg, pp.strategy, elapsed, tally[0], tried,
+        return Plan(pp, system, [], False, msg, pp.strategy, elapsed, tally.iterations, tried,
                     stages=_stages(tally, None, elapsed))
     return Plan(pp, system, result, True, f"{len(result)} phase(s), {sum(p.cycles for p in result)} cycles",
-                strategy, elapsed, tally[0], tried, refinement, _stages(tally, refinement, elapsed))
+                strategy, elapsed, tally.iterations, tried, refinement, _stages(tally, refinement, elapsed))
 
 
 def _in_the_way(pp) -> list:
@@ -413,7 +411,7 @@ def _corridor_plan(pp, system, junction, in_way, log, tally):
             np.array([pp.start[:2], pp.goal[:2]])
         if W is not None:
             break
-    tally[3] += time.perf_counter() - t0
+    tally.corridor += time.perf_counter() - t0
     blocking = f" (the straight line passes obstacle {', '.join(map(str, in_way))})" if in_way else ""
     if W is None:
         log(f"corridor    none found, {pp.clearance:.3g} m wide or wider{blocking}")
@@ -434,11 +432,23 @@ def _turn_move_turn(g) -> list:
     return [np.array(v) for v in ([0, 0, phi1], [d, 0, 0], [0, 0, phi2]) if np.max(np.abs(v)) > NEGLIGIBLE]
 
 
+@dataclass
+class _Tally:
+    """What a plan's stages add up as they run: IPOPT iterations, seconds in the gait library,
+    the phase solves and the corridor search, and the last phase attempt's IPOPT status."""
+
+    iterations: int = 0
+    library: float = 0.0
+    phases: float = 0.0
+    corridor: float = 0.0
+    last_status: str = ""
+
+
 def _stages(tally, refinement, elapsed) -> dict:
     """Seconds per stage of a plan: the gait library (solved or loaded), the phase solves,
     the joint refinement and the search around them (the rest)."""
     ref = float(refinement["time_s"]) if refinement is not None else 0.0
-    out = {"library": tally[1], "corridor": tally[3], "phase solves": tally[2], "refinement": ref}
+    out = {"library": tally.library, "corridor": tally.corridor, "phase solves": tally.phases, "refinement": ref}
     out["search"] = max(0.0, elapsed - sum(out.values()))
     return out
 
@@ -669,7 +679,7 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
     for fam in sorted(pp.families, key=SEARCH_ORDER.index):
         t_lib = time.perf_counter()
         lib = gait_library(pp, system, junction, fam)
-        tally[1] += time.perf_counter() - t_lib
+        tally.library += time.perf_counter() - t_lib
         caps = np.array([lib[d][0] for d in ("x", "y", "theta")])
         if np.any((need > NEGLIGIBLE) & (caps <= NEGLIGIBLE)):
             log(f"{fam:<11} cannot move along {', '.join(d for d, a, c in zip(('x', 'y', 'theta'), need, caps) if a > NEGLIGIBLE and c <= NEGLIGIBLE)}")
@@ -697,10 +707,10 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
         for g in guesses:
             t_ph = time.perf_counter()
             sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally)
-            tally[2] += time.perf_counter() - t_ph
+            tally.phases += time.perf_counter() - t_ph
             if sol is not None:
                 return fam, n, sol
-            if len(guesses) == 1 and pp.obstacles and tally[4] == "Infeasible_Problem_Detected" \
+            if len(guesses) == 1 and pp.obstacles and tally.last_status == "Infeasible_Problem_Detected" \
                     and fam != "kinematic":
                 # IPOPT found the keep-out rows infeasible from this guess: a cycle that moves
                 # a fraction of the most one cycle can start from the optimum's curve shrunk
@@ -824,8 +834,8 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
     for correction in range(MAX_CORRECTIONS + 1):
         prob = _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady)
         sol = solve(prob)
-        tally[0] += sol.iterations
-        tally[4] = sol.return_status
+        tally.iterations += sol.iterations
+        tally.last_status = sol.return_status
         iters += sol.iterations
         if not sol.success:
             why = sol.return_status if correction == 0 else f"correction {correction}: {sol.return_status}"
@@ -885,13 +895,8 @@ def _closed(pp, system, junction, phases, log, tally):
     from .simulate import evaluate
     from .solution import SOLUTION_FAMILY_TOL
 
-    def miss(ph):
-        whole = Plan(pp, system, ph, True, "", "", 0.0, 0)
-        final = lie.compose(np.array(pp.start), whole.motion().displacement.as_array())
-        return lie.pose_error(final, pp.goal), lie.relative(final, np.array(pp.goal))
-
     t0 = time.perf_counter()
-    err, E = miss(phases)
+    err, E = _whole_miss(pp, system, phases)
     best = (err, phases)
     last = phases[-1]
     steady = last.repeats is not None
@@ -904,7 +909,7 @@ def _closed(pp, system, junction, phases, log, tally):
         prob = _attempt_problem(pp, system, junction, last.family, aim, last.cycles, last.pose_start,
                                 last.solution, steady)
         sol = solve(prob)
-        tally[0] += sol.iterations
+        tally.iterations += sol.iterations
         if not sol.success:
             log(f"closing     phase {len(phases)}: no ({sol.return_status})")
             break
@@ -912,13 +917,21 @@ def _closed(pp, system, junction, phases, log, tally):
         if evaluate(system, ph.gait(), cycles=1, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL).family != last.family:
             log(f"closing     phase {len(phases)}: no (measured another family)")
             break
-        err, E = miss(phases[:-1] + [ph])
+        err, E = _whole_miss(pp, system, phases[:-1] + [ph])
         log(f"closing     phase {len(phases)}: the whole plan misses by {best[0]:.1e}; corrected: {err:.1e} "
             f"({sol.iterations} it)")
         if err < best[0]:
             best = (err, phases[:-1] + [ph])
-    tally[2] += time.perf_counter() - t0  # (a phase solve, and the re-simulations that judge it)
+    tally.phases += time.perf_counter() - t0  # (a phase solve, and the re-simulations that judge it)
     return best[1]
+
+
+def _whole_miss(pp, system, phases):
+    """(error, E): the phases re-simulated in one piece from the start, as verify does; their
+    final pose's error from the goal (:meth:`Plan.goal_error`) and the miss E = final^-1 goal."""
+    whole = Plan(pp, system, phases, True, "", "", 0.0, 0)
+    motion = whole.motion()
+    return whole.goal_error(motion), lie.relative(motion.pose[-1], np.array(pp.goal))
 
 
 #: At most this many joint solves try a plan with one cycle fewer (each takes one cycle from
@@ -933,7 +946,7 @@ def _refine(pp, system, junction, phases, log, tally):
     t0 = time.perf_counter()
     record = {"effort_before": _effort(phases), "cycles_before": sum(p.cycles for p in phases),
               "solves": 0, "iterations": 0, "accepted": False}
-    best = _joint(pp, system, junction, [(p.family, p.cycles, p.solution) for p in phases], log, record)
+    best, converged = _joint(pp, system, junction, [(p.family, p.cycles, p.solution) for p in phases], log, record)
     # the trade alone, at the sequential plan's cycles
     record["effort_same_cycles"] = None if best is None else _effort(best)
     # fewer cycles, from the joint plan (or the sequential one if the joint solve converged but
@@ -943,7 +956,7 @@ def _refine(pp, system, junction, phases, log, tally):
     # solves in 122 s, none converged): no reductions are tried
     current = best if best is not None else phases
     tries = 0
-    improved = best is not None or record.get("converged", False)
+    improved = converged
     if not improved:
         log("joint       no fewer cycles tried: the joint NLP did not converge at the sequential cycles")
     while improved and tries < MAX_REDUCTIONS:
@@ -958,15 +971,14 @@ def _refine(pp, system, junction, phases, log, tally):
             else:
                 items[i] = (fam, n - 1, sol)
             tries += 1
-            fewer = _joint(pp, system, junction, items, log, record)
+            fewer, _ = _joint(pp, system, junction, items, log, record)
             if fewer is not None:
                 best = current = fewer
                 improved = True
                 break
             if tries >= MAX_REDUCTIONS:
                 break
-    tally[0] += record["iterations"]
-    record.pop("converged", None)  # (the last joint solve's, for the loop above only)
+    tally.iterations += record["iterations"]
     record["time_s"] = time.perf_counter() - t0
     if best is None:
         record.update(effort_after=record["effort_before"], cycles_after=record["cycles_before"])
@@ -983,9 +995,10 @@ def _effort(phases) -> float:
 
 
 def _joint(pp, system, junction, items, log, record):
-    """One joint solve of the phases ``items`` = [(family, cycles, Solution to start from)];
-    the refined PlanPhases, or None unless IPOPT converged and every phase, re-simulated,
-    is of its family and the phases compose to the goal within half the plan's tolerance."""
+    """One joint solve of the phases ``items`` = [(family, cycles, Solution to start from)]:
+    (the refined PlanPhases, or None unless IPOPT converged and every phase, re-simulated,
+    is of its family and the phases compose to the goal within half the plan's tolerance;
+    whether IPOPT converged)."""
     label = " + ".join(f"{n} {fam}" for fam, n, _ in items)
     try:
         return _joint_solve(pp, system, junction, items, label, log, record)
@@ -993,11 +1006,12 @@ def _joint(pp, system, junction, items, log, record):
         # a failed refinement is not a failed plan: the sequential phases stand
         reraise(exc)
         log(f"joint       {label}: no ({type(exc).__name__}: {str(exc).splitlines()[-1] if str(exc) else ''})")
-        return None
+        return None, False
 
 
 def _joint_solve(pp, system, junction, items, label, log, record):
-    """Build and solve one joint NLP (see :func:`_joint`), and check its phases."""
+    """Build and solve one joint NLP (see :func:`_joint`), and check its phases: (phases or
+    None, whether IPOPT converged)."""
     from .ocp.multiphase import JointNLP, JointPhase
     from .ocp.solve import _transcription, ipopt_options
     from .ocp.steady import steady_phase_problem, three_cycle_guess
@@ -1030,10 +1044,9 @@ def _joint_solve(pp, system, junction, items, label, log, record):
     res = nlp.solve({"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **ipopt_options(pp.base)})
     record["solves"] += 1
     record["iterations"] += res.iterations
-    record["converged"] = bool(res.success)
     if not res.success:
         log(f"joint       {label}: no ({res.return_status}, {res.iterations} it)")
-        return None
+        return None, False
     phases, pose, t, moved = [], np.array(pp.start), 0.0, np.zeros(3)
     for i, ((fam, n, _), spec, tr) in enumerate(zip(items, specs, nlp.trs)):
         sol = Solution.from_nlp(problem=spec.problem, system=system, transcription=tr, x=res.x[i],
@@ -1045,7 +1058,7 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         m = evaluate(system, phase.gait(), cycles=1, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
         if m.family != fam:
             log(f"joint       {label}: no (phase {i + 1} measured {m.family})")
-            return None
+            return None, True
         moved = lie.compose(moved, m.displacement.as_array())
         phases.append(phase)
         pose = lie.compose(pose, res.legs[i])
@@ -1055,12 +1068,11 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         # and the whole plan in one re-simulation, as verify does: a phase ends with rho = 0 only
         # to the collocation error, and what is left carries into the next phase (measured: a
         # 5-cycle plan whose phases composed to 3e-4 missed by 1.5e-3 in one piece)
-        whole = Plan(pp, system, phases, True, "", "", 0.0, 0)
-        err = max(err, whole.goal_error(whole.motion()))
+        err = max(err, _whole_miss(pp, system, phases)[0])
     ok = err <= 0.5 * pp.tolerance
     log(f"joint       {label}: {'ok' if ok else 'no'} ({res.iterations} it, {res.solve_time:.1f} s, "
         f"effort {res.objective:.4g}, error {err:.1e})")
-    return phases if ok else None
+    return (phases if ok else None), True
 
 
 def _keep_out(W, ob, clearance, robot, keep_out):
