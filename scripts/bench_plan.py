@@ -4,7 +4,8 @@ Prints, for the variable inertia snakeboard (the base of the named problem vis-p
 the time to plan to goals along a ray at increasing distance (all with the same heading),
 the number of phases and cycles found, the phase solves tried and the IPOPT iterations, and
 the time to verify each plan (independent re-simulation incl. the full model). The gait
-library (3 one-cycle solves per family) is built once, first, and reported separately.
+library (3 one-cycle solves per family, and for the families with momentum the steady
+reference phases along x, y and theta) is built once, first, and reported separately.
 Two ratios: each plan's time over the first goal's (how cost grows with the distance), and
 over one one-cycle gait solve at the same N measured in the same run (vis-kinodynamic-x, or
 snakeboard-forward for the snakeboard, its NLP built from nothing): what a plan costs in
@@ -36,7 +37,7 @@ import time
 os.environ["SNAKEPLAN_CACHE"] = tempfile.mkdtemp(prefix="snakeplan-bench-")
 
 from snakeplan.obstacles import Disc, Polygon  # noqa: E402
-from snakeplan.planning import gait_library, plan, save_plan  # noqa: E402
+from snakeplan.planning import gait_library, plan, save_plan, steady_reference  # noqa: E402
 from snakeplan.problems import load_plan_problem  # noqa: E402
 from snakeplan.verify import verify  # noqa: E402
 
@@ -63,7 +64,10 @@ def main(argv=None):
     junction = np.full(system.m, 0.5 * (lo + hi))
     for fam in fams:
         gait_library(base, system, junction, fam)
-    print(f"gait library ({', '.join(fams)}): {time.perf_counter() - t0:.1f} s")
+        if fam != "kinematic":  # and the steady reference phases (what `snakeplan library --steady` solves)
+            for d in ("x", "y", "theta"):
+                steady_reference(base, system, junction, fam, d)
+    print(f"gait library ({', '.join(fams)}) with the steady references: {time.perf_counter() - t0:.1f} s")
     from snakeplan.ocp.solve import clear_caches, solve
     from snakeplan.problems import load_problem
 

@@ -366,7 +366,13 @@ def _base_problem(args):
 
 def _cmd_library(args) -> int:
     """Print the gait library (capabilities per family along x, y, theta) of a system."""
-    from .planning import PLAN_FAMILIES, PlanProblem, _junction, gait_library
+    from .planning import (
+        PLAN_FAMILIES,
+        PlanProblem,
+        _junction,
+        gait_library,
+        steady_reference,
+    )
 
     base = _base_problem(args)
     if args.plot:
@@ -384,8 +390,12 @@ def _cmd_library(args) -> int:
             continue  # momentum families need a mixed system with one momentum
         t0 = time.perf_counter()
         lib = libs[fam] = gait_library(pp, system, junction, fam)
-        rows.append({"family": fam, "x": lib["x"][0], "y": lib["y"][0], "theta": lib["theta"][0],
-                     "seeds": len(lib["seeds"]), "source": lib["source"], "time_s": time.perf_counter() - t0})
+        row = {"family": fam, "x": lib["x"][0], "y": lib["y"][0], "theta": lib["theta"][0],
+               "seeds": len(lib["seeds"]), "source": lib["source"]}
+        if args.steady and fam != "kinematic":
+            row["steady_references"] = {d: steady_reference(pp, system, junction, fam, d) is not None
+                                        for d in ("x", "y", "theta")}
+        rows.append({**row, "time_s": time.perf_counter() - t0})
     if args.json:
         print(json.dumps({"system": system.name, "params": dict(system.params), "junction": junction.tolist(),
                           "intervals": base.intervals, "period": base.period, "families": rows}, indent=1))
@@ -396,6 +406,11 @@ def _cmd_library(args) -> int:
     print(f"  {'family':<12} {'x (m)':>8} {'y (m)':>8} {'theta (rad)':>11}  source")
     for r in rows:
         print(f"  {r['family']:<12} {r['x']:8.4f} {r['y']:8.4f} {r['theta']:11.4f}  {r['source']} ({r['time_s']:.1f} s)")
+        if "steady_references" in r:
+            have = [d for d, ok in r["steady_references"].items() if ok]
+            print(f"  {'':<12} steady reference phases along {', '.join(have) or 'no direction'}"
+                  + (f" (none converged along {', '.join(d for d in r['steady_references'] if d not in have)})"
+                     if len(have) < 3 else ""))
     if args.plot:
         plot.save_figure(plot.library(system, libs, junction, base.limits.bounds("alpha", system.m)), args.plot,
                          force=args.force)
@@ -712,6 +727,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--families", metavar="F1,F2", help="families (default all three)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", metavar="PICTURE", help="draw the library's gaits over the height functions")
+    p.add_argument("--steady", action="store_true",
+                   help="also solve (or load) the steady reference phases that phases of 3 or more cycles start from")
     p.add_argument("--force", action="store_true", help="replace an existing picture that is not one")
     p.set_defaults(func=_cmd_library)
 

@@ -16,6 +16,11 @@ SHA-256 of its content it records, and curves that make valid gaits of the right
 corrupt, stale or foreign entry is rebuilt (and replaced atomically), never trusted.
 Libraries whose base problem has custom constraints or costs (Python callables) stay in
 memory only: their key has no stable text.
+
+The steady reference phases (:func:`snakeplan.planning.steady_reference`: one three-cycle
+curve per family with momentum and body direction, solved when a plan first needs it) are
+entries of their own, of format ``REFERENCE_FORMAT``, under the library's key and the
+direction, with the same checks.
 """
 
 from __future__ import annotations
@@ -34,6 +39,8 @@ from .gaits import HermiteGait
 
 #: Format of an entry; bumped when the planner's library rules change what an entry means.
 FORMAT = "snakeplan.gait-library/1"
+#: Format of a steady reference phase's entry.
+REFERENCE_FORMAT = "snakeplan.steady-reference/1"
 #: Largest entry read (a library of 16 polygons at N = 480 is about 2 MB).
 MAX_ENTRY_BYTES = 32 * 2**20
 DIRECTIONS = ("x", "y", "theta")
@@ -66,9 +73,42 @@ def _content_digest(body: dict) -> str:
 def save(text: str, lib: dict, version: str) -> None:
     """Write the library ``lib`` (as :func:`snakeplan.planning.gait_library` makes it) under
     the key ``text``, atomically, in a folder private to this user."""
-    body = {"format": FORMAT, "snakeplan_version": version, "key": text,
-            "directions": {d: {"capability": float(lib[d][0]), "guess": _gait_data(lib[d][1])} for d in DIRECTIONS},
-            "seeds": [{"gait": _gait_data(g), "displacement": [float(v) for v in mv]} for g, mv in lib["seeds"]]}
+    _write(text, FORMAT, version, {
+        "directions": {d: {"capability": float(lib[d][0]), "guess": _gait_data(lib[d][1])} for d in DIRECTIONS},
+        "seeds": [{"gait": _gait_data(g), "displacement": [float(v) for v in mv]} for g, mv in lib["seeds"]]})
+
+
+def load(text: str, version: str, m: int):
+    """The library stored under the key ``text`` for a base of ``m`` joints, or None when
+    there is none or it is not trusted (see the module docstring)."""
+    data = _read(text, FORMAT, version)
+    try:
+        return None if data is None else _checked(data, m)
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError, SnakeplanError):
+        return None
+
+
+def save_reference(text: str, gait: HermiteGait | None, version: str) -> None:
+    """Write a steady reference phase (:func:`snakeplan.planning.steady_reference`) under the
+    key ``text``: its three-cycle curve, or None when its NLP did not converge (so that a
+    new process does not try it again)."""
+    _write(text, REFERENCE_FORMAT, version, {"gait": None if gait is None else _gait_data(gait)})
+
+
+def load_reference(text: str, version: str, m: int):
+    """(found, gait or None): the steady reference stored under ``text`` for a base of ``m``
+    joints; found is False when there is none or it is not trusted."""
+    data = _read(text, REFERENCE_FORMAT, version)
+    try:
+        if data is None:
+            return False, None
+        return True, None if data["gait"] is None else _gait(data["gait"], m)
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError, SnakeplanError):
+        return False, None
+
+
+def _write(text: str, fmt: str, version: str, content: dict) -> None:
+    body = {"format": fmt, "snakeplan_version": version, "key": text, **content}
     data = {**body, "content_sha256": _content_digest(body)}
     path = path_for(text)
     path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
@@ -77,33 +117,32 @@ def save(text: str, lib: dict, version: str) -> None:
     os.chmod(path, 0o600)  # (whatever the umask: load trusts only what nobody else can write)
 
 
-def load(text: str, version: str, m: int):
-    """The library stored under the key ``text`` for a base of ``m`` joints, or None when
-    there is none or it is not trusted (see the module docstring)."""
+def _read(text: str, fmt: str, version: str) -> dict | None:
+    """The entry under ``text`` if it is trusted and of this format, version, key and
+    checksum (its content still to be checked), else None."""
     path = path_for(text)
     try:
         if not (is_private(path.parent) and is_private(path)) or path.stat().st_size > MAX_ENTRY_BYTES:
             return None
         with open(path, "rb") as fh:
             data = json.loads(fh.read().decode("utf-8"), parse_constant=_no_constant)
-        return _checked(data, text, version, m)
-    except (OSError, UnicodeDecodeError, ValueError, TypeError, KeyError, IndexError, AttributeError,
-            SnakeplanError):
+    except (OSError, UnicodeDecodeError, ValueError):
         return None
-
-
-def _no_constant(name):
-    raise ValueError(f"{name} in a library entry")
-
-
-def _checked(data, text: str, version: str, m: int):
-    if not isinstance(data, dict) or data.get("format") != FORMAT or data.get("snakeplan_version") != version:
+    if not isinstance(data, dict) or data.get("format") != fmt or data.get("snakeplan_version") != version:
         return None
     if data.get("key") != text:
         return None
     body = {k: v for k, v in data.items() if k != "content_sha256"}
     if data.get("content_sha256") != _content_digest(body):
         return None
+    return data
+
+
+def _no_constant(name):
+    raise ValueError(f"{name} in a library entry")
+
+
+def _checked(data: dict, m: int):
     lib = {}
     for d in DIRECTIONS:
         entry = data["directions"][d]

@@ -45,6 +45,7 @@ as the sequential plan was required to; otherwise the sequential plan stands.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -500,6 +501,12 @@ FAMILY_EFFORT = {"kinematic": 0.01, "dynamic": 0.05, "kinodynamic": 0.05}
 #: tried 13 counts per family, 39 solves and 440 s, before turn-move-turn found 3 cycles).
 GROWTH = 1.6
 MAX_TRIES = 3
+#: A steady phase's start-up and stopping cycles together move about this many cycles less
+#: than the library's capability, so its cycle counts start this much above the bound (measured
+#: at N = 40, VIS kino-dynamic from the steady references, at the bare bound and one above:
+#: the 10 m bench goal 240 and 31 iterations, the 5 m goal 220 and 21, (10, 0, 0) 91 and 25;
+#: dynamic, the 10 m goal 300 (the limit) and 43).
+START_STOP_DEFICIT = 1.0
 #: Families are searched in this order (the most capable first).
 SEARCH_ORDER = ("kinodynamic", "dynamic", "kinematic")
 
@@ -524,14 +531,9 @@ def gait_library(pp, system, junction, family) -> dict:
     (purely kinematic families; empty otherwise); ``"source"``: whether it was solved or
     loaded from the cache.
     """
-    from .ocp.solve import structure_key
     from .simulate import evaluate
 
-    # (the structure key leaves out the numbers a built NLP takes as arguments; the library's
-    # problems take the limits, the kino-dynamic fraction, rest_at and the solver options from the base)
-    b = pp.base
-    key = (structure_key(b), b.limits, float(b.kinodynamic_fraction), b.rest_at,
-           tuple(sorted((k, repr(v)) for k, v in b.solver.items())), family, tuple(np.round(junction, 12)))
+    key = _library_key(pp, family, junction)
     if key in _LIBRARY:
         return _LIBRARY[key]
     from . import __version__, library_store
@@ -573,6 +575,78 @@ def gait_library(pp, system, junction, family) -> dict:
         except OSError:  # a cache that cannot be written costs the next process the solves, nothing else
             pass
     return lib
+
+
+def _library_key(pp, family, junction) -> tuple:
+    """What a family's library depends on: the base problem's structure and (since the
+    structure key leaves out the numbers a built NLP takes as arguments) its limits,
+    kino-dynamic fraction, rest_at and solver options; the family; the junction."""
+    from .ocp.solve import structure_key
+
+    b = pp.base
+    return (structure_key(b), b.limits, float(b.kinodynamic_fraction), b.rest_at,
+            tuple(sorted((k, repr(v)) for k, v in b.solver.items())), family, tuple(np.round(junction, 12)))
+
+
+#: A steady reference phase moves REFERENCE_CYCLES cycles (start-up, REFERENCE_CYCLES - 2
+#: steady, stop) a fraction of the library's one-cycle capability per cycle along one body
+#: direction. As the start of a steady phase it is 2-5 times cheaper than the library's
+#: rest-to-rest cycle taken three times (measured at N = 40, VIS kino-dynamic: 10 m along x
+#: in 6 cycles 79 -> 25 iterations, 6 m sideways in 11 cycles 161 -> 39, (7, -7, -pi/2) in
+#: 6 cycles 157 -> 34).
+REFERENCE_CYCLES = 5
+#: Its NLP is tried from these (fraction, guess scale) pairs in turn, each within
+#: REFERENCE_MAX_SECONDS, until one converges: whether IPOPT converges from the library's
+#: cycle taken three times is erratic in both (measured at N = 60, the VIS along x, y:
+#: kino-dynamic at 0.6 and 0.7 300 iterations unconverged, at 0.45 and 0.5 46; dynamic at
+#: 0.6 and 0.7 the wall-time limit, at 0.6 and 0.5 122 iterations). Any converged steady phase
+#: along the direction serves: the phases started from it move 1.5 to 3 times as far per
+#: cycle as it does.
+REFERENCE_TRIES = ((0.6, 0.7), (0.45, 0.5), (0.3, 0.7), (0.3, 0.5))
+REFERENCE_MAX_SECONDS = 8.0
+
+
+def steady_reference(pp, system, junction, family, direction: str, log=None):
+    """The steady reference phase of ``family`` along +``direction`` (one of x, y, theta):
+    the three-cycle curve a, s, b (:mod:`snakeplan.ocp.steady`) of a converged steady phase
+    of REFERENCE_CYCLES cycles from rest at the junction to lie.exp(REFERENCE_CYCLES *
+    fraction * capability * e_direction), the first of REFERENCE_TRIES that converges, or
+    None when the family cannot move along it or none does. Solved when a plan first needs it and cached like the library (in memory and
+    on disk, :func:`snakeplan.library_store.save_reference`). The reference along
+    -direction is this curve traversed backwards (:func:`_reversed`): reversing time
+    inverts the displacement and keeps every constraint."""
+    from . import __version__, library_store
+    from .ocp.steady import steady_phase_problem, three_cycle_guess
+
+    key = _library_key(pp, family, junction) + ("steady reference", direction)
+    if key in _LIBRARY:
+        return _LIBRARY[key]
+    text = library_store.key_text(key + (FAMILY_EFFORT[family], REFERENCE_CYCLES, REFERENCE_TRIES))
+    found, gait = library_store.load_reference(text, __version__, system.m) if text is not None else (False, None)
+    if not found:
+        cap, guess = gait_library(pp, system, junction, family)[direction]
+        for fraction, scale in REFERENCE_TRIES if cap > NEGLIGIBLE else ():
+            e = np.zeros(3)
+            e[("x", "y", "theta").index(direction)] = REFERENCE_CYCLES * fraction * cap
+            prob = steady_phase_problem(pp.base, family, junction, lie.exp(e), REFERENCE_CYCLES - 2,
+                                        FAMILY_EFFORT[family], f"{pp.name}-reference-{family}-{direction}")
+            prob = prob.replace(guess=three_cycle_guess(guess, scale, junction),
+                                solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": REFERENCE_MAX_SECONDS,
+                                        **pp.base.solver})
+            sol = solve(prob)
+            if log is not None:
+                log(f"{family:<11} steady reference along {direction} at {fraction:g} of the capability: "
+                    f"{sol.iterations} it, {'converged' if sol.success else sol.return_status}")
+            if _usable(sol):
+                gait = sol.to_gait()
+                break
+        if text is not None:
+            try:
+                library_store.save_reference(text, gait, __version__)
+            except OSError:  # (as for the library: the next process solves it again)
+                pass
+    _LIBRARY[key] = gait
+    return gait
 
 
 def _is_steady(system, family, n) -> bool:
@@ -668,8 +742,8 @@ def _rest_to_rest(legs, period, name) -> HermiteGait:
 def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
     """(family, n, Solution) with the fewest cycles n found for this leg over the allowed
     families. Each family's cycle counts start at the lower bound its gait library gives,
-    n >= max_i |log(leg)_i| / capability_i, and grow by GROWTH, MAX_TRIES of them up to
-    max_cycles. All families' counts are tried in one sequence by n (ties: the most capable
+    n >= max_i |log(leg)_i| / capability_i (START_STOP_DEFICIT more for a steady phase of 3
+    or more cycles), and grow by GROWTH, MAX_TRIES of them up to max_cycles. All families' counts are tried in one sequence by n (ties: the most capable
     family first), so the first phase found has the fewest cycles of all the counts tried,
     and a family whose count is beaten costs no attempt (measured, VIS to (4.47, 2.24, pi/4)
     at N = 60: kino-dynamic fails at 3, dynamic succeeds at 3, kino-dynamic 5 not tried)."""
@@ -685,29 +759,37 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
             log(f"{fam:<11} cannot move along {', '.join(d for d, a, c in zip(('x', 'y', 'theta'), need, caps) if a > NEGLIGIBLE and c <= NEGLIGIBLE)}")
             continue
         with np.errstate(divide="ignore", invalid="ignore"):
-            n = max(1, int(math.ceil(np.max(np.where(need > NEGLIGIBLE, need / caps, 0.0)) - 1e-9)))
+            ratio = float(np.max(np.where(need > NEGLIGIBLE, need / caps, 0.0)))
+        n = max(1, math.ceil(ratio - 1e-9))
+        if n >= 3 and _is_steady(system, fam, n) and not pp.obstacles:
+            # a steady phase (tried first from 3 cycles on, see _solve_phase): its start-up
+            # and stopping cycles move less than one at full speed
+            n = max(n, math.ceil(ratio + START_STOP_DEFICIT - 1e-9))
         if n > pp.max_cycles:
             log(f"{fam:<11} needs >= {n} cycles (library: {', '.join(f'{c:.3g}' for c in caps)} per cycle; "
                 f"limit {pp.max_cycles})")
             continue
         # the guess: the library gait of the most demanding direction, reversed for negative legs
         i = int(np.argmax(np.where(caps > 0, need / np.maximum(caps, 1e-300), 0.0)))
-        guess = lib[("x", "y", "theta")[i]][1]
+        direction = ("x", "y", "theta")[i]
+        guess = lib[direction][1]
         if v[i] < 0:
             guess = _reversed(guess)
+        # and a steady phase's, the family's steady reference along that direction
+        steady_guess = functools.partial(_steady_guess, pp, system, junction, fam, direction, v[i] < 0, log, tally)
         for _ in range(MAX_TRIES):
-            candidates.append((n, SEARCH_ORDER.index(fam), fam, lib, guess, need[i] / caps[i]))
-            n = max(n + 1, int(math.ceil(GROWTH * n)))
+            candidates.append((n, SEARCH_ORDER.index(fam), fam, lib, guess, need[i] / caps[i], steady_guess))
+            n = max(n + 1, math.ceil(GROWTH * n))
             if n > pp.max_cycles:
                 break
-    for n, _, fam, lib, guess, fraction in sorted(candidates, key=lambda c: c[:2]):
+    for n, _, fam, lib, guess, fraction, steady_guess in sorted(candidates, key=lambda c: c[:2]):
         guesses = [guess]
         if fam == "kinematic" and lib["seeds"]:
             guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
         for g in guesses:
-            t_ph = time.perf_counter()
-            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally)
-            tally.phases += time.perf_counter() - t_ph
+            t_ph, t_lib = time.perf_counter(), tally.library
+            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally, steady_guess)
+            tally.phases += time.perf_counter() - t_ph - (tally.library - t_lib)  # (a steady reference is library)
             if sol is not None:
                 return fam, n, sol
             if len(guesses) == 1 and pp.obstacles and tally.last_status == "Infeasible_Problem_Detected" \
@@ -784,7 +866,16 @@ REPEATED_MAX_SECONDS = 8.0
 STEADY_GUESS_SCALE = 0.7
 
 
-def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, tally):
+def _steady_guess(pp, system, junction, family, direction, negative, log, tally):
+    """The start of a steady phase along -``direction`` (``negative``) or +``direction``:
+    the family's steady reference, or None; its solve counts as library time."""
+    t = time.perf_counter()
+    ref = steady_reference(pp, system, junction, family, direction, log)
+    tally.library += time.perf_counter() - t
+    return None if ref is None else _reversed(ref) if negative else ref
+
+
+def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady_guess=None):
     """A phase of n cycles of ``family`` that moves the robot by ``leg``, or None.
 
     A phase with momentum of n >= 3 cycles is first tried as start-up, n - 2 steady and
@@ -792,8 +883,11 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     with the steady cycle coasting at the momentum it keeps (n = 2: second). Otherwise
     (purely kinematic phases, one cycle, obstacles, n = 2 first, or the steady NLP failed)
     one rest-to-rest cycle with the per-cycle target leg^(1/n) is solved and repeated: it
-    repeats exactly (rho returns to 0 each cycle). Obstacles are kept out along all n cycles. Accepted when the phase, re-simulated
-    in one piece, reaches the leg within ``tol`` and measures as its family."""
+    repeats exactly (rho returns to 0 each cycle). Obstacles are kept out along all n
+    cycles. Accepted when the phase, re-simulated in one piece, reaches the leg within
+    ``tol`` and measures as its family. ``guess``: a one-cycle gait; ``steady_guess``: a
+    callable giving a steady phase's start (a three-cycle curve, or None: ``guess`` three
+    times, :func:`snakeplan.ocp.steady.three_cycle_guess`)."""
     # (not yet with obstacles: the keep-out rows, one per point, repetition and disc, made each
     # steady attempt run into the wall-time limit in the wheels test, 35 s twice)
     if not (_is_steady(system, family, n) and not pp.obstacles):
@@ -804,7 +898,10 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     # iterations in 0.6 s): the repeated cycle first
     order = (False, True) if n == 2 else (True, False)
     for steady in order:
-        sol = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=steady)
+        start = guess
+        if steady and steady_guess is not None:
+            start = steady_guess() or guess
+        sol = _attempt(pp, system, junction, family, leg, n, pose, tol, start, log, tally, steady=steady)
         if sol is not None:
             return sol
     return None
@@ -837,7 +934,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
         tally.iterations += sol.iterations
         tally.last_status = sol.return_status
         iters += sol.iterations
-        if not sol.success:
+        if not _usable(sol):
             why = sol.return_status if correction == 0 else f"correction {correction}: {sol.return_status}"
             break
         gait = phase_gait(sol, n - 2) if steady else sol.to_gait()
@@ -858,16 +955,25 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
     return sol if ok else None
 
 
+def _usable(sol) -> bool:
+    """Whether a phase NLP's result is worth re-simulating: IPOPT converged, or stopped at its
+    'acceptable' level (its acceptable_tol, 1e-6 unless the solver table says otherwise). A
+    phase is accepted by its re-simulation, not by IPOPT's status (measured at N = 60: steady
+    attempts and references that ended acceptable after 140 iterations, rejected before)."""
+    return sol.success or sol.return_status == "Solved_To_Acceptable_Level"
+
+
 def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady):
     """The NLP of one attempt: a steady phase for the leg ``aim``, or one cycle for its n-th
-    root with the obstacles kept out along all n cycles; ``guess`` a gait or a Solution."""
+    root with the obstacles kept out along all n cycles; ``guess`` a gait or a Solution (a
+    steady phase's: of three cycles, or one cycle taken three times)."""
     from .ocp.steady import steady_phase_problem, three_cycle_guess
     from .solution import Solution
 
     if steady:
         prob = steady_phase_problem(pp.base, family, junction, aim, n - 2, FAMILY_EFFORT[family],
                                     f"{pp.name}-{family}-{n}")
-        if not isinstance(guess, Solution):
+        if not isinstance(guess, Solution) and guess.period < 2 * float(pp.base.period):
             guess = three_cycle_guess(guess, STEADY_GUESS_SCALE, junction)
         prob = prob.replace(guess=guess)
     else:
@@ -910,7 +1016,7 @@ def _closed(pp, system, junction, phases, log, tally):
                                 last.solution, steady)
         sol = solve(prob)
         tally.iterations += sol.iterations
-        if not sol.success:
+        if not _usable(sol):
             log(f"closing     phase {len(phases)}: no ({sol.return_status})")
             break
         ph = PlanPhase(last.family, last.cycles, last.leg, sol, last.t_start, last.pose_start)

@@ -135,3 +135,93 @@ def test_the_library_command_shows_the_capabilities_and_reuses_the_cache(cache, 
     assert "unknown picture format" in capsys.readouterr().err
     assert main(["library", "--families", "walking"]) == 2
     assert "unknown plan families" in capsys.readouterr().err
+
+
+def _reference(pp, direction="x"):
+    system = pp.base.build_system()
+    return planning.steady_reference(pp, system, planning._junction(pp, system), "kinodynamic", direction)
+
+
+def test_a_steady_reference_is_a_steady_phase_along_its_direction_and_is_stored(cache, monkeypatch):
+    from snakeplan import lie
+    from snakeplan.ocp.steady import phase_gait
+    from snakeplan.simulate import evaluate
+
+    pp = planning.PlanProblem(base=BASE, goal=(1.0, 0.0, 0.0))
+    system = pp.base.build_system()
+    junction = planning._junction(pp, system)
+    cap = _library(pp)["x"][0]
+    ref = _reference(pp)
+    assert ref is not None and ref.period == pytest.approx(3 * BASE.period)
+    # at rest at the junction at both ends
+    r, rd, _ = ref.sample(np.array([0.0]))
+    np.testing.assert_allclose(r[0], junction, atol=1e-12)
+    np.testing.assert_allclose(rd[0], 0.0, atol=1e-12)
+    # taken with its steady cycle REFERENCE_CYCLES - 2 times, it is the phase its NLP solved:
+    # REFERENCE_CYCLES cycles to exp(REFERENCE_CYCLES * fraction * capability * e_x)
+    # (re-simulated: within the collocation error at N = 12), for one of the tried fractions
+    k = planning.REFERENCE_CYCLES - 2
+    moved = evaluate(system, phase_gait(ref, k), cycles=1, rho0=0.0).displacement.as_array()
+    errors = [lie.pose_error(moved, lie.exp(np.array([planning.REFERENCE_CYCLES * f * cap, 0.0, 0.0])))
+              for f, _ in planning.REFERENCE_TRIES]
+    assert min(errors) <= 5e-3, errors
+    assert moved[0] > 1.0 * cap  # it moves along +x, farther than one cycle at full speed
+    # along -x: the same curve backwards (exactly: r(3T - t), -rdot(3T - t)), which moves the
+    # robot by the inverse pose, up to what the forward phase leaves of rho at its end (the
+    # collocation error at N = 12; the backward phase starts with none)
+    back = planning._steady_guess(pp, system, junction, "kinodynamic", "x", True, None, planning._Tally())
+    t = np.linspace(0.0, ref.period, 50, endpoint=False)
+    rb, rdb, _ = back.sample(t)
+    rf, rdf, _ = ref.sample(np.mod(ref.period - t, ref.period))
+    np.testing.assert_allclose(rb, rf, atol=1e-12)
+    np.testing.assert_allclose(rdb, -rdf, atol=1e-12)
+    moved_back = evaluate(system, phase_gait(back, k), cycles=1, rho0=0.0).displacement.as_array()
+    assert lie.pose_error(moved_back, lie.inverse(moved)) <= 1e-2
+    # a new process loads it instead of solving it
+    [path] = [p for p in cache.glob("library-*.json") if "steady-reference" in p.read_text()]
+    monkeypatch.setattr(planning, "_LIBRARY", {})
+    monkeypatch.setattr(planning, "solve", lambda *a, **k: pytest.fail("the reference was solved again"))
+    loaded = _reference(pp)
+    np.testing.assert_array_equal(loaded.knot_r, ref.knot_r)
+    np.testing.assert_array_equal(loaded.breaks, ref.breaks)
+    # a corrupt entry is solved again, not trusted
+    path.write_bytes(path.read_bytes()[:-40])
+    monkeypatch.setattr(planning, "_LIBRARY", {})
+    with pytest.raises(pytest.fail.Exception, match="solved again"):
+        _reference(pp)
+
+
+def test_a_reference_that_does_not_converge_is_remembered_as_none(cache, monkeypatch):
+    pp = planning.PlanProblem(base=BASE, goal=(1.0, 0.0, 0.0))
+    _library(pp)
+    real, tried = planning.solve, []
+
+    def failing(prob):  # every try stops at its first iteration
+        tried.append(prob.name)
+        return real(prob.replace(solver={**prob.solver, "max_iter": 1}))
+
+    monkeypatch.setattr(planning, "solve", failing)
+    assert _reference(pp, "y") is None
+    assert len(tried) == len(planning.REFERENCE_TRIES)  # each (fraction, scale) once
+    monkeypatch.setattr(planning, "_LIBRARY", {})
+    monkeypatch.setattr(planning, "solve", lambda *a, **k: pytest.fail("the reference was solved again"))
+    _library(pp)
+    assert _reference(pp, "y") is None  # loaded: known not to converge
+
+
+def test_the_library_command_solves_the_steady_references_when_asked(cache, monkeypatch, capsys):
+    from snakeplan.cli import main
+
+    args = ["library", "--families", "kinodynamic,kinematic", "--set", "transcription.intervals=12", "--steady"]
+    assert main(args + ["--json"]) == 0
+    rows = {r["family"]: r for r in json.loads(capsys.readouterr().out)["families"]}
+    assert "steady_references" not in rows["kinematic"]  # (no momentum, no steady phase)
+    refs = rows["kinodynamic"]["steady_references"]
+    assert set(refs) == {"x", "y", "theta"} and refs["x"] is True
+    # a new process loads them (and says along which directions they converged)
+    monkeypatch.setattr(planning, "_LIBRARY", {})
+    monkeypatch.setattr(planning, "solve", lambda *a, **k: pytest.fail("solved again"))
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    have = ", ".join(d for d in ("x", "y", "theta") if refs[d])
+    assert f"steady reference phases along {have}" in out

@@ -463,3 +463,43 @@ def test_long_solves_report_their_progress(monkeypatch):
     n = len(lines)
     solve_mod.solve(prob.replace(name="again"))  # outside: the same reader hears nothing
     assert len(lines) == n
+
+
+def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference(monkeypatch):
+    """A leg that needs 3 or more cycles of a momentum family is tried first as a steady
+    phase of ceil(need / capability + START_STOP_DEFICIT) cycles, from the family's steady
+    reference along the leg's most demanding direction (reversed for a negative leg); a leg
+    of at most 2 cycles as one cycle repeated, from the library's one-cycle gait."""
+    from snakeplan import planning
+    from snakeplan.gaits import HermiteGait
+    from snakeplan.ocp import Problem
+
+    base = Problem(family="kinodynamic", intervals=8)
+    system = base.build_system()
+    one = HermiteGait(np.linspace(0, base.period, 5), np.full((4, 2), 0.1), np.zeros((4, 2)), name="one-cycle")
+    three = HermiteGait(np.linspace(0, 3 * base.period, 13), np.full((12, 2), 0.2), np.zeros((12, 2)), name="ref")
+    lib = {"x": (1.0, one), "y": (0.5, one), "theta": (2.0, one), "seeds": [], "source": "test"}
+    monkeypatch.setattr(planning, "gait_library", lambda *a: lib)
+    asked = []
+    monkeypatch.setattr(planning, "steady_reference", lambda pp, s, j, fam, d, log=None: asked.append((fam, d)) or three)
+    calls = []
+    monkeypatch.setattr(planning, "_attempt",
+                        lambda pp, s, j, fam, leg, n, pose, tol, guess, log, tally, steady: calls.append(
+                            (fam, n, steady, guess.name)))
+    for goal, first in [((4.2, 0.0, 0.0), ("kinodynamic", 6, True, "ref")),
+                        ((-4.2, 0.0, 0.0), ("kinodynamic", 6, True, "ref-reversed")),
+                        ((0.0, 2.2, 0.0), ("kinodynamic", 6, True, "ref")),  # y: 2.2 / 0.5 = 4.4 -> 6
+                        ((1.5, 0.0, 0.0), ("kinodynamic", 2, False, "one-cycle"))]:
+        calls.clear()
+        asked.clear()
+        pp = planning.PlanProblem(base=base, goal=goal, families=("kinodynamic",))
+        leg = np.array(goal)
+        assert planning._fewest_cycles(pp, system, np.zeros(2), leg, np.zeros(3), 1e-3, lambda m: None,
+                                       planning._Tally()) is None
+        assert calls[0] == first
+        if first[2]:
+            assert asked[0] == ("kinodynamic", "y" if goal[1] else "x")
+    # the steady attempt's NLP starts from the three-cycle curve as it is (not taken three times)
+    prob = planning._attempt_problem(planning.PlanProblem(base=base, goal=(4.2, 0, 0)), system, np.zeros(2),
+                                     "kinodynamic", np.array([4.2, 0.0, 0.0]), 6, np.zeros(3), three, True)
+    assert prob.guess is three and prob.repeats == 4

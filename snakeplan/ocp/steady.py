@@ -213,16 +213,25 @@ class SteadyTranscription(Transcription):
 
 
 def phase_gait(solution, repeats: int, name: str | None = None) -> HermiteGait:
-    """The whole phase a s^k b as one closed Hermite curve of k + 2 cycles: the solution's
-    knots of a, those of s repeated k times, those of b (all of one spacing T / N)."""
-    N = solution.r.shape[0]
+    """The whole phase a s^k b as one closed Hermite curve of k + 2 cycles: the knots of a,
+    those of s repeated k times, those of b (all of one spacing T / N). ``solution``: a
+    steady phase's Solution, or its three-cycle curve a, s, b as a HermiteGait of equally
+    spaced knots."""
+    if isinstance(solution, HermiteGait):
+        R, V, period = np.asarray(solution.knot_r), np.asarray(solution.knot_rdot), solution.period
+        name = name or f"{solution.name}-phase"
+    else:
+        R, V, period = solution.r, solution.rdot, solution.period
+        name = name or f"{solution.problem.name}-phase"
+    N = R.shape[0]
+    if N % SEGMENTS:
+        raise InputError(f"a steady phase's curve has a multiple of {SEGMENTS} knots, not {N}")
     Ns = N // SEGMENTS
-    R, V = solution.r, solution.rdot
     parts = [slice(0, Ns)] + [slice(Ns, 2 * Ns)] * int(repeats) + [slice(2 * Ns, N)]
     Rk = np.vstack([R[p] for p in parts])
     Vk = np.vstack([V[p] for p in parts])
-    h = solution.period / N
-    return HermiteGait(np.arange(Rk.shape[0] + 1) * h, Rk, Vk, name=name or f"{solution.problem.name}-phase")
+    h = period / N
+    return HermiteGait(np.arange(Rk.shape[0] + 1) * h, Rk, Vk, name=name)
 
 
 def three_cycle_guess(gait: HermiteGait, scale: float = 1.0, about=None) -> HermiteGait:
