@@ -17,7 +17,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 #: Public name -> the module that defines it (a submodule itself where the module is None).
 _EXPORTS = {

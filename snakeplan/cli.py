@@ -19,7 +19,7 @@ import sys
 import time
 from contextlib import nullcontext
 
-from . import __version__
+from ._version import __version__
 from .bounds import MAX_CYCLES, MAX_FRAMES, MAX_GRID, MAX_PLAN_CYCLES, check_count
 from .errors import InputError, OptimumError, SnakeplanError, did_you_mean, exit_code
 from .files import check_output

@@ -1,8 +1,9 @@
 """The planner's gait libraries on disk, so that a new process does not solve them again.
 
 A library (per family: the capability along x, y, theta and a guess gait for each, plus the
-traced junction polygons with their displacements) costs 3 one-cycle solves per family,
-10-12 s for the three families at N = 40-60. It depends on the system and its parameters, the
+traced junction polygons with their displacements) costs 3 one-cycle optima per family (for
+the families with momentum each solved twice, once from a coarse start), 10-20 s for the
+three families at N = 40-60. It depends on the system and its parameters, the
 limits, the junction, the transcription (N, degree, scheme, period), the solver options and
 the planner's own rules; all of these are in the key the planner passes
 (:func:`snakeplan.planning.gait_library`), and the entry also records the snakeplan version

@@ -53,6 +53,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import lie
+from ._version import __version__
 from .bounds import (
     MAX_OBSTACLES,
     MAX_PLAN_CYCLES,
@@ -501,12 +502,23 @@ FAMILY_EFFORT = {"kinematic": 0.01, "dynamic": 0.05, "kinodynamic": 0.05}
 #: tried 13 counts per family, 39 solves and 440 s, before turn-move-turn found 3 cycles).
 GROWTH = 1.6
 MAX_TRIES = 3
-#: A steady phase's start-up and stopping cycles together move about this many cycles less
-#: than the library's capability, so its cycle counts start this much above the bound (measured
-#: at N = 40, VIS kino-dynamic from the steady references, at the bare bound and one above:
-#: the 10 m bench goal 240 and 31 iterations, the 5 m goal 220 and 21, (10, 0, 0) 91 and 25;
-#: dynamic, the 10 m goal 300 (the limit) and 43).
-START_STOP_DEFICIT = 1.0
+#: Without obstacles a leg of 2 or more cycles with momentum is one of two forms (see
+#: _solve_phase), and its counts start at the smaller of their bounds. A steady phase's
+#: start-up and stopping cycles together move about START_STOP_DEFICIT cycles less than the
+#: library's capability (measured at N = 40, VIS kino-dynamic from the steady references, at
+#: the bare bound and one above: the 10 m bench goal 240 and 31 iterations, the 5 m goal 220
+#: and 21, (10, 0, 0) 91 and 25; dynamic, the 10 m goal 300 (the limit) and 43); one
+#: rest-to-rest cycle repeated moves at most about REPEATED_FRACTION of it (measured: 0.53 of
+#: it per cycle converges in 51-107 iterations, 0.83 and 0.96 run into the limits or are
+#: infeasible).
+#: Both are less favourable for dynamic phases: their capability is that of a cycle from rest
+#: that need not end at rest nor keep its momentum, which moves farther than a steady or a
+#: rest-to-rest dynamic cycle (measured: the 10 m bench goal's dynamic steady attempt at 1.0
+#: cycles above the bare ratio reached the iteration limit at N = 40 and 60, at 1.37 above it
+#: converged in 43; the 5 m goal's rest-to-rest dynamic cycle at 0.66 of the capability
+#: reached the iteration limit, vis-plan-mixed's at 0.53 converged in 72).
+START_STOP_DEFICIT = {"kinodynamic": 1.0, "dynamic": 1.5}
+REPEATED_FRACTION = {"kinodynamic": 0.75, "dynamic": 0.55}
 #: Families are searched in this order (the most capable first).
 SEARCH_ORDER = ("kinodynamic", "dynamic", "kinematic")
 
@@ -536,10 +548,9 @@ def gait_library(pp, system, junction, family) -> dict:
     key = _library_key(pp, family, junction)
     if key in _LIBRARY:
         return _LIBRARY[key]
-    from . import __version__, library_store
+    from . import library_store
 
-    # on disk too (keyed by everything above and the planner's effort weight for the family)
-    text = library_store.key_text(key + (FAMILY_EFFORT[family],))
+    text = _store_text(key, family)
     stored = library_store.load(text, __version__, system.m) if text is not None else None
     if stored is not None:
         stored["source"] = "loaded from the cache"
@@ -555,6 +566,8 @@ def gait_library(pp, system, junction, family) -> dict:
                                objective=Objective(maximize=d, effort=FAMILY_EFFORT[family]),
                                name=f"{pp.name}-library-{family}-{d}")
         sol = solve(free)
+        if family != "kinematic" and pp.base.intervals > COARSE_INTERVALS:
+            sol = _farther(sol, _coarse_to_fine(free), i)
         cap = abs(float(sol.motion.displacement.as_array()[i])) if sol.success else 0.0
         if seeds:
             k = int(np.argmax([abs(v[i]) for v in moves]))
@@ -575,6 +588,41 @@ def gait_library(pp, system, junction, family) -> dict:
         except OSError:  # a cache that cannot be written costs the next process the solves, nothing else
             pass
     return lib
+
+
+#: The library's optima with momentum are solved twice: from the problem's own seed at N, and
+#: at COARSE_INTERVALS first with that optimum refined at N; the farther along the direction
+#: stands. Which local optimum IPOPT finds from the seed depends on N (measured, VIS
+#: kino-dynamic "maximize theta": 0.646 rad at N = 20, 0.463 at 30, 0.736 at 40, 0.266 at 60;
+#: at 60 from the N = 20 optimum 0.755 in 67 iterations). A capability found too small
+#: starts the cycle search too high and picks the wrong direction's guess.
+COARSE_INTERVALS = 20
+
+
+def _coarse_to_fine(free):
+    """The one-cycle problem ``free`` solved at COARSE_INTERVALS, then at its own N from that
+    optimum's curve (None when the coarse solve fails)."""
+    coarse = solve(free.replace(intervals=COARSE_INTERVALS, name=f"{free.name}-coarse"))
+    return solve(free.replace(guess=coarse.to_gait())) if coarse.success else None
+
+
+def _farther(sol, other, i: int):
+    """Of two solutions of one "maximize along i" problem, the one whose re-simulated
+    motion moves farther along i (a failed one never)."""
+    if other is None or not other.success:
+        return sol
+    if not sol.success:
+        return other
+    far = [abs(float(s.motion.displacement.as_array()[i])) for s in (sol, other)]
+    return other if far[1] > far[0] else sol
+
+
+def _store_text(key: tuple, family: str) -> str | None:
+    """A library's key on disk: the in-memory key and the planner's rules for the family
+    (its effort weight, the coarse start), as stable text (None: it holds callables)."""
+    from . import library_store
+
+    return library_store.key_text(key + (FAMILY_EFFORT[family], COARSE_INTERVALS))
 
 
 def _library_key(pp, family, junction) -> tuple:
@@ -615,7 +663,7 @@ def steady_reference(pp, system, junction, family, direction: str, log=None):
     on disk, :func:`snakeplan.library_store.save_reference`). The reference along
     -direction is this curve traversed backwards (:func:`_reversed`): reversing time
     inverts the displacement and keeps every constraint."""
-    from . import __version__, library_store
+    from . import library_store
     from .ocp.steady import steady_phase_problem, three_cycle_guess
 
     key = _library_key(pp, family, junction) + ("steady reference", direction)
@@ -742,8 +790,9 @@ def _rest_to_rest(legs, period, name) -> HermiteGait:
 def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
     """(family, n, Solution) with the fewest cycles n found for this leg over the allowed
     families. Each family's cycle counts start at the lower bound its gait library gives,
-    n >= max_i |log(leg)_i| / capability_i (START_STOP_DEFICIT more for a steady phase of 3
-    or more cycles), and grow by GROWTH, MAX_TRIES of them up to max_cycles. All families' counts are tried in one sequence by n (ties: the most capable
+    n >= r = max_i |log(leg)_i| / capability_i (for momentum without obstacles, r >= 1: the
+    smaller of r / REPEATED_FRACTION and r + START_STOP_DEFICIT, both per family), and grow by GROWTH,
+    MAX_TRIES of them up to max_cycles. All families' counts are tried in one sequence by n (ties: the most capable
     family first), so the first phase found has the fewest cycles of all the counts tried,
     and a family whose count is beaten costs no attempt (measured, VIS to (4.47, 2.24, pi/4)
     at N = 60: kino-dynamic fails at 3, dynamic succeeds at 3, kino-dynamic 5 not tried)."""
@@ -761,10 +810,9 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = float(np.max(np.where(need > NEGLIGIBLE, need / caps, 0.0)))
         n = max(1, math.ceil(ratio - 1e-9))
-        if n >= 3 and _is_steady(system, fam, n) and not pp.obstacles:
-            # a steady phase (tried first from 3 cycles on, see _solve_phase): its start-up
-            # and stopping cycles move less than one at full speed
-            n = max(n, math.ceil(ratio + START_STOP_DEFICIT - 1e-9))
+        if _is_steady(system, fam, n) and not pp.obstacles:
+            n = max(n, min(math.ceil(ratio / REPEATED_FRACTION[fam] - 1e-9),
+                           math.ceil(ratio + START_STOP_DEFICIT[fam] - 1e-9)))
         if n > pp.max_cycles:
             log(f"{fam:<11} needs >= {n} cycles (library: {', '.join(f'{c:.3g}' for c in caps)} per cycle; "
                 f"limit {pp.max_cycles})")
@@ -788,7 +836,8 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
             guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
         for g in guesses:
             t_ph, t_lib = time.perf_counter(), tally.library
-            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally, steady_guess)
+            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally, steady_guess,
+                               repeated=pp.obstacles or fam == "kinematic" or fraction / n <= REPEATED_FRACTION[fam])
             tally.phases += time.perf_counter() - t_ph - (tally.library - t_lib)  # (a steady reference is library)
             if sol is not None:
                 return fam, n, sol
@@ -850,6 +899,10 @@ def _reversed(gait) -> HermiteGait:
 #: at N = 40: converged attempts took 20-250 iterations, the snakeboard's 1.25 rad turn in one
 #: cycle 250; failed ones ran on to IPOPT's 500).
 PHASE_MAX_ITER = 300
+#: Steady attempts stop sooner: from a steady reference, those that converged took 13-60
+#: iterations (two of 40 measured took 107 and 146); those that did not ran on to 300, 6-13 s
+#: each at N = 60, where one more cycle converges in 20-50.
+STEADY_MAX_ITER = 120
 #: ... and this many seconds: a diverging attempt can spend minutes in MUMPS refactorizing an
 #: ill-conditioned KKT matrix with ever more memory (measured: vis-plan-mixed at N = 60, its
 #: first steady attempt from the unscaled library gait, > 5 min in 100 iterations; a
@@ -875,7 +928,8 @@ def _steady_guess(pp, system, junction, family, direction, negative, log, tally)
     return None if ref is None else _reversed(ref) if negative else ref
 
 
-def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady_guess=None):
+def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady_guess=None,
+                 repeated=True):
     """A phase of n cycles of ``family`` that moves the robot by ``leg``, or None.
 
     A phase with momentum of n >= 3 cycles is first tried as start-up, n - 2 steady and
@@ -887,7 +941,9 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     cycles. Accepted when the phase, re-simulated in one piece, reaches the leg within
     ``tol`` and measures as its family. ``guess``: a one-cycle gait; ``steady_guess``: a
     callable giving a steady phase's start (a three-cycle curve, or None: ``guess`` three
-    times, :func:`snakeplan.ocp.steady.three_cycle_guess`)."""
+    times, :func:`snakeplan.ocp.steady.three_cycle_guess`). ``repeated`` False: a phase
+    that can be steady is not also tried as one cycle repeated (its per-cycle share of the
+    capability is beyond REPEATED_FRACTION: measured, such attempts fail in 4-8 s)."""
     # (not yet with obstacles: the keep-out rows, one per point, repetition and disc, made each
     # steady attempt run into the wall-time limit in the wheels test, 35 s twice)
     if not (_is_steady(system, family, n) and not pp.obstacles):
@@ -897,7 +953,7 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     # 0.5, pi/4) at N = 40: steady 300 iterations in 14 s without converging, repeated 41
     # iterations in 0.6 s): the repeated cycle first
     order = (False, True) if n == 2 else (True, False)
-    for steady in order:
+    for steady in order if repeated else (True,):
         start = guess
         if steady and steady_guess is not None:
             start = steady_guess() or guess
@@ -988,7 +1044,8 @@ def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady):
                 W = lie.compose(W, target)
     # an attempt that has not converged by then rarely does: the search tries another count
     seconds = PHASE_MAX_SECONDS if steady or pp.obstacles else REPEATED_MAX_SECONDS
-    return prob.replace(solver={"max_iter": PHASE_MAX_ITER, "max_wall_time": seconds, **pp.base.solver})
+    iters = STEADY_MAX_ITER if steady else PHASE_MAX_ITER
+    return prob.replace(solver={"max_iter": iters, "max_wall_time": seconds, **pp.base.solver})
 
 
 def _closed(pp, system, junction, phases, log, tally):
@@ -1052,19 +1109,21 @@ def _refine(pp, system, junction, phases, log, tally):
     t0 = time.perf_counter()
     record = {"effort_before": _effort(phases), "cycles_before": sum(p.cycles for p in phases),
               "solves": 0, "iterations": 0, "accepted": False}
-    best, converged = _joint(pp, system, junction, [(p.family, p.cycles, p.solution) for p in phases], log, record)
+    best, worth_fewer = _joint(pp, system, junction, [(p.family, p.cycles, p.solution) for p in phases], log, record)
     # the trade alone, at the sequential plan's cycles
     record["effort_same_cycles"] = None if best is None else _effort(best)
     # fewer cycles, from the joint plan (or the sequential one if the joint solve converged but
     # missed the goal: with fewer cycles less collocation error accumulates). If IPOPT did not
     # converge at the sequential cycles, where the sequential plan is a feasible start, fewer
     # cycles are harder still (measured: the snakeboard around a disc, 9 phases, 5 joint
-    # solves in 122 s, none converged): no reductions are tried
+    # solves in 122 s, none converged), and a phase measured of another family stays so with
+    # fewer: no reductions are tried
     current = best if best is not None else phases
     tries = 0
-    improved = converged
+    improved = worth_fewer
     if not improved:
-        log("joint       no fewer cycles tried: the joint NLP did not converge at the sequential cycles")
+        log("joint       no fewer cycles tried: at the sequential cycles the joint NLP did not converge "
+            "or a phase measured another family")
     while improved and tries < MAX_REDUCTIONS:
         improved = False
         for i in sorted(range(len(current)), key=lambda i: -current[i].cycles):
@@ -1104,7 +1163,8 @@ def _joint(pp, system, junction, items, log, record):
     """One joint solve of the phases ``items`` = [(family, cycles, Solution to start from)]:
     (the refined PlanPhases, or None unless IPOPT converged and every phase, re-simulated,
     is of its family and the phases compose to the goal within half the plan's tolerance;
-    whether IPOPT converged)."""
+    whether fewer cycles are worth trying from here: IPOPT converged and every phase is of
+    its family)."""
     label = " + ".join(f"{n} {fam}" for fam, n, _ in items)
     try:
         return _joint_solve(pp, system, junction, items, label, log, record)
@@ -1117,7 +1177,7 @@ def _joint(pp, system, junction, items, log, record):
 
 def _joint_solve(pp, system, junction, items, label, log, record):
     """Build and solve one joint NLP (see :func:`_joint`), and check its phases: (phases or
-    None, whether IPOPT converged)."""
+    None, whether fewer cycles are worth trying)."""
     from .ocp.multiphase import JointNLP, JointPhase
     from .ocp.solve import _transcription, ipopt_options
     from .ocp.steady import steady_phase_problem, three_cycle_guess
@@ -1163,8 +1223,10 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         phase = PlanPhase(fam, n, res.legs[i], sol, t, pose.copy())
         m = evaluate(system, phase.gait(), cycles=1, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
         if m.family != fam:
+            # (fewer cycles do not mend this: measured, the snakeboard to 10 m at N = 60, the
+            # turn phase measured none at the sequential cycles and in all 3 reductions, 13 s)
             log(f"joint       {label}: no (phase {i + 1} measured {m.family})")
-            return None, True
+            return None, False
         moved = lie.compose(moved, m.displacement.as_array())
         phases.append(phase)
         pose = lie.compose(pose, res.legs[i])
@@ -1219,7 +1281,6 @@ def plan_to_dict(pl: Plan) -> dict:
     (collocation = its Hermite knots), sampled and re-simulated from g(0) = identity; the
     ``plan`` table adds the start and goal poses and the phases. An unsuccessful plan has no
     curve: status, message and what was tried."""
-    from . import __version__
     from .solution import SCHEMA, problem_sha256
 
     pp = pl.problem

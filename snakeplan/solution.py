@@ -17,7 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .bounds import MAX_FILE_BYTES, MAX_JSON_DEPTH
 from .errors import InputError, input_error
 from .files import write_json

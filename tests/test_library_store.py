@@ -92,7 +92,7 @@ def test_a_corrupt_entry_is_rebuilt_not_trusted(cache, monkeypatch, corrupt):
     pp = planning.PlanProblem(base=BASE, goal=(1.0, 0.0, 0.0))
     built = _library(pp)
     path = _entry(cache)
-    text = library_store.key_text(next(iter(planning._LIBRARY)) + (planning.FAMILY_EFFORT["kinodynamic"],))
+    text = planning._store_text(next(iter(planning._LIBRARY)), "kinodynamic")
     assert library_store.load(text, __version__, 2) is not None
     corrupt(path)
     assert library_store.load(text, __version__, 2) is None
@@ -225,3 +225,32 @@ def test_the_library_command_solves_the_steady_references_when_asked(cache, monk
     out = capsys.readouterr().out
     have = ", ".join(d for d in ("x", "y", "theta") if refs[d])
     assert f"steady reference phases along {have}" in out
+
+
+@pytest.mark.parametrize("coarse_ok", [True, False])
+def test_the_library_keeps_the_farther_of_the_seeded_and_the_coarse_to_fine_optimum(cache, monkeypatch, coarse_ok):
+    """Above COARSE_INTERVALS a momentum family's optimum is solved from its seed and from the
+    optimum at COARSE_INTERVALS; the one that moves farther along the direction is the
+    capability (a failed coarse solve leaves the seeded one)."""
+    from types import SimpleNamespace
+
+    from snakeplan.gaits import HermiteGait
+
+    base = Problem(family="kinodynamic", intervals=24)
+    pp = planning.PlanProblem(base=base, goal=(1.0, 0.0, 0.0))
+    curve = HermiteGait(np.linspace(0.0, base.period, 5), 0.3 * np.ones((4, 2)), np.zeros((4, 2)), name="c")
+    calls = []
+
+    def fake(prob):  # seeded at N: 0.2 along every direction; coarse 0.5; refined from coarse 0.7
+        far, ok = ((0.5, coarse_ok) if prob.intervals == planning.COARSE_INTERVALS
+                   else (0.2 if prob.guess is None else 0.7, True))
+        calls.append((prob.intervals, prob.guess is not None))
+        return SimpleNamespace(success=ok, to_gait=lambda: curve,
+                               motion=SimpleNamespace(displacement=SimpleNamespace(as_array=lambda: np.full(3, far))))
+
+    monkeypatch.setattr(planning, "solve", fake)
+    lib = _library(pp)
+    expected = 0.7 if coarse_ok else 0.2
+    assert [lib[d][0] for d in ("x", "y", "theta")] == [expected] * 3
+    per_direction = [(24, False), (20, False), (24, True)] if coarse_ok else [(24, False), (20, False)]
+    assert calls == per_direction * 3

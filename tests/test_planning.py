@@ -466,10 +466,11 @@ def test_long_solves_report_their_progress(monkeypatch):
 
 
 def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference(monkeypatch):
-    """A leg that needs 3 or more cycles of a momentum family is tried first as a steady
-    phase of ceil(need / capability + START_STOP_DEFICIT) cycles, from the family's steady
-    reference along the leg's most demanding direction (reversed for a negative leg); a leg
-    of at most 2 cycles as one cycle repeated, from the library's one-cycle gait."""
+    """A leg of r = need / capability > 1 cycles of a momentum family starts at the smaller of
+    ceil(r / REPEATED_FRACTION) and ceil(r + START_STOP_DEFICIT) cycles (both per family); from 3 cycles it is
+    tried first as a steady phase, from the family's steady reference along the leg's most
+    demanding direction (reversed for a negative leg); at 2 as one cycle repeated, from the
+    library's one-cycle gait."""
     from snakeplan import planning
     from snakeplan.gaits import HermiteGait
     from snakeplan.ocp import Problem
@@ -486,9 +487,26 @@ def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference
     monkeypatch.setattr(planning, "_attempt",
                         lambda pp, s, j, fam, leg, n, pose, tol, guess, log, tally, steady: calls.append(
                             (fam, n, steady, guess.name)))
+    # dynamic phases start half a cycle higher (6.6: 9 cycles, kino-dynamic 8); a repeated
+    # cycle beyond REPEATED_FRACTION of the capability per cycle is not tried after the steady
+    # phase (6.6 / 9 > 0.55, 6.6 / 8 and 5.9 / 7 > 0.75), one below it is (2.1 / 3 < 0.75)
+    for goal, fams, seq in [((6.6, 0.0, 0.0), ("dynamic",), [("dynamic", 9, True, "ref"),
+                                                             ("dynamic", 15, True, "ref")]),
+                            ((2.1, 0.0, 0.0), ("kinodynamic",), [("kinodynamic", 3, True, "ref"),
+                                                                 ("kinodynamic", 3, False, "one-cycle")]),
+                            ((6.6, 0.0, 0.0), ("kinodynamic",), [("kinodynamic", 8, True, "ref"),
+                                                                 ("kinodynamic", 13, True, "ref")]),
+                            ((5.9, 0.0, 0.0), ("kinodynamic",), [("kinodynamic", 7, True, "ref"),
+                                                                 ("kinodynamic", 12, True, "ref")])]:
+        calls.clear()
+        pp = planning.PlanProblem(base=base, goal=goal, families=fams)
+        planning._fewest_cycles(pp, system, np.zeros(2), np.array(goal), np.zeros(3), 1e-3, lambda m: None,
+                                planning._Tally())
+        assert calls[:2] == seq
     for goal, first in [((4.2, 0.0, 0.0), ("kinodynamic", 6, True, "ref")),
                         ((-4.2, 0.0, 0.0), ("kinodynamic", 6, True, "ref-reversed")),
                         ((0.0, 2.2, 0.0), ("kinodynamic", 6, True, "ref")),  # y: 2.2 / 0.5 = 4.4 -> 6
+                        ((1.8, 0.0, 0.0), ("kinodynamic", 3, True, "ref")),  # 1.8 / REPEATED_FRACTION > 2
                         ((1.5, 0.0, 0.0), ("kinodynamic", 2, False, "one-cycle"))]:
         calls.clear()
         asked.clear()

@@ -1,0 +1,4 @@
+"""The snakeplan version: one place, read by the package, the files it writes (their
+``snakeplan_version``), the caches it keys and the build (pyproject's dynamic version)."""
+
+__version__ = "0.1.0"
