@@ -566,14 +566,23 @@ def gait_library(pp, system, junction, family) -> dict:
                                objective=Objective(maximize=d, effort=FAMILY_EFFORT[family]),
                                name=f"{pp.name}-library-{family}-{d}")
         sol = solve(free)
+        best = sol
         if family != "kinematic" and pp.base.intervals > COARSE_INTERVALS:
-            sol = _farther(sol, _coarse_to_fine(free), i)
-        cap = abs(float(sol.motion.displacement.as_array()[i])) if sol.success else 0.0
+            best = _farther(sol, _coarse_to_fine(free), i)
+        cap = abs(float(best.motion.displacement.as_array()[i])) if best.success else 0.0
         if seeds:
             k = int(np.argmax([abs(v[i]) for v in moves]))
             guess = seeds[k] if moves[k][i] >= 0 else _reversed(seeds[k])
         else:
-            guess = _rest_start(sol.to_gait(), junction, pp.base.intervals)
+            # the guess stays the seeded optimum's unless it is a poorer kind of gait: the
+            # coarse start's optimum moves a little farther with a wider swing (measured, VIS
+            # dynamic x at N = 40: 2.21 and 2.57 m; from the latter the 0.5 m box corridor's
+            # momentum attempts were all infeasible, even shrunk, and no plan came in 6 min),
+            # or much farther (kino-dynamic theta at N = 60: 0.27 and 0.76 rad; from the
+            # former the 0.5 m goal took 3 attempts, 14 s, from the latter 1 attempt, 0.7 s)
+            seeded = abs(float(sol.motion.displacement.as_array()[i])) if sol.success else 0.0
+            use = sol if sol.success and seeded >= SEEDED_GUESS_FRACTION * cap else best
+            guess = _rest_start(use.to_gait(), junction, pp.base.intervals)
         lib[d] = (cap, guess)
     # every traced polygon both ways round with its measured one-cycle displacement: purely
     # kinematic phases start from those nearest their per-cycle target (see _fewest_cycles)
@@ -592,11 +601,14 @@ def gait_library(pp, system, junction, family) -> dict:
 
 #: The library's optima with momentum are solved twice: from the problem's own seed at N, and
 #: at COARSE_INTERVALS first with that optimum refined at N; the farther along the direction
-#: stands. Which local optimum IPOPT finds from the seed depends on N (measured, VIS
+#: is the capability. Which local optimum IPOPT finds from the seed depends on N (measured, VIS
 #: kino-dynamic "maximize theta": 0.646 rad at N = 20, 0.463 at 30, 0.736 at 40, 0.266 at 60;
 #: at 60 from the N = 20 optimum 0.755 in 67 iterations). A capability found too small
 #: starts the cycle search too high and picks the wrong direction's guess.
 COARSE_INTERVALS = 20
+#: ... and the guess is the seeded optimum's curve if it moves at least this fraction of the
+#: capability (see gait_library).
+SEEDED_GUESS_FRACTION = 0.75
 
 
 def _coarse_to_fine(free):
@@ -622,7 +634,7 @@ def _store_text(key: tuple, family: str) -> str | None:
     (its effort weight, the coarse start), as stable text (None: it holds callables)."""
     from . import library_store
 
-    return library_store.key_text(key + (FAMILY_EFFORT[family], COARSE_INTERVALS))
+    return library_store.key_text(key + (FAMILY_EFFORT[family], COARSE_INTERVALS, SEEDED_GUESS_FRACTION))
 
 
 def _library_key(pp, family, junction) -> tuple:
@@ -1100,6 +1112,11 @@ def _whole_miss(pp, system, phases):
 #: At most this many joint solves try a plan with one cycle fewer (each takes one cycle from
 #: one phase, the longest first; a phase of one cycle is dropped).
 MAX_REDUCTIONS = 4
+#: ... and none starts once the refinement has taken this long (s): each joint solve with
+#: obstacles takes 5-20 s, and the reductions are polish on a plan that already reaches the
+#: goal (measured at N = 40: the snakeboard around a disc, 9 -> 7 cycles in 75 s of
+#: refinement, 12 s of it the first joint solve). ``plan.refinement`` says when it stopped them.
+REFINE_MAX_SECONDS = 30.0
 
 
 def _refine(pp, system, junction, phases, log, tally):
@@ -1126,6 +1143,10 @@ def _refine(pp, system, junction, phases, log, tally):
             "or a phase measured another family")
     while improved and tries < MAX_REDUCTIONS:
         improved = False
+        if time.perf_counter() - t0 > REFINE_MAX_SECONDS:
+            record["stopped"] = f"no more tries after {REFINE_MAX_SECONDS:g} s"
+            log(f"joint       no further reductions: the refinement has taken over {REFINE_MAX_SECONDS:g} s")
+            break
         for i in sorted(range(len(current)), key=lambda i: -current[i].cycles):
             items = [(p.family, p.cycles, p.solution) for p in current]
             fam, n, sol = items[i]
@@ -1141,7 +1162,7 @@ def _refine(pp, system, junction, phases, log, tally):
                 best = current = fewer
                 improved = True
                 break
-            if tries >= MAX_REDUCTIONS:
+            if tries >= MAX_REDUCTIONS or time.perf_counter() - t0 > REFINE_MAX_SECONDS:
                 break
     tally.iterations += record["iterations"]
     record["time_s"] = time.perf_counter() - t0

@@ -227,30 +227,40 @@ def test_the_library_command_solves_the_steady_references_when_asked(cache, monk
     assert f"steady reference phases along {have}" in out
 
 
-@pytest.mark.parametrize("coarse_ok", [True, False])
-def test_the_library_keeps_the_farther_of_the_seeded_and_the_coarse_to_fine_optimum(cache, monkeypatch, coarse_ok):
+@pytest.mark.parametrize(("seeded", "coarse_ok", "capability", "excursion"),
+                         [(0.2, True, 0.7, 0.6), (0.6, True, 0.7, 0.2), (0.2, False, 0.2, 0.2)])
+def test_the_library_keeps_the_farther_of_the_seeded_and_the_coarse_to_fine_optimum(cache, monkeypatch, seeded,
+                                                                                    coarse_ok, capability, excursion):
     """Above COARSE_INTERVALS a momentum family's optimum is solved from its seed and from the
     optimum at COARSE_INTERVALS; the one that moves farther along the direction is the
-    capability (a failed coarse solve leaves the seeded one)."""
+    capability (a failed coarse solve leaves the seeded one). The guess is the seeded
+    optimum's curve unless it moves less than SEEDED_GUESS_FRACTION of the capability."""
     from types import SimpleNamespace
 
     from snakeplan.gaits import HermiteGait
 
     base = Problem(family="kinodynamic", intervals=24)
     pp = planning.PlanProblem(base=base, goal=(1.0, 0.0, 0.0))
-    curve = HermiteGait(np.linspace(0.0, base.period, 5), 0.3 * np.ones((4, 2)), np.zeros((4, 2)), name="c")
+
+    def loop(size):  # a closed curve of excursion 2 size about its centre
+        t = np.linspace(0.0, base.period, 9)[:-1, None] * 2 * np.pi / base.period
+        return HermiteGait(np.linspace(0.0, base.period, 9), size * np.hstack([np.cos(t), np.sin(t)]),
+                           np.zeros((8, 2)), name=f"loop-{size}")
+
     calls = []
 
-    def fake(prob):  # seeded at N: 0.2 along every direction; coarse 0.5; refined from coarse 0.7
+    def fake(prob):  # seeded at N: loop 0.1; coarse 0.5; refined from coarse 0.7 and loop 0.3
         far, ok = ((0.5, coarse_ok) if prob.intervals == planning.COARSE_INTERVALS
-                   else (0.2 if prob.guess is None else 0.7, True))
+                   else (seeded if prob.guess is None else 0.7, True))
+        curve = loop(0.1 if prob.guess is None else 0.3)
         calls.append((prob.intervals, prob.guess is not None))
         return SimpleNamespace(success=ok, to_gait=lambda: curve,
                                motion=SimpleNamespace(displacement=SimpleNamespace(as_array=lambda: np.full(3, far))))
 
     monkeypatch.setattr(planning, "solve", fake)
     lib = _library(pp)
-    expected = 0.7 if coarse_ok else 0.2
-    assert [lib[d][0] for d in ("x", "y", "theta")] == [expected] * 3
+    assert [lib[d][0] for d in ("x", "y", "theta")] == [capability] * 3
     per_direction = [(24, False), (20, False), (24, True)] if coarse_ok else [(24, False), (20, False)]
     assert calls == per_direction * 3
+    for d in ("x", "y", "theta"):  # the chosen loop, moved to start at the junction
+        assert np.ptp(lib[d][1].knot_r[:, 0]) == pytest.approx(excursion, abs=0.02)

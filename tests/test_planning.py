@@ -521,3 +521,32 @@ def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference
     prob = planning._attempt_problem(planning.PlanProblem(base=base, goal=(4.2, 0, 0)), system, np.zeros(2),
                                      "kinodynamic", np.array([4.2, 0.0, 0.0]), 6, np.zeros(3), three, True)
     assert prob.guess is three and prob.repeats == 4
+
+
+def test_the_refinement_tries_no_reduction_after_its_time_budget(monkeypatch):
+    """Once the refinement has taken REFINE_MAX_SECONDS no further joint solve with fewer
+    cycles starts; the record says so, and the accepted joint plan stands."""
+    from types import SimpleNamespace
+
+    from snakeplan import planning
+
+    phases = [SimpleNamespace(family="kinodynamic", cycles=3, solution=None),
+              SimpleNamespace(family="dynamic", cycles=2, solution=None)]
+    asked = []
+
+    def fake_joint(pp, system, junction, items, log, record):  # every joint solve is accepted
+        asked.append([n for _, n, _ in items])
+        record["solves"] += 1
+        return [SimpleNamespace(family=f, cycles=n, solution=None) for f, n, _ in items], True
+
+    monkeypatch.setattr(planning, "_joint", fake_joint)
+    monkeypatch.setattr(planning, "_effort", lambda ph: float(sum(p.cycles for p in ph)))
+    lines = []
+    for budget, expected in [(0.0, [[3, 2]]), (1e9, [[3, 2], [2, 2], [1, 2], [1, 1], [1]])]:
+        asked.clear()
+        monkeypatch.setattr(planning, "REFINE_MAX_SECONDS", budget)
+        best, record = planning._refine(None, None, None, phases, lines.append, planning._Tally())
+        assert asked == expected[:1 + planning.MAX_REDUCTIONS]
+        assert record["accepted"] and best is not None
+        assert ("stopped" in record) == (budget == 0.0)
+    assert any("no further reductions" in line for line in lines)
