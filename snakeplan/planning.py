@@ -7,7 +7,8 @@ and rho, and the whole plan is itself one closed base curve. A purely kinematic 
 its per-cycle displacement d exactly, so n cycles move the robot by d^n on SE(2), and a phase
 needs only a one-cycle NLP with the target d = exp(log(g) / n). A phase with momentum is a
 start-up cycle, n - 2 steady cycles and a stopping cycle (:mod:`snakeplan.ocp.steady`): one
-NLP of three cycles whatever n is.
+NLP of three cycles whatever n is, started from the family's steady reference phase along the
+leg's most demanding direction (:func:`steady_reference`, cached with the gait library).
 
 Strategies:
 
@@ -40,7 +41,8 @@ another, each with its leg fixed; a plan of two or more phases is then refined i
 goal, so displacement is traded between the phases for the least total effort, and a phase's
 cycles are removed while the others can take up its motion (fewer cycles first, then less
 effort). A refinement is kept only if it re-simulates to the goal and to the phases' families
-as the sequential plan was required to; otherwise the sequential plan stands.
+as the sequential plan was required to; otherwise the sequential plan stands. Fewer cycles
+are tried for at most REFINE_MAX_SECONDS.
 """
 
 from __future__ import annotations

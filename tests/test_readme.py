@@ -33,6 +33,23 @@ def test_the_readme_opens_with_install_and_test_commands():
     assert lines[1] == 'pip install ".[test]" && python -m pytest -q'
 
 
+def test_the_module_table_names_every_module():
+    """Every public module of the package is named in README's module table (a package's
+    row covers the modules inside it unless they have a row of their own)."""
+    table = "\n".join(line for line in README.read_text().splitlines() if line.startswith("| `snakeplan."))
+    named = set(re.findall(r"`(snakeplan(?:\.\w+)+)`", table))
+    package = README.parent / "snakeplan"
+    missing = []
+    for path in sorted(package.rglob("*.py")):
+        parts = path.relative_to(package.parent).with_suffix("").parts
+        if any(p.startswith("_") for p in parts) or "__pycache__" in parts:
+            continue
+        name = ".".join(parts)
+        if not any(name == n or (name.startswith(n + ".") and n != "snakeplan") for n in named):
+            missing.append(name)
+    assert missing == [], f"README's module table does not name {missing}"
+
+
 @pytest.mark.slow
 def test_every_readme_command_block_runs_as_printed(tmp_path):
     blocks = _blocks()
