@@ -673,8 +673,9 @@ def steady_reference(pp, system, junction, family, direction: str, log=None):
     the three-cycle curve a, s, b (:mod:`snakeplan.ocp.steady`) of a converged steady phase
     of REFERENCE_CYCLES cycles from rest at the junction to lie.exp(REFERENCE_CYCLES *
     fraction * capability * e_direction), the first of REFERENCE_TRIES that converges, or
-    None when the family cannot move along it or none does. Solved when a plan first needs it and cached like the library (in memory and
-    on disk, :func:`snakeplan.library_store.save_reference`). The reference along
+    None when the family cannot move along it or none does. Solved when a plan first needs
+    it and cached like the library (in memory and on disk, keyed by the library's key and
+    rules and its own, :func:`snakeplan.library_store.save_reference`). The reference along
     -direction is this curve traversed backwards (:func:`_reversed`): reversing time
     inverts the displacement and keeps every constraint."""
     from . import library_store
@@ -683,7 +684,8 @@ def steady_reference(pp, system, junction, family, direction: str, log=None):
     key = _library_key(pp, family, junction) + ("steady reference", direction)
     if key in _LIBRARY:
         return _LIBRARY[key]
-    text = library_store.key_text(key + (FAMILY_EFFORT[family], REFERENCE_CYCLES, REFERENCE_TRIES))
+    # (keyed by the library's rules too: its capability and guess are where the tries start)
+    text = _store_text(key + (REFERENCE_CYCLES, REFERENCE_TRIES, REFERENCE_MAX_SECONDS, PHASE_MAX_ITER), family)
     found, gait = library_store.load_reference(text, __version__, system.m) if text is not None else (False, None)
     if not found:
         cap, guess = gait_library(pp, system, junction, family)[direction]
