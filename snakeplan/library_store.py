@@ -45,6 +45,8 @@ REFERENCE_FORMAT = "snakeplan.steady-reference/1"
 #: Largest entry read (a library of 16 polygons at N = 480 is about 2 MB).
 MAX_ENTRY_BYTES = 32 * 2**20
 DIRECTIONS = ("x", "y", "theta")
+#: What reading a well-signed entry of the wrong shape raises: the entry is not trusted.
+_MALFORMED = (ValueError, TypeError, KeyError, IndexError, AttributeError, SnakeplanError)
 
 
 def folder() -> Path:
@@ -85,7 +87,7 @@ def load(text: str, version: str, m: int):
     data = _read(text, FORMAT, version)
     try:
         return None if data is None else _checked(data, m)
-    except (ValueError, TypeError, KeyError, IndexError, AttributeError, SnakeplanError):
+    except _MALFORMED:
         return None
 
 
@@ -104,7 +106,7 @@ def load_reference(text: str, version: str, m: int):
         if data is None:
             return False, None
         return True, None if data["gait"] is None else _gait(data["gait"], m)
-    except (ValueError, TypeError, KeyError, IndexError, AttributeError, SnakeplanError):
+    except _MALFORMED:
         return False, None
 
 

@@ -571,7 +571,7 @@ def gait_library(pp, system, junction, family) -> dict:
         best = sol
         if family != "kinematic" and pp.base.intervals > COARSE_INTERVALS:
             best = _farther(sol, _coarse_to_fine(free), i)
-        cap = abs(float(best.motion.displacement.as_array()[i])) if best.success else 0.0
+        cap = _along(best, i)
         if seeds:
             k = int(np.argmax([abs(v[i]) for v in moves]))
             guess = seeds[k] if moves[k][i] >= 0 else _reversed(seeds[k])
@@ -582,8 +582,7 @@ def gait_library(pp, system, junction, family) -> dict:
             # momentum attempts were all infeasible, even shrunk, and no plan came in 6 min),
             # or much farther (kino-dynamic theta at N = 60: 0.27 and 0.76 rad; from the
             # former the 0.5 m goal took 3 attempts, 14 s, from the latter 1 attempt, 0.7 s)
-            seeded = abs(float(sol.motion.displacement.as_array()[i])) if sol.success else 0.0
-            use = sol if sol.success and seeded >= SEEDED_GUESS_FRACTION * cap else best
+            use = sol if sol.success and _along(sol, i) >= SEEDED_GUESS_FRACTION * cap else best
             guess = _rest_start(use.to_gait(), junction, pp.base.intervals)
         lib[d] = (cap, guess)
     # every traced polygon both ways round with its measured one-cycle displacement: purely
@@ -620,6 +619,12 @@ def _coarse_to_fine(free):
     return solve(free.replace(guess=coarse.to_gait())) if coarse.success else None
 
 
+def _along(sol, i: int) -> float:
+    """How far a one-cycle solution's re-simulated motion moves along body direction i
+    (0 for a failed solve)."""
+    return abs(float(sol.motion.displacement.as_array()[i])) if sol.success else 0.0
+
+
 def _farther(sol, other, i: int):
     """Of two solutions of one "maximize along i" problem, the one whose re-simulated
     motion moves farther along i (a failed one never)."""
@@ -627,8 +632,7 @@ def _farther(sol, other, i: int):
         return sol
     if not sol.success:
         return other
-    far = [abs(float(s.motion.displacement.as_array()[i])) for s in (sol, other)]
-    return other if far[1] > far[0] else sol
+    return other if _along(other, i) > _along(sol, i) else sol
 
 
 def _store_text(key: tuple, family: str) -> str | None:
@@ -852,8 +856,7 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
             guesses = _nearest_seeds(lib["seeds"], lie.root(leg, n), KINEMATIC_GUESSES)
         for g in guesses:
             t_ph, t_lib = time.perf_counter(), tally.library
-            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally, steady_guess,
-                               repeated=pp.obstacles or fam == "kinematic" or fraction / n <= REPEATED_FRACTION[fam])
+            sol = _solve_phase(pp, system, junction, fam, leg, n, pose, tol, g, log, tally, steady_guess, fraction)
             tally.phases += time.perf_counter() - t_ph - (tally.library - t_lib)  # (a steady reference is library)
             if sol is not None:
                 return fam, n, sol
@@ -945,7 +948,7 @@ def _steady_guess(pp, system, junction, family, direction, negative, log, tally)
 
 
 def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady_guess=None,
-                 repeated=True):
+                 fraction=0.0):
     """A phase of n cycles of ``family`` that moves the robot by ``leg``, or None.
 
     A phase with momentum of n >= 3 cycles is first tried as start-up, n - 2 steady and
@@ -957,9 +960,10 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     cycles. Accepted when the phase, re-simulated in one piece, reaches the leg within
     ``tol`` and measures as its family. ``guess``: a one-cycle gait; ``steady_guess``: a
     callable giving a steady phase's start (a three-cycle curve, or None: ``guess`` three
-    times, :func:`snakeplan.ocp.steady.three_cycle_guess`). ``repeated`` False: a phase
-    that can be steady is not also tried as one cycle repeated (its per-cycle share of the
-    capability is beyond REPEATED_FRACTION: measured, such attempts fail in 4-8 s)."""
+    times, :func:`snakeplan.ocp.steady.three_cycle_guess`). ``fraction``: the leg's need over
+    the library's capability (its most demanding direction); a phase that can be steady is
+    not also tried as one cycle repeated when fraction / n is beyond REPEATED_FRACTION
+    (measured, such attempts fail in 4-8 s)."""
     # (not yet with obstacles: the keep-out rows, one per point, repetition and disc, made each
     # steady attempt run into the wall-time limit in the wheels test, 35 s twice)
     if not (_is_steady(system, family, n) and not pp.obstacles):
@@ -969,7 +973,7 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     # 0.5, pi/4) at N = 40: steady 300 iterations in 14 s without converging, repeated 41
     # iterations in 0.6 s): the repeated cycle first
     order = (False, True) if n == 2 else (True, False)
-    for steady in order if repeated else (True,):
+    for steady in order if fraction / n <= REPEATED_FRACTION[family] else (True,):
         start = guess
         if steady and steady_guess is not None:
             start = steady_guess() or guess
