@@ -107,7 +107,7 @@ def main(argv=None):
             rep = verify(path)
             vt = time.perf_counter() - t2
             err = next(c.worst for c in rep.checks if c.name == "goal (full model)")
-            solves = sum((" n = " in t) or t.startswith("joint") for t in pl.tried)  # phase and joint solves
+            solves = pl.solves  # phase attempts, corrections, closing re-aims and joint solves
             rec = pl.refinement
             refined = "-" if rec is None else f"{rec['cycles_before']}->{rec['cycles_after']} {rec['time_s']:.0f}s"
             print(f"{label:<28} {dt:7.1f} {dt / first:6.2f} {dt / gait_s:6.1f} {len(pl.phases):6d} {pl.cycles:6d} {solves:6d} "

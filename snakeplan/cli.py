@@ -477,6 +477,7 @@ def _plan_command(args, verifier) -> int:
     if rec is not None:
         how += (f", refined jointly: {rec['cycles_before']} -> {rec['cycles_after']} cycles, effort "
                 f"{rec['effort_before']:.3g} -> {rec['effort_after']:.3g}" if rec["accepted"]
+                else f", joint refinement {rec['stopped']}" if rec["solves"] == 0 and "stopped" in rec
                 else ", joint refinement found nothing better")
     print(f"{pp.name}: {pl.message} ({how}), {pl.iterations} IPOPT iterations, {pl.solve_time:.1f} s")
     for k, ph in enumerate(data["plan"]["phases"]):

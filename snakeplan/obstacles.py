@@ -275,3 +275,38 @@ def from_text(text: str):
 def signed_distance(obstacles, points) -> np.ndarray:
     """(n_obstacles, n) exact signed distances (m) from points (n, 2)."""
     return np.array([ob.distance(points) for ob in obstacles]).reshape(len(obstacles), -1)
+
+
+#: Spacing (m) of the points a link is sampled at by :func:`footprint_clearance`.
+LINK_SPACING = 0.005
+
+
+def footprint_clearance(obstacles, poses, r=None, robot=None, keep_out: str = "origin") -> float:
+    """The closest approach (m; negative: inside) to the obstacles of a robot at world poses
+    ``poses`` (n, 3) with base configurations ``r`` (n, m): of its body origin, and by
+    ``keep_out`` of its wheels' contact points (``wheels``) and links (``body``) of
+    ``robot``'s drawing. Points are exact; a link is sampled every LINK_SPACING or closer and
+    the distance, 1-Lipschitz along it, bounded below by the samples' least minus half the
+    spacing."""
+    P = np.asarray(poses, dtype=float).reshape(-1, 3)
+    if not obstacles or not len(P):
+        return math.inf
+    c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
+
+    def world(B):  # body-frame points (n, k, 2) -> world points (n * k, 2)
+        x = P[:, 0:1] + c * B[..., 0] - s * B[..., 1]
+        y = P[:, 1:2] + s * B[..., 0] + c * B[..., 1]
+        return np.stack([x.ravel(), y.ravel()], axis=1)
+
+    groups = [(P[:, :2], 0.0)]
+    if keep_out != "origin" and robot is not None:
+        d = robot.drawing(np.asarray(r, dtype=float).reshape(len(P), -1))
+        groups.append((world(d["wheel_contacts"]), 0.0))
+        if keep_out == "body" and d["links"].size:
+            L = d["links"]  # (n, nl, 2, 2)
+            length = float(np.max(np.linalg.norm(L[:, :, 1] - L[:, :, 0], axis=-1)))
+            k = max(2, math.ceil(length / LINK_SPACING) + 1)
+            u = np.linspace(0.0, 1.0, k)[None, None, :, None]
+            S = L[:, :, None, 0] + u * (L[:, :, None, 1] - L[:, :, None, 0])  # (n, nl, k, 2)
+            groups.append((world(S.reshape(len(P), -1, 2)), 0.5 * length / (k - 1)))
+    return min(float(np.min(ob.distance(Q))) - slack for ob in obstacles for Q, slack in groups)

@@ -29,8 +29,11 @@ Strategies:
 
 Obstacles (discs, boxes, convex polygons: :mod:`snakeplan.obstacles`) keep the body origin
 out (``keep_out = "wheels"``: and every wheel's contact point; ``"body"``: and every link of
-the robot's drawing), at every collocation point of every cycle, with a clearance for what
-happens between the points; the verifier checks the re-simulated trace on a dense grid.
+the robot's drawing), with a clearance; the verifier checks the re-simulated trace on a dense
+grid. A phase with momentum among obstacles repeats one rest-to-rest cycle; it is solved
+first without keep-out rows and kept if its re-simulated footprint keeps the clearance,
+else solved again with the rows at every collocation point of every cycle
+(:func:`_clear_or_kept_out`).
 
 A sequential plan that stands is re-simulated in one piece and its last phase re-aimed by
 the whole plan's miss (:func:`_closed`).
@@ -42,7 +45,8 @@ goal, so displacement is traded between the phases for the least total effort, a
 cycles are removed while the others can take up its motion (fewer cycles first, then less
 effort). A refinement is kept only if it re-simulates to the goal and to the phases' families
 as the sequential plan was required to; otherwise the sequential plan stands. Fewer cycles
-are tried for at most REFINE_MAX_SECONDS.
+are tried for at most REFINE_MAX_SECONDS, and a plan of more than REFINE_MAX_PHASES phases is
+not refined.
 """
 
 from __future__ import annotations
@@ -263,6 +267,9 @@ class Plan:
     refinement: dict | None = None
     #: Seconds per stage: library, phase solves, refinement, search (see :func:`_stages`).
     stages: dict = field(default_factory=dict)
+    #: NLP solves the plan took: phase attempts and their corrections, the closing re-aims and
+    #: the joint refinement's solves (the gait library's, cached, not counted).
+    solves: int = 0
 
     @property
     def cycles(self) -> int:
@@ -380,11 +387,12 @@ def _plan(pp, system, junction, t0, tried, tally, log) -> Plan:
         fams = ", ".join(pp.families)
         msg = (f"goal ({', '.join(f'{v:g}' for v in pp.goal)}) from ({', '.join(f'{v:g}' for v in pp.start)}) "
                f"is not reachable with {fams} gaits in at most {pp.max_cycles} cycles per phase under these "
-               f"limits ({sum(' n = ' in t for t in tried)} phase solves tried; plan.tried says why)")
+               f"limits ({tally.solves} phase solves tried; plan.tried says why)")
         return Plan(pp, system, [], False, msg, pp.strategy, elapsed, tally.iterations, tried,
-                    stages=_stages(tally, None, elapsed))
+                    stages=_stages(tally, None, elapsed), solves=tally.solves)
     return Plan(pp, system, result, True, f"{len(result)} phase(s), {sum(p.cycles for p in result)} cycles",
-                strategy, elapsed, tally.iterations, tried, refinement, _stages(tally, refinement, elapsed))
+                strategy, elapsed, tally.iterations, tried, refinement, _stages(tally, refinement, elapsed),
+                tally.solves + (refinement["solves"] if refinement is not None else 0))
 
 
 def _in_the_way(pp) -> list:
@@ -438,10 +446,12 @@ def _turn_move_turn(g) -> list:
 
 @dataclass
 class _Tally:
-    """What a plan's stages add up as they run: IPOPT iterations, seconds in the gait library,
-    the phase solves and the corridor search, and the last phase attempt's IPOPT status."""
+    """What a plan's stages add up as they run: IPOPT iterations, phase NLP solves, seconds in
+    the gait library, the phase solves and the corridor search, and the last phase attempt's
+    IPOPT status."""
 
     iterations: int = 0
+    solves: int = 0
     library: float = 0.0
     phases: float = 0.0
     corridor: float = 0.0
@@ -833,6 +843,11 @@ def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
         if _is_steady(system, fam, n) and not pp.obstacles:
             n = max(n, min(math.ceil(ratio / REPEATED_FRACTION[fam] - 1e-9),
                            math.ceil(ratio + START_STOP_DEFICIT[fam] - 1e-9)))
+        elif fam in REPEATED_FRACTION and pp.obstacles:
+            # with obstacles a phase is one cycle repeated, which moves at most that fraction of
+            # the library's capability (measured, VIS box corridor at N = 40: the 2 m leg in one
+            # or two cycles, 0.97 and 0.49 of it for kino-dynamic, four attempts failed in 13 s)
+            n = max(n, math.ceil(ratio / REPEATED_FRACTION[fam] - 1e-9))
         if n > pp.max_cycles:
             log(f"{fam:<11} needs >= {n} cycles (library: {', '.join(f'{c:.3g}' for c in caps)} per cycle; "
                 f"limit {pp.max_cycles})")
@@ -928,8 +943,9 @@ STEADY_MAX_ITER = 120
 #: converged attempt takes 0.5-7 s there, a converged joint refinement with obstacles 1.5-12 s
 #: at N = 40; one that ran into the former 30 s limit had not converged).
 PHASE_MAX_SECONDS = 20.0
-#: ... and this many for one repeated cycle without obstacles: a one-cycle NLP (converged
-#: attempts at N = 60 take 0.5-3 s; the VIS's 5 m goal in 3 cycles ran into 20 s unconverged).
+#: ... and this many for one repeated cycle: a one-cycle NLP (converged attempts at N = 60
+#: take 0.5-3 s, with keep-out rows 1-3 s; the VIS's 5 m goal in 3 cycles ran into 20 s
+#: unconverged, and so did a 2-cycle leg around a disc with the rows).
 REPEATED_MAX_SECONDS = 8.0
 #: Steady phases start from the library's rest-to-rest gait three times, its excursion from
 #: the junction scaled by this: the steady cycles coast, so they need less than the one-cycle
@@ -964,9 +980,9 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     the library's capability (its most demanding direction); a phase that can be steady is
     not also tried as one cycle repeated when fraction / n is beyond REPEATED_FRACTION
     (measured, such attempts fail in 4-8 s)."""
-    # (not yet with obstacles: the keep-out rows, one per point, repetition and disc, made each
-    # steady attempt run into the wall-time limit in the wheels test, 35 s twice)
-    if not (_is_steady(system, family, n) and not pp.obstacles):
+    if pp.obstacles and family != "kinematic":
+        return _clear_or_kept_out(pp, system, junction, family, leg, n, pose, tol, guess, log, tally)
+    if not _is_steady(system, family, n):
         return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
     # two cycles: start-up and stop with no steady cycle between, which one cycle of half the
     # leg, repeated, often does as well from an NLP a third the size (measured, VIS to (1,
@@ -981,6 +997,40 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
         if sol is not None:
             return sol
     return None
+
+
+def _clear_or_kept_out(pp, system, junction, family, leg, n, pose, tol, guess, log, tally):
+    """A phase with momentum among obstacles: one cycle repeated n times, solved first without
+    the keep-out rows (a smaller NLP that converges where it can); kept if its re-simulated
+    footprint stays the clearance clear of every obstacle, else solved again with the rows,
+    from it. None, without the rows, if the phase cannot be had even without them."""
+    from .obstacles import footprint_clearance
+    from .simulate import evaluate
+
+    free = _attempt(pp.replace(obstacles=()), system, junction, family, leg, n, pose, tol, guess, log, tally,
+                    steady=False)
+    if free is None:
+        return None
+    m = evaluate(system, free.to_gait(), cycles=n, rho0=0.0, start=pose, samples_per_cycle=FOOTPRINT_SAMPLES)
+    gap = footprint_clearance(pp.obstacles, m.pose, m.r, system.robot, pp.keep_out)
+    if gap >= pp.clearance:
+        log(f"{family:<11} n = {n:3d}  clear of the obstacles by {gap:.3f} m without keep-out rows")
+        return free
+    log(f"{family:<11} n = {n:3d}  comes within {gap:+.3f} m of an obstacle: again with keep-out rows")
+    kept = _attempt(pp, system, junction, family, leg, n, pose, tol, free, log, tally, steady=False)
+    if kept is None:
+        # a free cycle that runs deep into an obstacle can be a poor start for the rows, which
+        # must push it out, and the guess it came from a better one (measured, VIS around a
+        # disc at N = 40: 2 cycles from the free one, 0.096 m deep, reached the iteration limit,
+        # from the guess converged; over that detour and the three bench scenes the free
+        # solution first took 0-4 s less in all than the guess first)
+        kept = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
+    return kept
+
+
+#: Samples per cycle of the footprint check of a phase solved without keep-out rows (the
+#: verifier's dense grid is as fine).
+FOOTPRINT_SAMPLES = 400
 
 
 #: A converged phase whose re-simulation misses its leg by more than the tolerance but less
@@ -1007,6 +1057,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
     for correction in range(MAX_CORRECTIONS + 1):
         prob = _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady)
         sol = solve(prob)
+        tally.solves += 1
         tally.iterations += sol.iterations
         tally.last_status = sol.return_status
         iters += sol.iterations
@@ -1063,7 +1114,7 @@ def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady):
                                        name=f"obstacle {k + 1}", where="path")
                 W = lie.compose(W, target)
     # an attempt that has not converged by then rarely does: the search tries another count
-    seconds = PHASE_MAX_SECONDS if steady or pp.obstacles else REPEATED_MAX_SECONDS
+    seconds = PHASE_MAX_SECONDS if steady else REPEATED_MAX_SECONDS
     iters = STEADY_MAX_ITER if steady else PHASE_MAX_ITER
     return prob.replace(solver={"max_iter": iters, "max_wall_time": seconds, **pp.base.solver})
 
@@ -1092,6 +1143,7 @@ def _closed(pp, system, junction, phases, log, tally):
         prob = _attempt_problem(pp, system, junction, last.family, aim, last.cycles, last.pose_start,
                                 last.solution, steady)
         sol = solve(prob)
+        tally.solves += 1
         tally.iterations += sol.iterations
         if not _usable(sol):
             log(f"closing     phase {len(phases)}: no ({sol.return_status})")
@@ -1125,6 +1177,16 @@ MAX_REDUCTIONS = 4
 #: goal (measured at N = 40: the snakeboard around a disc, 9 -> 7 cycles in 75 s of
 #: refinement, 12 s of it the first joint solve). ``plan.refinement`` says when it stopped them.
 REFINE_MAX_SECONDS = 30.0
+#: ... and a reduction's IPOPT stops when that budget is spent, but not before this many
+#: seconds (s): the reductions that converged on the VIS bench scenes took 1.1-3.9 s of IPOPT
+#: but one (12.8 s) at N = 40 and 2.1-3.9 s at N = 60; one that began just before 30 s ran
+#: on to 44 s of refinement, for nothing.
+REFINE_MIN_SECONDS = 5.0
+#: A plan of more phases is not refined: its joint NLP costs many times the phases' own solves
+#: and rarely converges (measured, snakeboard at N = 40, from phases solved in 3.8 and 4.5 s:
+#: around a disc, 9 phases, the joint solve converged after 24 s to a phase of another family;
+#: past three discs, 12 phases, 114 iterations in 20 s, unconverged).
+REFINE_MAX_PHASES = 6
 
 
 def _refine(pp, system, junction, phases, log, tally):
@@ -1134,6 +1196,12 @@ def _refine(pp, system, junction, phases, log, tally):
     t0 = time.perf_counter()
     record = {"effort_before": _effort(phases), "cycles_before": sum(p.cycles for p in phases),
               "solves": 0, "iterations": 0, "accepted": False}
+    if len(phases) > REFINE_MAX_PHASES:
+        record.update(effort_same_cycles=None, effort_after=record["effort_before"],
+                      cycles_after=record["cycles_before"], time_s=time.perf_counter() - t0,
+                      stopped=f"not tried: {len(phases)} phases, more than the {REFINE_MAX_PHASES} refined jointly")
+        log(f"joint       {record['stopped']}")
+        return phases, record
     best, worth_fewer = _joint(pp, system, junction, [(p.family, p.cycles, p.solution) for p in phases], log, record)
     # the trade alone, at the sequential plan's cycles
     record["effort_same_cycles"] = None if best is None else _effort(best)
@@ -1164,8 +1232,14 @@ def _refine(pp, system, junction, phases, log, tally):
                 del items[i]
             else:
                 items[i] = (fam, n - 1, sol)
+            if not _within_reach(pp, system, junction, items):
+                log(f"joint       {' + '.join(f'{n} {fam}' for fam, n, _ in items)}: not tried (beyond the "
+                    "gait library's capabilities)")
+                continue
             tries += 1
-            fewer, _ = _joint(pp, system, junction, items, log, record)
+            # (and it ends by the budget: IPOPT gets the time left, at least REFINE_MIN_SECONDS)
+            left = max(REFINE_MIN_SECONDS, REFINE_MAX_SECONDS - (time.perf_counter() - t0))
+            fewer, _ = _joint(pp, system, junction, items, log, record, seconds=min(PHASE_MAX_SECONDS, left))
             if fewer is not None:
                 best = current = fewer
                 improved = True
@@ -1181,6 +1255,21 @@ def _refine(pp, system, junction, phases, log, tally):
     return best, record
 
 
+def _within_reach(pp, system, junction, items) -> bool:
+    """Whether phases of these (family, cycles, _) can turn the robot from the start heading
+    to the goal's by the gait library's capabilities: headings add on SE(2), and a cycle of
+    family f turns the robot by at most cap_theta(f), the most the library's optimum turns (the
+    bound a leg's cycle count starts from; a local optimum, so a bound as good as it is).
+    Translations have no such bound: the library's optima move along x or y alone, and a
+    cycle that turns as it moves goes farther (measured, snakeboard at N = 40: one
+    kino-dynamic cycle moved 1.58 m to (1.5, 0.5, pi/2), its library's x optimum 1.19 m).
+    (Measured, VIS around a disc at N = 40: a 1-cycle plan for a pi/4 turn, where the library
+    turns 0.736 rad per cycle, two joint solves failed in 19 s.)"""
+    turn = abs(float(lie.wrap_angle(pp.goal[2] - pp.start[2])))
+    can_turn = sum(n * gait_library(pp, system, junction, fam)["theta"][0] for fam, n, _ in items)
+    return turn <= can_turn + 1e-9
+
+
 def _effort(phases) -> float:
     """The plan's total effort: each phase's cycles times its per-cycle effort term (the phase
     NLPs' objective: their targets are constraints, and every transcribed cycle follows the
@@ -1188,15 +1277,15 @@ def _effort(phases) -> float:
     return float(sum(p.effort for p in phases))
 
 
-def _joint(pp, system, junction, items, log, record):
-    """One joint solve of the phases ``items`` = [(family, cycles, Solution to start from)]:
-    (the refined PlanPhases, or None unless IPOPT converged and every phase, re-simulated,
-    is of its family and the phases compose to the goal within half the plan's tolerance;
-    whether fewer cycles are worth trying from here: IPOPT converged and every phase is of
-    its family)."""
+def _joint(pp, system, junction, items, log, record, seconds=PHASE_MAX_SECONDS):
+    """One joint solve of the phases ``items`` = [(family, cycles, Solution to start from)],
+    IPOPT stopped after ``seconds``: (the refined PlanPhases, or None unless IPOPT converged
+    and every phase, re-simulated, is of its family and the phases compose to the goal within
+    half the plan's tolerance; whether fewer cycles are worth trying from here: IPOPT
+    converged and every phase is of its family)."""
     label = " + ".join(f"{n} {fam}" for fam, n, _ in items)
     try:
-        return _joint_solve(pp, system, junction, items, label, log, record)
+        return _joint_solve(pp, system, junction, items, label, log, record, seconds)
     except (RuntimeError, SnakeplanError) as exc:
         # a failed refinement is not a failed plan: the sequential phases stand
         reraise(exc)
@@ -1204,14 +1293,12 @@ def _joint(pp, system, junction, items, log, record):
         return None, False
 
 
-def _joint_solve(pp, system, junction, items, label, log, record):
+def _joint_solve(pp, system, junction, items, label, log, record, seconds):
     """Build and solve one joint NLP (see :func:`_joint`), and check its phases: (phases or
     None, whether fewer cycles are worth trying)."""
     from .ocp.multiphase import JointNLP, JointPhase
     from .ocp.solve import _transcription, ipopt_options
     from .ocp.steady import steady_phase_problem, three_cycle_guess
-    from .simulate import evaluate
-    from .solution import SOLUTION_FAMILY_TOL, Solution
 
     specs, guess = [], []
     for i, (fam, n, sol) in enumerate(items):
@@ -1236,13 +1323,51 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         guess.append(sol.x if same else tr.guess_from_gait(start, prob))
     nlp = JointNLP(specs, system, pp.start, pp.displacement, guess,
                    obstacles=pp.obstacles, clearance=pp.clearance, keep_out=pp.keep_out)
-    res = nlp.solve({"max_iter": PHASE_MAX_ITER, "max_wall_time": PHASE_MAX_SECONDS, **ipopt_options(pp.base)})
-    record["solves"] += 1
-    record["iterations"] += res.iterations
-    if not res.success:
-        log(f"joint       {label}: no ({res.return_status}, {res.iterations} it)")
-        return None, False
-    phases, pose, t, moved = [], np.array(pp.start), 0.0, np.zeros(3)
+    options = {"max_iter": PHASE_MAX_ITER, "max_wall_time": float(seconds), **ipopt_options(pp.base)}
+    res, its, secs, aim = None, [], 0.0, nlp.target.copy()
+    for correction in range(MAX_CORRECTIONS + 1):
+        res = nlp.solve(options, start=res)
+        record["solves"] += 1
+        record["iterations"] += res.iterations
+        its.append(res.iterations)
+        secs += res.solve_time
+        how = f"{its[0]} it" + (f" + {len(its) - 1} correction{'s' if len(its) > 2 else ''} "
+                                f"({' + '.join(map(str, its[1:]))} it)" if len(its) > 1 else "")
+        if not res.success:
+            log(f"joint       {label}: no ({res.return_status}, {how})")
+            return None, correction > 0  # (a converged joint solve came before the correction)
+        phases, why = _joint_phases(pp, system, items, specs, nlp, res)
+        if phases is None:
+            log(f"joint       {label}: no ({why})")
+            return None, False
+        # the whole plan in one re-simulation, as verify does: a phase ends with rho = 0 only to
+        # the collocation error, and what is left carries into the next phase (measured: a
+        # 5-cycle plan whose phases composed to 3e-4 missed by 1.5e-3 in one piece)
+        err, E = _whole_miss(pp, system, phases)
+        ok = err <= 0.5 * pp.tolerance
+        if ok or err > CORRECTABLE:
+            break
+        # only the collocation error keeps the plan from the goal: the composition re-aimed by
+        # the miss, warm, as a phase attempt is corrected (measured, VIS around a disc at N = 40:
+        # 6.1e-4 from the goal, then 7.0e-7 after one correction of 7 iterations)
+        nlp.retarget(lie.compose(nlp.target, E))
+    if ok and len(its) > 1:
+        # the legs record what the phases reach, as a corrected phase's leg does: composed, the
+        # goal (the last leg takes back the re-aiming; the NLP's own legs compose to the aim)
+        last = phases[-1]
+        phases[-1] = replace(last, leg=lie.compose(last.leg, lie.relative(nlp.target, aim)))
+    log(f"joint       {label}: {'ok' if ok else 'no'} ({how}, {secs:.1f} s, effort {res.objective:.4g}, "
+        f"error {err:.1e})")
+    return (phases if ok else None), True
+
+
+def _joint_phases(pp, system, items, specs, nlp, res):
+    """(the PlanPhases of a converged joint solve, '') or (None, why): every phase, re-simulated
+    from rest, must measure as its family."""
+    from .simulate import evaluate
+    from .solution import SOLUTION_FAMILY_TOL, Solution
+
+    phases, pose, t = [], np.array(pp.start), 0.0
     for i, ((fam, n, _), spec, tr) in enumerate(zip(items, specs, nlp.trs)):
         sol = Solution.from_nlp(problem=spec.problem, system=system, transcription=tr, x=res.x[i],
                                 objective=res.phase_objective[i], g=res.g[i], lam_x=res.lam_x[i],
@@ -1254,22 +1379,11 @@ def _joint_solve(pp, system, junction, items, label, log, record):
         if m.family != fam:
             # (fewer cycles do not mend this: measured, the snakeboard to 10 m at N = 60, the
             # turn phase measured none at the sequential cycles and in all 3 reductions, 13 s)
-            log(f"joint       {label}: no (phase {i + 1} measured {m.family})")
-            return None, False
-        moved = lie.compose(moved, m.displacement.as_array())
+            return None, f"phase {i + 1} measured {m.family}"
         phases.append(phase)
         pose = lie.compose(pose, res.legs[i])
         t += phase.duration
-    err = lie.pose_error(moved, pp.displacement)
-    if err <= 0.5 * pp.tolerance:
-        # and the whole plan in one re-simulation, as verify does: a phase ends with rho = 0 only
-        # to the collocation error, and what is left carries into the next phase (measured: a
-        # 5-cycle plan whose phases composed to 3e-4 missed by 1.5e-3 in one piece)
-        err = max(err, _whole_miss(pp, system, phases)[0])
-    ok = err <= 0.5 * pp.tolerance
-    log(f"joint       {label}: {'ok' if ok else 'no'} ({res.iterations} it, {res.solve_time:.1f} s, "
-        f"effort {res.objective:.4g}, error {err:.1e})")
-    return (phases if ok else None), True
+    return phases, ""
 
 
 def _keep_out(W, ob, clearance, robot, keep_out):

@@ -85,7 +85,11 @@ def test_coupling_rows_are_the_composed_poses(joint):
     total = lie.compose(D_a, lie.power(d_b, 3))
     goal_rel = lie.relative(np.array(START), np.array(GOAL))
     rows = np.array(ca.Function("c", [nlp.nlp["x"]], [nlp.coupling])(x0).full()).ravel()
-    np.testing.assert_allclose(rows[:3] + nlp.target, total, atol=EXACT)
+    # (the rows are the composition itself, bounded by the target on both sides)
+    np.testing.assert_allclose(rows[:3], total, atol=EXACT)
+    i = nlp.lbg.size - rows.size
+    np.testing.assert_array_equal(nlp.lbg[i:i + 3], nlp.target)
+    np.testing.assert_array_equal(nlp.ubg[i:i + 3], nlp.target)
     # the heading target is the goal's, up to a whole turn
     turns = (nlp.target[2] - goal_rel[2]) / (2 * math.pi)
     np.testing.assert_allclose(nlp.target[:2], goal_rel[:2], atol=EXACT)
@@ -142,3 +146,32 @@ def test_phases_of_the_same_structure_get_their_own_variables():
     assert X.numel() == 2 * guess.size
     assert ca.depends_on(nlp.coupling, nlp.trs[0].x) and ca.depends_on(nlp.coupling, nlp.trs[1].x)
     ca.Function("x", [X], [X])  # CasADi refuses inputs that repeat a symbol ("not independent")
+
+
+def test_a_retargeted_joint_nlp_is_solved_warm_to_its_new_goal():
+    """retarget moves the composition's bounds (a whole turn of heading kept as the guess
+    had it), not the NLP; a warm solve from the first optimum reaches the new target to
+    IPOPT's tolerance in fewer iterations than the cold solve took."""
+    system = sp.systems.get("variable_inertia_snakeboard")
+    phases = [JointPhase(_phase("kinodynamic", 1, "a"), 1), JointPhase(_phase("kinodynamic", 1, "b"), 2)]
+    guesses = [_transcription(ph.problem, system).guess_from_gait(default_guess(ph.problem, system, seed=5))
+               for ph in phases]
+    goal = np.array([0.3, 0.1, 0.2])
+    nlp = JointNLP(phases, system, (0.0, 0.0, 0.0), goal, guesses)
+    cold = nlp.solve({"max_iter": 300})
+    assert cold.success, cold.return_status
+    legs = ca.Function("legs", [nlp.nlp["x"]], [nlp.coupling[:3]])
+
+    def reached(res):
+        return np.array(legs(np.concatenate(res.x)).full()).ravel()
+
+    np.testing.assert_allclose(reached(cold), goal, atol=1e-9)
+    built = nlp.nlp
+    nudged = goal + np.array([2e-3, -1e-3, 2 * math.pi + 1e-3])  # a whole turn more: the same heading
+    nlp.retarget(nudged)
+    assert nlp.nlp is built
+    np.testing.assert_allclose(nlp.target, goal + np.array([2e-3, -1e-3, 1e-3]), atol=EXACT)
+    warm = nlp.solve({"max_iter": 300}, start=cold)
+    assert warm.success, warm.return_status
+    np.testing.assert_allclose(reached(warm), nlp.target, atol=1e-9)
+    assert warm.iterations < cold.iterations

@@ -201,3 +201,47 @@ def test_plan_files_carry_the_obstacles_data_forms(tmp_path):
     path.write_text(head + 'obstacles = [{polygon = [[0, 0], [2, 0], [1, 0.2], [2, 1], [0, 1]]}]\n')
     with pytest.raises(InputError, match=r"p.toml: key goal.obstacles\[0\]: a polygon must be convex"):
         load_plan_problem(path)
+
+
+class _Robot:
+    """A stand-in robot: two wheel contacts and two links fixed in the body frame, whatever r."""
+
+    wheels = ((0.3, 0.1), (-0.2, -0.15))
+    links = (((0.0, 0.0), (0.4, 0.0)), ((-0.25, 0.2), (0.1, -0.3)))
+
+    def drawing(self, r):
+        n = len(np.atleast_2d(r))
+        return {"wheel_contacts": np.broadcast_to(np.array(self.wheels), (n, 2, 2)),
+                "links": np.broadcast_to(np.array(self.links), (n, 2, 2, 2))}
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(shapes, min_size=1, max_size=3), st.integers(0, 2**32 - 1))
+def test_footprint_clearance_is_exact_for_points_and_a_close_lower_bound_for_links(obs, seed):
+    """Against shapely on every placed point and link: the origin and the wheels exactly, the
+    links from below and within half the link spacing."""
+    rng = np.random.default_rng(seed)
+    poses = np.column_stack([rng.uniform(-3, 3, (20, 2)), rng.uniform(-math.pi, math.pi, 20)])
+    robot = _Robot()
+
+    def placed(P):  # body-frame point -> world points (20, 2)
+        c, s_ = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        return np.column_stack([poses[:, 0] + c * P[0] - s_ * P[1], poses[:, 1] + s_ * P[0] + c * P[1]])
+
+    def exact(geoms):
+        return min(float(np.min(signed_gaps(geoms, obstacle_shape(ob.to_data())))) for ob in obs)
+
+    points = [poses[:, :2]] + [placed(w) for w in robot.wheels]
+    want_points = min(exact(shapely.points(P)) for P in points)
+    want_origin = exact(shapely.points(poses[:, :2]))
+    segs = [shapely.linestrings(np.stack([placed(a), placed(b)], axis=1)) for a, b in robot.links]
+    want_body = min([want_points] + [exact(g) for g in segs])
+    r = np.zeros((20, 2))
+    assert O.footprint_clearance(obs, poses, r, robot, "origin") == pytest.approx(want_origin, abs=EXACT)
+    assert O.footprint_clearance(obs, poses, r, robot, "wheels") == pytest.approx(want_points, abs=EXACT)
+    got = O.footprint_clearance(obs, poses, r, robot, "body")
+    if want_body > 0:
+        assert want_body - O.LINK_SPACING / 2 - EXACT <= got <= want_body + EXACT
+    else:  # a link meets an obstacle (verify's depth of a crossing link is its own estimate)
+        assert got <= EXACT
+    assert O.footprint_clearance((), poses) == math.inf

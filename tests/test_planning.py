@@ -327,6 +327,7 @@ def test_joint_refinement_trades_motion_between_phases_and_removes_cycles(tmp_pa
     assert pl.success, pl.message
     rec = pl.refinement
     assert rec["accepted"] and rec["cycles_before"] == 3 and pl.strategy == "turn-move-turn"
+    assert pl.solves >= 3 + rec["solves"]  # a solve at least per sequential phase, and the joint ones
     assert rec["effort_same_cycles"] < 0.5 * rec["effort_before"]
     assert rec["cycles_after"] == pl.cycles < rec["cycles_before"]
     assert any(t.startswith("joint") for t in pl.tried)
@@ -348,16 +349,17 @@ def test_joint_refinement_trades_motion_between_phases_and_removes_cycles(tmp_pa
     assert seq.success and seq.refinement is None and len(seq.phases) == seq.cycles == 3
     # a disc of 0.1 m centred on the refined trace where it passes nearest (0.75, 0.25): the
     # joint NLP places each phase's points at the poses its own earlier phases reach, so the
-    # refined plan must go around it (measured: 3 -> 2 cycles, 0.0497 m clear, clearance 0.05)
+    # refined plan must go around it, which costs a cycle (measured: 4 -> 2 cycles, the one
+    # cycle of the free plan not found, 0.11 m clear)
     W = pl.motion().pose
     k = int(np.argmin(np.hypot(W[:, 0] - 0.75, W[:, 1] - 0.25)))
     ob = Disc(float(W[k, 0]), float(W[k, 1]), 0.1)
     around = plan(pp.replace(obstacles=(ob,)))
     assert around.success and around.refinement["accepted"], around.message
-    assert around.refinement["cycles_after"] < around.refinement["cycles_before"]
+    assert pl.cycles < around.refinement["cycles_after"] < around.refinement["cycles_before"]
     full = around.motion(full_model=True).pose
     gap = float(np.min(np.hypot(full[:, 0] - ob.x, full[:, 1] - ob.y) - ob.radius))
-    assert 0.0 < gap <= pp.clearance + 0.01
+    assert gap >= pp.clearance - 1e-3  # (the NLP keeps the collocation points the clearance out)
     path = tmp_path / "refined-around.json"
     save_plan(around, path)
     rep = verify(path)
@@ -373,6 +375,7 @@ def test_an_unreachable_goal_is_reported_not_planned(tmp_path, capsys):
     # 5 m at <= 0.156 m per cycle (the gait library's capability along x)
     needs = [int(re.search(r"needs >= (\d+) cycles", t).group(1)) for t in pl.tried if "needs >=" in t]
     assert needs and min(needs) >= 30
+    assert pl.solves == 0 and "(0 phase solves tried;" in pl.message  # the bound, not a solve, said no
     data = plan_to_dict(pl)
     assert data["status"] == {**data["status"], "success": False, "return_status": "Not_Reachable"}
     out = tmp_path / "far.json"
@@ -534,13 +537,14 @@ def test_the_refinement_tries_no_reduction_after_its_time_budget(monkeypatch):
               SimpleNamespace(family="dynamic", cycles=2, solution=None)]
     asked = []
 
-    def fake_joint(pp, system, junction, items, log, record):  # every joint solve is accepted
+    def fake_joint(pp, system, junction, items, log, record, seconds=None):  # every joint solve is accepted
         asked.append([n for _, n, _ in items])
         record["solves"] += 1
         return [SimpleNamespace(family=f, cycles=n, solution=None) for f, n, _ in items], True
 
     monkeypatch.setattr(planning, "_joint", fake_joint)
     monkeypatch.setattr(planning, "_effort", lambda ph: float(sum(p.cycles for p in ph)))
+    monkeypatch.setattr(planning, "_within_reach", lambda *a: True)
     lines = []
     for budget, expected in [(0.0, [[3, 2]]), (1e9, [[3, 2], [2, 2], [1, 2], [1, 1], [1]])]:
         asked.clear()
@@ -550,3 +554,66 @@ def test_the_refinement_tries_no_reduction_after_its_time_budget(monkeypatch):
         assert record["accepted"] and best is not None
         assert ("stopped" in record) == (budget == 0.0)
     assert any("no further reductions" in line for line in lines)
+
+
+def _fake_library(monkeypatch):
+    """Every family's library moves 1 m along x, 0.5 m along y and turns 0.5 rad per cycle."""
+    from snakeplan import planning
+
+    monkeypatch.setattr(planning, "gait_library", lambda pp, system, junction, family:
+                        {"x": (1.0, None), "y": (0.5, None), "theta": (0.5, None)})
+
+
+def test_a_plan_within_reach_of_the_library_turns_no_more_than_its_cycles_can(monkeypatch):
+    """Headings add on SE(2): n cycles turn at most n cap_theta, modulo whole turns; the
+    translation is not bounded by the library (a cycle that turns as it moves goes farther)."""
+    from types import SimpleNamespace
+
+    from snakeplan.planning import _within_reach
+
+    _fake_library(monkeypatch)
+
+    def reach(goal, *cycles, start=(0.0, 0.0, 0.0)):
+        pp = SimpleNamespace(start=start, goal=goal)
+        return _within_reach(pp, None, None, [("kinodynamic", n, None) for n in cycles])
+
+    assert not reach((0.0, 0.0, 0.8), 1) and reach((0.0, 0.0, 0.8), 1, 1) and reach((0.0, 0.0, 0.8), 2)
+    assert reach((0.0, 0.0, 2 * math.pi - 0.4), 1)  # a turn of -0.4 rad
+    assert not reach((0.0, 0.0, -0.6), 1) and reach((0.0, 0.0, -0.6), 2)
+    assert reach((5.0, 0.0, 0.0), 1)
+    assert reach((1.0, 1.0, 0.6), 1, start=(1.0, 0.0, 0.2)) and not reach((1.0, 1.0, 0.8), 1, start=(1.0, 0.0, 0.2))
+
+
+def test_the_refinement_tries_no_reduction_beyond_the_library_and_no_plan_of_many_phases(monkeypatch):
+    """A reduction whose cycles cannot turn the robot to the goal heading by the library's
+    capability costs no joint solve (the log says so); a plan of more than REFINE_MAX_PHASES
+    phases is not refined (the record says why, and the sequential phases stand)."""
+    from types import SimpleNamespace
+
+    from snakeplan import planning
+
+    _fake_library(monkeypatch)
+    asked = []
+
+    def fake_joint(pp, system, junction, items, log, record, seconds=None):  # every joint solve is accepted
+        asked.append([n for _, n, _ in items])
+        record["solves"] += 1
+        return [SimpleNamespace(family=f, cycles=n, solution=None) for f, n, _ in items], True
+
+    monkeypatch.setattr(planning, "_joint", fake_joint)
+    monkeypatch.setattr(planning, "_effort", lambda ph: float(sum(p.cycles for p in ph)))
+    pp = SimpleNamespace(start=(0.0, 0.0, 0.0), goal=(0.5, 0.0, 0.8))  # two cycles at least (0.8 rad)
+    phases = [SimpleNamespace(family="kinodynamic", cycles=2, solution=None),
+              SimpleNamespace(family="dynamic", cycles=1, solution=None)]
+    lines = []
+    best, record = planning._refine(pp, None, None, phases, lines.append, planning._Tally())
+    assert asked == [[2, 1], [1, 1]]  # then [1] (1 cycle: 0.5 rad) and [1] again are not tried
+    assert record["accepted"] and record["cycles_after"] == 2 and record["solves"] == 2
+    assert sum("beyond the gait library's capabilities" in line for line in lines) == 2
+    asked.clear()
+    many = [SimpleNamespace(family="kinodynamic", cycles=1, solution=None, effort=1.0)] * (planning.REFINE_MAX_PHASES + 1)
+    best, record = planning._refine(pp, None, None, many, lines.append, planning._Tally())
+    assert asked == [] and best is many and not record["accepted"] and record["solves"] == 0
+    assert record["stopped"] == (f"not tried: {len(many)} phases, more than the {planning.REFINE_MAX_PHASES} "
+                                 "refined jointly")
+    assert record["cycles_after"] == record["cycles_before"] == len(many)

@@ -36,7 +36,7 @@ import numpy as np
 from .. import lie
 from ..interrupts import reraise, watch
 from ..obstacles import keep_out_row
-from .solve import DEFAULT_IPOPT, _Progress, _start_report, _transcription
+from .solve import DEFAULT_IPOPT, WARM_START, _Progress, _start_report, _transcription
 from .steady import SteadyTranscription
 
 
@@ -110,6 +110,7 @@ class JointResult:
     lam_g: list
     phase_objective: list
     legs: list
+    lam_coupling: np.ndarray | None = None
 
 
 class JointNLP:
@@ -169,7 +170,9 @@ class JointNLP:
         heading = float(ca.Function("heading", [X], [total[2]])(np.concatenate(self.guess)))
         target[2] += 2 * math.pi * round((heading - target[2]) / (2 * math.pi))
         self.target = target
-        rows, lb, ub = [total - ca.DM(target)], [np.zeros(3)], [np.zeros(3)]
+        # the composition's rows are the composed displacement itself, bounded above and below
+        # by the target: a new target (:meth:`retarget`) changes bounds, not the NLP
+        rows, lb, ub = [total], [target.copy()], [target.copy()]
         W = ca.DM(np.asarray(start, dtype=float))
         for (d, D), ph, tr, p in zip(self._legs, self.phases, self.trs, self._params):
             if not obstacles:
@@ -202,8 +205,20 @@ class JointNLP:
         self.lbg = np.concatenate([b["lbg"] for b in self._bounds] + lb)
         self.ubg = np.concatenate([b["ubg"] for b in self._bounds] + ub)
         self._X = X
+        self._target_rows = slice(sum(b["lbg"].size for b in self._bounds), None)
         self.derivatives = self._derivatives()
+        self._solver = None
         self.build_time = time.perf_counter() - t0
+
+    def retarget(self, displacement) -> None:
+        """Ask the composed displacement to equal ``displacement`` (3,) instead: the bounds of
+        its three rows change, the built NLP (and its IPOPT instance) stay."""
+        target = np.asarray(displacement, dtype=float).copy()
+        target[2] += 2 * math.pi * round((self.target[2] - target[2]) / (2 * math.pi))
+        self.target = target
+        i = self._target_rows.start
+        self.lbg[i:i + 3] = target
+        self.ubg[i:i + 3] = target
 
     @staticmethod
     def _pose(tr, z):
@@ -243,18 +258,30 @@ class JointNLP:
                                     ["triu_hess_gamma_x_x"]),
         }
 
-    def solve(self, options=None) -> JointResult:
-        """Solve from the guess with IPOPT (the gait solver's defaults, updated by ``options``)."""
+    def solve(self, options=None, start: JointResult | None = None) -> JointResult:
+        """Solve with IPOPT (the gait solver's defaults, updated by ``options``) from the guess,
+        or warm from a previous result ``start`` of this NLP (its x and multipliers, with IPOPT's
+        warm-start options, as a gait solve from a solution). The IPOPT instance is built once
+        per set of options."""
         ipopt = {**DEFAULT_IPOPT, **(options or {})}
-        x0 = np.concatenate(self.guess)
+        args = {"x0": np.concatenate(self.guess), "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
+        if start is not None:
+            args.update(x0=np.concatenate(start.x), lam_x0=np.concatenate(start.lam_x),
+                        lam_g0=np.concatenate([*start.lam_g, start.lam_coupling]))
+            ipopt = {**WARM_START, **ipopt}
+        x0 = args["x0"]
         t0 = time.perf_counter()
         try:
-            progress = _Progress(self.lbx.size, self.lbg.size)
-            S = ca.nlpsol("joint_plan", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False,
-                                                            "iteration_callback": progress, **self.derivatives})
+            key = repr(sorted(ipopt.items()))
+            if self._solver is None or self._solver[0] != key:
+                progress = _Progress(self.lbx.size, self.lbg.size)  # (it lives with its IPOPT instance)
+                self._solver = (key, ca.nlpsol("joint_plan", "ipopt", self.nlp,
+                                               {"ipopt": ipopt, "print_time": False, "iteration_callback": progress,
+                                                **self.derivatives}), progress)
+            _, S, progress = self._solver
             _start_report(progress, self.lbg, self.ubg)
             with watch():  # Ctrl-C inside IPOPT stops the plan, not just this joint attempt
-                res = S(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+                res = S(**args)
             stats = S.stats()
         except RuntimeError as exc:  # a bad option or an evaluation error at the first iterate: data
             reraise(exc)
@@ -279,5 +306,5 @@ class JointNLP:
             x=[x[xb[i]:xb[i + 1]] for i in range(len(self.trs))],
             g=[g[gb[i]:gb[i + 1]] for i in range(len(self.trs))],
             lam_x=[lam_x[xb[i]:xb[i + 1]] for i in range(len(self.trs))],
-            lam_g=[lam_g[gb[i]:gb[i + 1]] for i in range(len(self.trs))],
+            lam_g=[lam_g[gb[i]:gb[i + 1]] for i in range(len(self.trs))], lam_coupling=lam_g[gb[-1]:],
             phase_objective=per_f, legs=[np.array(legs.full())[:, i] for i in range(len(self.trs))])

@@ -27,6 +27,10 @@ from .transcription import Transcription
 #: IPOPT options unless the problem says otherwise.
 DEFAULT_IPOPT = {"max_iter": 500, "tol": 1e-8, "constr_viol_tol": 1e-10, "print_level": 0, "sb": "yes",
                  "mu_strategy": "adaptive"}
+#: A solve from a previous solution and its multipliers: start near the barrier's end (a small
+#: mu) and keep the iterate where it is (tiny bound pushes); a problem's solver table overrides.
+WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
+              "warm_start_mult_bound_push": 1e-9}
 
 def ipopt_options(problem) -> dict:
     """The IPOPT options a problem asks for: its checked ``solver`` table (files and the CLI
@@ -295,10 +299,7 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
     args = {"x0": x0, **b}
     if lam is not None and lam[0] is not None:
         args["lam_x0"], args["lam_g0"] = lam
-        options.setdefault("warm_start_init_point", "yes")
-        options.setdefault("mu_init", 1e-6)
-        options.setdefault("warm_start_bound_push", 1e-9)
-        options.setdefault("warm_start_mult_bound_push", 1e-9)
+        options = {**WARM_START, **options}
     t_build = time.perf_counter()
     t0 = t_build
     progress = None
