@@ -526,6 +526,25 @@ def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference
     assert prob.guess is three and prob.repeats == 4
 
 
+def _accepting_joint_solves(monkeypatch) -> list:
+    """Every joint solve accepted at the cycles asked, each plan's effort its cycles: the list
+    the cycles asked of each solve go to."""
+    from types import SimpleNamespace
+
+    from snakeplan import planning
+
+    asked = []
+
+    def fake_joint(pp, system, junction, items, log, record, seconds=None):
+        asked.append([n for _, n, _ in items])
+        record["solves"] += 1
+        return [SimpleNamespace(family=f, cycles=n, solution=None) for f, n, _ in items], True
+
+    monkeypatch.setattr(planning, "_joint", fake_joint)
+    monkeypatch.setattr(planning, "_effort", lambda ph: float(sum(p.cycles for p in ph)))
+    return asked
+
+
 def test_the_refinement_tries_no_reduction_after_its_time_budget(monkeypatch):
     """Once the refinement has taken REFINE_MAX_SECONDS no further joint solve with fewer
     cycles starts; the record says so, and the accepted joint plan stands."""
@@ -535,15 +554,7 @@ def test_the_refinement_tries_no_reduction_after_its_time_budget(monkeypatch):
 
     phases = [SimpleNamespace(family="kinodynamic", cycles=3, solution=None),
               SimpleNamespace(family="dynamic", cycles=2, solution=None)]
-    asked = []
-
-    def fake_joint(pp, system, junction, items, log, record, seconds=None):  # every joint solve is accepted
-        asked.append([n for _, n, _ in items])
-        record["solves"] += 1
-        return [SimpleNamespace(family=f, cycles=n, solution=None) for f, n, _ in items], True
-
-    monkeypatch.setattr(planning, "_joint", fake_joint)
-    monkeypatch.setattr(planning, "_effort", lambda ph: float(sum(p.cycles for p in ph)))
+    asked = _accepting_joint_solves(monkeypatch)
     monkeypatch.setattr(planning, "_within_reach", lambda *a: True)
     lines = []
     for budget, expected in [(0.0, [[3, 2]]), (1e9, [[3, 2], [2, 2], [1, 2], [1, 1], [1]])]:
@@ -593,15 +604,7 @@ def test_the_refinement_tries_no_reduction_beyond_the_library_and_no_plan_of_man
     from snakeplan import planning
 
     _fake_library(monkeypatch)
-    asked = []
-
-    def fake_joint(pp, system, junction, items, log, record, seconds=None):  # every joint solve is accepted
-        asked.append([n for _, n, _ in items])
-        record["solves"] += 1
-        return [SimpleNamespace(family=f, cycles=n, solution=None) for f, n, _ in items], True
-
-    monkeypatch.setattr(planning, "_joint", fake_joint)
-    monkeypatch.setattr(planning, "_effort", lambda ph: float(sum(p.cycles for p in ph)))
+    asked = _accepting_joint_solves(monkeypatch)
     pp = SimpleNamespace(start=(0.0, 0.0, 0.0), goal=(0.5, 0.0, 0.8))  # two cycles at least (0.8 rad)
     phases = [SimpleNamespace(family="kinodynamic", cycles=2, solution=None),
               SimpleNamespace(family="dynamic", cycles=1, solution=None)]
