@@ -1017,7 +1017,8 @@ def _clear_or_kept_out(pp, system, junction, family, leg, n, pose, tol, guess, l
         log(f"{family:<11} n = {n:3d}  clear of the obstacles by {gap:.3f} m without keep-out rows")
         return free
     log(f"{family:<11} n = {n:3d}  comes within {gap:+.3f} m of an obstacle: again with keep-out rows")
-    kept = _attempt(pp, system, junction, family, leg, n, pose, tol, free, log, tally, steady=False)
+    kept = _attempt(pp, system, junction, family, leg, n, pose, tol, free, log, tally, steady=False,
+                    max_iter=ROWS_FROM_FREE_MAX_ITER)
     if kept is None:
         # a free cycle that runs deep into an obstacle can be a poor start for the rows, which
         # must push it out, and the guess it came from a better one (measured, VIS around a
@@ -1031,6 +1032,11 @@ def _clear_or_kept_out(pp, system, junction, family, leg, n, pose, tol, guess, l
 #: Samples per cycle of the footprint check of a phase solved without keep-out rows (the
 #: verifier's dense grid is as fine).
 FOOTPRINT_SAMPLES = 400
+#: IPOPT iterations of the attempt with keep-out rows from the free phase: those that
+#: converged took 16-190 (most under 110), those that did not ran on to 300 at about 25 ms
+#: an iteration at N = 40, where the guess's attempt costs a third of that (measured: with
+#: 150, the detour test's phase solves 21 -> 14-15 s, the VIS bench scenes' 0-8 s less).
+ROWS_FROM_FREE_MAX_ITER = 150
 
 
 #: A converged phase whose re-simulation misses its leg by more than the tolerance but less
@@ -1041,8 +1047,9 @@ CORRECTABLE = 0.05
 MAX_CORRECTIONS = 2
 
 
-def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady):
-    """One NLP of :func:`_solve_phase`: steady (a s^(n-2) b) or one cycle repeated n times.
+def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady, max_iter=None):
+    """One NLP of :func:`_solve_phase`: steady (a s^(n-2) b) or one cycle repeated n times
+    (``max_iter``: see :func:`_attempt_problem`).
 
     The NLP's displacement A (its aim, at first the leg L) and the re-simulated one M differ
     by the collocation error. When only that keeps M from L, the NLP is solved again from its
@@ -1055,7 +1062,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
 
     aim, ok, why, iters = np.asarray(leg, dtype=float), False, "", 0
     for correction in range(MAX_CORRECTIONS + 1):
-        prob = _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady)
+        prob = _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady, max_iter)
         sol = solve(prob)
         tally.solves += 1
         tally.iterations += sol.iterations
@@ -1090,10 +1097,11 @@ def _usable(sol) -> bool:
     return sol.success or sol.return_status == "Solved_To_Acceptable_Level"
 
 
-def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady):
+def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady, max_iter=None):
     """The NLP of one attempt: a steady phase for the leg ``aim``, or one cycle for its n-th
     root with the obstacles kept out along all n cycles; ``guess`` a gait or a Solution (a
-    steady phase's: of three cycles, or one cycle taken three times)."""
+    steady phase's: of three cycles, or one cycle taken three times); ``max_iter`` instead
+    of the attempt's own iteration limit."""
     from .ocp.steady import steady_phase_problem, three_cycle_guess
     from .solution import Solution
 
@@ -1115,7 +1123,7 @@ def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady):
                 W = lie.compose(W, target)
     # an attempt that has not converged by then rarely does: the search tries another count
     seconds = PHASE_MAX_SECONDS if steady else REPEATED_MAX_SECONDS
-    iters = STEADY_MAX_ITER if steady else PHASE_MAX_ITER
+    iters = max_iter or (STEADY_MAX_ITER if steady else PHASE_MAX_ITER)
     return prob.replace(solver={"max_iter": iters, "max_wall_time": seconds, **pp.base.solver})
 
 
