@@ -36,6 +36,20 @@ def handler(signum, frame) -> None:
     raise Interrupted(signum)
 
 
+def _unraisable(unraisable) -> None:
+    """``sys.unraisablehook`` while the handler is installed: a signal that arrived inside a
+    finalizer or a weakref callback, where Python cannot raise it and would print a traceback
+    instead, is already recorded, and the next :func:`reraise` (every IPOPT call and
+    integration ends with one) raises it; anything else goes to the hook that was there."""
+    if isinstance(unraisable.exc_value, Interrupted) and _pending is not None:
+        return
+    (_HOOKS[-1] if _HOOKS else sys.__unraisablehook__)(unraisable)
+
+
+#: The unraisable hooks :func:`_unraisable` replaced, innermost last.
+_HOOKS: list = []
+
+
 def install() -> dict:
     """Install :func:`handler` for SIGINT and SIGTERM (main thread only); returns the previous
     handlers, for :func:`restore`. Clears any signal recorded before."""
@@ -46,6 +60,8 @@ def install() -> dict:
     previous = {s: signal.getsignal(s) for s in SIGNALS}
     for s in SIGNALS:
         signal.signal(s, handler)
+    _HOOKS.append(sys.unraisablehook)
+    sys.unraisablehook = _unraisable
     return previous
 
 
@@ -53,6 +69,8 @@ def restore(previous: dict) -> None:
     """Put back the handlers :func:`install` replaced."""
     for s, h in previous.items():
         signal.signal(s, h if h is not None else signal.SIG_DFL)
+    if previous and _HOOKS:
+        sys.unraisablehook = _HOOKS.pop()
 
 
 def reraise(exc: BaseException | None = None) -> None:
@@ -85,6 +103,8 @@ def watch():
         previous = {s: signal.getsignal(s) for s in SIGNALS}
         for s in SIGNALS:
             signal.signal(s, handler)
+        _HOOKS.append(sys.unraisablehook)
+        sys.unraisablehook = _unraisable
     stderr, sys.stderr = sys.stderr, io.StringIO()
     try:
         yield

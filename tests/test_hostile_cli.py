@@ -214,6 +214,42 @@ def test_an_interrupt_during_a_plan_ends_the_plan(tmp_path):
 
 
 # -- degenerate requests are answered at once ---------------------------------------------------
+def test_an_interrupt_inside_a_finalizer_prints_nothing_and_is_raised_at_the_next_check(monkeypatch):
+    """A signal that lands in a finalizer or weakref callback (Python cannot raise there and
+    would print a traceback: measured once in CI, 'Exception ignored in WeakKeyDictionary
+    remove') is recorded; nothing is printed, and the next check raises it. Other unraisable
+    exceptions still reach the hook that was there."""
+    from snakeplan import interrupts
+    from snakeplan.errors import Interrupted
+
+    class Finalized:
+        def __init__(self, action):
+            self.action = action
+
+        def __del__(self):
+            self.action()
+
+    seen = []
+    monkeypatch.setattr(sys, "unraisablehook", seen.append)  # the hook that was there
+    previous = interrupts.install()
+    try:
+        Finalized(lambda: interrupts.handler(signal.SIGINT, None))  # dropped at once: __del__ runs
+        assert seen == []
+        with pytest.raises(Interrupted) as caught:
+            interrupts.reraise()
+        assert caught.value.signum == signal.SIGINT
+        interrupts.reraise()  # (raised once)
+
+        def fail():
+            raise ValueError("a real finalizer bug")
+
+        Finalized(fail)
+        assert [str(u.exc_value) for u in seen] == ["a real finalizer bug"]
+    finally:
+        interrupts.restore(previous)
+    assert sys.unraisablehook == seen.append
+
+
 def test_goal_equal_to_start_is_an_empty_verified_plan(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     code, out, err = _run_main(capsys, "plan", "--goal", "0.2,-0.1,0.3", "--start", "0.2,-0.1,0.3", "-o", "e.json")
