@@ -983,7 +983,7 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     if pp.obstacles and family != "kinematic":
         return _clear_or_kept_out(pp, system, junction, family, leg, n, pose, tol, guess, log, tally)
     if not _is_steady(system, family, n):
-        return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
+        return _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)[0]
     # two cycles: start-up and stop with no steady cycle between, which one cycle of half the
     # leg, repeated, often does as well from an NLP a third the size (measured, VIS to (1,
     # 0.5, pi/4) at N = 40: steady 300 iterations in 14 s without converging, repeated 41
@@ -993,7 +993,7 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
         start = guess
         if steady and steady_guess is not None:
             start = steady_guess() or guess
-        sol = _attempt(pp, system, junction, family, leg, n, pose, tol, start, log, tally, steady=steady)
+        sol, _ = _attempt(pp, system, junction, family, leg, n, pose, tol, start, log, tally, steady=steady)
         if sol is not None:
             return sol
     return None
@@ -1001,37 +1001,33 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
 
 def _clear_or_kept_out(pp, system, junction, family, leg, n, pose, tol, guess, log, tally):
     """A phase with momentum among obstacles: one cycle repeated n times, solved first without
-    the keep-out rows (a smaller NLP that converges where it can); kept if its re-simulated
-    footprint stays the clearance clear of every obstacle, else solved again with the rows,
-    from it. None, without the rows, if the phase cannot be had even without them."""
+    the keep-out rows (a smaller NLP that converges where it can); kept if its footprint along
+    the re-simulation that accepted it (400 samples per cycle) stays the clearance clear of
+    every obstacle, else solved again with the rows, from it and then from ``guess``. None,
+    without the rows, if the phase cannot be had even without them."""
     from .obstacles import footprint_clearance
-    from .simulate import evaluate
 
-    free = _attempt(pp.replace(obstacles=()), system, junction, family, leg, n, pose, tol, guess, log, tally,
-                    steady=False)
+    free, m = _attempt(pp.replace(obstacles=()), system, junction, family, leg, n, pose, tol, guess, log, tally,
+                       steady=False)
     if free is None:
         return None
-    m = evaluate(system, free.to_gait(), cycles=n, rho0=0.0, start=pose, samples_per_cycle=FOOTPRINT_SAMPLES)
     gap = footprint_clearance(pp.obstacles, m.pose, m.r, system.robot, pp.keep_out)
     if gap >= pp.clearance:
         log(f"{family:<11} n = {n:3d}  clear of the obstacles by {gap:.3f} m without keep-out rows")
         return free
     log(f"{family:<11} n = {n:3d}  comes within {gap:+.3f} m of an obstacle: again with keep-out rows")
-    kept = _attempt(pp, system, junction, family, leg, n, pose, tol, free, log, tally, steady=False,
-                    max_iter=ROWS_FROM_FREE_MAX_ITER)
+    kept, _ = _attempt(pp, system, junction, family, leg, n, pose, tol, free, log, tally, steady=False,
+                       max_iter=ROWS_FROM_FREE_MAX_ITER)
     if kept is None:
         # a free cycle that runs deep into an obstacle can be a poor start for the rows, which
         # must push it out, and the guess it came from a better one (measured, VIS around a
         # disc at N = 40: 2 cycles from the free one, 0.096 m deep, reached the iteration limit,
         # from the guess converged; over that detour and the three bench scenes the free
         # solution first took 0-4 s less in all than the guess first)
-        kept = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
+        kept, _ = _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady=False)
     return kept
 
 
-#: Samples per cycle of the footprint check of a phase solved without keep-out rows (the
-#: verifier's dense grid is as fine).
-FOOTPRINT_SAMPLES = 400
 #: IPOPT iterations of the attempt with keep-out rows from the free phase: those that
 #: converged took 16-190 (most under 110), those that did not ran on to 300 at about 25 ms
 #: an iteration at N = 40, where the guess's attempt costs a third of that (measured: with
@@ -1049,7 +1045,8 @@ MAX_CORRECTIONS = 2
 
 def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady, max_iter=None):
     """One NLP of :func:`_solve_phase`: steady (a s^(n-2) b) or one cycle repeated n times
-    (``max_iter``: see :func:`_attempt_problem`).
+    (``max_iter``: see :func:`_attempt_problem`). Returns (Solution, its re-simulated motion
+    from the world pose ``pose``), or (None, None) if the phase was not reached.
 
     The NLP's displacement A (its aim, at first the leg L) and the re-simulated one M differ
     by the collocation error. When only that keeps M from L, the NLP is solved again from its
@@ -1072,7 +1069,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
             why = sol.return_status if correction == 0 else f"correction {correction}: {sol.return_status}"
             break
         gait = phase_gait(sol, n - 2) if steady else sol.to_gait()
-        m = evaluate(system, gait, cycles=1 if steady else n, rho0=0.0, family_tol=SOLUTION_FAMILY_TOL)
+        m = evaluate(system, gait, cycles=1 if steady else n, rho0=0.0, start=pose, family_tol=SOLUTION_FAMILY_TOL)
         M = m.displacement.as_array()
         err = lie.pose_error(M, leg)
         ok = err <= tol and m.family == family
@@ -1086,7 +1083,7 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
     target = np.asarray(leg, dtype=float) if steady else lie.root(leg, n)
     log(f"{family:<11} n = {n:3d}  target ({', '.join(f'{v:+.4f}' for v in target)}) {shape}: "
         f"{'ok' if ok else 'no'} ({why})")
-    return sol if ok else None
+    return (sol, m) if ok else (None, None)
 
 
 def _usable(sol) -> bool:

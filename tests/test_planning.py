@@ -487,9 +487,9 @@ def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference
     asked = []
     monkeypatch.setattr(planning, "steady_reference", lambda pp, s, j, fam, d, log=None: asked.append((fam, d)) or three)
     calls = []
-    monkeypatch.setattr(planning, "_attempt",
+    monkeypatch.setattr(planning, "_attempt",  # (every attempt fails: no phase, no motion)
                         lambda pp, s, j, fam, leg, n, pose, tol, guess, log, tally, steady: calls.append(
-                            (fam, n, steady, guess.name)))
+                            (fam, n, steady, guess.name)) or (None, None))
     # dynamic phases start half a cycle higher (6.6: 9 cycles, kino-dynamic 8); a repeated
     # cycle beyond REPEATED_FRACTION of the capability per cycle is not tried after the steady
     # phase (6.6 / 9 > 0.55, 6.6 / 8 and 5.9 / 7 > 0.75), one below it is (2.1 / 3 < 0.75)
