@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import lie
 from .bounds import MAX_POLYGON_VERTICES, MAX_POSE
 from .errors import InputError
 
@@ -291,12 +292,10 @@ def footprint_clearance(obstacles, poses, r=None, robot=None, keep_out: str = "o
     P = np.asarray(poses, dtype=float).reshape(-1, 3)
     if not obstacles or not len(P):
         return math.inf
-    c, s = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
 
     def world(B):  # body-frame points (n, k, 2) -> world points (n * k, 2)
-        x = P[:, 0:1] + c * B[..., 0] - s * B[..., 1]
-        y = P[:, 1:2] + s * B[..., 0] + c * B[..., 1]
-        return np.stack([x.ravel(), y.ravel()], axis=1)
+        x, y, _ = lie.compose(P.T[:, :, None], (B[..., 0], B[..., 1], np.zeros(B.shape[:-1])))
+        return np.column_stack([x.ravel(), y.ravel()])
 
     groups = [(P[:, :2], 0.0)]
     if keep_out != "origin" and robot is not None:

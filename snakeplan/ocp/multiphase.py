@@ -205,7 +205,7 @@ class JointNLP:
         self.lbg = np.concatenate([b["lbg"] for b in self._bounds] + lb)
         self.ubg = np.concatenate([b["ubg"] for b in self._bounds] + ub)
         self._X = X
-        self._target_rows = slice(sum(b["lbg"].size for b in self._bounds), None)
+        self._target_row = sum(b["lbg"].size for b in self._bounds)  # (the first of the composition's three)
         self.derivatives = self._derivatives()
         self._solver = None
         self.build_time = time.perf_counter() - t0
@@ -216,7 +216,7 @@ class JointNLP:
         target = np.asarray(displacement, dtype=float).copy()
         target[2] += 2 * math.pi * round((self.target[2] - target[2]) / (2 * math.pi))
         self.target = target
-        i = self._target_rows.start
+        i = self._target_row
         self.lbg[i:i + 3] = target
         self.ubg[i:i + 3] = target
 
