@@ -37,8 +37,13 @@ import time
 os.environ["SNAKEPLAN_CACHE"] = tempfile.mkdtemp(prefix="snakeplan-bench-")
 
 from snakeplan.obstacles import Disc, Polygon  # noqa: E402
-from snakeplan.planning import gait_library, plan, save_plan, steady_reference  # noqa: E402
-from snakeplan.problems import load_plan_problem  # noqa: E402
+from snakeplan.planning import (  # noqa: E402
+    gait_library,
+    load_plan_problem,  # noqa: E402
+    plan,
+    save_plan,
+    steady_reference,
+)
 from snakeplan.verify import verify  # noqa: E402
 
 

@@ -224,7 +224,7 @@ def resolve(targets):
           f"{other.objective.effort}")
     first = timed_solve(base)
     second = timed_solve(other, cold=False)
-    same_key = solve_mod.structure_key(base) == solve_mod.structure_key(other)
+    same_key = base.structure_key() == other.structure_key()
     n_solvers, n_tr = len(solve_mod._SOLVERS), len(solve_mod._TRANSCRIPTIONS)
     for label, m in (("first (cold)", first), ("second", second)):
         sol = m["sol"]

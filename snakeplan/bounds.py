@@ -9,7 +9,7 @@ naming the source, the key and the bound. The bounds are far above what any gait
 
 from __future__ import annotations
 
-from .errors import input_error
+from .errors import input_error, shown
 
 #: Collocation intervals N of one cycle.
 MAX_INTERVALS = 2000
@@ -59,7 +59,6 @@ def check_count(value, bound: int, key: str, source="", low: int = 0):
     """``value`` as an int in ``[low, bound]``, else an InputError naming the key and the bound
     (the value cut to one short line: a file may hold an integer of a million digits, or a
     huge list where a count belongs)."""
-    from .expressions import shown  # expressions imports this module: a late import
 
     if isinstance(value, bool) or not isinstance(value, int):
         if isinstance(value, float) and value.is_integer():

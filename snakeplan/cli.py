@@ -38,7 +38,7 @@ def _params(items) -> dict[str, str]:
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            from .expressions import shown
+            from .errors import shown
 
             raise InputError(f"--param expects KEY=VALUE, got {shown(item)}")
         out[key.strip()] = value.strip()
@@ -89,7 +89,7 @@ def _cmd_evaluate(args) -> int:
     if not math.isfinite(args.rho0):
         raise InputError(f"--rho0 must be a finite number, got {args.rho0}")
     if args.period is not None:
-        from .ocp.problem import check_period
+        from .schema.problem import check_period
 
         check_period(args.period, "--period")
     system = systems.get(args.system, _params(args.param))
@@ -139,7 +139,7 @@ def _overrides(items) -> dict:
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            from .expressions import shown
+            from .errors import shown
 
             raise InputError(f"--set expects KEY=VALUE (a dotted key of the problem file), got {shown(item)}")
         out[key.strip()] = parse_value(value.strip())
@@ -276,7 +276,8 @@ def _solve_command(args, verifier) -> int:
 
 
 def _triple(text, what) -> tuple:
-    from .expressions import constant, shown
+    from .errors import shown
+    from .expressions import constant
 
     parts = str(text).replace(" ", "").split(",")
     if len(parts) != 3 or not all(parts):
@@ -421,8 +422,7 @@ def _cmd_library(args) -> int:
 def _plan_command(args, verifier) -> int:
     from .files import write_json
     from .obstacles import from_text
-    from .planning import PlanProblem, plan, plan_to_dict
-    from .problems import load_plan_problem
+    from .planning import PlanProblem, load_plan_problem, plan, plan_to_dict
 
     if args.problem:
         pp = load_plan_problem(args.problem, _overrides(args.set))

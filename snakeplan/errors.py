@@ -110,3 +110,78 @@ class Interrupted(KeyboardInterrupt):
     @property
     def exit_code(self) -> int:
         return 128 + self.signum
+
+
+# -- values in messages ---------------------------------------------------------------
+#: Largest integer (in bits) a message writes out in digits; a larger one is described.
+_SHOWN_BITS = 200
+#: Nesting levels of lists and tables a message shows.
+_SHOWN_DEPTH = 8
+
+
+def shown(value, limit: int = 80) -> str:
+    """``repr(value)`` for a one-line message, cut to about ``limit`` characters.
+
+    An untrusted file or flag may hold a list of a million entries, a string of a megabyte or
+    an integer beyond Python's int-to-str limit: the text is built entry by entry and stops
+    once ``limit`` is reached (so a huge value costs nothing), and a cut list or string ends
+    with ``...`` and its length. Integers of more than 200 bits are described, not written;
+    strings are quoted with their control characters escaped, so the text is one line.
+    """
+    out: list[str] = []
+    left = [limit + 1]  # characters still to write; <= 0: cut
+
+    def put(text: str) -> bool:
+        out.append(text)
+        left[0] -= len(text)
+        return left[0] > 0
+
+    def walk(v, depth: int) -> bool:
+        if isinstance(v, bool) or v is None:
+            return put(repr(v))
+        if isinstance(v, int):
+            return put(repr(v) if v.bit_length() <= _SHOWN_BITS else f"an integer of {v.bit_length()} bits")
+        if isinstance(v, float):
+            return put(repr(v))
+        if isinstance(v, str):
+            return put(repr(v[:left[0] + 1]))
+        if isinstance(v, (list, tuple, dict)):
+            if depth >= _SHOWN_DEPTH:
+                return put("...")
+            is_dict = isinstance(v, dict)
+            opening, closing = ("{", "}") if is_dict else ("[", "]") if isinstance(v, list) else ("(", ")")
+            if not put(opening):
+                return False
+            for i, item in enumerate(v.items() if is_dict else v):
+                if i and not put(", "):
+                    return False
+                if is_dict and not (walk(item[0], depth + 1) and put(": ")):
+                    return False
+                if not walk(item[1] if is_dict else item, depth + 1):
+                    return False
+            return put("," + closing if isinstance(v, tuple) and len(v) == 1 else closing)
+        try:
+            text = repr(v)
+        except Exception:  # noqa: BLE001 - any object: its type is enough for the message
+            text = f"a {type(v).__name__}"
+        return put(" ".join(text[:left[0] + 1].split()))
+
+    walk(value, 0)
+    text = "".join(out)
+    if len(text) <= limit:
+        return text
+    text = text[:max(limit - 3, 0)] + "..."
+    if isinstance(value, str):
+        return f"{text} ({len(value)} characters)"
+    if isinstance(value, (list, tuple, dict)):
+        return f"{text} ({len(value)} {'entry' if len(value) == 1 else 'entries'})"
+    return text
+
+
+def shown_key(name, limit: int = 40) -> str:
+    """A table key as a message names it: bare when a short ASCII identifier (or a dotted
+    path of them), else quoted and cut (a key may hold a line break or a megabyte)."""
+    if isinstance(name, str) and len(name) <= limit and all(
+            part.isascii() and part.isidentifier() for part in name.split(".")):
+        return name
+    return shown(name, limit)

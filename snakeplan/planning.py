@@ -68,13 +68,14 @@ from .bounds import (
     MAX_TRANSCRIBED_INTERVALS,
     check_count,
 )
-from .errors import InputError, SnakeplanError
-from .expressions import shown
+from .errors import InputError, SnakeplanError, shown
 from .gaits import HermiteGait
 from .interrupts import reraise
 from .obstacles import from_data as obstacle_from_data
-from .ocp.problem import Objective, Problem
 from .ocp.solve import solve
+from .problems import load_problem_data, problem_from_dict
+from .schema.keys import check_choice
+from .schema.problem import Objective, Problem
 
 #: Families a plan may use.
 PLAN_FAMILIES = ("kinematic", "dynamic", "kinodynamic")
@@ -657,10 +658,8 @@ def _library_key(pp, family, junction) -> tuple:
     """What a family's library depends on: the base problem's structure and (since the
     structure key leaves out the numbers a built NLP takes as arguments) its limits,
     kino-dynamic fraction, rest_at and solver options; the family; the junction."""
-    from .ocp.solve import structure_key
-
     b = pp.base
-    return (structure_key(b), b.limits, float(b.kinodynamic_fraction), b.rest_at,
+    return (b.structure_key(), b.limits, float(b.kinodynamic_fraction), b.rest_at,
             tuple(sorted((k, repr(v)) for k, v in b.solver.items())), family, tuple(np.round(junction, 12)))
 
 
@@ -1369,12 +1368,13 @@ def _joint_solve(pp, system, junction, items, label, log, record, seconds):
 def _joint_phases(pp, system, items, specs, nlp, res):
     """(the PlanPhases of a converged joint solve, '') or (None, why): every phase, re-simulated
     from rest, must measure as its family."""
+    from .ocp.solve import solution_from_nlp
     from .simulate import evaluate
-    from .solution import SOLUTION_FAMILY_TOL, Solution
+    from .solution import SOLUTION_FAMILY_TOL
 
     phases, pose, t = [], np.array(pp.start), 0.0
     for i, ((fam, n, _), spec, tr) in enumerate(zip(items, specs, nlp.trs)):
-        sol = Solution.from_nlp(problem=spec.problem, system=system, transcription=tr, x=res.x[i],
+        sol = solution_from_nlp(problem=spec.problem, system=system, transcription=tr, x=res.x[i],
                                 objective=res.phase_objective[i], g=res.g[i], lam_x=res.lam_x[i],
                                 lam_g=res.lam_g[i], success=True, return_status=res.return_status,
                                 iterations=res.iterations, solve_time=res.solve_time, build_time=res.build_time,
@@ -1410,11 +1410,37 @@ def _keep_out(W, ob, clearance, robot, keep_out):
 
 
 # -- the plan file ------------------------------------------------------------------------
+def load_plan_problem(name_or_path, overrides=None):
+    """A motion planning problem: a problem file with a [goal] table (see problems/README.md);
+    the other tables give the system, period, limits and transcription shared by its phases."""
+    data, source, stem = load_problem_data(name_or_path, overrides)
+    if not isinstance(data, dict) or "goal" not in data:
+        raise InputError(f"{source}: not a planning problem (no [goal] table)")
+    base = problem_from_dict(data, source, default_name=stem)  # checks every [goal] value by its key
+    goal = data["goal"]
+    if "pose" not in goal:
+        raise InputError(f"{source}: key goal.pose: is required")
+    if "max_cycles" in goal:  # before planning.py sizes any phase by it
+        check_count(goal["max_cycles"], MAX_PLAN_CYCLES, "goal.max_cycles", source, low=1)
+    for key, choices in (("strategy", STRATEGIES), ("keep_out", KEEP_OUT)):
+        if key in goal:
+            check_choice(f"goal.{key}", goal[key], f"plan {key}", choices, source)
+    families = goal.get("families", PLAN_FAMILIES)  # a list of distinct strings (schema)
+    bad = [f for f in families if f not in PLAN_FAMILIES]
+    if bad or not families:
+        reason = f"unknown plan families {shown(bad)}" if bad else "must list at least one family"
+        raise InputError(f"{source}: key goal.families: {reason}; valid: {', '.join(PLAN_FAMILIES)}")
+    # the table's keys are PlanProblem's fields, except pose (the goal pose)
+    kwargs = {("goal" if k == "pose" else k): (tuple(v) if isinstance(v, list) else v) for k, v in goal.items()}
+    try:
+        return PlanProblem(base=base, name=base.name, **kwargs)
+    except InputError as exc:
+        raise InputError(f"{source}: [goal]: {exc}") from None
+
+
 def plan_problem_to_dict(pp: PlanProblem) -> dict:
     """The plan problem as plain data: the base problem and its ``goal`` table."""
-    from .solution import problem_to_dict
-
-    d = problem_to_dict(pp.base)
+    d = pp.base.to_dict()
     d["name"] = pp.name
     d["goal"] = {"pose": list(pp.goal), "start": list(pp.start), "families": list(pp.families),
                  "max_cycles": int(pp.max_cycles), "tolerance": float(pp.tolerance), "strategy": pp.strategy,

@@ -10,7 +10,7 @@ regular file is opened (a directory, FIFO or device is refused from its ``stat``
 :data:`~snakeplan.bounds.MAX_PROBLEM_BYTES` (1 MiB) of it, as UTF-8 text; every value is
 checked by its key (:mod:`snakeplan.schema`: the length of every list, the type, every number
 finite and in range) and every size against :mod:`snakeplan.bounds` before anything is built,
-and the ``[solver] ipopt`` table against the allowlist of :mod:`snakeplan.ocp.ipopt_options`
+and the ``[solver] ipopt`` table against the allowlist of :mod:`snakeplan.schema.ipopt`
 (no option may name a file or a library). A message shows a value cut to one short line.
 """
 
@@ -27,12 +27,11 @@ from importlib import resources
 from pathlib import Path
 
 from . import systems
-from .bounds import MAX_PLAN_CYCLES, MAX_PROBLEM_BYTES, check_count
-from .errors import InputError, did_you_mean, input_error
-from .expressions import shown, shown_key
-from .ocp.ipopt_options import check_ipopt_options
-from .ocp.problem import Limits, Objective, Problem, check_period, check_sizes
-from .schema import _BOX, _NUMBER, KEYS, SCHEMA, TYPES, check_choice, check_value  # noqa: F401 - re-exported
+from .bounds import MAX_PROBLEM_BYTES
+from .errors import InputError, did_you_mean, input_error, shown, shown_key
+from .schema.ipopt import check_ipopt_options
+from .schema.keys import _BOX, _NUMBER, KEYS, SCHEMA, TYPES, check_choice, check_value  # noqa: F401 - re-exported
+from .schema.problem import Limits, Objective, Problem, check_period, check_sizes
 
 
 def _packaged() -> dict[str, Path]:
@@ -171,36 +170,6 @@ def load_problem(name_or_path, overrides=None) -> Problem:
     if isinstance(data, dict) and "goal" in data:
         raise InputError(f"{source}: a planning problem (it has a [goal] table): use `snakeplan plan {name_or_path}`")
     return problem_from_dict(data, source, default_name=stem)
-
-
-def load_plan_problem(name_or_path, overrides=None):
-    """A motion planning problem: a problem file with a [goal] table (see problems/README.md);
-    the other tables give the system, period, limits and transcription shared by its phases."""
-    from .planning import KEEP_OUT, PLAN_FAMILIES, STRATEGIES, PlanProblem
-
-    data, source, stem = load_problem_data(name_or_path, overrides)
-    if not isinstance(data, dict) or "goal" not in data:
-        raise InputError(f"{source}: not a planning problem (no [goal] table)")
-    base = problem_from_dict(data, source, default_name=stem)  # checks every [goal] value by its key
-    goal = data["goal"]
-    if "pose" not in goal:
-        raise InputError(f"{source}: key goal.pose: is required")
-    if "max_cycles" in goal:  # before planning.py sizes any phase by it
-        check_count(goal["max_cycles"], MAX_PLAN_CYCLES, "goal.max_cycles", source, low=1)
-    for key, choices in (("strategy", STRATEGIES), ("keep_out", KEEP_OUT)):
-        if key in goal:
-            check_choice(f"goal.{key}", goal[key], f"plan {key}", choices, source)
-    families = goal.get("families", PLAN_FAMILIES)  # a list of distinct strings (schema)
-    bad = [f for f in families if f not in PLAN_FAMILIES]
-    if bad or not families:
-        reason = f"unknown plan families {shown(bad)}" if bad else "must list at least one family"
-        raise InputError(f"{source}: key goal.families: {reason}; valid: {', '.join(PLAN_FAMILIES)}")
-    # the table's keys are PlanProblem's fields, except pose (the goal pose)
-    kwargs = {("goal" if k == "pose" else k): (tuple(v) if isinstance(v, list) else v) for k, v in goal.items()}
-    try:
-        return PlanProblem(base=base, name=base.name, **kwargs)
-    except InputError as exc:
-        raise InputError(f"{source}: [goal]: {exc}") from None
 
 
 def _suggest(dotted: str) -> str:

@@ -8,7 +8,6 @@ the schema-versioned JSON of DESIGN §5, written atomically; NaN and Inf are ref
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import os
@@ -22,6 +21,7 @@ from .bounds import MAX_FILE_BYTES, MAX_JSON_DEPTH
 from .errors import InputError, input_error
 from .files import write_json
 from .gaits import HermiteGait
+from .schema.problem import Problem
 from .simulate import FamilyTolerances
 
 SCHEMA = "snakeplan.solution/1"
@@ -36,27 +36,6 @@ SOLUTION_FAMILY_TOL = FamilyTolerances(rho=1e-4, geo=1e-3, dyn=1e-3)
 #: A named constraint group counts as violated above this (absolute, in its own units).
 FEASIBILITY_TOL = 1e-6
 
-
-
-def problem_to_dict(problem) -> dict:
-    """The resolved problem as plain data (custom constraint/cost functions by name only)."""
-    d = {
-        "name": problem.name, "description": problem.description,
-        "system": {"name": problem.system, "params": dict(problem.params),
-                   **({"robot": problem.robot} if problem.robot is not None else {})},
-        "gait": {"family": problem.family, "period": problem.period, "cycles": problem.cycles,
-                 "rho0": problem.rho0, "steady": problem.steady, "retrace": problem.retrace,
-                 **({"rest_at": list(problem.rest_at)} if problem.rest_at is not None else {}),
-                 "kinodynamic_fraction": problem.kinodynamic_fraction},
-        "transcription": {"intervals": problem.intervals, "degree": problem.degree, "scheme": problem.scheme},
-        "objective": {k: (list(v) if isinstance(v, tuple) else v)
-                      for k, v in dataclasses.asdict(problem.objective).items()},
-        "limits": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(problem.limits).items()},
-        "solver": {"starts": problem.starts, "seed": problem.seed, "ipopt": dict(problem.solver)},
-        "constraints": [{"name": c.name, "where": c.where} for c in problem.constraints],
-        "costs": [{"name": c.name, "where": c.where, "weight": c.weight} for c in problem.costs],
-    }
-    return d
 
 
 def problem_sha256(problem_dict: dict) -> str:
@@ -89,12 +68,11 @@ class Solution:
         The re-simulated motion (``evaluate`` along :meth:`to_gait`).
     """
 
-    def __init__(self, problem, system, *, layout, r, rdot, states, state_names, z_end, tau, objective,
+    def __init__(self, problem, system, *, r, rdot, states, state_names, z_end, tau, objective,
                  success, return_status, iterations, solve_time, build_time=0.0, function_time=0.0,
                  violations=None, x=None, lam_x=None, lam_g=None, start=""):
         self.problem = problem
         self.system = system
-        self.layout_key = layout
         self.r = np.asarray(r, dtype=float)
         self.rdot = np.asarray(rdot, dtype=float)
         self.states = states
@@ -114,30 +92,6 @@ class Solution:
         self.starts_tried = 1
 
     # -- construction ----------------------------------------------------------------------
-    @classmethod
-    def from_nlp(cls, *, problem, system, transcription, x, objective, g, lam_x, lam_g, success, return_status,
-                 iterations, solve_time, build_time, function_time, start):
-        from .ocp.solve import layout_key
-
-        tr = transcription
-        parts = tr.unpack(x)
-        b = tr.bounds(problem)  # the transcription serves every problem of its structure
-        viol = {}
-        for grp in tr.groups:
-            gi = g[grp.start:grp.stop]
-            v = np.maximum(b["lbg"][grp.start:grp.stop] - gi, gi - b["ubg"][grp.start:grp.stop])
-            viol[grp.name] = max(viol.get(grp.name, 0.0), float(np.max(np.maximum(v, 0.0), initial=0.0)))
-        xb = np.maximum(b["lbx"] - x, x - b["ubx"])
-        viol["variable bounds"] = float(np.max(np.maximum(xb, 0.0), initial=0.0))
-        states = {name: parts["z"][..., i] for i, name in enumerate(tr.state_names)}
-        if not np.isfinite(objective):
-            success = False
-        return cls(problem, system, layout=layout_key(problem), r=parts["r"], rdot=parts["rdot"], states=states,
-                   state_names=tr.state_names, z_end=parts["z_end"], tau=tr.tau, objective=objective,
-                   success=success and return_status == "Solve_Succeeded", return_status=return_status,
-                   iterations=iterations, solve_time=solve_time, build_time=build_time,
-                   function_time=function_time, violations=viol, x=x, lam_x=lam_x, lam_g=lam_g, start=start)
-
     # -- the curve ----------------------------------------------------------------------------
     @property
     def period(self) -> float:
@@ -220,7 +174,7 @@ class Solution:
 
     # -- files ---------------------------------------------------------------------------------
     def to_dict(self) -> dict:
-        prob = problem_to_dict(self.problem)
+        prob = self.problem.to_dict()
         m = self.motion  # simulate.SAMPLES_PER_CYCLE (400, DESIGN §5) points per cycle: the file's grid
         T, C = self.period, self.cycles
         t = m.t
@@ -281,30 +235,16 @@ class Solution:
     @classmethod
     def from_data(cls, data: dict, path="<solution data>") -> Solution:
         """A solution from the data of a solution file (``path`` names it in errors)."""
-        from .ocp.problem import Limits, Objective, Problem
-        from .ocp.solve import layout_key
         from .verify_schema import check_structure
 
         if check_structure(data, path).kind != "solution":
             raise InputError(f"{path}: a plan file, not a solution (read it with snakeplan verify)")
         try:
-            p = data["problem"]
-            obj = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p["objective"].items()}
-            lim = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p["limits"].items()}
-            g, tr = p["gait"], p["transcription"]
-            problem = Problem(
-                system=p["system"]["name"], params=p["system"]["params"], robot=p["system"].get("robot"),
-                family=g["family"], period=g["period"],
-                cycles=g["cycles"], rho0=g["rho0"], steady=g["steady"], retrace=g["retrace"], rest_at=g.get("rest_at"),
-                kinodynamic_fraction=g["kinodynamic_fraction"], intervals=tr["intervals"], degree=tr["degree"],
-                scheme=tr["scheme"], objective=Objective(**obj), limits=Limits(**lim),
-                starts=p["solver"]["starts"], seed=p["solver"]["seed"], solver=p["solver"]["ipopt"],
-                name=p["name"], description=p["description"],
-            )
+            problem = Problem.from_dict(data["problem"])
             col = data["collocation"]
             system = problem.build_system()
             st = data["status"]
-            return cls(problem, system, layout=layout_key(problem), r=col["r"], rdot=col["rdot"],
+            return cls(problem, system, r=col["r"], rdot=col["rdot"],
                        states={k: np.asarray(v, dtype=float) for k, v in col["states"].items()},
                        state_names=col["state_names"], z_end=col["z_end"], tau=col["tau"],
                        objective=data["objective"], success=st["success"], return_status=st["return_status"],
@@ -447,4 +387,4 @@ def _depth(data) -> int:
     return deepest
 
 
-__all__ = ["SCHEMA", "Solution", "load_json", "problem_sha256", "problem_to_dict", "save_json"]
+__all__ = ["SCHEMA", "Solution", "load_json", "problem_sha256", "save_json"]

@@ -364,10 +364,8 @@ def _consistency(rep, data, system, tol, plan):
 def _against(rep, data, against):
     if against is None:
         return
-    from .solution import problem_to_dict
-
     mine = data.get("problem_sha256")
-    theirs = problem_sha256(problem_to_dict(against))
+    theirs = problem_sha256(against.to_dict())
     rep.add("problem", 0.0 if mine == theirs else 1.0, 0.0, passed=mine == theirs,
             detail="up to date" if mine == theirs else "stale: the problem changed since this file was written")
 

@@ -303,7 +303,7 @@ def test_expressions_are_ascii_and_the_callers_names_match_in_nfkc_form():
 
 
 def test_shown_cuts_any_value_to_one_short_line():
-    from snakeplan.expressions import shown
+    from snakeplan.errors import shown
 
     assert shown([math.nan] * 10**6).endswith("... (1000000 entries)") and len(shown([math.nan] * 10**6)) <= 100
     assert shown("x" * 10**6).endswith("... (1000000 characters)") and len(shown("x" * 10**6)) <= 110

@@ -18,9 +18,9 @@ import snakeplan as sp
 from snakeplan import problems
 from snakeplan.bounds import MAX_FILE_BYTES, MAX_PROBLEM_BYTES
 from snakeplan.cli import main
-from snakeplan.ocp.ipopt_options import OPTIONS, check_ipopt_options, markdown_table
-from snakeplan.ocp.problem import Problem
-from snakeplan.solution import problem_to_dict
+from snakeplan.planning import load_plan_problem
+from snakeplan.schema.ipopt import OPTIONS, check_ipopt_options, markdown_table
+from snakeplan.schema.problem import Problem
 
 GOOD = '''schema = "snakeplan.problem/1"
 description = "test"
@@ -217,8 +217,8 @@ def test_sizes_past_their_bounds_are_refused_by_set_and_by_the_python_api(tmp_pa
 
 def test_a_plan_goal_max_cycles_is_bounded(tmp_path):
     path = write(tmp_path, GOOD + "[goal]\npose = [1.0, 0.0, 0.0]\nmax_cycles = 1001\n")
-    assert "bad.toml: key goal.max_cycles: must be <= 1000" in refused(problems.load_plan_problem, path)
-    assert "key goal.max_cycles: must be >= 1" in refused(problems.load_plan_problem, path, {"goal.max_cycles": 0})
+    assert "bad.toml: key goal.max_cycles: must be <= 1000" in refused(load_plan_problem, path)
+    assert "key goal.max_cycles: must be >= 1" in refused(load_plan_problem, path, {"goal.max_cycles": 0})
 
 
 # ---- the file itself ------------------------------------------------------------------------
@@ -339,7 +339,7 @@ def test_unchecked_ipopt_is_for_python_only_and_never_written(tmp_path):
     assert p.replace(name="other").unchecked_ipopt == hatch
     assert p == p.replace(unchecked_ipopt={})  # not part of the problem's identity
     toml = problems.problem_to_toml(p)
-    written = json.dumps(problem_to_dict(p))
+    written = json.dumps(p.to_dict())
     for needle in ("hsllib", "ma27", "output_file", "unchecked", str(tmp_path)):
         assert needle not in toml and needle not in written
     assert "solver.ipopt.hsllib: refused" in refused(Problem, solver={"hsllib": "/x.so"})
@@ -414,7 +414,7 @@ LISTS = [
 def load_any(path, overrides):
     """The problem of ``path`` with ``overrides``: a plan if any key is of [goal]."""
     if any(k.startswith("goal") for k in overrides):
-        return problems.load_plan_problem(path, overrides)
+        return load_plan_problem(path, overrides)
     return sp.load_problem(path, overrides)
 
 
@@ -437,7 +437,7 @@ def test_a_rest_at_of_a_million_nans_is_refused_at_once_in_one_short_line(tmp_pa
     message = refused(sp.load_problem, path, {"gait.rest_at": [math.nan] * 10**6})
     assert message.endswith("key gait.rest_at: has 1000000 entries, more than 64 (snakeplan's bound on the base "
                             "variables of a robot)"), message
-    message = refused(problems.load_plan_problem, write(tmp_path, PLAN, "plan.toml"), {"goal.families": ["bogus"] * 300_000})
+    message = refused(load_plan_problem, write(tmp_path, PLAN, "plan.toml"), {"goal.families": ["bogus"] * 300_000})
     assert message.endswith("key goal.families: has 300000 entries, more than 3 (the 3 plan families, each once)")
     full = write(tmp_path, GOOD.replace("[gait]", "[gait]\nrest_at = [" + "0," * 400_000 + "]"), "full.toml")
     assert full.stat().st_size <= MAX_PROBLEM_BYTES

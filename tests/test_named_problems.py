@@ -7,7 +7,7 @@ import pytest
 import snakeplan as sp
 from snakeplan import problems
 from snakeplan.cli import main
-
+from snakeplan.planning import load_plan_problem
 
 GAIT_PROBLEMS = [n for n in problems.names() if not problems.is_plan(n)]
 PLAN_PROBLEMS = [n for n in problems.names() if problems.is_plan(n)]
@@ -38,7 +38,7 @@ def test_named_plan_problem_reaches_its_goal_and_verifies(name, tmp_path, capsys
     assert code == 0, summary.out + summary.err
     data = json.loads(out.read_text())
     assert data["status"]["success"] and data["verification"]["verified"]
-    pp = problems.load_plan_problem(name, {"transcription.intervals": 40})
+    pp = load_plan_problem(name, {"transcription.intervals": 40})
     goal_checks = {c["name"]: c["worst"] for c in data["verification"]["checks"] if c["name"].startswith("goal")}
     assert set(goal_checks) == {"goal (reduced model)", "goal (full model)"}
     assert max(goal_checks.values()) <= pp.tolerance

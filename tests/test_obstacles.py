@@ -186,8 +186,7 @@ def test_a_goal_or_start_inside_a_box_or_polygon_is_refused_naming_it():
 def test_plan_files_carry_the_obstacles_data_forms(tmp_path):
     """A problem file's boxes and polygons load through the strict schema and come back in
     the plan file's data form; a concave polygon names its key."""
-    from snakeplan.planning import plan_problem_to_dict
-    from snakeplan.problems import load_plan_problem
+    from snakeplan.planning import load_plan_problem, plan_problem_to_dict
 
     path = tmp_path / "p.toml"
     head = ('schema = "snakeplan.problem/1"\n[system]\nname = "variable_inertia_snakeboard"\n'

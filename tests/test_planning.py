@@ -14,8 +14,7 @@ import shapely
 from snakeplan import lie
 from snakeplan.cli import main
 from snakeplan.obstacles import Disc
-from snakeplan.planning import plan, plan_to_dict, save_plan
-from snakeplan.problems import load_plan_problem
+from snakeplan.planning import load_plan_problem, plan, plan_to_dict, save_plan
 from snakeplan.verify import verify
 
 #: exp, log, power and root are closed forms: exact up to round-off.
@@ -414,19 +413,16 @@ def test_phase_problems_of_one_structure_share_it_and_the_library_keys_on_the_ba
     """Two dynamic phases that differ only in their targets have one NLP structure (their
     rho = 0 end constraint is one function), and the gait library is not shared by bases that
     differ in a number the structure key leaves to the built NLP."""
-    import importlib
-
     from snakeplan import planning
     from snakeplan.ocp import Objective, Problem
 
-    solve_module = importlib.import_module("snakeplan.ocp.solve")
     base = Problem(family="kinodynamic", intervals=8)
     system = base.build_system()
     pp = planning.PlanProblem(base=base, goal=(1.0, 0.0, 0.0))
     j = np.zeros(2)
     a = planning._phase_problem(pp, system, j, "kinodynamic", 2, Objective(target=(0.5, 0, 0)), "a")
     b = planning._phase_problem(pp, system, j, "kinodynamic", 2, Objective(target=(0.7, 0.1, 0)), "b")
-    assert solve_module.structure_key(a) == solve_module.structure_key(b)
+    assert a.structure_key() == b.structure_key()
     planning._LIBRARY.clear()
     calls = []
     real = planning.solve

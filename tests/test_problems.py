@@ -7,6 +7,7 @@ import pytest
 
 import snakeplan as sp
 from snakeplan import problems
+from snakeplan.planning import load_plan_problem
 
 CONTRACT = {f"vis-{f}-{d}" for f in ("kinematic", "dynamic", "kinodynamic") for d in ("x", "y", "theta")} | {
     "snakeboard-forward", "snakeboard-turn", "vis-parallel-park", "custom-unequal-snake-x"}
@@ -31,7 +32,7 @@ def test_the_named_problems_of_the_contract_load_from_any_directory(tmp_path, mo
     monkeypatch.chdir(tmp_path)
     assert CONTRACT <= set(problems.names())
     for name in problems.names():
-        p = problems.load_plan_problem(name).base if problems.is_plan(name) else sp.load_problem(name)
+        p = load_plan_problem(name).base if problems.is_plan(name) else sp.load_problem(name)
         assert p.name == name and p.description
     p = sp.load_problem("vis-kinodynamic-y")
     assert (p.family, p.objective.maximize, p.system, p.params["L"]) == ("kinodynamic", "y",

@@ -15,7 +15,7 @@ import snakeplan as sp
 from snakeplan import lie
 from snakeplan.errors import InputError
 from snakeplan.ocp import Problem
-from snakeplan.ocp.solve import _SOLVERS, _transcription, solve, structure_key
+from snakeplan.ocp.solve import _SOLVERS, _transcription, solve
 from snakeplan.ocp.steady import (
     SteadyPhaseProblem,
     SteadyTranscription,
@@ -149,12 +149,12 @@ def test_steady_phase_repeats_exactly_and_reaches_its_leg_on_the_full_model(vis,
 def test_other_repeats_reuse_the_built_nlp(vis, phase):
     prob, sol = phase
     tr = _transcription(prob, vis)
-    built = [S for key, S in _SOLVERS.items() if key[0] == structure_key(prob)]
+    built = [S for key, S in _SOLVERS.items() if key[0] == prob.structure_key()]
     assert len(built) == 1
     again = solve(_steady(6, leg=(4.0, 0.3, 0.2)).replace(guess=sol.to_gait()))  # (a curve: no warm start)
     # k and the leg are NLP parameters: the same transcription and the same IPOPT instance
-    assert _transcription(_steady(6), vis) is tr and structure_key(_steady(6)) == structure_key(prob)
-    assert [S for key, S in _SOLVERS.items() if key[0] == structure_key(prob)] == built
+    assert _transcription(_steady(6), vis) is tr and _steady(6).structure_key() == prob.structure_key()
+    assert [S for key, S in _SOLVERS.items() if key[0] == prob.structure_key()] == built
     assert again.success
     m = evaluate(vis, phase_gait(again, 6), cycles=1, rho0=0.0, samples_per_cycle=400 * 8)
     assert lie.pose_error(m.displacement.as_array(), (4.0, 0.3, 0.2)) <= PHASE

@@ -119,7 +119,7 @@ def test_one_transcription_serves_every_problem_of_its_structure(tx, ty, w, effo
                                       effort=effort),
                   limits=Limits(alpha=(-alpha, alpha), alpha_dot=(-vmax, vmax), singularity_margin=0.0),
                   rho0=rho0, kinodynamic_fraction=fraction)
-    assert solve_module.structure_key(a) == solve_module.structure_key(b)
+    assert a.structure_key() == b.structure_key()
     system = sp.systems.get(a.system)
     _numbers_equal(Transcription(a, system), Transcription(b, system), b, rng)
 
@@ -127,7 +127,7 @@ def test_one_transcription_serves_every_problem_of_its_structure(tx, ty, w, effo
 def test_structure_changes_are_not_shared():
     """What shapes the expressions stays in the key: the family, the number of intervals,
     whether there is a target or acceleration limits, and the box when a keep-out is on."""
-    key = solve_module.structure_key
+    key = Problem.structure_key
     a = Problem(family="kinodynamic", intervals=8, objective=Objective(target=(0.5, 0.0, 0.0)))
     assert key(a) != key(a.replace(family="dynamic"))
     assert key(a) != key(a.replace(intervals=10))

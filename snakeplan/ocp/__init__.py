@@ -1,6 +1,6 @@
 """Optimal control of gaits: problems, their direct-collocation transcription, solving."""
 
-from .problem import CustomConstraint, CustomCost, Limits, Objective, Problem
+from ..schema.problem import CustomConstraint, CustomCost, Limits, Objective, Problem
 from .solve import clear_caches, solve
 from .transcription import Transcription
 

@@ -6,7 +6,6 @@ the iterations, the time, the last iterate and the most violated named constrain
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections import OrderedDict
@@ -18,8 +17,9 @@ import numpy as np
 from ..errors import SnakeplanError
 from ..gaits import FourierGait, Gait
 from ..interrupts import reraise, watch
+from ..schema.problem import Problem
 from ..simulate import check_regular
-from .problem import Problem
+from ..solution import Solution
 from .seeds import best_seed
 from .steady import SteadyPhaseProblem, SteadyTranscription
 from .transcription import Transcription
@@ -117,28 +117,6 @@ def clear_caches() -> None:
     _SOLVERS.clear()
 
 
-def structure_key(problem) -> tuple:
-    """Everything that shapes the NLP's expressions: not the guess, the starts or the names,
-    and not the numbers a built NLP takes as arguments (:meth:`Transcription.bounds`): the
-    target, its weights, the effort weight, the kino-dynamic fraction (NLP parameters), the
-    limits, rho0 and rest_at (bounds); a kino-dynamic target's main axis and sign stay in it.
-    So the phases of a plan and the points of a sweep over
-    those share one transcription and one IPOPT instance. The joint box and the margin do
-    shape the NLP when the margin is on: they decide which singular configurations it keeps
-    out of."""
-    robot = json.dumps(problem.robot, sort_keys=True) if problem.robot is not None else None
-    obj, lim = problem.objective, problem.limits
-    objective = (obj.maximize, obj.per_cycle, obj.target is None,
-                 obj.target_mode if obj.target is not None else None, obj.effort > 0,
-                 obj.direction if problem.family == "kinodynamic" else None)  # (the parts' sign and axis)
-    margin = float(lim.singularity_margin)
-    limits = (lim.alpha_ddot is None, (tuple(np.ravel(lim.alpha)), margin) if margin > 0 else None)
-    rest = None if problem.rest_at is None else len(problem.rest_at)
-    return (type(problem).__name__, problem.system, tuple(sorted(problem.params.items())), robot, problem.family,
-            float(problem.period), problem.cycles, problem.intervals, problem.degree, problem.scheme, objective, limits,
-            problem.steady, problem.retrace, rest, problem.constraints, problem.costs)
-
-
 def _remember(cache, key, build):
     if key in cache:
         cache.move_to_end(key)
@@ -152,7 +130,7 @@ def _remember(cache, key, build):
 
 def _transcription(problem, system) -> Transcription:
     kind = SteadyTranscription if isinstance(problem, SteadyPhaseProblem) else Transcription
-    return _remember(_TRANSCRIPTIONS, structure_key(problem), lambda: kind(problem, system))
+    return _remember(_TRANSCRIPTIONS, problem.structure_key(), lambda: kind(problem, system))
 
 
 def _better(a, b) -> bool:
@@ -162,14 +140,12 @@ def _better(a, b) -> bool:
 
 
 def _starting_points(problem, system, tr):
-    from ..solution import Solution
-
     out = []
     g = problem.guess
     if isinstance(g, Solution):
         # the iterate and multipliers carry over only to the same NLP layout (a loaded file has
         # no multipliers, and limits or custom constraints can change the number of rows)
-        same = (g.layout_key == layout_key(problem) and g.x is not None and g.lam_g is not None
+        same = (g.problem.layout_key() == problem.layout_key() and g.x is not None and g.lam_g is not None
                 and len(g.x) == tr.x.numel() and len(g.lam_g) == tr.ng)
         if same:
             out.append(("warm start", np.asarray(g.x, dtype=float), (g.lam_x, g.lam_g)))
@@ -192,20 +168,6 @@ def _starting_points(problem, system, tr):
             continue
         out.append((f"random start {seed}", tr.guess_from_gait(gait, problem), None))
     return out
-
-
-def layout_key(problem) -> tuple:
-    """What must match for a previous solution's iterate (and multipliers) to be reused: the
-    order and meaning of the NLP's variables and constraints. Parameter values, limits and the
-    period do not change them, so a neighbour in a sweep warm-starts primal-dual (measured on
-    an L sweep of vis-kinematic-x, N = 30: 103 iterations over six points, against 272 from
-    the neighbour's curve alone and 437 cold)."""
-    return (type(problem).__name__, problem.system, tuple(sorted(problem.params)),
-            json.dumps(problem.robot, sort_keys=True) if problem.robot is not None else None, problem.family,
-            problem.intervals,
-            problem.degree, problem.scheme, problem.cycles, problem.retrace, problem.steady, problem.rest_at is not None,
-            problem.objective.target_mode if problem.objective.target is not None else "max",
-            len(problem.constraints))
 
 
 #: Seconds between two progress lines of one IPOPT solve inside :func:`reporting`.
@@ -290,9 +252,41 @@ def _built(tr, options, callback):
     return _solver(tr, options, progress), progress
 
 
-def _solve_once(problem, system, tr, x0, lam, label, callback):
-    from ..solution import Solution
+def solution_from_nlp(*, problem, system, transcription, x, objective, g, lam_x, lam_g, success, return_status,
+                      iterations, solve_time, build_time, function_time, start) -> Solution:
+    """The :class:`~snakeplan.solution.Solution` of one IPOPT run on ``transcription``.
 
+    Parameters
+    ----------
+    x, g, lam_x, lam_g : (n_x,), (n_g,), (n_x,), (n_g,) ndarray
+        IPOPT's iterate, its constraint values and multipliers.
+    success, return_status : bool, str
+        IPOPT's verdict; ``success`` holds only for ``Solve_Succeeded`` and a finite objective.
+
+    The largest violation of each named constraint group (and of the variable bounds) is
+    measured here against the bounds of this problem: the transcription serves every problem
+    of its structure, so its own bounds are not this problem's.
+    """
+    tr = transcription
+    parts = tr.unpack(x)
+    b = tr.bounds(problem)
+    viol = {}
+    for grp in tr.groups:
+        gi = g[grp.start:grp.stop]
+        v = np.maximum(b["lbg"][grp.start:grp.stop] - gi, gi - b["ubg"][grp.start:grp.stop])
+        viol[grp.name] = max(viol.get(grp.name, 0.0), float(np.max(np.maximum(v, 0.0), initial=0.0)))
+    xb = np.maximum(b["lbx"] - x, x - b["ubx"])
+    viol["variable bounds"] = float(np.max(np.maximum(xb, 0.0), initial=0.0))
+    states = {name: parts["z"][..., i] for i, name in enumerate(tr.state_names)}
+    return Solution(problem, system, r=parts["r"], rdot=parts["rdot"], states=states,
+                    state_names=tr.state_names, z_end=parts["z_end"], tau=tr.tau, objective=objective,
+                    success=success and return_status == "Solve_Succeeded" and bool(np.isfinite(objective)),
+                    return_status=return_status, iterations=iterations, solve_time=solve_time,
+                    build_time=build_time, function_time=function_time, violations=viol, x=x, lam_x=lam_x,
+                    lam_g=lam_g, start=start)
+
+
+def _solve_once(problem, system, tr, x0, lam, label, callback):
     options = ipopt_options(problem)
     b = tr.bounds(problem)
     x0 = np.clip(x0, b["lbx"], b["ubx"])
@@ -305,7 +299,7 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
     progress = None
     try:
         if callback is None:
-            key = (structure_key(problem), tuple(sorted((k, repr(v)) for k, v in options.items())))
+            key = (problem.structure_key(), tuple(sorted((k, repr(v)) for k, v in options.items())))
             S, progress = _remember(_SOLVERS, key, lambda: _built(tr, options, None))
         else:  # the iteration callback is bound when IPOPT is created; keep it alive until done
             S, progress = _built(tr, options, callback)
@@ -327,7 +321,7 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
     if not 0 <= int(stats.get("iter_count", 0)) <= max_iter + 1:
         stats["iter_count"] = 0  # IPOPT stopped before iterating (e.g. Invalid_Option): the counter is unset
     fn_time = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_")) if stats else 0.0
-    return Solution.from_nlp(
+    return solution_from_nlp(
         problem=problem, system=system, transcription=tr,
         x=np.array(res["x"].full()).ravel(), objective=float(res["f"]),
         g=np.array(res["g"].full()).ravel(), lam_x=np.array(res["lam_x"].full()).ravel(),

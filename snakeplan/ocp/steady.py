@@ -27,7 +27,7 @@ import numpy as np
 from .. import lie
 from ..errors import InputError
 from ..gaits import HermiteGait
-from .problem import Objective, Problem
+from ..schema.problem import Objective, Problem
 from .transcription import _INF, Transcription
 
 #: Cycles of a steady phase's NLP: start-up, steady, stopping.

@@ -79,7 +79,7 @@ class Group:
 
 
 class Transcription:
-    """The NLP of a :class:`~snakeplan.ocp.problem.Problem` on a built system.
+    """The NLP of a :class:`~snakeplan.schema.problem.Problem` on a built system.
 
     Attributes
     ----------

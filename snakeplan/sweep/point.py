@@ -42,7 +42,7 @@ def point_data(base: dict, values: dict, source: str) -> dict:
 
 def build_problem(task: dict):
     """The point's :class:`Problem` (strictly validated, like any problem file)."""
-    from ..expressions import shown
+    from ..errors import shown
     from ..problems import problem_from_dict
 
     label = ", ".join(f"{k} = {shown(v, 40)}" for k, v in task["values"].items())

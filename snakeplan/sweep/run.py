@@ -418,7 +418,7 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
             prob.build_system()
             labels.add(_motion_label(prob))
         except InputError as exc:
-            from ..expressions import shown
+            from ..errors import shown
 
             where = ", ".join(f"{k} = {shown(v, 40)}" for k, v in values.items())
             raise InputError(f"sweep point {pid} ({where}): {exc}") from None

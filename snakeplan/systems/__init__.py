@@ -16,8 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
-from ..errors import InputError, did_you_mean, unknown_name
-from ..expressions import shown
+from ..errors import InputError, did_you_mean, shown, unknown_name
 from ..mechanics.system import MixedSystem
 from . import robots
 

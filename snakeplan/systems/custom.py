@@ -29,8 +29,8 @@ import unicodedata
 
 import casadi as ca
 
-from ..errors import InputError
-from ..expressions import CONSTANTS, FUNCTIONS, shown, shown_key
+from ..errors import InputError, shown, shown_key
+from ..expressions import CONSTANTS, FUNCTIONS
 from ..mechanics.planar import Body, Link, PlanarRobot, Wheel
 from ..mechanics.system import MixedSystem
 from . import MAX_PARAMETER

@@ -22,8 +22,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from ..errors import did_you_mean, input_error
-from ..expressions import shown
+from ..errors import did_you_mean, input_error, shown
 
 #: Most IPOPT iterations (max_iter, acceptable_iter, ...) a file may ask for: IPOPT's own
 #: default is 3000 and the named problems converge in a few hundred; the time limits below

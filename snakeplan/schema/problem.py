@@ -9,10 +9,11 @@ Units: radians and seconds for the base, metres and radians for the fiber.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -24,10 +25,9 @@ from ..bounds import (
     MAX_TRANSCRIBED_INTERVALS,
     check_count,
 )
-from ..errors import InputError, input_error
-from ..expressions import shown
+from ..errors import InputError, input_error, shown
 from ..systems.custom import MAX_ROBOT_ITEMS
-from .ipopt_options import check_ipopt_options
+from .ipopt import check_ipopt_options
 
 FAMILIES = ("kinematic", "dynamic", "kinodynamic", "free")
 SCHEMES = ("radau", "legendre")
@@ -367,7 +367,7 @@ class Problem:
         Seed of the random starts, >= 0.
     solver : mapping
         IPOPT options (e.g. ``{"max_iter": 300, "tol": 1e-8}``), checked against the
-        allowlist of :mod:`snakeplan.ocp.ipopt_options` (no option that names a file, a
+        allowlist of :mod:`snakeplan.schema.ipopt` (no option that names a file, a
         library or a callback); problem and solution files carry them.
     name, description : str
     unchecked_ipopt : mapping
@@ -459,6 +459,94 @@ class Problem:
             raise InputError(f"problem {shown(self.name)}: rest_at needs {system.m} values (one per base variable: "
                              f"{', '.join(system.base_names)}), got {len(self.rest_at)}")
         return system
+
+    def structure_key(self) -> tuple:
+        """Everything that shapes the NLP's expressions (hashable).
+
+        Not the guess, the starts or the names, and not the numbers a built NLP takes as
+        arguments (:meth:`snakeplan.ocp.Transcription.bounds`): the target, its weights, the
+        effort weight, the kino-dynamic fraction (NLP parameters), the limits, rho0 and
+        rest_at (bounds); a kino-dynamic target's main axis and sign stay in it. So the phases
+        of a plan and the points of a sweep over those share one transcription and one IPOPT
+        instance. The joint box and the margin do shape the NLP when the margin is on: they
+        decide which singular configurations it keeps out of.
+        """
+        robot = json.dumps(self.robot, sort_keys=True) if self.robot is not None else None
+        obj, lim = self.objective, self.limits
+        objective = (obj.maximize, obj.per_cycle, obj.target is None,
+                     obj.target_mode if obj.target is not None else None, obj.effort > 0,
+                     obj.direction if self.family == "kinodynamic" else None)  # (the parts' sign and axis)
+        margin = float(lim.singularity_margin)
+        limits = (lim.alpha_ddot is None, (tuple(np.ravel(lim.alpha)), margin) if margin > 0 else None)
+        rest = None if self.rest_at is None else len(self.rest_at)
+        return (type(self).__name__, self.system, tuple(sorted(self.params.items())), robot, self.family,
+                float(self.period), self.cycles, self.intervals, self.degree, self.scheme, objective, limits,
+                self.steady, self.retrace, rest, self.constraints, self.costs)
+
+    def layout_key(self) -> tuple:
+        """What must match for a previous solution's iterate (and multipliers) to be reused.
+
+        The order and meaning of the NLP's variables and constraints. Parameter values, limits
+        and the period do not change them, so a neighbour in a sweep warm-starts primal-dual
+        (measured on an L sweep of vis-kinematic-x, N = 30: 103 iterations over six points,
+        against 272 from the neighbour's curve alone and 437 cold).
+        """
+        return (type(self).__name__, self.system, tuple(sorted(self.params)),
+                json.dumps(self.robot, sort_keys=True) if self.robot is not None else None, self.family,
+                self.intervals, self.degree, self.scheme, self.cycles, self.retrace, self.steady,
+                self.rest_at is not None,
+                self.objective.target_mode if self.objective.target is not None else "max",
+                len(self.constraints))
+
+    def to_dict(self) -> dict:
+        """The resolved problem as plain data, as solution and plan files embed it.
+
+        Tuples become lists; custom constraints and costs are named (with ``where`` and the
+        weight), their functions are code and are not written.
+        """
+        def plain(part) -> dict:
+            return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(part).items()}
+
+        return {
+            "name": self.name, "description": self.description,
+            "system": {"name": self.system, "params": dict(self.params),
+                       **({"robot": self.robot} if self.robot is not None else {})},
+            "gait": {"family": self.family, "period": self.period, "cycles": self.cycles,
+                     "rho0": self.rho0, "steady": self.steady, "retrace": self.retrace,
+                     **({"rest_at": list(self.rest_at)} if self.rest_at is not None else {}),
+                     "kinodynamic_fraction": self.kinodynamic_fraction},
+            "transcription": {"intervals": self.intervals, "degree": self.degree, "scheme": self.scheme},
+            "objective": plain(self.objective),
+            "limits": plain(self.limits),
+            "solver": {"starts": self.starts, "seed": self.seed, "ipopt": dict(self.solver)},
+            "constraints": [{"name": c.name, "where": c.where} for c in self.constraints],
+            "costs": [{"name": c.name, "where": c.where, "weight": c.weight} for c in self.costs],
+        }
+
+    @classmethod
+    def from_dict(cls, p: Mapping) -> Problem:
+        """The problem a file embeds (the inverse of :meth:`to_dict`, without custom
+        constraints and costs, whose code a file does not hold).
+
+        Raises
+        ------
+        KeyError, TypeError, ValueError
+            A key is missing or a value has the wrong type; the caller names the file.
+        InputError
+            A value is out of its range (checked as on construction).
+        """
+        obj = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p["objective"].items()}
+        lim = {k: (tuple(v) if isinstance(v, list) else v) for k, v in p["limits"].items()}
+        g, tr = p["gait"], p["transcription"]
+        return cls(
+            system=p["system"]["name"], params=p["system"]["params"], robot=p["system"].get("robot"),
+            family=g["family"], period=g["period"],
+            cycles=g["cycles"], rho0=g["rho0"], steady=g["steady"], retrace=g["retrace"], rest_at=g.get("rest_at"),
+            kinodynamic_fraction=g["kinodynamic_fraction"], intervals=tr["intervals"], degree=tr["degree"],
+            scheme=tr["scheme"], objective=Objective(**obj), limits=Limits(**lim),
+            starts=p["solver"]["starts"], seed=p["solver"]["seed"], solver=p["solver"]["ipopt"],
+            name=p["name"], description=p["description"],
+        )
 
     def replace(self, **changes) -> Problem:
         """A copy with the given fields changed (validated again)."""

@@ -12,7 +12,7 @@ message gives the real reason:
    error) and within its range (an integer beyond the float range is out of range).
 
 Every message names the key (``key gait.rest_at[3]: ...``) and shows the value cut to one
-short line (:func:`~snakeplan.expressions.shown`). What depends on the system (a list of one
+short line (:func:`~snakeplan.errors.shown`). What depends on the system (a list of one
 value per base variable) is checked once the system is known (:mod:`snakeplan.problems`).
 """
 
@@ -21,11 +21,11 @@ from __future__ import annotations
 import math
 import sys
 
-from . import obstacles
-from .bounds import MAX_OBSTACLES, MAX_PLAN_TOLERANCE, MAX_POLYGON_VERTICES, MAX_POSE
-from .errors import InputError, input_error
-from .expressions import shown
-from .ocp.problem import (
+from .. import obstacles
+from ..bounds import MAX_OBSTACLES, MAX_PLAN_TOLERANCE, MAX_POLYGON_VERTICES, MAX_POSE
+from ..errors import InputError, input_error, shown
+from ..systems.custom import MAX_ROBOT_ITEMS
+from .problem import (
     BOX_BOUNDS,
     FAMILIES,
     MAX_ANGLE,
@@ -36,7 +36,6 @@ from .ocp.problem import (
     MAXIMIZE,
     SCHEMES,
 )
-from .systems.custom import MAX_ROBOT_ITEMS
 
 SCHEMA = "snakeplan.problem/1"
 
@@ -96,7 +95,7 @@ LENGTHS = {
 
 #: Range of the numbers of each key (each entry of a list): (low, high, unit, low excluded,
 #: high excluded). The integer keys have theirs in snakeplan.bounds (check_sizes), the period
-#: its range in snakeplan.ocp.problem (check_period).
+#: its range in snakeplan.schema.problem (check_period).
 RANGES = {
     "gait.rho0": (-sys.float_info.max, sys.float_info.max, "", False, False),  # finite
     "gait.kinodynamic_fraction": (0.0, 0.5, "", False, True),

@@ -1,0 +1,18 @@
+"""The declaration of a gait design problem and of its ``snakeplan.problem/1`` file.
+
+- :mod:`~snakeplan.schema.problem`: :class:`Problem` and its parts (:class:`Objective`,
+  :class:`Limits`, custom constraints and costs), frozen and checked on construction;
+- :mod:`~snakeplan.schema.keys`: the file's tables and keys, the type, length and range of
+  every value, checked before anything is built;
+- :mod:`~snakeplan.schema.ipopt`: the IPOPT options a file may set (an allowlist).
+
+The optimizer (:mod:`snakeplan.ocp`), the solution files and the loaders of named problems
+all read the problem from here; nothing here builds an NLP.
+"""
+
+from .ipopt import check_ipopt_options
+from .keys import SCHEMA, check_value
+from .problem import CustomConstraint, CustomCost, Limits, Objective, Problem
+
+__all__ = ["SCHEMA", "CustomConstraint", "CustomCost", "Limits", "Objective", "Problem", "check_ipopt_options",
+           "check_value"]

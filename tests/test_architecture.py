@@ -1,0 +1,50 @@
+"""The package's import contracts (pyproject.toml, ``[tool.importlinter]``; docs/architecture.md)
+hold, and each of them breaks when a module breaches it."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CONTRACTS = ("layers", "verify never imports ocp", "only plot imports matplotlib",
+             "plot is a leaf: only the command line imports it", "only sweep imports dask")
+
+
+def _lint(root: Path) -> subprocess.CompletedProcess:
+    """lint-imports on the package under ``root`` with ``root``'s pyproject.toml (a fresh process,
+    so that the package analysed is the one under ``root``, not the installed one)."""
+    code = "import sys; from importlinter.cli import lint_imports; sys.exit(lint_imports(no_cache=True, no_logo=True))"
+    env = {**os.environ, "PYTHONPATH": str(root), "COLUMNS": "200"}
+    return subprocess.run([sys.executable, "-c", code], cwd=root, env=env, capture_output=True, text=True,
+                          timeout=300, check=False)
+
+
+def test_every_import_contract_is_kept():
+    run = _lint(ROOT)
+    assert run.returncode == 0, run.stdout + run.stderr
+    for name in CONTRACTS:
+        assert f"{name} KEPT" in run.stdout
+    assert f"Contracts: {len(CONTRACTS)} kept, 0 broken." in run.stdout
+
+
+@pytest.mark.parametrize(("module", "line", "broken"), [
+    ("verify_sim.py", "from .ocp import steady", "verify never imports ocp"),
+    ("verify.py", "from . import planning", "verify never imports ocp"),  # (through the planner)
+    ("solution.py", "from .ocp import solve", "layers"),
+    ("errors.py", "from . import lie", "layers"),
+    ("lie.py", "import matplotlib", "only plot imports matplotlib"),
+    ("planning.py", "from . import plot", "plot is a leaf: only the command line imports it"),
+    ("simulate.py", "import dask", "only sweep imports dask"),
+])
+def test_a_breach_breaks_its_contract(tmp_path, module, line, broken):
+    shutil.copytree(ROOT / "snakeplan", tmp_path / "snakeplan", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    with open(tmp_path / "snakeplan" / module, "a", encoding="utf-8") as f:
+        f.write(f"\n{line}  # noqa: E402, F401\n")
+    run = _lint(tmp_path)
+    assert run.returncode == 1, run.stdout + run.stderr
+    assert f"{broken} BROKEN" in run.stdout  # (a breach may break others too: solution -> ocp is also verify -> ocp)
