@@ -117,9 +117,9 @@ from snakeplan import lie
 from snakeplan.analysis import keep_out_points
 from snakeplan.gaits import HermiteGait
 from snakeplan.ocp import clear_caches, solve
+from snakeplan.ocp.rows import KINEMATIC_BAND
 from snakeplan.ocp.seeds import best_seed
 from snakeplan.ocp.solve import DEFAULT_IPOPT, default_guess, ipopt_options
-from snakeplan.ocp.transcription import KINEMATIC_BAND
 
 #: Points per interval at which the limits are measured between rockit's nodes.
 REFINE = 20

@@ -21,6 +21,7 @@ from .bounds import MAX_FILE_BYTES, MAX_JSON_DEPTH
 from .errors import InputError, input_error
 from .files import write_json
 from .gaits import HermiteGait
+from .polynomials import lagrange_values
 from .schema.problem import Problem
 from .simulate import FamilyTolerances
 
@@ -127,7 +128,7 @@ class Solution:
         idx = np.minimum((t / h).astype(int), self.cycles * N - 1)
         c, k = idx // N, idx % N
         s = t / h - idx
-        basis = _lagrange_basis(self.tau, s)  # (n, d+1)
+        basis = lagrange_values(self.tau, s)  # (n, d+1)
         for name in self.state_names:
             vals = self.states[name][c, k]  # (n, d+1)
             out[name] = np.sum(basis * vals, axis=1)
@@ -252,17 +253,6 @@ class Solution:
                        violations=data.get("violations", {}), start=st.get("start", ""))
         except (KeyError, TypeError, ValueError) as exc:
             raise InputError(f"{path}: not a valid {SCHEMA} file ({type(exc).__name__}: {exc})") from None
-
-
-def _lagrange_basis(tau: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Values of the Lagrange basis on nodes ``tau`` at points ``s``: (n, len(tau))."""
-    s = np.asarray(s, dtype=float)[:, None]
-    out = np.ones((s.shape[0], tau.size))
-    for i in range(tau.size):
-        for j in range(tau.size):
-            if i != j:
-                out[:, i] *= (s[:, 0] - tau[j]) / (tau[i] - tau[j])
-    return out
 
 
 def save_json(path, data: dict) -> None:

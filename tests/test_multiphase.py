@@ -104,7 +104,7 @@ def test_coupling_rows_are_the_composed_poses(joint):
     n_wheels = len(system.robot.wheels)
     origin_rows = rows[3:][:: 1 + n_wheels]
     assert origin_rows[-1] == pytest.approx((p[0] - 0.5) ** 2 + (p[1] - 0.2) ** 2, abs=EXACT)
-    n_pts = sum(len(tr._points) * ph.repeats for tr, ph in zip(nlp.trs, phases))
+    n_pts = sum(len(tr.points) * ph.repeats for tr, ph in zip(nlp.trs, phases))
     assert rows.size == 3 + n_pts * (1 + n_wheels)
     np.testing.assert_allclose(nlp.lbg[-n_pts * (1 + n_wheels):], (0.1 + 0.05) ** 2)
 

@@ -10,6 +10,11 @@ from hypothesis import strategies as st
 
 import snakeplan as sp
 from snakeplan.ocp import Limits, Objective, Problem
+from snakeplan.ocp.derivatives import (
+    derivative_functions,
+    mapped_nlp,
+    objective_gradient,
+)
 from snakeplan.ocp.solve import default_guess
 from snakeplan.ocp.transcription import Transcription, collocation_coefficients
 
@@ -24,7 +29,7 @@ EXACT = 1e-12
 def test_assembled_jacobian_and_hessian_equal_casadi_derivatives(family, cycles, retrace, rng):
     p = Problem(family=family, objective=Objective(maximize="y"), intervals=8, cycles=cycles, retrace=retrace)
     tr = Transcription(p, sp.systems.get(p.system))
-    d = tr.derivative_functions()
+    d = derivative_functions(tr)
     assert set(d) == {"jac_g", "hess_lag"}
     x0 = np.clip(tr.guess_from_gait(default_guess(p, tr.system)), tr.lbx, tr.ubx)
     x0 = x0 + 0.01 * rng.normal(size=x0.size)
@@ -44,7 +49,7 @@ def test_nonlinear_use_of_the_phases_falls_back_to_casadi_derivatives():
     p = Problem(family="kinodynamic", objective=Objective(maximize="x"), intervals=8)
     p = p.add_cost(lambda s: s.I_geo[0] ** 2, weight=0.1, where="end", name="squared phase")
     tr = Transcription(p, sp.systems.get(p.system))
-    assert tr.derivative_functions() == {}
+    assert derivative_functions(tr) == {}
 
 
 @pytest.mark.parametrize("scheme", ["radau", "legendre"])
@@ -63,11 +68,11 @@ def test_the_mapped_nlp_is_the_inlined_nlp(family, cycles, rng):
     """nlpsol gets the interval function mapped over the intervals: the same f, g and grad f."""
     p = Problem(family=family, objective=Objective(maximize="x"), intervals=8, cycles=cycles)
     tr = Transcription(p, sp.systems.get(p.system))
-    mapped = tr.mapped_nlp()
+    mapped = mapped_nlp(tr)
     pv = tr.bounds(p)["p"]
     F = ca.Function("mapped", [mapped["x"], mapped["p"]], [mapped["f"], mapped["g"]])
     F_ref = ca.Function("inlined", [tr.x, tr.P], [tr.nlp["f"], tr.nlp["g"], ca.gradient(tr.nlp["f"], tr.x)])
-    grad = tr.objective_gradient()
+    grad = objective_gradient(tr)
     for _ in range(3):
         x = np.clip(tr.guess_from_gait(default_guess(p, tr.system)), tr.lbx, tr.ubx) + 0.01 * rng.normal(size=tr.lbx.size)
         f, g = F(x, pv)
@@ -166,7 +171,7 @@ def test_the_numeric_phases_are_the_symbolic_path_points(family, cycles):
     p = Problem(family=family, objective=Objective(maximize="x"), intervals=8, cycles=cycles)
     tr = Transcription(p, sp.systems.get(p.system))
     x = tr.guess_from_gait(default_guess(p, tr.system))
-    cols = ca.horzcat(*[pt[7][tr.nz:] for pt in tr._points], tr.Zfull_end[tr.nz:])
+    cols = ca.horzcat(*[pt.z[tr.nz:] for pt in tr.points], tr.Zfull_end[tr.nz:])
     aux = ca.Function("A", [tr.x], [tr._A])(x)
     ref = np.array(ca.Function("ref", [tr.x, tr.aux], [cols])(x, aux).full())
     assert tr.phases(x).shape == ref.shape == (tr.nq, cycles * 8 * (tr.d + 1) + 1)

@@ -1,7 +1,7 @@
 """Small CasADi functions compiled to machine code, cached on disk.
 
 The NLP's second derivatives are assembled from one *point* function evaluated at every
-collocation point (see :meth:`Transcription.derivative_functions`). In CasADi's virtual
+collocation point (see :func:`snakeplan.ocp.derivatives.derivative_functions`). In CasADi's virtual
 machine that function costs most of an IPOPT iteration (8.6 ms of ~20 ms for the named
 kinematic problem at N = 60); compiled with the C compiler it costs 0.7 ms. Only these few
 small functions are compiled (about 1.5 s with ``-O1``, once per machine: the shared library

@@ -19,7 +19,7 @@ The objective is the plan's total effort: per phase its cycles times its per-cyc
 times), so the optimizer may trade displacement between the phases.
 
 Derivatives: each phase keeps its exact interval-by-interval Jacobian and Hessian
-(:meth:`Transcription.derivative_functions`); the coupling rows touch only the phases' poses,
+(:func:`snakeplan.ocp.derivatives.derivative_functions`); the coupling rows touch only the phases' poses,
 so CasADi differentiates them directly in SX. The joint Jacobian is the phases' blocks on the
 diagonal over the coupling rows, the Hessian the phases' diagonal blocks plus the coupling's.
 """
@@ -182,8 +182,7 @@ class JointNLP:
             else:
                 placed, Wq = [], W
                 for _ in range(ph.repeats):
-                    placed += [(r, lie.compose(Wq, self._pose(tr, z), ca)) for (_c, _k, _j, _t, r, _rd, _rdd, z)
-                               in tr._points]
+                    placed += [(pt.r, lie.compose(Wq, self._pose(tr, pt.z), ca)) for pt in tr.points]
                     Wq = lie.compose(Wq, d, ca)
             for r, pose in placed:
                 es, lbs = keep_out_rows(pose, r, system.robot, keep_out, obstacles, clearance)

@@ -20,6 +20,7 @@ from ..interrupts import reraise, watch
 from ..schema.problem import Problem
 from ..simulate import check_regular
 from ..solution import Solution
+from .derivatives import mapped_nlp, objective_gradient
 from .seeds import best_seed
 from .steady import SteadyPhaseProblem, SteadyTranscription
 from .transcription import Transcription
@@ -44,7 +45,7 @@ def _solver(tr: Transcription, options: dict, callback):
     ipopt.update(options)
     opts = {"ipopt": ipopt, "print_time": False, "iteration_callback": callback, **tr.derivatives}
     if tr.derivatives:  # every derivative is supplied: the mapped graph builds ~15x faster
-        return ca.nlpsol("gait_nlp", "ipopt", tr.mapped_nlp(), {**opts, "grad_f": tr.objective_gradient()})
+        return ca.nlpsol("gait_nlp", "ipopt", mapped_nlp(tr), {**opts, "grad_f": objective_gradient(tr)})
     return ca.nlpsol("gait_nlp", "ipopt", tr.nlp, opts)
 
 

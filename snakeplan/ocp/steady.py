@@ -28,7 +28,8 @@ from .. import lie
 from ..errors import InputError
 from ..gaits import HermiteGait
 from ..schema.problem import Objective, Problem
-from .transcription import _INF, Transcription
+from .rows import _INF
+from .transcription import Transcription
 
 #: Cycles of a steady phase's NLP: start-up, steady, stopping.
 SEGMENTS = 3
@@ -197,7 +198,8 @@ class SteadyTranscription(Transcription):
         D_a, D_s, _ = self.segment_displacements()
         P1, P2 = self._pose_at(Ns), self._pose_at(2 * Ns)
         out = []
-        for (_c, k, _j, _t, r, _rd, _rdd, z) in self._points:
+        for pt in self.points:
+            k, r, z = pt.interval, pt.r, pt.z
             pose = ca.vertcat(z[self._idx["x"]], z[self._idx["y"]], z[self._idx["theta"]])
             if k < Ns:
                 out.append((r, lie.compose(W, pose, ca)))
