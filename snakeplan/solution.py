@@ -8,11 +8,15 @@ the schema-versioned JSON of DESIGN §5, written atomically; NaN and Inf are ref
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
 import stat
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from functools import cached_property
+from types import MappingProxyType
 
 import numpy as np
 
@@ -43,56 +47,133 @@ def problem_sha256(problem_dict: dict) -> str:
     return hashlib.sha256(json.dumps(problem_dict, sort_keys=True, allow_nan=False).encode()).hexdigest()
 
 
+#: IPOPT's return statuses in words (:attr:`Solution.message`); others are shown as they are.
+STATUS_WORDS = {
+    "Solve_Succeeded": "IPOPT converged to a local optimum",
+    "Solved_To_Acceptable_Level": "IPOPT stopped at a point that is acceptable but not optimal",
+    "Maximum_Iterations_Exceeded": "IPOPT reached its iteration limit",
+    "Maximum_WallTime_Exceeded": "IPOPT reached its wall-time limit",
+    "Maximum_CpuTime_Exceeded": "IPOPT reached its CPU-time limit",
+    "Infeasible_Problem_Detected": "IPOPT found the constraints locally infeasible",
+    "Restoration_Failed": "IPOPT's feasibility restoration failed",
+    "Error_In_Step_Computation": "IPOPT could not compute a step",
+    "Search_Direction_Becomes_Too_Small": "IPOPT's search direction became too small",
+    "Diverging_Iterates": "IPOPT's iterates diverged",
+    "Invalid_Number_Detected": "the model returned NaN or Inf at an iterate",
+    "User_Requested_Stop": "the solve was stopped",
+    "Invalid_Option": "IPOPT refused an option",
+    "Exception": "IPOPT stopped with an error",
+}
+
+
+def _frozen_array(value) -> np.ndarray:
+    a = np.array(value, dtype=float)  # a copy: the caller's array stays the caller's
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False, repr=False)
 class Solution:
-    """The result of :func:`snakeplan.solve`.
+    """The result of :func:`snakeplan.solve` (frozen: :func:`dataclasses.replace` gives a
+    changed copy).
 
     Attributes
     ----------
-    success : bool
-        IPOPT converged (``Solve_Succeeded``).
-    return_status : str
-        IPOPT's return status.
-    iterations : int
-    solve_time : float
-        Wall time of IPOPT (s).
-    objective : float
-    t_knots : (N,) s
-    r, rdot : (N, m)
+    problem : Problem
+        The problem solved.
+    system : MixedSystem
+        The system it was solved on.
+    r, rdot : (N, m) ndarray
         Knot values (rad) and rates (rad/s) of the periodic C^1 cubic base curve.
-    states : dict of str -> (C, N, d + 1)
+    states : mapping of str -> (C, N, d + 1) ndarray
         Collocated fiber states by name (rho, eta, x, y, theta, I_geo1.., I_dyn1..).
-    predicted : dict
-        The NLP's own displacement, phases and max |rho|.
-    violations : dict of str -> float
+    state_names : tuple of str
+        The names of ``states`` in the order of ``z_end``.
+    z_end : (n_z,) ndarray
+        The states at the end of the motion.
+    tau : (d + 1,) ndarray
+        The collocation nodes of an interval, tau_0 = 0.
+    objective : float
+        The NLP's objective at the returned iterate.
+    success : bool
+        IPOPT converged (``Solve_Succeeded``) to a finite objective, and nothing since has
+        marked the result failed.
+    return_status : str
+        IPOPT's return status (also :attr:`status`).
+    iterations : int
+        IPOPT's iterations.
+    solve_time, build_time, function_time : float
+        Wall time (s) of IPOPT, of building the NLP and solver, and of the function
+        evaluations inside IPOPT.
+    violations : mapping of str -> float
         Largest violation of each named constraint group at the returned iterate.
-    motion : Motion
-        The re-simulated motion (``evaluate`` along :meth:`to_gait`).
+    x, lam_x, lam_g : ndarray or None
+        The iterate and its multipliers (for warm starts; not in files).
+    start : str
+        Which starting point gave this result.
+    starts_tried : int
+        How many starting points were solved.
+    detail : str
+        What else is known of the outcome (IPOPT's own error text, or why the result was
+        marked failed after the solve); part of :attr:`message`.
+
+    The properties give the rest: :attr:`message` (the outcome in words), :attr:`predicted`
+    (the NLP's own displacement, phases and max abs(rho)), :attr:`motion` (the re-simulated
+    motion, ``evaluate`` along :meth:`to_gait`), :attr:`family`, :attr:`displacement`.
     """
 
-    def __init__(self, problem, system, *, r, rdot, states, state_names, z_end, tau, objective,
-                 success, return_status, iterations, solve_time, build_time=0.0, function_time=0.0,
-                 violations=None, x=None, lam_x=None, lam_g=None, start=""):
-        self.problem = problem
-        self.system = system
-        self.r = np.asarray(r, dtype=float)
-        self.rdot = np.asarray(rdot, dtype=float)
-        self.states = states
-        self.state_names = list(state_names)
-        self.z_end = np.asarray(z_end, dtype=float)
-        self.tau = np.asarray(tau, dtype=float)
-        self.objective = float(objective)
-        self.success = bool(success)
-        self.return_status = return_status
-        self.iterations = int(iterations)
-        self.solve_time = float(solve_time)
-        self.build_time = float(build_time)
-        self.function_time = float(function_time)
-        self.violations = dict(violations or {})
-        self.x, self.lam_x, self.lam_g = x, lam_x, lam_g
-        self.start = start
-        self.starts_tried = 1
+    problem: Problem
+    system: object
+    r: np.ndarray
+    rdot: np.ndarray
+    states: Mapping
+    state_names: tuple
+    z_end: np.ndarray
+    tau: np.ndarray
+    objective: float
+    success: bool
+    return_status: str
+    iterations: int
+    solve_time: float
+    build_time: float = 0.0
+    function_time: float = 0.0
+    violations: Mapping = field(default_factory=dict)
+    x: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+    start: str = ""
+    starts_tried: int = 1
+    detail: str = ""
 
-    # -- construction ----------------------------------------------------------------------
+    def __post_init__(self):
+        put = functools.partial(object.__setattr__, self)
+        for name in ("r", "rdot", "z_end", "tau"):
+            put(name, _frozen_array(getattr(self, name)))
+        put("states", MappingProxyType({k: _frozen_array(v) for k, v in self.states.items()}))
+        put("state_names", tuple(self.state_names))
+        put("violations", MappingProxyType({str(k): float(v) for k, v in dict(self.violations or {}).items()}))
+        put("objective", float(self.objective))
+        put("success", bool(self.success))
+        put("return_status", str(self.return_status))
+        put("iterations", int(self.iterations))
+        for name in ("solve_time", "build_time", "function_time"):
+            put(name, float(getattr(self, name)))
+        put("starts_tried", int(self.starts_tried))
+
+    @property
+    def status(self) -> str:
+        """IPOPT's return status (as scipy's results name it)."""
+        return self.return_status
+
+    @property
+    def message(self) -> str:
+        """The outcome in words: IPOPT's status, and what else is known (:attr:`detail`)."""
+        words = STATUS_WORDS.get(self.return_status, "IPOPT returned")
+        text = f"{words} ({self.return_status})"
+        if self.return_status == "Solve_Succeeded" and not self.success:
+            text += ", but the result is marked failed"
+        return f"{text}: {self.detail}" if self.detail else text
+
     # -- the curve ----------------------------------------------------------------------------
     @property
     def period(self) -> float:
@@ -206,13 +287,13 @@ class Solution:
             "displacement": m.displacement.as_dict(),
             "rho_max_abs": m.rho_max_abs,
             "predicted": pred,
-            "violations": self.violations,
+            "violations": dict(self.violations),
             "collocation": {
                 "form": "periodic cubic Hermite base; Lagrange fiber states",
                 "grid": self.t_knots.tolist(), "degree": int(len(self.tau) - 1), "points": self.problem.scheme,
                 "tau": self.tau.tolist(), "base_names": list(self.system.base_names),
                 "r": self.r.tolist(), "rdot": self.rdot.tolist(),
-                "state_names": self.state_names,
+                "state_names": list(self.state_names),
                 "states": {k: v.tolist() for k, v in self.states.items()}, "z_end": self.z_end.tolist(),
             },
             "samples": samples,
@@ -245,7 +326,7 @@ class Solution:
             col = data["collocation"]
             system = problem.build_system()
             st = data["status"]
-            return cls(problem, system, r=col["r"], rdot=col["rdot"],
+            return cls(problem=problem, system=system, r=col["r"], rdot=col["rdot"],
                        states={k: np.asarray(v, dtype=float) for k, v in col["states"].items()},
                        state_names=col["state_names"], z_end=col["z_end"], tau=col["tau"],
                        objective=data["objective"], success=st["success"], return_status=st["return_status"],
@@ -295,9 +376,19 @@ def load_json(path, schema: str = SCHEMA) -> dict:
     dict
         The parsed document (its values are checked by the reader: ``verify_schema``).
     """
+    return parse_json(_read_text(path), path, schema)
+
+
+def parse_json(text: str, source, schema: str = SCHEMA) -> dict:
+    """The JSON document ``text`` (from ``source``, named in errors), checked as
+    :func:`load_json` checks a file's text: its size, its count of tables and lists, its
+    depth, no key twice, no NaN or Infinity, and its ``schema``."""
     from .verify_schema import MAX_JSON_CONTAINERS
 
-    text = _read_text(path)
+    path = source
+    size = len(text.encode("utf-8", "surrogatepass"))
+    if size > MAX_FILE_BYTES:
+        raise input_error(path, None, f"is {size} bytes; snakeplan reads at most {MAX_FILE_BYTES}")
     containers = text.count("{") + text.count("[")  # an over-count (brackets in strings): never less
     if containers > MAX_JSON_CONTAINERS:
         raise input_error(path, None, f"holds {containers} tables and lists ('{{' and '['); a snakeplan file "
@@ -377,4 +468,4 @@ def _depth(data) -> int:
     return deepest
 
 
-__all__ = ["SCHEMA", "Solution", "load_json", "problem_sha256", "save_json"]
+__all__ = ["SCHEMA", "Solution", "load_json", "parse_json", "problem_sha256", "save_json"]

@@ -22,22 +22,31 @@ system's construction (a momentum that cannot be scaled) become notes of the rep
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
+from collections.abc import Mapping
 
 import numpy as np
 
 from . import lie, verify_plan
 from .errors import InputError, input_error
+from .schema.problem import box_bounds, main_direction
 from .simulate import classify
-from .solution import load_json, problem_sha256, system_from_data
+from .solution import (
+    SCHEMA,
+    Solution,
+    load_json,
+    parse_json,
+    problem_sha256,
+    system_from_data,
+)
 from .verify_report import Check, VerificationReport, VerifyTolerances  # noqa: F401  (re-exported)
 from .verify_schema import POSE, check_structure
 from .verify_sim import (
     DENSE_PER_INTERVAL,
     Curve,
     Resimulation,
-    box_bounds,
     check_gait_constraints,
     check_limits,
     check_margin,
@@ -62,12 +71,16 @@ def _finite(obj) -> bool:
     return True
 
 
-def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: bool = True) -> VerificationReport:
+def verify(source, against=None, tol: VerifyTolerances | None = None, full_model: bool = True) -> VerificationReport:
     """Verify a solution or plan file (see the module docstring and docs/verification.md).
 
     Parameters
     ----------
-    path : str or path
+    source : str, path, dict or Solution
+        A file's path; or the data of one (a dict, as :meth:`Solution.to_dict` and
+        :func:`snakeplan.planning.plan_to_dict` give it), checked exactly as the JSON file it
+        would be written as; or a :class:`~snakeplan.solution.Solution` (its
+        :meth:`~snakeplan.solution.Solution.to_dict`).
     against : Problem, optional
         Check that the file was made from this problem (not stale).
     tol : VerifyTolerances, optional
@@ -85,7 +98,7 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
         integrated then.
     """
     tol = tol or VerifyTolerances()
-    data = load_json(path)
+    data, path = _document(source)
     layout = check_structure(data, path)
     rep = VerificationReport(str(path), tolerances=tol)
     rep.converged = bool(data["status"]["success"])
@@ -100,6 +113,27 @@ def verify(path, against=None, tol: VerifyTolerances | None = None, full_model: 
     rep.notes += list(dict.fromkeys(str(w.message) for w in caught))
     with np.errstate(all="ignore"):
         return _checks(rep, data, layout, system, path, against, tol, full_model)
+
+
+def _document(source) -> tuple[dict, str]:
+    """(the parsed document, its name in messages) of a path, a dict or a Solution. Data in
+    memory goes through the JSON text it would be saved as, so that it meets every check a
+    file meets (size, depth, NaN, duplicate keys cannot occur in a dict, the schema)."""
+    if isinstance(source, Solution):
+        name, data = f"<solution {source.problem.name}>", source.to_dict()
+    elif isinstance(source, Mapping):
+        name, data = "<solution data>", source
+    else:
+        return load_json(source), str(source)
+    try:
+        text = json.dumps(data, allow_nan=True)
+    except (TypeError, ValueError, RecursionError) as exc:
+        raise InputError(f"{name}: not JSON data ({type(exc).__name__}: {_one_line(exc)})") from None
+    return parse_json(text, name, SCHEMA), name
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split())[:200]
 
 
 def _checks(rep, data, layout, system, path, against, tol, full_model) -> VerificationReport:
@@ -264,7 +298,7 @@ def _check_family(rep, data, prob, sim, tol):
         ok = worst <= tol.geo and dyn_max > tol.dyn
         detail = f"max |I_GEO|; max |I_DYN| = {dyn_max:.3g}"
     elif fam_req == "kinodynamic":
-        i, sgn = _direction(prob["objective"])
+        i, sgn = main_direction(prob["objective"].get("maximize"), prob["objective"].get("target"))
         f = float(prob["gait"]["kinodynamic_fraction"])
         geo, dyn = sgn * I_geo[i], sgn * I_dyn[i]
         tot = geo + dyn
@@ -299,7 +333,7 @@ def _check_objective(rep, data, curve, pred, tol, plan):
     o, C, T = prob["objective"], int(data["cycles"]), curve.period
     f = 0.0
     if o["maximize"] is not None:
-        i, sgn = _direction(o)
+        i, sgn = main_direction(o.get("maximize"), o.get("target"))
         f -= sgn * pred[i] / (C if o["per_cycle"] else 1)
     elif o["target_mode"] == "least_squares":
         f += float(np.sum(np.asarray(o["target_weights"], dtype=float) * (pred - np.asarray(o["target"])) ** 2))
@@ -370,10 +404,3 @@ def _against(rep, data, against):
             detail="up to date" if mine == theirs else "stale: the problem changed since this file was written")
 
 
-def _direction(objective: dict) -> tuple[int, float]:
-    if objective.get("maximize"):
-        m = objective["maximize"]
-        return POSE.index(m.lstrip("-")), (-1.0 if m.startswith("-") else 1.0)
-    t = [float(v) for v in objective["target"]]
-    i = max(range(3), key=lambda j: abs(t[j]))
-    return i, (1.0 if t[i] >= 0 else -1.0)

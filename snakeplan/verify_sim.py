@@ -26,7 +26,7 @@ import numpy as np
 from scipy.integrate import DOP853, OdeSolution, solve_ivp
 
 from . import lie
-from .errors import InputError
+from .schema.problem import box_bounds
 
 #: The dense grids are evaluated in pieces of at most this many points, so memory does not
 #: grow with the motion (a plan of MAX_CYCLES cycles at MAX_INTERVALS knots has 4e7 points).
@@ -387,17 +387,6 @@ class Resimulation:
     def rho(self, t):
         Y = self.at(t)
         return Y[:self.n_p] if self.n_p else np.zeros((1, np.size(t)))
-
-
-def box_bounds(box, m: int, what: str):
-    """(low (m,), high (m,)) of a stored box: one [low, high] for every base variable, or
-    one pair per base variable."""
-    a = np.asarray(box, dtype=float)
-    if a.ndim == 1 and a.shape == (2,):
-        return np.full(m, a[0]), np.full(m, a[1])
-    if a.shape != (m, 2):
-        raise InputError(f"{what}: expected [low, high] or {m} such pairs, got {box!r}")
-    return a[:, 0], a[:, 1]
 
 
 def check_limits(rep, curve, prob, m, n_int, tol):

@@ -1,6 +1,7 @@
 """The gait optimizer: families confirmed by re-simulation, accuracy, limits, custom
 constraints, failures as data, warm starts, files."""
 
+import dataclasses
 import json
 import math
 
@@ -170,6 +171,24 @@ def test_infeasible_problem_is_reported_with_status_and_group():
     assert s.most_violated()[0][0] == "impossible fold"
 
 
+def test_a_solution_is_frozen_and_says_its_outcome_in_words(kinodynamic_x):
+    s = kinodynamic_x
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.success = False
+    with pytest.raises(ValueError, match="read-only"):
+        s.r[0, 0] = 1.0
+    with pytest.raises(TypeError):
+        s.states["rho"] = s.states["rho"]
+    assert (s.status, s.message) == ("Solve_Succeeded", "IPOPT converged to a local optimum (Solve_Succeeded)")
+    failed = dataclasses.replace(s, success=False, detail="edited in a test")
+    assert failed.message == ("IPOPT converged to a local optimum (Solve_Succeeded), but the result is marked "
+                              "failed: edited in a test")
+    assert s.success and np.array_equal(failed.r, s.r)  # (the original is unchanged)
+    short = solve(s.problem.replace(unchecked_ipopt={"max_iter": 3}))
+    assert (short.success, short.iterations) == (False, 3)
+    assert short.message == "IPOPT reached its iteration limit (Maximum_Iterations_Exceeded)"
+
+
 def test_warm_start_converges_in_fewer_iterations(kinodynamic_x):
     warm = solve(kinodynamic_x.problem.replace(guess=kinodynamic_x))
     assert warm.success
@@ -291,6 +310,7 @@ def test_an_invalid_ipopt_option_is_a_failed_solution_not_a_crash():
     assert not s.success
     assert s.return_status == "Invalid_Option"
     assert s.iterations == 0
+    assert s.message.startswith("IPOPT refused an option (Invalid_Option): ") and len(s.message) > 45
 
 
 def test_a_loaded_solution_warm_starts_from_its_curve(kinodynamic_x, tmp_path):

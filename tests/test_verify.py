@@ -68,6 +68,32 @@ def test_a_solved_file_verifies_including_the_full_model(solved):
     assert check(report, "consistency").worst == 0.0
 
 
+def test_data_and_a_solution_verify_as_their_file_does(solved, tmp_path):
+    """verify() takes the file, its data or the Solution: the same checks, the same numbers;
+    data meets the file's checks on the way (NaN, schema), and an edit is caught the same."""
+    path, problem = solved
+    data = json.loads(path.read_text())
+    by_file, by_data = verify(path), verify(data)
+    by_solution = verify(sp.Solution.load(path))
+    assert by_file.verified and by_data.verified and by_solution.verified
+    assert [(c.name, c.worst) for c in by_data.checks] == [(c.name, c.worst) for c in by_file.checks]
+    assert [c.name for c in by_solution.checks] == [c.name for c in by_file.checks]
+    bad = copy.deepcopy(data)
+    bad["collocation"]["r"][3][0] += 0.05
+
+    def nudge(d):
+        d["collocation"]["r"][3][0] += 0.05
+
+    caught = failed(verify(bad))
+    assert caught and caught == failed(verify(edited(solved, tmp_path, nudge)))
+    with pytest.raises(sp.InputError, match=r"<solution data>: not valid JSON \(NaN is not allowed"):
+        verify({**data, "objective": float("nan")})
+    with pytest.raises(sp.InputError, match=r"<solution data>: schema 'snakeplan.solution/9' is not"):
+        verify({**data, "schema": "snakeplan.solution/9"})
+    with pytest.raises(sp.InputError, match="<solution data>: not JSON data"):
+        verify({**data, "objective": object()})
+
+
 def test_prediction_tolerance_is_the_one_solve_uses():
     assert VerifyTolerances().prediction == PREDICTION_TOL
 

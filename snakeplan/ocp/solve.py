@@ -10,6 +10,7 @@ import math
 import time
 from collections import OrderedDict
 from contextlib import contextmanager
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -100,8 +101,7 @@ def solve(problem: Problem, callback=None):
         sol = _solve_once(problem, system, tr, x0, lam, label, callback)
         if best is None or _better(sol, best):
             best = sol
-    best.starts_tried = len(starts)
-    return best
+    return replace(best, starts_tried=len(starts))
 
 
 # Transcriptions and IPOPT instances are kept for problems that differ only in their guess,
@@ -254,7 +254,7 @@ def _built(tr, options, callback):
 
 
 def solution_from_nlp(*, problem, system, transcription, x, objective, g, lam_x, lam_g, success, return_status,
-                      iterations, solve_time, build_time, function_time, start) -> Solution:
+                      iterations, solve_time, build_time, function_time, start, detail="") -> Solution:
     """The :class:`~snakeplan.solution.Solution` of one IPOPT run on ``transcription``.
 
     Parameters
@@ -279,12 +279,12 @@ def solution_from_nlp(*, problem, system, transcription, x, objective, g, lam_x,
     xb = np.maximum(b["lbx"] - x, x - b["ubx"])
     viol["variable bounds"] = float(np.max(np.maximum(xb, 0.0), initial=0.0))
     states = {name: parts["z"][..., i] for i, name in enumerate(tr.state_names)}
-    return Solution(problem, system, r=parts["r"], rdot=parts["rdot"], states=states,
+    return Solution(problem=problem, system=system, r=parts["r"], rdot=parts["rdot"], states=states,
                     state_names=tr.state_names, z_end=parts["z_end"], tau=tr.tau, objective=objective,
                     success=success and return_status == "Solve_Succeeded" and bool(np.isfinite(objective)),
                     return_status=return_status, iterations=iterations, solve_time=solve_time,
                     build_time=build_time, function_time=function_time, violations=viol, x=x, lam_x=lam_x,
-                    lam_g=lam_g, start=start)
+                    lam_g=lam_g, start=start, detail=detail)
 
 
 def _solve_once(problem, system, tr, x0, lam, label, callback):
@@ -329,4 +329,5 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
         lam_g=np.array(res["lam_g"].full()).ravel(), success=bool(stats.get("success", False)),
         return_status=str(stats.get("return_status", "unknown")), iterations=int(stats.get("iter_count", 0)),
         solve_time=t1 - t0, build_time=t0 - t_build, function_time=float(fn_time), start=label,
+        detail=str(stats.get("message", "")),
     )

@@ -182,12 +182,25 @@ class Objective:
     @property
     def direction(self) -> tuple[int, float]:
         """(index 0..2 of the main direction, its sign): for kino-dynamic constraints."""
-        if self.maximize is not None:
-            sign = -1.0 if self.maximize.startswith("-") else 1.0
-            return DIRECTIONS.index(self.maximize.lstrip("-")), sign
-        w = [abs(v) for v in self.target]
-        i = max(range(3), key=lambda j: w[j])
-        return i, (1.0 if self.target[i] >= 0 else -1.0)
+        return main_direction(self.maximize, self.target)
+
+
+def main_direction(maximize, target) -> tuple[int, float]:
+    """(index 0..2 of x, y, theta, sign +-1) of an objective's main direction.
+
+    Parameters
+    ----------
+    maximize : str or None
+        ``"x"``, ``"-theta"``, ...; when given, it decides.
+    target : sequence of 3 numbers, or None
+        Otherwise the target's largest component (by magnitude, the first of equals) and
+        its sign (+1 for 0).
+    """
+    if maximize is not None:
+        return DIRECTIONS.index(maximize.lstrip("-")), (-1.0 if maximize.startswith("-") else 1.0)
+    t = [float(v) for v in target]
+    i = max(range(3), key=lambda j: abs(t[j]))
+    return i, (1.0 if t[i] >= 0 else -1.0)
 
 
 def _box(value, what: str, bound: float, unit: str):
@@ -244,15 +257,22 @@ class Limits:
 
 
 def box_bounds(box, m: int, what: str = "box"):
-    """(low (m,), high (m,)) of a box given as one pair or as one pair per base variable."""
+    """(low (m,), high (m,)) of a box given as one [low, high] pair for every base variable
+    or as m such pairs (None for None); any other shape is an :class:`InputError` naming
+    ``what``."""
     if box is None:
         return None
-    a = np.asarray(box, dtype=float)
-    if a.ndim == 1:
+    try:
+        a = np.asarray(box, dtype=float)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.shape == (2,):
         return np.full(m, a[0]), np.full(m, a[1])
-    if a.shape[0] != m:
-        raise InputError(f"{what} gives {a.shape[0]} boxes; the system has {m} base variables")
-    return a[:, 0].copy(), a[:, 1].copy()
+    if a.ndim == 2 and a.shape[1] == 2 and a.shape[0] >= 1:
+        if a.shape[0] != m:
+            raise InputError(f"{what} gives {a.shape[0]} boxes; the system has {m} base variables")
+        return a[:, 0].copy(), a[:, 1].copy()
+    raise InputError(f"{what}: expected [low, high] or {m} such pairs, got {shown(box)}")
 
 
 @dataclass(frozen=True)

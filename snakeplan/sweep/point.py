@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import copy
 import math
-import tempfile
 import time
-from pathlib import Path
+from dataclasses import replace
 
 import numpy as np
 
@@ -53,12 +52,12 @@ def build_problem(task: dict):
 
 def _warm_guess(warm: dict):
     """A previous point's solution as a guess, with its iterate and multipliers, so that
-    IPOPT starts primal-dual from it when the NLP layout matches (see ``layout_key``)."""
+    IPOPT starts primal-dual from it when the NLP layout matches (see :meth:`~snakeplan.schema.problem.Problem.layout_key`)."""
     from ..solution import Solution
 
     guess = Solution.from_data(warm["solution"], f"point {warm['id']}")
     if warm.get("x") is not None:
-        guess.x, guess.lam_x, guess.lam_g = (np.asarray(warm[k], dtype=float) for k in ("x", "lam_x", "lam_g"))
+        guess = replace(guess, **{k: np.asarray(warm[k], dtype=float) for k in ("x", "lam_x", "lam_g")})
     return guess
 
 
@@ -148,8 +147,7 @@ def solve_point(task: dict, warm: dict | None = None) -> dict:
             out["attempts"].append({"start": label, "return_status": s.return_status, "iterations": s.iterations,
                                     "solve_time": s.solve_time})
             if sol is None or (s.success and not sol.success):
-                sol = s
-                sol.start = label
+                sol = replace(s, start=label)
             if s.success:
                 break
 
@@ -160,15 +158,11 @@ def solve_point(task: dict, warm: dict | None = None) -> dict:
             data = sol.to_dict()
         except SnakeplanError as exc:  # the last iterate cannot be re-simulated: no file, but a row
             message = f"the solution could not be re-simulated ({exc})"
-            sol.success = False
+            sol = replace(sol, success=False, detail=message)
     if data is not None and sol.success and task.get("verify", True):
-        from ..solution import save_json
         from ..verify import verify
 
-        with tempfile.TemporaryDirectory(prefix="snakeplan-point-") as tmp:
-            path = Path(tmp) / f"{task['id']}.json"
-            save_json(path, data)  # verify reads the file, as it would any solution file
-            report = verify(path)
+        report = verify(data)  # (checked as the file it is written as)
         data["verification"] = {**data.get("verification", {}), **report.as_dict()}
         verified = report.verified
         if not verified:
