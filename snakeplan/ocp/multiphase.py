@@ -34,9 +34,8 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
-from ..interrupts import reraise, watch
 from ..obstacles import keep_out_row
-from .solve import DEFAULT_IPOPT, WARM_START, _Progress, _start_report, _transcription
+from .solve import DEFAULT_IPOPT, WARM_START, _Progress, _transcription, run_ipopt
 from .steady import SteadyTranscription
 
 
@@ -268,40 +267,28 @@ class JointNLP:
             args.update(x0=np.concatenate(start.x), lam_x0=np.concatenate(start.lam_x),
                         lam_g0=np.concatenate([*start.lam_g, start.lam_coupling]))
             ipopt = {**WARM_START, **ipopt}
-        x0 = args["x0"]
-        t0 = time.perf_counter()
-        try:
+        def make_solver():
             key = repr(sorted(ipopt.items()))
             if self._solver is None or self._solver[0] != key:
                 progress = _Progress(self.lbx.size, self.lbg.size)  # (it lives with its IPOPT instance)
                 self._solver = (key, ca.nlpsol("joint_plan", "ipopt", self.nlp,
                                                {"ipopt": ipopt, "print_time": False, "iteration_callback": progress,
                                                 **self.derivatives}), progress)
-            _, S, progress = self._solver
-            _start_report(progress, self.lbg, self.ubg)
-            with watch():  # Ctrl-C inside IPOPT stops the plan, not just this joint attempt
-                res = S(**args)
-            stats = S.stats()
-        except RuntimeError as exc:  # a bad option or an evaluation error at the first iterate: data
-            reraise(exc)
-            n_g = self.lbg.size
-            res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(n_g), "lam_x": ca.DM.zeros(x0.size),
-                   "lam_g": ca.DM.zeros(n_g)}
-            stats = {"success": False, "return_status": "Exception", "iter_count": 0, "message": str(exc)}
-        elapsed = time.perf_counter() - t0
-        x = np.array(res["x"].full()).ravel()
-        g = np.array(res["g"].full()).ravel()
-        lam_x = np.array(res["lam_x"].full()).ravel()
-        lam_g = np.array(res["lam_g"].full()).ravel()
+            return self._solver[1], self._solver[2]
+
+        # (an interrupt inside IPOPT stops the plan, not just this joint attempt)
+        res, stats, t0, t1 = run_ipopt(make_solver, args)
+        elapsed = t1 - t0
+        x, g, lam_x, lam_g = res["x"], res["g"], res["lam_x"], res["lam_g"]
         xb = np.cumsum([0] + self.sizes)
         gb = np.cumsum([0] + [tr.ng for tr in self.trs])
         legs = ca.Function("legs", [self._X], [ca.horzcat(*[D for _, D in self._legs])])(x)
         per_f = [float(v) for v in self._phase_f.call([x])]  # (a list, also for one phase)
         status = str(stats.get("return_status", "unknown"))
         return JointResult(
-            success=bool(stats.get("success", False)) and status == "Solve_Succeeded" and np.isfinite(float(res["f"])),
+            success=bool(stats.get("success", False)) and status == "Solve_Succeeded" and np.isfinite(res["f"]),
             return_status=status, iterations=int(stats.get("iter_count", 0)), solve_time=elapsed,
-            build_time=self.build_time, objective=float(res["f"]),
+            build_time=self.build_time, objective=res["f"],
             x=[x[xb[i]:xb[i + 1]] for i in range(len(self.trs))],
             g=[g[gb[i]:gb[i + 1]] for i in range(len(self.trs))],
             lam_x=[lam_x[xb[i]:xb[i + 1]] for i in range(len(self.trs))],

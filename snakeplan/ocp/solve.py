@@ -287,6 +287,57 @@ def solution_from_nlp(*, problem, system, transcription, x, objective, g, lam_x,
                     lam_g=lam_g, start=start, detail=detail)
 
 
+def run_ipopt(make_solver, args: dict) -> tuple[dict, dict, float, float]:
+    """Build (or fetch) an IPOPT instance and run it once; IPOPT's failures are data.
+
+    Parameters
+    ----------
+    make_solver : callable
+        () -> (nlpsol Function, its progress callback or None). It runs inside the guard: an
+        option IPOPT refuses raises when the instance is created.
+    args : dict
+        nlpsol's arguments: ``x0`` (n_x,), ``lbx``, ``ubx``, ``lbg`` (n_g,), ``ubg``, and
+        optionally ``p``, ``lam_x0``, ``lam_g0``.
+
+    Returns
+    -------
+    result : dict
+        ``x``, ``g``, ``lam_x``, ``lam_g`` as 1-D arrays and ``f`` as a float: IPOPT's
+        iterate, or (when IPOPT threw) the start with f = NaN and zero multipliers.
+    stats : dict
+        IPOPT's statistics; when it threw, ``success`` False, ``return_status``
+        ``Invalid_Option`` or ``Exception``, ``iter_count`` 0 and ``message`` the error's
+        last line.
+    started, finished : float
+        ``time.perf_counter()`` when IPOPT started iterating and when it stopped (the time
+        before ``started`` went into building).
+
+    An interrupt (Ctrl-C, SIGTERM) inside IPOPT is raised as
+    :class:`~snakeplan.errors.Interrupted`, never returned as a failed solve.
+    """
+    x0 = np.asarray(args["x0"], dtype=float)
+    n_g = np.asarray(args["lbg"]).size
+    started = time.perf_counter()
+    try:
+        S, progress = make_solver()
+        _start_report(progress, args["lbg"], args["ubg"])
+        started = time.perf_counter()
+        with watch():  # Ctrl-C inside IPOPT raises Interrupted here, not a failed optimum
+            res = S(**args)
+        stats = S.stats()
+        out = {k: np.array(res[k].full()).ravel() for k in ("x", "g", "lam_x", "lam_g")}
+        out["f"] = float(res["f"])
+    except RuntimeError as exc:
+        reraise(exc)
+        # IPOPT threw (e.g. an evaluation error at the first iterate): report it as data
+        text = str(exc)
+        status = "Invalid_Option" if "Invalid options" in text or "Unknown option" in text else "Exception"
+        stats = {"success": False, "return_status": status, "iter_count": 0,
+                 "message": (text.strip().splitlines() or [""])[-1]}
+        out = {"x": x0, "f": math.nan, "g": np.zeros(n_g), "lam_x": np.zeros(x0.size), "lam_g": np.zeros(n_g)}
+    return out, stats, started, time.perf_counter()
+
+
 def _solve_once(problem, system, tr, x0, lam, label, callback):
     options = ipopt_options(problem)
     b = tr.bounds(problem)
@@ -295,38 +346,22 @@ def _solve_once(problem, system, tr, x0, lam, label, callback):
     if lam is not None and lam[0] is not None:
         args["lam_x0"], args["lam_g0"] = lam
         options = {**WARM_START, **options}
-    t_build = time.perf_counter()
-    t0 = t_build
-    progress = None
-    try:
+    def make_solver():
         if callback is None:
             key = (problem.structure_key(), tuple(sorted((k, repr(v)) for k, v in options.items())))
-            S, progress = _remember(_SOLVERS, key, lambda: _built(tr, options, None))
-        else:  # the iteration callback is bound when IPOPT is created; keep it alive until done
-            S, progress = _built(tr, options, callback)
-        _start_report(progress, b["lbg"], b["ubg"])
-        t0 = time.perf_counter()
-        with watch():  # Ctrl-C inside IPOPT raises Interrupted here, not a failed optimum
-            res = S(**args)
-        stats = S.stats()
-    except RuntimeError as exc:
-        reraise(exc)
-        # IPOPT threw (e.g. an evaluation error at the first iterate): report it as data
-        res = {"x": ca.DM(x0), "f": ca.DM(math.nan), "g": ca.DM.zeros(tr.ng),
-               "lam_x": ca.DM.zeros(x0.size), "lam_g": ca.DM.zeros(tr.ng)}
-        text = str(exc)
-        status = "Invalid_Option" if "Invalid options" in text or "Unknown option" in text else "Exception"
-        stats = {"success": False, "return_status": status, "iter_count": 0, "message": text.splitlines()[-1]}
-    t1 = time.perf_counter()
+            return _remember(_SOLVERS, key, lambda: _built(tr, options, None))
+        return _built(tr, options, callback)  # (the callback is bound when IPOPT is created)
+
+    t_build = time.perf_counter()
+    res, stats, t0, t1 = run_ipopt(make_solver, args)
     max_iter = int({**DEFAULT_IPOPT, **options}.get("max_iter", 3000))
     if not 0 <= int(stats.get("iter_count", 0)) <= max_iter + 1:
         stats["iter_count"] = 0  # IPOPT stopped before iterating (e.g. Invalid_Option): the counter is unset
     fn_time = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_")) if stats else 0.0
     return solution_from_nlp(
         problem=problem, system=system, transcription=tr,
-        x=np.array(res["x"].full()).ravel(), objective=float(res["f"]),
-        g=np.array(res["g"].full()).ravel(), lam_x=np.array(res["lam_x"].full()).ravel(),
-        lam_g=np.array(res["lam_g"].full()).ravel(), success=bool(stats.get("success", False)),
+        x=res["x"], objective=res["f"], g=res["g"], lam_x=res["lam_x"], lam_g=res["lam_g"],
+        success=bool(stats.get("success", False)),
         return_status=str(stats.get("return_status", "unknown")), iterations=int(stats.get("iter_count", 0)),
         solve_time=t1 - t0, build_time=t0 - t_build, function_time=float(fn_time), start=label,
         detail=str(stats.get("message", "")),
