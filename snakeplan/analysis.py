@@ -281,42 +281,108 @@ def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[
         return []
     lo = np.array([b[0] for b in system.base_bounds])
     hi = np.array([b[1] for b in system.base_bounds])
+    # a coordinate whose box is one full turn is an angle on a circle: iterates wrap across
+    # the box's faces (which are one point), and points are merged across them
+    period = np.where(np.isclose(hi - lo, 2 * np.pi, rtol=0.0, atol=1e-12), 2 * np.pi, np.inf)
+    circle = np.isfinite(period)
+
+    def into_box(x):
+        out = np.clip(x, lo, hi)
+        out[:, circle] = lo[circle] + np.mod(x[:, circle] - lo[circle], 2 * np.pi)
+        return out
+
     axes = [np.linspace(lo[i], hi[i], grid) for i in range(system.m)]
     seeds = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, system.m)
     r = seeds[rcond_K(system, seeds) < 0.25]
     # scale the minors by their typical size so that tol is relative
     typical = np.abs(_map(fn, system.generic_points(5))).max()
-    for _ in range(60):
-        n = r.shape[0]
-        if n == 0:
-            break
-        out = fn.map(n)(r.T)
-        phi = np.array(out[0].full()).reshape(-1, n).T / typical  # (n, q)
-        J = np.array(out[1].full()).reshape(-1, n, system.m).transpose(1, 0, 2) / typical  # (n, q, m)
-        step = np.einsum("nmq,nq->nm", np.linalg.pinv(J, rcond=1e-12), phi)
-        r = np.clip(r - step, lo, hi)
-        if np.max(np.abs(step)) < 1e-15:
-            break
+    r = _gauss_newton(fn, r, typical, into_box)
     found: list[np.ndarray] = []
     dims: list[int] = []
     if r.shape[0]:
-        n = r.shape[0]
-        out = fn.map(n)(r.T)
-        phi = np.array(out[0].full()).reshape(-1, n).T / typical
-        J = np.array(out[1].full()).reshape(-1, n, system.m).transpose(1, 0, 2) / typical
-        ok = np.flatnonzero(np.max(np.abs(phi), axis=1) < tol)
-        # merge points closer than ~1e-6 rad (vectorised: thousands of seeds on a fine grid)
-        _, first = np.unique(np.round(r[ok] / 1e-6).astype(np.int64), axis=0, return_index=True)
-        ok = ok[np.sort(first)]
-        if ok.size:
-            sv = np.linalg.svd(J[ok], compute_uv=False)
-            ranks = np.sum(sv > 1e-8 * np.maximum(sv.max(axis=1, keepdims=True), 1e-300), axis=1)
-            found = list(r[ok])
-            dims = [int(system.m - k) for k in ranks]
+        phi, J = _minors(fn, r, typical)
+        residual = np.max(np.abs(phi), axis=1)
+        ok = np.flatnonzero(residual < tol)
+        ok = ok[_cluster_representatives(r[ok], residual[ok], period)]
+        found = list(r[ok])
+        dims = [_local_dimension(fn, x, Jx, typical, into_box, tol) for x, Jx in zip(r[ok], J[ok])]
     order = np.lexsort(np.array(found).T[::-1]) if found else []
     result = [SingularConfiguration(tuple(float(v) for v in found[i]), dims[i]) for i in order]
     cache[key] = result
     return result
+
+
+def _minors(fn, r, typical):
+    """The constraint minors phi (n, q) and their Jacobians (n, q, m) at the points r (n, m),
+    relative to their typical size."""
+    n = r.shape[0]
+    out = fn.map(n)(r.T)
+    phi = np.array(out[0].full()).reshape(-1, n).T / typical
+    J = np.array(out[1].full()).reshape(-1, n, r.shape[1]).transpose(1, 0, 2) / typical
+    return phi, J
+
+
+def _gauss_newton(fn, r, typical, into_box, iterations: int = 60):
+    """Gauss-Newton on the minors with least-norm steps (a point near a curve of singular
+    configurations lands on the curve, not along it)."""
+    for _ in range(iterations):
+        if r.shape[0] == 0:
+            break
+        phi, J = _minors(fn, r, typical)
+        step = np.einsum("nmq,nq->nm", np.linalg.pinv(J, rcond=1e-12), phi)
+        r = into_box(r - step)
+        if np.max(np.abs(step)) < 1e-15:
+            break
+    return r
+
+
+#: Step (rad) along a null direction of the minors' Jacobian at which a singular set that
+#: extends that way is told from a degenerate isolated point (see _local_dimension).
+PROBE_STEP = 1e-2
+
+
+def _local_dimension(fn, r, J, typical, into_box, tol) -> int:
+    """The dimension of the singular set through ``r``: the number of null directions of
+    the minors' Jacobian J (q, m) along which it extends. The rank alone overstates it at a
+    degenerate isolated point, where J loses rank too (the VIS at L = R = 1 has one at
+    (-pi, -pi): J of rank 1, the set a point). So from PROBE_STEP along each null direction
+    Gauss-Newton goes back to the set: it lands about PROBE_STEP away where the set extends,
+    and back on ``r`` where it is a point."""
+    sv, vt = np.linalg.svd(J)[1:]
+    rank = int(np.sum(sv > 1e-8 * max(float(sv.max(initial=0.0)), 1e-300)))
+    null = vt[rank:]
+    if null.shape[0] == 0:
+        return 0
+    probes = np.concatenate([r + PROBE_STEP * null, r - PROBE_STEP * null])
+    back = _gauss_newton(fn, into_box(probes), typical, into_box)
+    phi, _ = _minors(fn, back, typical)
+    away = np.linalg.norm(back - r, axis=1) > PROBE_STEP / 2
+    extends = (np.max(np.abs(phi), axis=1) < tol) & away
+    return int(np.sum(extends.reshape(2, -1).any(axis=0)))
+
+
+#: Converged points closer than this (rad, on the torus where the box is one turn) are one
+#: singular configuration. Gauss-Newton converges only linearly to a double root (the VIS at
+#: L = R = 1 has one at the corner (-pi, -pi)): seeds from either side stop some 4e-6 apart.
+#: Distinct singular configurations of a robot are a sizeable fraction of a radian apart.
+MERGE_RADIUS = 1e-4
+
+
+def _cluster_representatives(points, residual, period) -> np.ndarray:
+    """Indices of one point per cluster of ``points`` (n, m) within MERGE_RADIUS of each
+    other (differences wrapped by ``period`` (m,), inf where a coordinate does not wrap):
+    the one with the smallest ``residual``, in the order of first appearance."""
+    order = np.argsort(residual, kind="stable")
+    keep: list[int] = []
+    for i in order:
+        if keep:
+            d = points[keep] - points[i]
+            turn = np.isfinite(period)
+            d[:, turn] = (d[:, turn] + np.pi) % (2 * np.pi) - np.pi
+            if np.min(np.linalg.norm(d, axis=1)) < MERGE_RADIUS:
+                continue
+        keep.append(int(i))
+    return np.sort(np.array(keep, dtype=int))
 
 
 def keep_out_points(system, margin: float, lo: float, hi: float) -> np.ndarray:

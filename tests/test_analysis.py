@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import dblquad, solve_ivp
 
 import snakeplan as sp
@@ -150,6 +152,48 @@ def test_singular_configurations_of_vis_are_the_two_points_the_paper_names(vis):
     pts = np.array([s.r for s in found])
     assert np.max(np.abs(pts - [[-math.pi / 2, math.pi / 2], [math.pi / 2, -math.pi / 2]])) <= 1e-10
     assert np.max(an.rcond_K(vis, pts)) <= 1e-12
+
+
+def test_a_double_root_at_the_corner_is_one_isolated_singular_configuration():
+    """At L = R = 1 the VIS has a third singular configuration, at (-pi, -pi): a double root
+    (the minors' Jacobian has rank 1 there), and the four corners of the base box are one
+    point on the torus. It is found once, as a point: rcond(K) vanishes like the squared
+    distance from it, not along a curve."""
+    board = sp.systems.variable_inertia_snakeboard(L=1.0, R=1.0)
+    found = an.singular_configurations(board)
+    pts = np.array([s.r for s in found])
+    assert pts.shape == (3, 2) and [s.dimension for s in found] == [0, 0, 0]
+    assert np.max(np.abs(pts - [[-math.pi, -math.pi], [-math.pi / 2, math.pi / 2], [math.pi / 2, -math.pi / 2]])) <= 1e-10
+    assert np.all(pts < math.pi)  # (one representative of the box's faces: the lower one)
+    th = np.linspace(0.0, 2 * math.pi, 721)
+    for radius in (0.2, 0.05, 0.01):
+        ring = np.array([-math.pi, -math.pi]) + radius * np.column_stack([np.cos(th), np.sin(th)])
+        assert np.min(an.rcond_K(board, ring)) == pytest.approx(radius**2 / 4, rel=0.02)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0)), min_size=1, max_size=6, unique=True),
+       st.randoms(use_true_random=False))
+def test_converged_points_merge_within_the_radius_and_across_the_box_faces(centres, rnd):
+    """Copies of a point jittered by less than MERGE_RADIUS / 10, or shifted by a full turn
+    (the box's faces are one point), are one cluster; points farther apart stay apart."""
+    centres = np.array(centres)
+    apart = np.min([np.linalg.norm(np.mod(a - b + math.pi, 2 * math.pi) - math.pi)
+                    for i, a in enumerate(centres) for b in centres[i + 1:]], initial=np.inf)
+    if apart < 10 * an.MERGE_RADIUS:
+        return
+    copies, owner = [], []
+    for i, c in enumerate(centres):
+        for _ in range(rnd.randint(1, 4)):
+            jitter = np.array([rnd.uniform(-1, 1), rnd.uniform(-1, 1)]) * an.MERGE_RADIUS / 15
+            turn = 2 * math.pi * np.array([rnd.choice((-1, 0, 1)), rnd.choice((-1, 0, 1))])
+            copies.append(c + jitter + turn)
+            owner.append(i)
+    copies = np.array(copies)
+    keep = an._cluster_representatives(copies, np.array([rnd.random() for _ in owner]), np.full(2, 2 * math.pi))
+    assert sorted(owner[k] for k in keep) == list(range(len(centres)))
+    no_wrap = an._cluster_representatives(copies, np.zeros(len(owner)), np.full(2, np.inf))
+    assert len(no_wrap) >= len(keep)
 
 
 def test_singular_configurations_of_snakeboard_are_the_lines_phi_pm_half_pi(board):
