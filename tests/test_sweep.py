@@ -158,11 +158,11 @@ def _echo(x):
 def test_a_job_whose_parent_crashed_still_runs_cold(tmp_path):
     from dask.distributed import Client, LocalCluster
 
-    from snakeplan.sweep.run import _Executor
+    from snakeplan.sweep.executor import DaskExecutor
 
     with LocalCluster(n_workers=1, processes=False, dashboard_address=None, silence_logs=40) as cluster, \
             Client(cluster) as client:
-        ex = _Executor(1, None, client)
+        ex = DaskExecutor(1, None, client)
         out = dict(ex.run([("a", _boom, [1]), ("b", _echo, [("result-of", "a")]), ("c", _echo, [("result-of", "b")]),
                            ("d", _echo, [2])]))
         ex.close()  # a client it did not make stays open
@@ -170,6 +170,34 @@ def test_a_job_whose_parent_crashed_still_runs_cold(tmp_path):
     assert "RuntimeError: worker lost at 1" in out["a"]["error"]
     assert out["b"] == {"got": None}  # continued cold, not failed with its parent
     assert out["c"] == {"got": {"got": None}} and out["d"] == {"got": 2}
+
+
+def _add(x, parent):
+    return {"sum": x + (parent["sum"] if parent else 0)}
+
+
+def test_serial_and_dask_executors_run_one_loop_to_the_same_results():
+    """One loop over futures for both backends: the same tree gives the same results; the
+    serial one runs the jobs in the order given and lets an exception through."""
+    from dask.distributed import Client, LocalCluster
+
+    from snakeplan.sweep.executor import DaskExecutor, SerialExecutor, make_executor
+
+    jobs = [("a", _add, [1, None]), ("b", _add, [2, ("result-of", "a")]), ("c", _add, [3, ("result-of", "b")]),
+            ("d", _add, [4, None]), ("e", _add, [5, ("result-of", "a")])]
+    serial = make_executor(0)
+    assert isinstance(serial, SerialExecutor) and serial.workers == 0
+    order = list(serial.run(jobs))
+    assert [pid for pid, _ in order] == ["a", "b", "c", "d", "e"]
+    want = {"a": 1, "b": 3, "c": 6, "d": 4, "e": 6}
+    assert {pid: r["sum"] for pid, r in order} == want
+    with LocalCluster(n_workers=1, processes=False, dashboard_address=None, silence_logs=40) as cluster, \
+            Client(cluster) as client:
+        ex = DaskExecutor(1, None, client)
+        assert {pid: r["sum"] for pid, r in ex.run(jobs)} == want
+        ex.close()
+    with pytest.raises(RuntimeError, match="worker lost at 7"):
+        list(make_executor(0).run([("a", _boom, [7]), ("b", _echo, [("result-of", "a")])]))
 
 
 @pytest.mark.slow
@@ -317,9 +345,10 @@ def test_a_point_without_a_writable_iterate_is_recorded_and_the_sweep_goes_on(tm
 
 def test_crashed_points_are_solved_again_and_the_identity_ignores_the_path(serial, tmp_path):
     from snakeplan.problems import load_problem_data
-    from snakeplan.sweep.run import CRASHED, _crashed, _Folder
+    from snakeplan.sweep.run import _crashed
+    from snakeplan.sweep.store import CRASHED, SweepFolder
 
-    folder = _Folder(tmp_path / "f")
+    folder = SweepFolder(tmp_path / "f")
     folder.points.mkdir(parents=True)
     task = {"id": "p0000", "index": (0,), "values": {"a.b": 1}, "sha256": "abc"}
     folder.write(task, _crashed(task, "worker lost"))

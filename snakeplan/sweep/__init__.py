@@ -7,7 +7,8 @@ and a table; rerunning into the same folder resumes. See docs/sweeps.md.
 """
 
 from .grid import Axis, SweepGrid, parse_vary
-from .run import SweepProgress, SweepResult, load_sweep, run_sweep
+from .run import SweepProgress, SweepResult, run_sweep
+from .store import load_sweep
 from .table import RESULT_COLUMNS, read_table
 
 __all__ = ["Axis", "SweepGrid", "parse_vary", "run_sweep", "SweepResult", "SweepProgress", "load_sweep",

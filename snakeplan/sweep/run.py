@@ -1,56 +1,32 @@
 """Run a sweep: continuation over the grid on Dask (or serially), resumable, with files and a table.
 
-Folder layout (``DIR``)::
-
-    sweep.json            what was swept (problem data, axes, settings): the sweep's identity
-    sweep.csv             the table (see :mod:`snakeplan.sweep.table`); sweep.parquet with pyarrow
-    points/p0003.json     the point's solution file (snakeplan.solution/1, verified, with a
-                          "sweep" block: values, status, attempts); failed solves are written too
-    points/p0003.iterate.npz   the NLP iterate and multipliers, for warm-starting its neighbours
-    points/p0003.failed.json   instead of the solution file when a point has no solution to write
-
-A point is finished once its ``.json`` (or ``.failed.json``) file exists and was made from
-the same point problem; rerunning the same sweep into the same folder skips finished points
-and continues the others from the files. A folder holding a different sweep is refused.
-
-Execution: every point is one task ``solve_point(task, parent)``; the parent's result is the
-task's input, so Dask runs the continuation tree (see :class:`SweepGrid`) with as much
-parallelism as its branches allow. After the tree, each failed point is retried from every
-other solved neighbour. A serial sweep runs the same tasks in the same order in this process,
-so both give the same results.
+Every point is one task ``solve_point(task, parent)``; the parent's result is the task's
+input, so the executor (:mod:`snakeplan.sweep.executor`) runs the continuation tree (see
+:class:`~snakeplan.sweep.grid.SweepGrid`) with as much parallelism as its branches allow.
+After the tree, each failed point is retried from every other solved neighbour. A serial
+sweep runs the same tasks in the same order in this process, so both give the same results.
+The folder (:mod:`snakeplan.sweep.store`) holds the files; rerunning the same sweep into the
+same folder skips finished points and continues the others from the files.
 """
 
 from __future__ import annotations
 
 import copy
-import logging
 import os
 import time
-import uuid
-from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
-from ..errors import InputError, SnakeplanError
-from ..files import atomic_path
+from ..errors import InputError
 from ..solution import problem_sha256
+from .executor import make_executor
 from .grid import Axis, SweepGrid, parse_vary
 from .point import build_problem, point_data, solve_point
-from .table import pending_row, row_from_result, write_parquet, write_table
+from .store import CRASHED, PARQUET, SCHEMA, TABLE, SweepFolder
+from .table import pending_row, write_parquet, write_table
 
-SCHEMA = "snakeplan.sweep/1"
-POINT_SCHEMA = "snakeplan.sweep-point/1"  # the record of a point with no solution to write
-MANIFEST, TABLE, PARQUET, POINTS = "sweep.json", "sweep.csv", "sweep.parquet", "points"
-FINISHED = ("solved", "unverified", "failed")
 #: The table is rewritten after every this many solved points (and at the end).
 TABLE_EVERY = 10
-#: The return status of a point whose task raised (its worker died twice): recorded, but not
-#: finished, so a rerun solves it again.
-CRASHED = "Worker_Error"
-
-
 @dataclass
 class SweepProgress:
     """What a progress callback receives after each point (resumed points included)."""
@@ -136,103 +112,6 @@ def _motion_label(problem) -> str:
     return f"net {'-' if sign < 0 else ''}{what}{per} ({unit})"
 
 
-class _Folder:
-    """The sweep folder: manifest, point files, iterates."""
-
-    def __init__(self, directory: Path):
-        self.dir = Path(directory)
-        self.points = self.dir / POINTS
-
-    def solution(self, pid: str) -> Path:
-        return self.points / f"{pid}.json"
-
-    def record(self, pid: str) -> Path:
-        return self.points / f"{pid}.failed.json"
-
-    def iterate(self, pid: str) -> Path:
-        return self.points / f"{pid}.iterate.npz"
-
-    def open(self, manifest: dict) -> None:
-        """Create the folder, or check it holds this same sweep."""
-        from ..solution import load_json, save_json
-
-        path = self.dir / MANIFEST
-        try:
-            if path.exists():
-                old = load_json(path, SCHEMA)
-                if old.get("sha256") != manifest["sha256"]:
-                    what = ", ".join(a["key"] for a in old.get("axes", [])) or "unknown axes"
-                    raise InputError(f"{self.dir}: holds a different sweep ({old.get('problem', {}).get('name', '?')}"
-                                     f" over {what}); give another -o folder or delete this one")
-                self.points.mkdir(exist_ok=True)  # a resumed folder whose points/ was deleted
-                return
-            if self.dir.exists() and (not self.dir.is_dir() or any(self.dir.iterdir())):
-                raise InputError(f"{self.dir}: exists and is not a sweep folder (no {MANIFEST}); give an empty "
-                                 "or new folder")
-            self.points.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InputError(f"{self.dir}: cannot use as the sweep folder ({exc.strerror or exc})") from None
-        save_json(path, manifest)
-
-    def finished(self, pid: str, sha: str):
-        """(table row, sweep block) of a point finished from the same point problem, or None."""
-        from ..solution import load_json
-
-        for path, schema in ((self.solution(pid), None), (self.record(pid), POINT_SCHEMA)):
-            if path.exists():
-                block = (load_json(path, schema) if schema else load_json(path)).get("sweep", {})
-                row = block.get("row", {})
-                # a worker that died is not the point's result: solve it again
-                if block.get("sha256") == sha and row.get("status") in FINISHED \
-                        and row.get("return_status") != CRASHED:
-                    return row, block
-                return None  # made from another point problem, or never finished: solve again
-        return None
-
-    def warm(self, pid: str) -> dict:
-        """What a neighbour continues from: the point's solution file and its NLP iterate."""
-        from ..solution import load_json
-
-        data = load_json(self.solution(pid))
-        data.pop("sweep", None)
-        warm = {"id": pid, "solution": data, "x": None, "lam_x": None, "lam_g": None}
-        if self.iterate(pid).exists():
-            with np.load(self.iterate(pid)) as z:
-                warm.update(x=z["x"], lam_x=z["lam_x"], lam_g=z["lam_g"])
-        return warm
-
-    def write(self, task: dict, result: dict, neighbours_tried=()) -> dict:
-        """Write a point's files; returns its table row."""
-        from ..solution import save_json
-
-        pid = task["id"]
-        sol = result["solution"]
-        file = f"{POINTS}/{pid}.json" if sol is not None else ""
-        row = row_from_result(result, file)
-        block = {"id": pid, "index": list(task["index"]), "values": task["values"], "sha256": task["sha256"],
-                 "attempts": result["attempts"], "neighbours_tried": list(neighbours_tried), "row": row}
-        own = result["warm"] is not None and result["warm"].get("id") == pid
-        if own and result["warm"].get("x") is not None:
-            with atomic_path(self.iterate(pid), ".npz") as tmp, open(tmp, "wb") as fh:
-                w = result["warm"]
-                np.savez(fh, x=np.asarray(w["x"]), lam_x=np.asarray(w["lam_x"]), lam_g=np.asarray(w["lam_g"]))
-        if sol is not None:
-            try:
-                save_json(self.solution(pid), {**sol, "sweep": block})
-            except SnakeplanError as exc:  # NaN/Inf in the last iterate: keep the record, not the file
-                row = {**row, "file": "", "message": f"{row.get('message') or ''} (no solution file: {exc})".strip()}
-                block["row"] = row
-                sol = None
-            else:
-                self.record(pid).unlink(missing_ok=True)
-        if sol is None:
-            save_json(self.record(pid), {"schema": POINT_SCHEMA, "sweep": block})
-            self.solution(pid).unlink(missing_ok=True)  # an older file of this point is not its result
-            if not own:
-                self.iterate(pid).unlink(missing_ok=True)
-        return row
-
-
 def _child(task: dict, parent: dict | None) -> dict:
     """The task of a point: continue from the parent's result (its ``warm`` entry)."""
     return solve_point(task, parent.get("warm") if parent else None)
@@ -254,104 +133,6 @@ def _merge(old_attempts: list, result: dict) -> dict:
     attempts = list(old_attempts) + result["attempts"]
     return {**result, "attempts": attempts, "iterations": sum(a["iterations"] for a in attempts),
             "solve_time": sum(a["solve_time"] for a in attempts)}
-
-
-def _is_ref(arg) -> bool:
-    return isinstance(arg, tuple) and len(arg) == 2 and arg[0] == "result-of"
-
-
-class _Executor:
-    """Runs jobs serially in this process or on a Dask client, yielding results as they finish."""
-
-    def __init__(self, workers: int, scheduler: str | None, client):
-        self.client, self.cluster, self.own = client, None, False
-        self.workers = 0
-        if client is None and scheduler is None and workers == 0:
-            return
-        try:
-            from dask.distributed import Client, LocalCluster
-        except ImportError:
-            raise SnakeplanError("sweeps on several workers run on Dask: pip install 'dask[distributed]' "
-                                 "(or snakeplan[sweep]); --workers 0 runs serially without it") from None
-        if client is None:
-            if scheduler is not None:
-                try:
-                    client = Client(scheduler, timeout="20s")
-                except (OSError, TimeoutError) as exc:
-                    raise SnakeplanError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from None
-                except (ValueError, TypeError) as exc:
-                    raise InputError(f"--scheduler {scheduler!r} is not a Dask scheduler address "
-                                     f"(tcp://HOST:PORT): {exc}") from None
-            else:
-                # one single-threaded process per worker: CasADi and IPOPT hold the GIL
-                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=None, silence_logs=logging.ERROR)
-                client = Client(self.cluster)
-            self.own = True
-        self.client = client
-        self.workers = max(len(client.nthreads()), 1)
-
-    def close(self):
-        if self.own:
-            self.client.close()
-            if self.cluster is not None:
-                self.cluster.close()
-
-    def run(self, jobs):
-        """Run ``jobs``, a list of (pid, fn, args) in dependency order where an argument
-        ``("result-of", pid)`` stands for an earlier job's result. Yields (pid, result) as
-        jobs finish. On Dask a job that raised (e.g. its worker died twice) yields
-        ``{"error": message}`` and the jobs continuing from it get None instead of its result."""
-        if self.client is None:
-            waiting = Counter(a[1] for _, _, args in jobs for a in args if _is_ref(a))
-            done = {}
-            for pid, fn, args in jobs:
-                res = fn(*[done[a[1]] if _is_ref(a) else a for a in args])
-                for a in args:  # keep a result only while a later job continues from it
-                    if _is_ref(a):
-                        waiting[a[1]] -= 1
-                        if not waiting[a[1]]:
-                            done.pop(a[1], None)
-                if waiting[pid]:
-                    done[pid] = res
-                yield pid, res
-            return
-        from dask.distributed import as_completed
-
-        # a job is submitted once the job it continues from has finished, with that job's
-        # future if it succeeded and None (a cold start) if it raised: a dependency on a
-        # failed future would fail the child too
-        tag = uuid.uuid4().hex[:8]
-        waiting, names, futures = {}, {}, {}
-        ready = []
-        for job in jobs:
-            refs = [a[1] for a in job[2] if _is_ref(a)]
-            (waiting.setdefault(refs[0], []) if refs else ready).append(job)
-        queue = as_completed()
-
-        def submit(job, parent=None):
-            pid, fn, args = job
-            fut = self.client.submit(fn, *[parent if _is_ref(a) else a for a in args],
-                                     key=f"snakeplan-{pid}-{tag}", pure=False, retries=1)
-            names[fut.key], futures[pid] = pid, fut
-            queue.add(fut)
-
-        for job in ready:
-            submit(job)
-        try:
-            for fut in queue:
-                pid = names[fut.key]
-                try:
-                    res, ok = fut.result(), True
-                except Exception as exc:  # a worker died twice, or the task could not be shipped
-                    res, ok = {"error": f"{type(exc).__name__}: {exc}"}, False
-                for job in waiting.pop(pid, []):
-                    submit(job, fut if ok else None)
-                futures.pop(pid, None)
-                yield pid, res
-        finally:
-            for fut in futures.values():
-                fut.cancel()
 
 
 def _crashed(task: dict, message: str) -> dict:
@@ -437,7 +218,7 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
     # the identity: what was solved, not where the problem file was read from
     manifest["sha256"] = problem_sha256({"problem": {"name": name, "data": data}, "axes": manifest["axes"],
                                          "settings": manifest["settings"]})
-    folder = _Folder(directory)
+    folder = SweepFolder(directory)
     folder.open(manifest)
 
     order = [grid.point_id(ix) for ix in grid.order()]
@@ -467,7 +248,7 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
         source_of[pid] = pid if rows[pid]["status"] != "failed" else source_of.get(parent[pid])
         report(pid, resumed=True)
 
-    executor = _Executor((os.cpu_count() or 1) if workers is None else int(workers), scheduler, client)
+    executor = make_executor((os.cpu_count() or 1) if workers is None else int(workers), scheduler, client)
     result.workers = executor.workers
     try:
         jobs = []
@@ -534,14 +315,3 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
     return result
 
 
-def load_sweep(directory) -> tuple[dict, list[dict]]:
-    """(manifest, table rows) of a sweep folder."""
-    from ..solution import load_json
-    from .table import read_table
-
-    d = Path(directory)
-    if not (d / MANIFEST).exists():
-        raise InputError(f"{d}: not a sweep folder (no {MANIFEST})")
-    if not (d / TABLE).exists():
-        raise InputError(f"{d}: the sweep has no table yet ({TABLE})")
-    return load_json(d / MANIFEST, SCHEMA), read_table(d / TABLE)
