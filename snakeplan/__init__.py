@@ -39,6 +39,7 @@ __all__ = ["__version__", *_EXPORTS]
 
 
 def __getattr__(name: str):
+    """Import a public name (or any submodule) on first use, PEP 562."""
     if name not in _EXPORTS:
         # any submodule, as ``import snakeplan`` used to load them: sp.ocp, sp.planning, ...
         if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
@@ -54,4 +55,5 @@ def __getattr__(name: str):
 
 
 def __dir__():
+    """Return the module's names, those not imported yet included."""
     return sorted(set(globals()) | set(_EXPORTS))

@@ -56,10 +56,36 @@ MAX_SAMPLES = 400 * MAX_CYCLES + 1
 
 
 def check_count(value, bound: int, key: str, source="", low: int = 0):
-    """``value`` as an int in ``[low, bound]``, else an InputError naming the key and the bound
-    (the value cut to one short line: a file may hold an integer of a million digits, or a
-    huge list where a count belongs)."""
+    """Return ``value`` as an int in ``[low, bound]``, else raise an InputError naming the key and the bound.
 
+    The value in the message is cut to one short line: a file may hold an integer of a
+    million digits, or a huge list where a count belongs. A float with a whole value counts as
+    that integer.
+
+    Parameters
+    ----------
+    value : object
+        The count, as read from the file or flag.
+    bound : int
+        The largest allowed value (one of this module's bounds).
+    key : str
+        The key or flag that set the value.
+    source : str or path-like
+        The file (or other source) of the value; ``""`` for none.
+    low : int
+        The smallest allowed value.
+
+    Returns
+    -------
+    int
+        The count.
+
+    Raises
+    ------
+    InputError
+        When ``value`` is not an integer (a bool is not one, a float with a whole value is), or
+        is below ``low`` or above ``bound``.
+    """
     if isinstance(value, bool) or not isinstance(value, int):
         if isinstance(value, float) and value.is_integer():
             value = int(value)

@@ -17,24 +17,48 @@ import difflib
 
 
 class SnakeplanError(Exception):
-    """Base class of every error snakeplan raises on purpose (exit code 1)."""
+    """Base class of every error snakeplan raises on purpose (exit code 1).
+
+    The CLI writes its message as one line on stderr, without a traceback; the subclass
+    decides the exit code (:func:`exit_code`).
+    """
 
 
 class InputError(SnakeplanError, ValueError):
-    """Bad user input: an unknown name, a malformed expression, an invalid parameter (exit 2)."""
+    """Bad user input: an unknown name, a malformed expression, an invalid parameter (exit 2).
+
+    Also a :class:`ValueError`. The message names the file, the key and the reason
+    (:func:`input_error` builds that form).
+    """
 
 
 class OptimumError(SnakeplanError):
-    """The optimizer's result is not a usable optimum: not converged, motionless, or not of
-    the requested family (exit 3)."""
+    """The optimizer's result is not a usable optimum (exit 3).
+
+    Not converged, motionless, or not of the requested family; the message says so in words.
+    """
 
 
 class GaitNotClosedError(InputError):
-    """A base curve whose end does not meet its start (r or rdot)."""
+    """A base curve whose end does not meet its start (r or rdot).
+
+    An :class:`InputError` (exit 2): a gait is a closed curve in the base.
+    """
 
 
 class SingularConfigurationError(SnakeplanError):
     """A motion reached a configuration where the constraints lose rank or K is singular.
+
+    A computation error (exit 1) that records where and when the motion reached it.
+
+    Parameters
+    ----------
+    message : str
+        The error message.
+    t : float
+        Time (s) at which the configuration was reached.
+    r : sequence of float
+        The base configuration (rad).
 
     Attributes
     ----------
@@ -51,7 +75,10 @@ class SingularConfigurationError(SnakeplanError):
 
 
 class IntegrationError(SnakeplanError):
-    """The integrator failed or produced non-finite values."""
+    """The integrator failed or produced non-finite values.
+
+    A computation error (exit 1).
+    """
 
 
 #: Exit codes of the CLI, by error class (the first match in this order wins).
@@ -59,7 +86,21 @@ EXIT_CODES = ((InputError, 2), (OptimumError, 3), (SnakeplanError, 1))
 
 
 def exit_code(exc: BaseException) -> int:
-    """The CLI exit code of an error: 2 input, 3 failed optimum, 1 any other computation."""
+    """Return the CLI exit code of an error: 2 input, 3 failed optimum, 1 any other computation.
+
+    The first class of :data:`EXIT_CODES` that ``exc`` is an instance of decides; any other
+    exception is 1 as well.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The error.
+
+    Returns
+    -------
+    int
+        The exit code.
+    """
     for cls, code in EXIT_CODES:
         if isinstance(exc, cls):
             return code
@@ -67,8 +108,26 @@ def exit_code(exc: BaseException) -> int:
 
 
 def input_error(source, key: str | None, reason: str) -> InputError:
-    """An :class:`InputError` in the one form every file error takes:
-    ``"SOURCE: key KEY: REASON"`` (``"SOURCE: REASON"`` without a key)."""
+    """Return an :class:`InputError` in the one form every file error takes.
+
+    The form is ``"SOURCE: key KEY: REASON"`` (``"SOURCE: REASON"`` without a key); a key that
+    starts with ``-`` is a command-line flag and names itself: ``"SOURCE: --flag: REASON"``.
+    Without a source the ``"SOURCE: "`` part is left out.
+
+    Parameters
+    ----------
+    source : str or path-like or None
+        The file (or other source) the input came from.
+    key : str or None
+        The key (a dotted path) or the flag.
+    reason : str
+        What is wrong.
+
+    Returns
+    -------
+    InputError
+        The error, for the caller to raise.
+    """
     where = f"{source}: " if source else ""
     if key and key.startswith("-"):  # a command-line flag names itself
         return InputError(f"{where}{key}: {reason}")
@@ -76,24 +135,63 @@ def input_error(source, key: str | None, reason: str) -> InputError:
 
 
 def did_you_mean(name: str, valid) -> str:
-    """``" (did you mean 'x'?)"`` for the closest valid name, or ``""``."""
+    """Return ``" (did you mean 'x'?)"`` for the closest valid name, or ``""``.
+
+    The closest name by :func:`difflib.get_close_matches` with cutoff 0.6; none when no name
+    is that close.
+
+    Parameters
+    ----------
+    name : str
+        The unknown name.
+    valid : iterable
+        The valid names.
+
+    Returns
+    -------
+    str
+        The suggestion, with a leading space, or the empty string.
+    """
     close = difflib.get_close_matches(str(name), [str(v) for v in valid], n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def unknown_name(kind: str, name: str, valid) -> InputError:
-    """An :class:`InputError` for an unknown name that lists the valid ones (and suggests the
-    closest one)."""
+    """Return an :class:`InputError` for an unknown name that lists the valid ones.
+
+    The message also suggests the closest valid name (:func:`did_you_mean`):
+    ``"unknown KIND 'NAME' (did you mean 'x'?); valid: a, b"``.
+
+    Parameters
+    ----------
+    kind : str
+        What the name names, e.g. ``"system"``.
+    name : str
+        The unknown name.
+    valid : iterable of str
+        The valid names (listed sorted).
+
+    Returns
+    -------
+    InputError
+        The error, for the caller to raise.
+    """
     valid = sorted(valid)
     return InputError(f"unknown {kind} {name!r}{did_you_mean(name, valid)}; valid: {', '.join(valid)}")
 
 
 class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM arrived: the command stops at once and leaves every existing file
-    as it was (exit code 128 + the signal number: 130 for SIGINT, 143 for SIGTERM).
+    """SIGINT or SIGTERM arrived: the command stops at once and leaves every existing file as it was.
+
+    Its exit code is 128 + the signal number: 130 for SIGINT, 143 for SIGTERM.
 
     A :class:`KeyboardInterrupt`, so that no ``except Exception`` (a failed attempt that a
     planner or a sweep would log and pass over) can swallow it.
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number.
 
     Attributes
     ----------
@@ -109,6 +207,15 @@ class Interrupted(KeyboardInterrupt):
 
     @property
     def exit_code(self) -> int:
+        """The exit code of the interrupted command, 128 + the signal number.
+
+        130 for SIGINT, 143 for SIGTERM.
+
+        Returns
+        -------
+        int
+            128 + :attr:`signum`.
+        """
         return 128 + self.signum
 
 
@@ -120,13 +227,25 @@ _SHOWN_DEPTH = 8
 
 
 def shown(value, limit: int = 80) -> str:
-    """``repr(value)`` for a one-line message, cut to about ``limit`` characters.
+    """Return ``repr(value)`` for a one-line message, cut to about ``limit`` characters.
 
     An untrusted file or flag may hold a list of a million entries, a string of a megabyte or
     an integer beyond Python's int-to-str limit: the text is built entry by entry and stops
     once ``limit`` is reached (so a huge value costs nothing), and a cut list or string ends
     with ``...`` and its length. Integers of more than 200 bits are described, not written;
     strings are quoted with their control characters escaped, so the text is one line.
+
+    Parameters
+    ----------
+    value : object
+        Any value (nesting beyond 8 levels shows as ``...``).
+    limit : int
+        The length (characters) beyond which the text is cut.
+
+    Returns
+    -------
+    str
+        The text, one line.
     """
     out: list[str] = []
     left = [limit + 1]  # characters still to write; <= 0: cut
@@ -179,8 +298,23 @@ def shown(value, limit: int = 80) -> str:
 
 
 def shown_key(name, limit: int = 40) -> str:
-    """A table key as a message names it: bare when a short ASCII identifier (or a dotted
-    path of them), else quoted and cut (a key may hold a line break or a megabyte)."""
+    """Return a table key as a message names it.
+
+    Bare when a short ASCII identifier (or a dotted path of them), else quoted and cut (a key
+    may hold a line break or a megabyte), as :func:`shown` does.
+
+    Parameters
+    ----------
+    name : object
+        The key.
+    limit : int
+        The length (characters) of the longest key shown bare, and the cut of a quoted one.
+
+    Returns
+    -------
+    str
+        The key as text, one line.
+    """
     if isinstance(name, str) and len(name) <= limit and all(
             part.isascii() and part.isidentifier() for part in name.split(".")):
         return name

@@ -91,7 +91,7 @@ def _quoted(name: str) -> str:
 
 
 def _level(node) -> int | None:
-    """The precedence level of a left-associative BinOp, else None."""
+    """Return the precedence level of a left-associative BinOp, else None."""
     return _CHAIN_LEVEL.get(type(node.op)) if isinstance(node, ast.BinOp) else None
 
 
@@ -119,9 +119,11 @@ def _measure(tree) -> tuple[int, int]:
 
 
 def _chain(node):
-    """``(first, [(link, op, operand), ...])`` of a left-associative chain ``first op operand
-    ...``, collected in a loop (a chain may have thousands of links); ``link`` is the BinOp
-    that ends with ``operand`` (its source is the chain up to there)."""
+    """Return ``(first, [(link, op, operand), ...])`` of a left-associative chain ``first op operand ...``.
+
+    The links are collected in a loop (a chain may have thousands of links); ``link`` is the
+    BinOp that ends with ``operand`` (its source is the chain up to there).
+    """
     level, links = _level(node), []
     while _level(node) == level:
         links.append((node, node.op, node.right))
@@ -148,8 +150,10 @@ def _non_ascii(source: str) -> str:
 
 
 def _normalised(names: Mapping[str, object], what: str) -> dict:
-    """The caller's names keyed by their NFKC form, as Python's parser reads identifiers;
-    two names of one form are an InputError (an expression could not tell them apart)."""
+    """Return the caller's names keyed by their NFKC form, as Python's parser reads identifiers.
+
+    Two names of one form are an InputError (an expression could not tell them apart).
+    """
     out, seen = {}, {}
     for name, value in names.items():
         key = unicodedata.normalize("NFKC", name) if isinstance(name, str) else name
@@ -163,6 +167,10 @@ def _normalised(names: Mapping[str, object], what: str) -> dict:
 
 def parse_expression(text: str, names: Mapping[str, object], *, what: str = "expression"):
     """Translate ``text`` into a CasADi expression.
+
+    The text is parsed with :mod:`ast` and translated node by node, within the bounds and
+    rules of the module docstring; ``^`` is rewritten to ``**`` before parsing, so that it
+    binds like a power.
 
     Parameters
     ----------
@@ -239,10 +247,12 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
         return InputError(f"{what} {quoted}: {segment(node)} {cause}")
 
     def checked(node, value, overflow: bool):
-        """``value`` if it is a finite real number or a symbolic expression that is not a
-        constant infinity or NaN (CasADi folds constants as they are built, so every
-        constant subexpression passes here). ``overflow``: an infinity means the float
-        range was left (arithmetic, a literal), not a pole (``log(0)``)."""
+        """Return ``value`` if it is a finite real number or a symbolic expression, not a constant inf or NaN.
+
+        CasADi folds constants as they are built, so every constant subexpression passes here.
+        ``overflow``: an infinity means the float range was left (arithmetic, a literal), not a
+        pole (``log(0)``).
+        """
         if isinstance(value, complex):
             raise arithmetic(node, "is not a real number")
         if isinstance(value, float):
@@ -326,7 +336,20 @@ def parse_expression(text: str, names: Mapping[str, object], *, what: str = "exp
 
 
 def constant(text: str) -> float:
-    """The value of a constant expression such as ``"pi/4"`` or ``"-0.5"`` (same grammar).
+    """Return the value of a constant expression such as ``"pi/4"`` or ``"-0.5"`` (same grammar).
+
+    The grammar of :func:`parse_expression`; the only names are ``pi`` and ``e`` (``t`` parses,
+    then is refused).
+
+    Parameters
+    ----------
+    text : str
+        The expression.
+
+    Returns
+    -------
+    float
+        Its value, finite.
 
     Raises
     ------

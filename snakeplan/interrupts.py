@@ -29,7 +29,23 @@ _pending: int | None = None
 
 
 def handler(signum, frame) -> None:
-    """Record the signal and raise :class:`Interrupted` (which also makes CasADi stop)."""
+    """Record the signal and raise :class:`Interrupted` (which also makes CasADi stop).
+
+    The signal handler of :func:`install` and :func:`watch`. Only the first signal is
+    recorded until :func:`reraise` clears it.
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number.
+    frame : frame or None
+        The interrupted stack frame (unused).
+
+    Raises
+    ------
+    Interrupted
+        Always.
+    """
     global _pending
     if _pending is None:
         _pending = int(signum)
@@ -37,10 +53,13 @@ def handler(signum, frame) -> None:
 
 
 def _unraisable(unraisable) -> None:
-    """``sys.unraisablehook`` while the handler is installed: a signal that arrived inside a
+    """Swallow an :class:`Interrupted` that Python cannot raise; pass anything else on.
+
+    ``sys.unraisablehook`` while the handler is installed: a signal that arrived inside a
     finalizer or a weakref callback, where Python cannot raise it and would print a traceback
     instead, is already recorded, and the next :func:`reraise` (every IPOPT call and
-    integration ends with one) raises it; anything else goes to the hook that was there."""
+    integration ends with one) raises it; anything else goes to the hook that was there.
+    """
     if isinstance(unraisable.exc_value, Interrupted) and _pending is not None:
         return
     (_HOOKS[-1] if _HOOKS else sys.__unraisablehook__)(unraisable)
@@ -51,8 +70,16 @@ _HOOKS: list = []
 
 
 def install() -> dict:
-    """Install :func:`handler` for SIGINT and SIGTERM (main thread only); returns the previous
-    handlers, for :func:`restore`. Clears any signal recorded before."""
+    """Install :func:`handler` for SIGINT and SIGTERM (main thread only).
+
+    Clears any signal recorded before, and also installs the unraisable hook that keeps an
+    interrupt in a finalizer quiet. Outside the main thread it installs nothing.
+
+    Returns
+    -------
+    dict
+        The previous handlers by signal, for :func:`restore` (empty outside the main thread).
+    """
     global _pending
     _pending = None
     if threading.current_thread() is not threading.main_thread():
@@ -66,7 +93,15 @@ def install() -> dict:
 
 
 def restore(previous: dict) -> None:
-    """Put back the handlers :func:`install` replaced."""
+    """Put back the handlers :func:`install` replaced.
+
+    Also puts back the unraisable hook that :func:`install` replaced.
+
+    Parameters
+    ----------
+    previous : dict
+        The previous handlers by signal, as :func:`install` returned them.
+    """
     for s, h in previous.items():
         signal.signal(s, h if h is not None else signal.SIG_DFL)
     if previous and _HOOKS:
@@ -74,9 +109,23 @@ def restore(previous: dict) -> None:
 
 
 def reraise(exc: BaseException | None = None) -> None:
-    """Raise :class:`Interrupted` if a signal was recorded, or if ``exc`` (a native failure)
-    is CasADi's report of a KeyboardInterrupt; else return, and the caller treats ``exc`` as
-    the failure it is."""
+    """Raise :class:`Interrupted` if a signal was recorded, or if ``exc`` is CasADi's report of one.
+
+    ``exc`` is a native failure; CasADi reports a KeyboardInterrupt it caught in the
+    failure's text. Otherwise return, and the caller treats ``exc`` as the failure it is. A
+    recorded signal is cleared when it is raised.
+
+    Parameters
+    ----------
+    exc : BaseException, optional
+        The native failure (an IPOPT or integrator error), if any.
+
+    Raises
+    ------
+    Interrupted
+        When a signal was recorded (with its number), or ``exc`` reports a KeyboardInterrupt
+        (as SIGINT).
+    """
     global _pending
     if _pending is not None:
         signum, _pending = _pending, None
@@ -87,14 +136,24 @@ def reraise(exc: BaseException | None = None) -> None:
 
 @contextmanager
 def watch():
-    """Within the block, SIGINT and SIGTERM are recorded and stop native code; on leaving, a
-    recorded signal raises :class:`Interrupted`.
+    """Record SIGINT and SIGTERM in the block, stopping native code; on leaving, raise :class:`Interrupted`.
 
     CasADi and CVODES report the interrupt they caught on ``sys.stderr`` (a warning, the
     integrator's error lines); the caller says it in its own words, so what the block wrote
     there is dropped after an interrupt and written through otherwise. Signal
     handlers belong to the main thread: elsewhere (a Dask worker's thread) the block runs with
     the handlers it has.
+
+    Yields
+    ------
+    None
+        Nothing is bound: ``with watch(): ...``.
+
+    Raises
+    ------
+    Interrupted
+        On leaving the block, when a signal was recorded within it (a KeyboardInterrupt
+        raised in the block's Python code counts as one).
     """
     global _pending
     main = threading.current_thread() is threading.main_thread()

@@ -12,7 +12,10 @@ import numpy as np
 
 
 def lagrange(nodes) -> list[np.poly1d]:
-    """The Lagrange basis polynomials on ``nodes``: l_i(nodes[j]) = 1 if i == j else 0.
+    """Return the Lagrange basis polynomials on ``nodes``: l_i(nodes[j]) = 1 if i == j else 0.
+
+    Each l_i is the product of (s - tau_j) / (tau_i - tau_j) over j != i, multiplied out
+    into coefficients.
 
     Parameters
     ----------
@@ -37,7 +40,10 @@ def lagrange(nodes) -> list[np.poly1d]:
 
 
 def lagrange_values(nodes, s) -> np.ndarray:
-    """The Lagrange basis on ``nodes`` evaluated at the points ``s``.
+    """Evaluate the Lagrange basis on ``nodes`` at the points ``s``.
+
+    The products are taken directly, without polynomial coefficients (see :func:`lagrange`
+    for the polynomials themselves).
 
     Parameters
     ----------

@@ -21,11 +21,27 @@ import casadi as ca
 
 
 def null_basis(rows):
-    """A basis of the null space of a k x 3 matrix of rows (CasADi SX), shape (3, 3 - k).
+    """Return a basis of the null space of k constraint rows on SE(2).
 
     k = 2 gives the cross product of the two rows, in that order (DESIGN §3); k = 0 the
-    identity; k = 3 an empty basis; k = 1 the cross products of the row with the two
-    coordinate axes least aligned with it at the evaluation point chosen by the caller.
+    identity; k = 3 an empty basis. The case k = 1 is :func:`null_basis_1`: the cross products
+    of the row with the two coordinate axes least aligned with it at the evaluation point
+    chosen by the caller.
+
+    Parameters
+    ----------
+    rows : (k, 3) casadi.SX
+        The constraint rows (e.g. omega_xi), k in {0, 2, 3}.
+
+    Returns
+    -------
+    (3, 3 - k) casadi.SX
+        The basis vectors as columns (unnormalised).
+
+    Raises
+    ------
+    ValueError
+        For k = 1, which needs explicit axes (:func:`null_basis_1`).
     """
     k = rows.shape[0]
     if k == 0:
@@ -38,7 +54,24 @@ def null_basis(rows):
 
 
 def null_basis_1(row, axes):
-    """Null-space basis (3, 2) of one constraint row: e_a x w for the two given axes."""
+    """Return the null-space basis of one constraint row: e_a x w for the two given axes.
+
+    With w = row^T, each column is the cross product of the coordinate axis e_a with w, so it
+    is orthogonal to the row; with the two axes least aligned with the row (as the callers
+    choose them) the two columns are independent.
+
+    Parameters
+    ----------
+    row : (1, 3) casadi.SX
+        The constraint row.
+    axes : pair of int
+        Indices (0, 1 or 2) of the two coordinate axes e_a.
+
+    Returns
+    -------
+    (3, 2) casadi.SX
+        The columns e_a x w, in the order of ``axes``.
+    """
     w = row.T
     cols = []
     for a in axes:
@@ -51,10 +84,33 @@ def null_basis_1(row, axes):
 class FullModel:
     """Lagrange-d'Alembert equations of a planar robot in coordinates.
 
+    The equations of the module docstring, built from a Lagrangian and constraint rows in
+    coordinates q = (x, y, theta, r): x, y (m) and theta (rad) are the pose in the world frame,
+    r the base. :meth:`from_robot` builds them from a
+    :class:`~snakeplan.mechanics.planar.PlanarRobot`.
+
+    Parameters
+    ----------
+    q : (n, 1) casadi.SX
+        Symbolic coordinates (x, y, theta, r), n = 3 + m.
+    qd : (n, 1) casadi.SX
+        Symbolic velocities qdot (m/s, m/s, rad/s, rdot).
+    L : casadi.SX
+        The Lagrangian (kinetic energy, J), a scalar expression in ``q`` and ``qd``.
+    omega : (k, n) casadi.SX
+        The constraint rows omega(q) in ``q``: omega(q) qdot = 0.
+    m : int
+        Dimension of the base.
+    null_axes : pair of int, optional
+        For k = 1: the two coordinate axes of :func:`null_basis_1` that span the allowed
+        directions of the momentum; unused otherwise.
+
     Attributes
     ----------
     n : int
         Number of coordinates, 3 + m.
+    m : int
+        Dimension of the base.
     k : int
         Number of constraints (wheels).
     mass_matrix : casadi.Function
@@ -62,9 +118,18 @@ class FullModel:
     constraint : casadi.Function
         q -> omega(q), (k, n).
     fiber_acceleration : casadi.Function
-        (q, qdot, rddot) -> (gddot (3,), lambda (k,)).
+        (q, qdot, rddot) -> (gddot (3,), lambda (k,)): the fiber accelerations (world frame)
+        and the multipliers with the base acceleration rddot prescribed.
     lagrangian : casadi.Function
         (q, qdot) -> kinetic energy (J).
+    momentum : casadi.Function
+        (q, qdot) -> p (3 - k,): the momentum along the allowed directions, in body axes so
+        that it is the same number as the reduced p at any heading.
+    initial_fiber_velocity : casadi.Function
+        (q, rdot, p) -> gdot (3,): the world-frame fiber velocity that satisfies the
+        constraints and has momentum p (both are affine in gdot).
+    constraint_residual : casadi.Function
+        (q, qdot) -> omega(q) qdot (k,).
     """
 
     def __init__(self, q, qd, L, omega, m: int, null_axes=None):
@@ -115,7 +180,29 @@ class FullModel:
 
     @classmethod
     def from_robot(cls, robot):
-        """Build the model of a :class:`~snakeplan.mechanics.planar.PlanarRobot`."""
+        """Build the model of a :class:`~snakeplan.mechanics.planar.PlanarRobot`.
+
+        The Lagrangian is the bodies' kinetic energy in world coordinates (mass times the squared
+        speed of the reference point plus inertia times the squared angular rate, halved); each
+        wheel contributes the row normal^T d(contact)/dq, the normal being the rolling direction
+        turned by 90 degrees. With one wheel the allowed directions use the two coordinate axes
+        least aligned with the row at q = 0.
+
+        Parameters
+        ----------
+        robot : PlanarRobot
+            The robot, with m base variables.
+
+        Returns
+        -------
+        FullModel
+            The unreduced model in coordinates q = (x, y, theta, r).
+
+        Raises
+        ------
+        InputError
+            When a geometry expression of the robot cannot be evaluated.
+        """
         m = robot.m
         q = ca.SX.sym("q", 3 + m)
         qd = ca.SX.sym("qdot", 3 + m)
@@ -137,7 +224,7 @@ class FullModel:
 
 
 def _least_aligned_axes(row, q):
-    """The two coordinate axes least aligned with a constraint row at q = 0."""
+    """Return the two coordinate axes least aligned with a constraint row at q = 0."""
     f = ca.Function("row", [q], [row])
     w = abs(f(ca.DM.zeros(q.shape[0])).full().ravel())
     order = sorted(range(3), key=lambda i: w[i])

@@ -37,7 +37,11 @@ Geometry = Callable[[ca.SX], ca.SX] | str | float | Sequence
 class Body:
     """A rigid body of the robot.
 
-    Parameters
+    Its mass and rotational inertia enter the reduced Lagrangian's blocks I (the locked
+    inertia), IA and m~ of eq. (1); its position and orientation relative to the body frame
+    may depend on the base r.
+
+    Attributes
     ----------
     name : str
         Label, used in drawings and messages.
@@ -46,9 +50,11 @@ class Body:
     inertia : float
         Rotational inertia about the body's reference point (kg m^2), >= 0.
     position : callable or pair of str/float
-        p_b(r): the reference point in the body frame (m), shape (2,).
+        p_b(r): the reference point in the body frame (m), shape (2,). A callable takes the
+        base r, an (m, 1) casadi.SX, and returns a (2, 1) expression; strings are expressions
+        in the base names and the robot's parameters.
     orientation : callable or str or float
-        phi_b(r): the body's angle relative to the body frame (rad).
+        phi_b(r): the body's angle relative to the body frame (rad); default 0.
     """
 
     name: str
@@ -62,14 +68,18 @@ class Body:
 class Wheel:
     """A wheel (or wheel pair on one axle) that rolls without side slip.
 
-    Parameters
+    Each wheel adds one row to the Pfaffian constraints of eq. (2): the velocity of its contact
+    point across the rolling direction (cos psi_w, sin psi_w) is zero.
+
+    Attributes
     ----------
     name : str
         Label.
     contact : callable or pair of str/float
-        c_w(r): the contact point in the body frame (m), shape (2,).
+        c_w(r): the contact point in the body frame (m), shape (2,) (given as for
+        :attr:`Body.position`).
     heading : callable or str or float
-        psi_w(r): angle of the rolling direction in the body frame (rad).
+        psi_w(r): angle of the rolling direction in the body frame (rad); default 0.
     """
 
     name: str
@@ -79,7 +89,16 @@ class Wheel:
 
 @dataclass(frozen=True)
 class Link:
-    """A segment drawn between two points of the robot (for pictures only)."""
+    """A segment drawn between two points of the robot (for pictures only).
+
+    Links do not enter the dynamics.
+
+    Attributes
+    ----------
+    start, end : callable or pair of str/float
+        The segment's end points in the body frame (m), shape (2,) each (given as for
+        :attr:`Body.position`).
+    """
 
     start: Geometry
     end: Geometry
@@ -89,16 +108,28 @@ class Link:
 class PlanarRobot:
     """A planar robot made of bodies and wheels, with base variables ``base_names``.
 
-    Parameters
+    The sequences are stored as tuples. :meth:`reduced_blocks` gives the blocks of the
+    reduced system (:class:`~snakeplan.mechanics.system.MixedSystem`), :meth:`full_model` the
+    unreduced model, :meth:`drawing` the geometry for pictures.
+
+    Attributes
     ----------
-    base_names : sequence of str
+    base_names : tuple of str
         Names of the base (joint) variables, e.g. ``("alpha1", "alpha2")``.
-    bodies : sequence of Body
-    wheels : sequence of Wheel
+    bodies : tuple of Body
+        The rigid bodies (at least one; total mass > 0).
+    wheels : tuple of Wheel
+        The wheels, one constraint row each; default none.
     params : mapping of str to float
         Parameters that string expressions may use.
-    links : sequence of Link
+    links : tuple of Link
         Segments for drawing; they do not enter the dynamics.
+
+    Raises
+    ------
+    InputError
+        When there is no base variable, two base names are equal, there is no body, a mass or
+        an inertia is negative (or NaN), or the total mass is not positive.
     """
 
     base_names: tuple[str, ...]
@@ -108,6 +139,7 @@ class PlanarRobot:
     links: tuple[Link, ...] = ()
 
     def __post_init__(self):
+        """Store the sequences as tuples and check the robot (see the class's Raises)."""
         self.base_names = tuple(self.base_names)
         self.bodies = tuple(self.bodies)
         self.wheels = tuple(self.wheels)
@@ -126,7 +158,15 @@ class PlanarRobot:
 
     @property
     def m(self) -> int:
-        """Dimension of the base space."""
+        """Dimension of the base space.
+
+        One base coordinate per name in :attr:`base_names`.
+
+        Returns
+        -------
+        int
+            The number of base variables m.
+        """
         return len(self.base_names)
 
     # -- geometry as CasADi expressions -------------------------------------------------
@@ -136,7 +176,30 @@ class PlanarRobot:
         return names
 
     def point(self, spec, r, what="point"):
-        """A 2-vector geometry spec evaluated at the symbolic base ``r``."""
+        """Evaluate a 2-vector geometry spec at the symbolic base ``r``.
+
+        A callable is called with ``r``; a pair holds two scalar specs (see :meth:`scalar`).
+
+        Parameters
+        ----------
+        spec : callable or pair of str/float
+            The geometry, e.g. a body's position or a wheel's contact point.
+        r : (m, 1) casadi.SX
+            Symbolic base variables.
+        what : str
+            How messages name the quantity.
+
+        Returns
+        -------
+        (2, 1) casadi.SX
+            The point in the body frame (m).
+
+        Raises
+        ------
+        InputError
+            When the spec is neither a callable nor a pair, its value does not have 2 components,
+            or one of its expressions is refused (:func:`~snakeplan.expressions.parse_expression`).
+        """
         if callable(spec):
             value = spec(r)
         else:
@@ -149,7 +212,30 @@ class PlanarRobot:
         return value
 
     def scalar(self, spec, r, what="angle"):
-        """A scalar geometry spec evaluated at the symbolic base ``r``."""
+        """Evaluate a scalar geometry spec at the symbolic base ``r``.
+
+        A callable is called with ``r``; a string is parsed as an expression in the base names and
+        the robot's parameters; anything else is taken as a number.
+
+        Parameters
+        ----------
+        spec : callable or str or float
+            The geometry, e.g. a body's orientation or a wheel's heading (rad).
+        r : (m, 1) casadi.SX
+            Symbolic base variables.
+        what : str
+            How messages name the quantity.
+
+        Returns
+        -------
+        casadi.SX
+            The value, a scalar expression in ``r``.
+
+        Raises
+        ------
+        InputError
+            When a string spec is refused (:func:`~snakeplan.expressions.parse_expression`).
+        """
         if callable(spec):
             value = spec(r)
         elif isinstance(spec, str):
@@ -160,8 +246,11 @@ class PlanarRobot:
 
     # -- the reduced blocks ---------------------------------------------------------------
     def _body_frame_rows(self, r):
-        """Per body: (V_b, W_b) with body-frame point velocity V_b [xi; rdot] (2 x (3+m))
-        and angular velocity W_b [xi; rdot] (1 x (3+m))."""
+        """Return per body (body, V_b, W_b): the body-frame point and angular velocity rows.
+
+        V_b [xi; rdot] (2 x (3+m)) is the body-frame velocity of the body's reference point and
+        W_b [xi; rdot] (1 x (3+m)) its angular velocity.
+        """
         rows = []
         for b in self.bodies:
             p = self.point(b.position, r, f"body {b.name!r} position")
@@ -173,7 +262,12 @@ class PlanarRobot:
         return rows
 
     def reduced_blocks(self, r):
-        """The blocks of the reduced Lagrangian (1) and of the reduced constraints (2).
+        """Compute the blocks of the reduced Lagrangian (1) and of the reduced constraints (2).
+
+        The body-frame mass matrix sum_b (m_b V_b^T V_b + I_b W_b^T W_b) over [xi; rdot] splits
+        into I (the locked inertia), IA and m~; each wheel gives the row n_w^T V_w, where V_w maps
+        [xi; rdot] to the velocity of its contact point and n_w = J (cos psi_w, sin psi_w) is
+        normal to its rolling direction.
 
         Parameters
         ----------
@@ -185,6 +279,11 @@ class PlanarRobot:
         dict
             ``I`` (3, 3), ``IA`` (3, m), ``m_tilde`` (m, m), ``omega_xi`` (k, 3),
             ``omega_r`` (k, m); k is the number of wheels.
+
+        Raises
+        ------
+        InputError
+            When a geometry spec cannot be evaluated (:meth:`point`, :meth:`scalar`).
         """
         n = 3 + self.m
         M = ca.SX.zeros(n, n)
@@ -208,7 +307,10 @@ class PlanarRobot:
 
     # -- the unreduced model --------------------------------------------------------------
     def world_geometry(self, q):
-        """World-frame positions and angles of bodies and wheels at coordinates q.
+        """Return the world-frame positions and angles of bodies and wheels at coordinates q.
+
+        The body-frame geometry is rotated by theta and moved to (x, y); the input of
+        :meth:`FullModel.from_robot <snakeplan.mechanics.full_model.FullModel.from_robot>`.
 
         Parameters
         ----------
@@ -218,8 +320,13 @@ class PlanarRobot:
         Returns
         -------
         dict
-            ``bodies``: list of (mass, inertia, position (2,), angle);
-            ``wheels``: list of (contact (2,), heading angle).
+            ``bodies``: list of (mass (kg), inertia (kg m^2), position (2,) (m), angle (rad));
+            ``wheels``: list of (contact (2,) (m), heading angle (rad)).
+
+        Raises
+        ------
+        InputError
+            When a geometry spec cannot be evaluated (:meth:`point`, :meth:`scalar`).
         """
         r = q[3:]
         th = q[2]
@@ -238,13 +345,25 @@ class PlanarRobot:
         return {"bodies": bodies, "wheels": wheels}
 
     def full_model(self):
-        """The unreduced Lagrange-d'Alembert model in coordinates (see :class:`FullModel`)."""
+        """Build the unreduced Lagrange-d'Alembert model in coordinates (see :class:`FullModel`).
+
+        Each call derives the model anew; :attr:`MixedSystem.full_model
+        <snakeplan.mechanics.system.MixedSystem.full_model>` keeps one per system.
+
+        Returns
+        -------
+        FullModel
+            The model in coordinates q = (x, y, theta, r), from
+            :meth:`FullModel.from_robot <snakeplan.mechanics.full_model.FullModel.from_robot>`.
+        """
         from .full_model import FullModel
 
         return FullModel.from_robot(self)
 
     def drawing(self, r) -> dict:
-        """Body-frame geometry for pictures at base configurations ``r``.
+        """Compute the body-frame geometry for pictures at base configurations ``r``.
+
+        The evaluating function is built once per robot and mapped over the configurations.
 
         Parameters
         ----------
@@ -253,10 +372,15 @@ class PlanarRobot:
 
         Returns
         -------
-        dict of numpy arrays (leading axis n):
+        dict of numpy arrays (leading axis n)
             ``wheel_contacts`` (n, nw, 2) m, ``wheel_headings`` (n, nw) rad,
             ``body_positions`` (n, nb, 2) m, ``body_masses`` (nb,) kg,
             ``links`` (n, nl, 2, 2) m (start and end points).
+
+        Raises
+        ------
+        InputError
+            When the configurations do not have m base values.
         """
         if self.__dict__.get("_drawing_fn") is None:
             q = ca.SX.sym("r", self.m)

@@ -64,34 +64,80 @@ def _inv3(K):
 class ReducedDynamics:
     """The reduced equations of motion of a system, as CasADi Functions of the base.
 
-    Attributes (all ``casadi.Function``; r has shape (m,), rdot (m,), p and rho (n_p,))
-    ----------
-    Omega : r -> (3, n_p)
-        Allowed directions (basis of the null space of omega_xi).
-    A : r -> (3, m)
-        Local form of the (mixed non-holonomic) connection.
-    Gamma : r -> (3, n_p)
-    momentum : (r, xi, rdot) -> p (n_p,)
-    pdot : (r, rdot, p) -> p_dot (n_p,)
-        The momentum evolution equation.
-    sigma_pp, sigma_p_rdot, sigma_rdot_rdot : r -> (1, 1), (1, m), (m, m)
-        Coefficients of eq. (5) (one momentum only).
-    h : r -> scalar
-        Integrating factor, h(0) = 1 (identically 1 when unscaled).
-    Gamma_bar, Sigma_bar : r -> (3, n_p), (m, m)
-    rhs : (r, rdot, rho) -> (rho_dot, xi)
-        The reduced ODE (9)-(10).
-    K, K_det : r -> (3, 3), scalar
-        K = [omega_xi; Omega^T I] and its determinant; K is singular exactly where the
-        reconstruction is.
-    regularity : r -> scalar
-        |det K| / (product of K's row norms), in [0, 1]; 0 at singular configurations.
-    constraint_minors : r -> (minors, d minors / dr), or None when k = 0
-    height : r -> (3,)
-        Height functions F^i = dA^i_1/dr2 - dA^i_2/dr1 (m = 2 only).
+    Derived once, symbolically, from the system's blocks (see the module docstring). Every
+    Function takes r and rdot of shape (m,) and p and rho of shape (n_p,), n_p = 3 - k; xi is
+    the body velocity (m/s, m/s, rad/s). With one momentum variable (n_p = 1) the constructor
+    computes the coefficients of eq. (5) and the integrating factor; otherwise, or when the
+    integrating factor cannot exist, rho is the unscaled p.
 
-    ``scaled`` tells whether rho = h p (True) or the momentum is the unscaled p (False);
-    ``scaling_note`` says why, in one sentence.
+    Parameters
+    ----------
+    system : MixedSystem
+        The system to reduce (its blocks, base symbol r and number of constraints k).
+    h_nodes : int
+        Gauss-Legendre nodes of the line integral of ln h (:data:`H_QUADRATURE_NODES`).
+
+    Attributes
+    ----------
+    system : MixedSystem
+        The reduced system.
+    m, k, n_p : int
+        Dimension of the base, number of constraints and number of momentum variables.
+    expr : dict of str to casadi.SX
+        The symbolic expressions behind the Functions (``Omega``, ``K``, ``K_det``, ``A``,
+        ``Gamma``, ``xi``, ``pdot``, ``h``, ``Gamma_bar``, ``Sigma_bar`` and, for one momentum,
+        ``sigma_pp``, ``sigma_p_rdot``, ``sigma_rdot_rdot``).
+    Omega : casadi.Function
+        r -> (3, n_p): allowed directions (basis of the null space of omega_xi).
+    A : casadi.Function
+        r -> (3, m): local form of the (mixed non-holonomic) connection.
+    Gamma : casadi.Function
+        r -> (3, n_p): Gamma = K^-1 [0; 1], the momentum part of the reconstruction (3).
+    momentum : casadi.Function
+        (r, xi, rdot) -> p (n_p,).
+    pdot : casadi.Function
+        (r, rdot, p) -> p_dot (n_p,): the momentum evolution equation.
+    reconstruction : casadi.Function
+        (r, rdot, p) -> xi (3,): eq. (3), xi = -A rdot + Gamma p.
+    sigma_pp, sigma_p_rdot, sigma_rdot_rdot : casadi.Function
+        r -> (1, 1), (1, m), (m, m): coefficients of eq. (5) (one momentum only).
+    curl_sigma_p_rdot : casadi.Function
+        r -> (m (m - 1) / 2,): d sigma_j / d r_i - d sigma_i / d r_j for i < j (one momentum
+        only).
+    h : casadi.Function
+        r -> scalar: integrating factor, h(0) = 1 (identically 1 when unscaled).
+    Gamma_bar, Sigma_bar : casadi.Function
+        r -> (3, n_p), (m, m); Sigma_bar is None when n_p != 1.
+    rhs : casadi.Function
+        (r, rdot, rho) -> (rho_dot (n_p,), xi (3,)): the reduced ODE (9)-(10).
+    K, K_det : casadi.Function
+        r -> (3, 3), scalar: K = [omega_xi; Omega^T I] and its determinant; K is singular
+        exactly where the reconstruction is.
+    regularity : casadi.Function
+        r -> scalar: |det K| / (product of K's row norms), in [0, 1]; 0 at singular
+        configurations.
+    constraint_minors : casadi.Function or None
+        r -> (minors, d minors / dr), or None when k = 0. The k x k minors of omega_xi vanish
+        exactly where the constraints lose rank: det omega_xi (1,) for k = 3, the components
+        of Omega (3,) for k = 2, omega_xi^T (3,) for k = 1; the Jacobian is (count, m).
+    height : casadi.Function or None
+        r -> (3,): height functions F^i = dA^i_1/dr2 - dA^i_2/dr1 (m = 2 only, else None).
+    scaled : bool
+        Whether rho = h p (True) or the momentum is the unscaled p (False).
+    scaling_note : str
+        Why, in one sentence.
+
+    Raises
+    ------
+    InputError
+        When the system's constraint rows are dependent (:attr:`MixedSystem.k
+        <snakeplan.mechanics.system.MixedSystem.k>`).
+
+    Warns
+    -----
+    UserWarning
+        When n_p = 1 but sigma_pp = 0 or curl(sigma_p_rdot) = 0 fails (relative residual above
+        :data:`IDENTITY_RTOL`): no integrating factor h(r) exists and rho is the unscaled p.
     """
 
     def __init__(self, system, h_nodes: int = H_QUADRATURE_NODES):
@@ -187,10 +233,25 @@ class ReducedDynamics:
         self._dsigma = F("dsigma", [r], [J])
 
     def identity_residuals(self, points=None) -> dict:
-        """Largest relative residuals of sigma_pp = 0 and curl(sigma_p_rdot) = 0.
+        """Return the largest relative residuals of sigma_pp = 0 and curl(sigma_p_rdot) = 0.
 
         Evaluated at seeded generic points of the base box (or ``points``, shape (n, m)),
-        each relative to the size of the quantities it is made of.
+        each relative to the size of the quantities it is made of: sigma_pp relative to the
+        sum of the largest entries of sigma_rdot_rdot and sigma_p_rdot, the curl relative to the largest
+        derivative of sigma_p_rdot. The integrating factor exists when both are below
+        :data:`IDENTITY_RTOL`.
+
+        Parameters
+        ----------
+        points : (n, m) array_like, optional
+            Base points (rad or m); default 9 points of
+            :meth:`~snakeplan.mechanics.system.MixedSystem.generic_points`.
+
+        Returns
+        -------
+        dict of str to float
+            ``sigma_pp`` and ``curl_sigma_p_rdot`` (dimensionless; the curl is 0 for m = 1), or
+            an empty dict when the system does not have exactly one momentum variable.
         """
         if self.n_p != 1:
             return {}
@@ -254,7 +315,23 @@ class ReducedDynamics:
         self.rhs = F("reduced_rhs", [r, rd, rho], [rho_dot, xi], ["r", "rdot", "rho"], ["rho_dot", "xi"])
 
     def mapped(self, name: str, n: int) -> ca.Function:
-        """``getattr(self, name).map(n)``, cached: building a map costs more than a call."""
+        """Return ``getattr(self, name).map(n)``, cached: building a map costs more than a call.
+
+        One map per ``(name, n)`` serves every evaluation along n samples at once, e.g. of
+        :attr:`A` or :attr:`regularity` along a gait.
+
+        Parameters
+        ----------
+        name : str
+            Name of a Function attribute, e.g. ``"rhs"``.
+        n : int
+            Number of evaluations the map makes at once (columns of its inputs).
+
+        Returns
+        -------
+        casadi.Function
+            The mapped Function, the same object for the same ``(name, n)``.
+        """
         cache = self.__dict__.setdefault("_maps", {})
         if (name, n) not in cache:
             cache[(name, n)] = getattr(self, name).map(n)
@@ -287,6 +364,14 @@ class ReducedDynamics:
         Along a motion, ln h can be integrated exactly instead of by quadrature:
         d(ln h)/dt = -sigma_p_rdot rdot. The simulator uses this form (cheaper, and exact up
         to the integrator's tolerance); :attr:`rhs` is the same ODE with h(r) by quadrature.
+        xi = xi_geo + xi_dyn, with xi_geo = -A rdot and xi_dyn = Gamma rho / h (Gamma rho and
+        eta_dot = 0 when unscaled).
+
+        Returns
+        -------
+        casadi.Function
+            Inputs r (m,), rdot (m,), rho (n_p,), eta (scalar); outputs rho_dot (n_p,),
+            eta_dot (scalar), xi, xi_geo, xi_dyn (3,) each (m/s, m/s, rad/s).
         """
         args, rho_dot, eta_dot, xi_geo, xi_dyn = self._path
         return ca.Function(
@@ -296,6 +381,15 @@ class ReducedDynamics:
 
     @cached_property
     def path_xi(self):
-        """(r, rdot, rho, eta) -> xi, the reconstruction part of :attr:`path_rhs` alone."""
+        """(r, rdot, rho, eta) -> xi, the reconstruction part of :attr:`path_rhs` alone.
+
+        The body velocity xi = xi_geo + xi_dyn of :attr:`path_rhs`, without the rates of rho
+        and eta: for samples of a motion whose rho and eta are known.
+
+        Returns
+        -------
+        casadi.Function
+            Inputs as for :attr:`path_rhs`; output xi (3,) (m/s, m/s, rad/s).
+        """
         args, _, _, xi_geo, xi_dyn = self._path
         return ca.Function("path_xi", args, [xi_geo + xi_dyn], ["r", "rdot", "rho", "eta"], ["xi"])

@@ -26,6 +26,10 @@ RANK_RTOL = 1e-9
 class MixedSystem:
     """A robot whose fiber is SE(2) and whose base is ``m``-dimensional.
 
+    It holds the blocks of eq. (1) (the locked inertia I, IA, m~) and eq. (2) (omega_xi,
+    omega_r) as CasADi expressions of the base r, decides its kind from the generic rank of
+    omega_xi, and reduces once, on demand (:attr:`reduced`).
+
     Parameters
     ----------
     name : str
@@ -46,6 +50,29 @@ class MixedSystem:
         The box in which to look for singular configurations (rad); default (-pi, pi) each.
     description : str
         One line for listings.
+
+    Attributes
+    ----------
+    name, description : str
+        As given.
+    base_names : tuple of str
+        Names of the base variables.
+    params : dict of str to float
+        The physical parameters.
+    robot : PlanarRobot or None
+        The planar description, if any.
+    r : (m, 1) casadi.SX
+        The base symbol of the blocks (a new symbol when ``blocks`` is a callable).
+    blocks : dict of str to casadi.SX
+        ``I``, ``IA``, ``m_tilde``, ``omega_xi``, ``omega_r``, shapes as above.
+    base_bounds : tuple of (float, float)
+        The base box (rad).
+
+    Raises
+    ------
+    InputError
+        When there is no base variable, ``blocks`` is a dict without ``r``, a block has the
+        wrong shape, or there are more than 3 constraint rows.
     """
 
     def __init__(
@@ -95,16 +122,52 @@ class MixedSystem:
     # -- structure ------------------------------------------------------------------------
     @property
     def m(self) -> int:
-        """Dimension of the base space."""
+        """Dimension of the base space.
+
+        One base coordinate per name in :attr:`base_names`.
+
+        Returns
+        -------
+        int
+            The number of base variables m.
+        """
         return len(self.base_names)
 
     def blocks_at(self, r) -> dict:
-        """Numeric blocks at a base point ``r`` (shape (m,)); values are numpy arrays."""
+        """Return the numeric blocks at a base point ``r``; values are numpy arrays.
+
+        The blocks of eq. (1) and eq. (2), evaluated by one call of a CasADi Function of r.
+
+        Parameters
+        ----------
+        r : (m,) array_like
+            The base point (rad or m).
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``I`` (3, 3), ``IA`` (3, m), ``m_tilde`` (m, m), ``omega_xi`` (k, 3),
+            ``omega_r`` (k, m).
+        """
         out = self._blocks_fn(r=np.asarray(r, dtype=float))
         return {k: np.array(v.full()) for k, v in out.items()}
 
     def generic_points(self, count: int = 7) -> np.ndarray:
-        """Seeded pseudo-random base points in the middle of the base box, shape (count, m)."""
+        """Return seeded pseudo-random base points in the middle of the base box, shape (count, m).
+
+        The points are uniform in the middle 60% of each interval of :attr:`base_bounds`, from a
+        fixed seed, so that ranks measured at them (and the kind) are reproducible.
+
+        Parameters
+        ----------
+        count : int
+            Number of points.
+
+        Returns
+        -------
+        (count, m) ndarray
+            The base points (rad or m).
+        """
         rng = np.random.default_rng(_RANK_SEED)
         lo = np.array([b[0] for b in self.base_bounds])
         hi = np.array([b[1] for b in self.base_bounds])
@@ -113,7 +176,22 @@ class MixedSystem:
 
     @cached_property
     def k(self) -> int:
-        """Number of independent non-holonomic constraints (generic rank of omega_xi)."""
+        """Number of independent non-holonomic constraints (generic rank of omega_xi).
+
+        The largest rank of omega_xi over :meth:`generic_points`, singular values counted above
+        :data:`RANK_RTOL` times the largest one.
+
+        Returns
+        -------
+        int
+            The generic rank k, 0 to 3.
+
+        Raises
+        ------
+        InputError
+            When the constraint rows have a lower rank than their number at generic
+            configurations (dependent rows).
+        """
         rows = self.blocks["omega_xi"].shape[0]
         if rows == 0:
             return 0
@@ -132,12 +210,34 @@ class MixedSystem:
 
     @property
     def n_momenta(self) -> int:
-        """Number of generalized momentum variables, l - k (l = 3 for SE(2))."""
+        """Number of generalized momentum variables, l - k (l = 3 for SE(2)).
+
+        The number n_p of components of p and rho in :attr:`reduced`.
+
+        Returns
+        -------
+        int
+            3 - k.
+        """
         return 3 - self.k
 
     @property
     def kind(self) -> str:
-        """The paper's classification: purely mechanical, principally kinematic or mixed."""
+        """The paper's classification: purely mechanical, principally kinematic or mixed.
+
+        Mixed systems "supersede" the others: every kind is reduced the same way.
+
+        Returns
+        -------
+        str
+            ``"purely mechanical"`` (k = 0), ``"principally kinematic"`` (k = 3) or
+            ``"mixed (l - k = N)"`` with N = :attr:`n_momenta`.
+
+        Raises
+        ------
+        InputError
+            As :attr:`k`.
+        """
         if self.k == 0:
             return "purely mechanical"
         if self.k == 3:
@@ -146,24 +246,59 @@ class MixedSystem:
 
     @cached_property
     def reduced(self):
-        """The reduced equations (derived once, symbolically)."""
+        """The reduced equations (derived once, symbolically).
+
+        Derived on first access and kept.
+
+        Returns
+        -------
+        ReducedDynamics
+            The reduced equations of motion of this system.
+        """
         from .reduction import ReducedDynamics
 
         return ReducedDynamics(self)
 
     def reduce(self):
-        """Return :attr:`reduced` (kept for the ``system.reduce()`` reading of the design)."""
+        """Return :attr:`reduced`, for the ``system.reduce()`` reading of the design.
+
+        The reduction runs once; every call returns the same object.
+
+        Returns
+        -------
+        ReducedDynamics
+            The reduced equations of motion of this system.
+        """
         return self.reduced
 
     @cached_property
     def full_model(self):
-        """The unreduced model in coordinates, or None when the system has no planar robot."""
+        """The unreduced model in coordinates, or None when the system has no planar robot.
+
+        Derived on first access and kept.
+
+        Returns
+        -------
+        FullModel or None
+            The Lagrange-d'Alembert model in q = (x, y, theta, r), the independent reference of
+            the reduction.
+        """
         return None if self.robot is None else self.robot.full_model()
 
     @property
     def has_full_model(self) -> bool:
+        """Whether the system has the unreduced model (it came from a planar robot).
+
+        True exactly when :attr:`full_model` is not None; cheap, it builds nothing.
+
+        Returns
+        -------
+        bool
+            Whether :attr:`robot` is set.
+        """
         return self.robot is not None
 
     def __repr__(self) -> str:
+        """Return the name, parameters, kind and base names on one line."""
         params = ", ".join(f"{k}={v:g}" for k, v in self.params.items())
         return f"<MixedSystem {self.name}({params}): {self.kind}, base {self.base_names}>"

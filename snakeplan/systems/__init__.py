@@ -31,8 +31,21 @@ MAX_PARAMETER = 1e6
 
 @dataclass(frozen=True)
 class Param:
-    """A physical parameter: default, unit, meaning; values must be finite, > 0 and at most
-    :data:`MAX_PARAMETER`."""
+    """A physical parameter of a built-in system: default, unit, meaning.
+
+    Values must be finite, > 0 and at most :data:`MAX_PARAMETER` (:meth:`SystemSpec.resolve`).
+
+    Attributes
+    ----------
+    name : str
+        The keyword the system's builder takes.
+    default : float
+        The default value, in ``unit``.
+    unit : str
+        The unit, e.g. ``"kg"``, ``"m"``, ``"kg m^2"``.
+    meaning : str
+        One line for listings.
+    """
 
     name: str
     default: float
@@ -42,7 +55,21 @@ class Param:
 
 @dataclass(frozen=True)
 class SystemSpec:
-    """A registry entry."""
+    """A registry entry.
+
+    One built-in system: its name, what it is, its parameters and the function that builds it.
+
+    Attributes
+    ----------
+    name : str
+        Registry name, e.g. ``"variable_inertia_snakeboard"``.
+    description : str
+        One line for listings.
+    params : tuple of Param
+        The system's physical parameters, in the builder's order.
+    build : callable
+        ``build(**values) -> MixedSystem`` with one keyword per parameter.
+    """
 
     name: str
     description: str
@@ -50,10 +77,39 @@ class SystemSpec:
     build: Callable[..., MixedSystem]
 
     def defaults(self) -> dict[str, float]:
+        """Return the default value of every parameter.
+
+        Each value is in the unit of its :class:`Param`.
+
+        Returns
+        -------
+        dict of str to float
+            Parameter name -> default.
+        """
         return {p.name: p.default for p in self.params}
 
     def resolve(self, params: Mapping[str, object] | None) -> dict[str, float]:
-        """Defaults overridden by ``params``, validated; raises InputError on a bad value."""
+        """Return the defaults overridden by ``params``, validated; raise InputError on a bad value.
+
+        Every value must be a number, finite, > 0 and at most :data:`MAX_PARAMETER`.
+
+        Parameters
+        ----------
+        params : mapping of str to object, or None
+            Parameter values by name (numbers, or anything ``float`` reads); None for the
+            defaults.
+
+        Returns
+        -------
+        dict of str to float
+            Every parameter of the system, by name.
+
+        Raises
+        ------
+        InputError
+            When a name is not a parameter of the system (the closest valid name suggested), or a
+            value is not a number, not finite, not > 0 or above :data:`MAX_PARAMETER`.
+        """
         values = self.defaults()
         for key, value in (params or {}).items():
             if key not in values:
@@ -82,6 +138,20 @@ _REGISTRY: dict[str, SystemSpec] = {}
 
 
 def register(spec: SystemSpec) -> SystemSpec:
+    """Add a system to the registry, under its name, and return it.
+
+    An entry of the same name is replaced.
+
+    Parameters
+    ----------
+    spec : SystemSpec
+        The registry entry.
+
+    Returns
+    -------
+    SystemSpec
+        ``spec`` itself.
+    """
     _REGISTRY[spec.name] = spec
     return spec
 
@@ -123,12 +193,40 @@ register(SystemSpec(
 
 
 def names() -> list[str]:
-    """Names of the built-in systems."""
+    """Return the names of the built-in systems.
+
+    The names :func:`get` accepts.
+
+    Returns
+    -------
+    list of str
+        The names, sorted.
+    """
     return sorted(_REGISTRY)
 
 
 def spec(name: str) -> SystemSpec:
-    """The registry entry of ``name``; unknown names list the valid ones."""
+    """Return the registry entry of ``name``; unknown names list the valid ones.
+
+    Built-in systems only; a robot defined in a problem file is built by
+    :func:`snakeplan.systems.custom.robot_from_data`.
+
+    Parameters
+    ----------
+    name : str
+        A registry name, e.g. ``"snakeboard"``.
+
+    Returns
+    -------
+    SystemSpec
+        The entry.
+
+    Raises
+    ------
+    InputError
+        When ``name`` is not a built-in system; the message lists the valid names (and the
+        closest one, for a short printable name).
+    """
     if isinstance(name, str) and name in _REGISTRY:
         return _REGISTRY[name]
     if not isinstance(name, str) or len(name) > 80 or not name.isprintable():
@@ -146,6 +244,25 @@ def get(name: str, params: Mapping[str, object] | None = None, **kwargs) -> Mixe
     """Build (or reuse) the built-in ``name`` with parameters (defaults filled in).
 
     Systems are cached by name and parameter values, so the symbolic reduction runs once.
+
+    Parameters
+    ----------
+    name : str
+        A registry name (:func:`names`).
+    params : mapping of str to object, optional
+        Parameter values by name, in the units of the system's :class:`Param` entries.
+    **kwargs
+        More parameter values; they override those in ``params``.
+
+    Returns
+    -------
+    MixedSystem
+        The system, the same object for the same name and parameter values.
+
+    Raises
+    ------
+    InputError
+        When the name is unknown or a parameter is not valid (:meth:`SystemSpec.resolve`).
     """
     entry = spec(name)
     merged = dict(params or {})
@@ -155,20 +272,101 @@ def get(name: str, params: Mapping[str, object] | None = None, **kwargs) -> Mixe
 
 
 def variable_inertia_snakeboard(**params) -> MixedSystem:
-    """The variable inertia snakeboard (defaults m = 1, R = 1, L = 0.5)."""
+    """Build (or reuse) the variable inertia snakeboard (defaults m = 1, R = 1, L = 0.5).
+
+    Shamma et al.'s three-link board with wheels at the distal ends of the outer links
+    (mixed, l - k = 1).
+
+    Parameters
+    ----------
+    **params
+        ``m`` (kg), point mass at each outer link's distal end (inertia m R^2); ``R`` (m),
+        length of each outer link; ``L`` (m), half-length of the massless centre link.
+
+    Returns
+    -------
+    MixedSystem
+        The system (see :func:`get`).
+
+    Raises
+    ------
+    InputError
+        When a parameter is unknown or not valid.
+    """
     return get("variable_inertia_snakeboard", params)
 
 
 def snakeboard(**params) -> MixedSystem:
-    """The original (Ostrowski) snakeboard."""
+    """Build (or reuse) the original (Ostrowski) snakeboard.
+
+    A board with a rotor (angle psi) at its centre and two axles, the front one steered by phi,
+    the back one by -phi (mixed, l - k = 1); defaults m = 1 kg, J = 0.18 kg m^2,
+    J_r = 0.05 kg m^2, J_w = 0.01 kg m^2, l = 0.5 m.
+
+    Parameters
+    ----------
+    **params
+        ``m`` (kg), board mass; ``J`` (kg m^2), board inertia about its centre; ``J_r``
+        (kg m^2), rotor inertia; ``J_w`` (kg m^2), inertia of each wheel axle about its pivot;
+        ``l`` (m), half-length of the board.
+
+    Returns
+    -------
+    MixedSystem
+        The system (see :func:`get`).
+
+    Raises
+    ------
+    InputError
+        When a parameter is unknown or not valid.
+    """
     return get("snakeboard", params)
 
 
 def wheeled_three_link_snake(**params) -> MixedSystem:
-    """The principally kinematic three-link wheeled snake."""
+    """Build (or reuse) the principally kinematic three-link wheeled snake.
+
+    The variable inertia snakeboard with a third wheel pair on the centre link (k = 3);
+    defaults m = 1, R = 1, L = 0.5.
+
+    Parameters
+    ----------
+    **params
+        ``m`` (kg), point mass at each outer link's distal end; ``R`` (m), length of each
+        outer link; ``L`` (m), half-length of the centre link.
+
+    Returns
+    -------
+    MixedSystem
+        The system (see :func:`get`).
+
+    Raises
+    ------
+    InputError
+        When a parameter is unknown or not valid.
+    """
     return get("wheeled_three_link_snake", params)
 
 
 def free_three_link(**params) -> MixedSystem:
-    """The purely mechanical free-floating three-link chain."""
+    """Build (or reuse) the purely mechanical free-floating three-link chain.
+
+    Three uniform rods, no wheels (k = 0); defaults m = 1, R = 1, L = 0.5.
+
+    Parameters
+    ----------
+    **params
+        ``m`` (kg), mass of each rod; ``R`` (m), length of each outer rod; ``L`` (m),
+        half-length of the centre rod.
+
+    Returns
+    -------
+    MixedSystem
+        The system (see :func:`get`).
+
+    Raises
+    ------
+    InputError
+        When a parameter is unknown or not valid.
+    """
     return get("free_three_link", params)

@@ -86,7 +86,7 @@ def _number(value, where, low=None) -> float:
 
 
 def _items(data, key) -> list:
-    """The list ``system.robot.KEY`` (empty if absent), at most MAX_ROBOT_ITEMS long."""
+    """Return the list ``system.robot.KEY`` (empty if absent), at most MAX_ROBOT_ITEMS long."""
     items = data.get(key, [])
     if not isinstance(items, list):
         raise InputError(f"system.robot.{key} must be a list, got {type(items).__name__}")
@@ -122,13 +122,13 @@ def _clash(name) -> str | None:
 
 
 def _check_names(base, params) -> None:
-    """Refuse base variable and parameter names that the geometry, the expression language
-    or a motion's samples could not tell apart.
+    """Refuse names the geometry, the expression language or a motion's samples could not tell apart.
 
-    A parameter named like a base variable would replace it in every geometry expression
-    (the robot could not move); ``pi`` or ``sin`` would shadow the language's own; a base
-    variable named like a sample column (``x``, ``rho``), or ``b_dot`` of another base
-    variable ``b``, would overwrite that column in solution and plan files.
+    The names are those of the base variables and the parameters. A parameter named like a
+    base variable would replace it in every geometry expression (the robot could not move);
+    ``pi`` or ``sin`` would shadow the language's own; a base variable named like a sample
+    column (``x``, ``rho``), or ``b_dot`` of another base variable ``b``, would overwrite that
+    column in solution and plan files.
     """
     if not (isinstance(base, list) and base):
         raise InputError(f"system.robot.base must be a non-empty list of names, got {shown(base)}")
@@ -174,7 +174,7 @@ def _geometry(value, where, pair):
 
 
 def _label(table, where, default) -> str:
-    """The ``name`` of a body or a wheel: a string (it is written back to files as one)."""
+    """Return the ``name`` of a body or a wheel: a string (it is written back to files as one)."""
     name = table.get("name", default)
     if not isinstance(name, str):
         raise InputError(f"{where} must be a string, got {shown(name)}")
@@ -192,8 +192,10 @@ def _check_keys(table, valid, where):
 
 
 def _cache_key(name, data) -> str | None:
-    """The cache key of a robot table, or None if it cannot be serialized (such a table is
-    refused below anyway: a huge integer, a value TOML has but JSON has not)."""
+    """Return the cache key of a robot table, or None if it cannot be serialized.
+
+    Such a table is refused below anyway: a huge integer, a value TOML has but JSON has not.
+    """
     try:
         return json.dumps([name, data], sort_keys=True)
     except (TypeError, ValueError):
@@ -201,7 +203,34 @@ def _cache_key(name, data) -> str | None:
 
 
 def robot_from_data(name: str, data: dict, source: str = "robot") -> MixedSystem:
-    """Build (or reuse) the system described by a robot table; errors name ``source`` and the key."""
+    """Build (or reuse) the system described by a robot table; errors name ``source`` and the key.
+
+    The table is checked as the module docstring says, every geometry expression is parsed
+    while the system is built (so that an error names the file), and the constraint rank is
+    checked. Systems are cached by name and table contents, so the reduction of one table runs
+    once.
+
+    Parameters
+    ----------
+    name : str
+        The system's name.
+    data : dict
+        The robot table, ``system.robot`` of a problem file (keys :data:`ROBOT_KEYS`).
+    source : str
+        How messages name the table's file.
+
+    Returns
+    -------
+    MixedSystem
+        The system, with its :class:`~snakeplan.mechanics.planar.PlanarRobot`.
+
+    Raises
+    ------
+    InputError
+        One line ``SOURCE: key system.robot: ...`` naming the key and the reason, for an
+        unknown key, a bad or clashing name, a list or a number beyond its bound, a refused
+        expression, or dependent constraint rows.
+    """
     key = _cache_key(name, data)
     if key is not None and key in _CACHE:
         return _CACHE[key]

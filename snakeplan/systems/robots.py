@@ -47,7 +47,25 @@ def _vis_robot(m: float, R: float, L: float, centre_wheel: bool) -> PlanarRobot:
 
 
 def variable_inertia_snakeboard(m: float, R: float, L: float) -> MixedSystem:
-    """Outer links carry point masses m (inertia m R^2) and wheels at their distal ends."""
+    """Build the variable inertia snakeboard: point masses and wheels at the outer links' ends.
+
+    Outer links carry point masses m (inertia m R^2) and wheels at their distal ends; the
+    centre link of half-length L is massless. Base (alpha1, alpha2), the outer links' angles.
+
+    Parameters
+    ----------
+    m : float
+        Point mass at each outer link's distal end (kg).
+    R : float
+        Length of each outer link (m).
+    L : float
+        Half-length of the centre link (m).
+
+    Returns
+    -------
+    MixedSystem
+        The system (mixed, l - k = 1), with its planar robot.
+    """
     robot = _vis_robot(m, R, L, centre_wheel=False)
     return MixedSystem(
         "variable_inertia_snakeboard", ALPHA, robot.reduced_blocks, params={"m": m, "R": R, "L": L},
@@ -56,7 +74,25 @@ def variable_inertia_snakeboard(m: float, R: float, L: float) -> MixedSystem:
 
 
 def wheeled_three_link_snake(m: float, R: float, L: float) -> MixedSystem:
-    """The variable inertia snakeboard with a third wheel pair on the centre link."""
+    """Build the variable inertia snakeboard with a third wheel pair on the centre link.
+
+    The third wheel pair rolls along the centre link at its middle, so three constraints act
+    on SE(2) (principally kinematic, k = 3).
+
+    Parameters
+    ----------
+    m : float
+        Point mass at each outer link's distal end (kg).
+    R : float
+        Length of each outer link (m).
+    L : float
+        Half-length of the centre link (m).
+
+    Returns
+    -------
+    MixedSystem
+        The system, with its planar robot.
+    """
     robot = _vis_robot(m, R, L, centre_wheel=True)
     return MixedSystem(
         "wheeled_three_link_snake", ALPHA, robot.reduced_blocks, params={"m": m, "R": R, "L": L},
@@ -65,8 +101,30 @@ def wheeled_three_link_snake(m: float, R: float, L: float) -> MixedSystem:
 
 
 def snakeboard(m: float, J: float, J_r: float, J_w: float, l: float) -> MixedSystem:
-    """Ostrowski's snakeboard: board (m, J) with a rotor (J_r) at its centre and two axles
-    (J_w each) at +-l; the front axle is steered by phi, the back one by -phi."""
+    """Build Ostrowski's snakeboard: a board with a rotor and two steered axles.
+
+    Board (m, J) with a rotor (J_r) at its centre and two axles (J_w each) at +-l; the front
+    axle is steered by phi, the back one by -phi. Base (psi, phi): the rotor angle and the
+    steering angle.
+
+    Parameters
+    ----------
+    m : float
+        Board mass (kg).
+    J : float
+        Board inertia about its centre (kg m^2).
+    J_r : float
+        Rotor inertia (kg m^2).
+    J_w : float
+        Inertia of each wheel axle about its pivot (kg m^2).
+    l : float
+        Half-length of the board, centre to each axle (m).
+
+    Returns
+    -------
+    MixedSystem
+        The system (mixed, l - k = 1), with its planar robot; base box (-pi, pi) for both.
+    """
     names = ("psi", "phi")
     bodies = (
         Body("board", m, J, (0.0, 0.0), 0.0),
@@ -95,7 +153,25 @@ def snakeboard(m: float, J: float, J_r: float, J_w: float, l: float) -> MixedSys
 
 
 def free_three_link(m: float, R: float, L: float) -> MixedSystem:
-    """Three uniform rods (mass m each) joined by two revolute joints, floating freely."""
+    """Build three uniform rods (mass m each) joined by two revolute joints, floating freely.
+
+    No wheels (purely mechanical, k = 0); the rods' inertias are those of uniform rods about
+    their middles, m (2 L)^2 / 12 for the centre rod and m R^2 / 12 for the outer ones.
+
+    Parameters
+    ----------
+    m : float
+        Mass of each rod (kg).
+    R : float
+        Length of each outer rod (m).
+    L : float
+        Half-length of the centre rod (m).
+
+    Returns
+    -------
+    MixedSystem
+        The system, with its planar robot.
+    """
     mid1, mid2 = _outer_links(R, L, R / 2)
     bodies = (
         Body("centre rod", m, m * (2 * L) ** 2 / 12, (0.0, 0.0), 0.0),
