@@ -41,7 +41,7 @@ __all__ = ["__version__", *_EXPORTS]
 def __getattr__(name: str):
     """Import a public name (or any submodule) on first use, PEP 562."""
     if name not in _EXPORTS:
-        # any submodule, as ``import snakeplan`` used to load them: sp.ocp, sp.planning, ...
+        # any submodule, loaded on first use: sp.ocp, sp.planning, ...
         if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
             value = importlib.import_module(f".{name}", __name__)
             globals()[name] = value

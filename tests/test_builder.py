@@ -107,3 +107,18 @@ def test_builder_rejects_unknown_names_in_geometry():
 def test_builder_rejects_massless_robot():
     with pytest.raises(sp.InputError, match="total mass"):
         PlanarRobot(("a",), (Body("b", 0.0, 1.0, (0.0, 0.0)),))
+
+
+def test_the_drawing_of_a_robot_without_wheels_has_no_wheels_and_its_links_in_place():
+    """free_three_link has no wheels: its drawing has empty wheel arrays (the reshape of an
+    empty block needs the count of configurations), its bodies and links are finite, and one
+    configuration draws as that row of a batch."""
+    robot = sp.systems.get("free_three_link").robot
+    r = np.array([[0.1, 0.2], [0.3, -0.2], [0.0, 0.0]])
+    d = robot.drawing(r)
+    assert d["wheel_contacts"].shape == (3, 0, 2) and d["wheel_headings"].shape == (3, 0)
+    assert d["body_positions"].shape == (3, len(robot.bodies), 2)
+    assert d["links"].shape == (3, len(robot.links), 2, 2)
+    assert np.all(np.isfinite(d["links"])) and np.all(np.isfinite(d["body_positions"]))
+    one = robot.drawing(r[1])
+    assert np.array_equal(one["links"][0], d["links"][1])

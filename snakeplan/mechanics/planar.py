@@ -397,12 +397,12 @@ class PlanarRobot:
         if R.shape[1] != self.m:
             raise InputError(f"drawing needs configurations with {self.m} base values, got shape {R.shape}")
         out = np.array(fn.map(R.shape[0])(R.T).full()).T  # (n, 3 nw + 2 nb + 4 nl)
-        nw, nb, nl = len(self.wheels), len(self.bodies), len(self.links)
-        wheels = out[:, :3 * nw].reshape(-1, nw, 3)
+        n, nw, nb, nl = R.shape[0], len(self.wheels), len(self.bodies), len(self.links)
+        wheels = out[:, :3 * nw].reshape(n, nw, 3)  # (n, not -1: a robot may have no wheels or links)
         return {
             "wheel_contacts": wheels[:, :, :2],
             "wheel_headings": wheels[:, :, 2],
-            "body_positions": out[:, 3 * nw:3 * nw + 2 * nb].reshape(-1, nb, 2),
+            "body_positions": out[:, 3 * nw:3 * nw + 2 * nb].reshape(n, nb, 2),
             "body_masses": np.array([float(b.mass) for b in self.bodies]),
-            "links": out[:, 3 * nw + 2 * nb:].reshape(-1, nl, 2, 2),
+            "links": out[:, 3 * nw + 2 * nb:].reshape(n, nl, 2, 2),
         }
