@@ -33,7 +33,7 @@ _SNIFF_BYTES = 4096
 
 
 def _kind_of(head: bytes) -> str:
-    """``"json"`` (a snakeplan JSON file), a picture format, or ``"other"``."""
+    """Return ``"json"`` (a snakeplan JSON file), a picture format, or ``"other"``."""
     text = head.lstrip()
     if text.startswith(b"{") and b'"snakeplan.' in head:
         return "json"
@@ -142,13 +142,38 @@ def check_output(path, *, suffix: str | None = None, inputs=(), others=(), force
 
 @contextmanager
 def atomic_path(path, suffix: str = "", *, force: bool = False, inputs=()):
-    """Yield a temporary path in ``path``'s folder; when the block succeeds the temporary
-    file gets ordinary permissions (0666 & ~umask) and replaces ``path`` in one rename; when
-    it fails (or is interrupted) the temporary file is removed and ``path`` is untouched.
+    """Yield a temporary path in ``path``'s folder that replaces ``path`` when the block succeeds.
+
+    When the block succeeds the temporary file gets ordinary permissions (0666 & ~umask) and
+    replaces ``path`` in one rename; when it fails (or is interrupted) the temporary file is
+    removed and ``path`` is untouched.
 
     The target is checked with :func:`check_output` first (the ``force`` and ``inputs``
     arguments are its). A device or FIFO (``force`` only) is written in place: its content
-    is copied into it after the block, and it is never replaced by a rename.
+    is copied into it after the block, and it is never replaced by a rename; its temporary
+    file is made in the system's temporary folder instead.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to be written.
+    suffix : str
+        Suffix of the temporary file, and the kind being written for :func:`check_output`
+        (``".json"``, ``".png"``, ...; empty: from ``path``'s suffix).
+    force : bool
+        As for :func:`check_output`.
+    inputs : iterable of paths
+        The command's input files: the target must not be one of them.
+
+    Yields
+    ------
+    str
+        The temporary file's path, to be written by the block.
+
+    Raises
+    ------
+    InputError
+        The target may not be written (see :func:`check_output`).
     """
     path = os.fspath(path)
     in_place = check_output(path, suffix=suffix or None, inputs=inputs, force=force)
@@ -174,25 +199,69 @@ def atomic_path(path, suffix: str = "", *, force: bool = False, inputs=()):
 
 
 def cache_root():
-    """The folder of snakeplan's caches: ``$SNAKEPLAN_CACHE`` or ``~/.cache/snakeplan``."""
+    """Return the folder of snakeplan's caches: ``$SNAKEPLAN_CACHE`` or ``~/.cache/snakeplan``.
+
+    An empty ``$SNAKEPLAN_CACHE`` counts as unset; the folder is not created here.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+    """
     from pathlib import Path
 
     return Path(os.environ.get("SNAKEPLAN_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "snakeplan"))
 
 
 def is_private(path) -> bool:
-    """A regular file or folder (not a link, device or pipe) owned by this user that nobody
-    else can write: what a cache may load (loading a compiled library runs its code; a gait
-    library another user could have written is not trusted either). Raises OSError if
-    ``path`` does not exist."""
+    """Return whether ``path`` is private: a file or folder of this user that nobody else can write.
+
+    Private means a regular file or folder (not a link, device or pipe) owned by this user
+    that nobody else can write: what a cache may load (loading a compiled library runs its
+    code; a gait library another user could have written is not trusted either).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file or folder; a link is not followed.
+
+    Returns
+    -------
+    bool
+        True when it is private.
+
+    Raises
+    ------
+    OSError
+        ``path`` does not exist.
+    """
     st = os.lstat(path)
     kind = stat.S_ISDIR(st.st_mode) or stat.S_ISREG(st.st_mode)
     return kind and st.st_uid == os.getuid() and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
 
 
 def json_text(data: dict, path="") -> str:
-    """``data`` as JSON text: floats with full precision, NaN and Inf refused with an error
-    that names ``path`` and the first key holding one."""
+    """Return ``data`` as JSON text: floats with full precision, NaN and Inf refused.
+
+    NaN and Inf are refused with an error that names ``path`` and the first key holding one.
+
+    Parameters
+    ----------
+    data : dict
+        The data to write.
+    path : str or os.PathLike
+        The file it is meant for, named in the error.
+
+    Returns
+    -------
+    str
+        The JSON text (indented by one space).
+
+    Raises
+    ------
+    SnakeplanError
+        A value is NaN or Inf.
+    """
     import json
 
     from .errors import SnakeplanError
@@ -205,7 +274,18 @@ def json_text(data: dict, path="") -> str:
 
 
 def write_text(path, text: str) -> None:
-    """Write ``text`` to ``path`` and flush it to the disk (for a temporary file of :func:`atomic_path`)."""
+    """Write ``text`` to ``path`` and flush it to the disk (for a temporary file of :func:`atomic_path`).
+
+    The file is written directly, not atomically: the caller's :func:`atomic_path` makes the
+    write atomic.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write.
+    text : str
+        Its content.
+    """
     with open(path, "w") as fh:
         fh.write(text)
         fh.flush()
@@ -213,14 +293,35 @@ def write_text(path, text: str) -> None:
 
 
 def write_json(path, data: dict, *, force: bool = False, inputs=()) -> None:
-    """Write ``data`` as JSON atomically (see :func:`atomic_path` and :func:`json_text`)."""
+    """Write ``data`` as JSON atomically (see :func:`atomic_path` and :func:`json_text`).
+
+    The text is made before the target is touched, so a NaN or Inf leaves the file as it was.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The JSON file to write.
+    data : dict
+        The data.
+    force : bool
+        As for :func:`check_output`.
+    inputs : iterable of paths
+        The command's input files: the target must not be one of them.
+
+    Raises
+    ------
+    InputError
+        The target may not be written (see :func:`check_output`).
+    SnakeplanError
+        A value is NaN or Inf (see :func:`json_text`).
+    """
     text = json_text(data, path)
     with atomic_path(path, ".json", force=force, inputs=inputs) as tmp:
         write_text(tmp, text)
 
 
 def _first_non_finite(data, prefix: str = "") -> str:
-    """The dotted key of the first NaN or Inf in nested data (iteratively: no recursion limit)."""
+    """Return the dotted key of the first NaN or Inf in nested data (iteratively: no recursion limit)."""
     import math
 
     stack = [(prefix, data)]

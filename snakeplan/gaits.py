@@ -37,6 +37,7 @@ class Gait:
     Attributes
     ----------
     name : str
+        The gait's name (in messages, pictures and files).
     period : float
         T (s).
     m : int
@@ -47,12 +48,29 @@ class Gait:
     period: float = 2 * math.pi
 
     def expression(self, t: ca.SX) -> ca.SX:
-        """r(t) as a CasADi SX column (m, 1) of the scalar symbol ``t``."""
+        """Return r(t) as a CasADi SX column (m, 1) of the scalar symbol ``t``.
+
+        Subclasses implement it; :attr:`function` differentiates it for rdot and rddot.
+
+        Parameters
+        ----------
+        t : casadi.SX
+            Scalar symbol of time (s).
+
+        Returns
+        -------
+        casadi.SX
+            r(t), shape (m, 1) (rad).
+        """
         raise NotImplementedError
 
     @cached_property
     def function(self) -> ca.Function:
-        """CasADi Function t -> (r, rdot, rddot), each (m,)."""
+        """CasADi Function t -> (r, rdot, rddot), each (m,).
+
+        Built once per gait from :meth:`expression`: rdot and rddot are its exact derivatives
+        (rad, rad/s, rad/s^2); the outputs are named ``r``, ``rdot``, ``rddot``.
+        """
         t = ca.SX.sym("t")
         r = ca.SX(self.expression(t))
         rd = ca.jacobian(r, t)
@@ -61,10 +79,29 @@ class Gait:
 
     @property
     def m(self) -> int:
+        """Base dimension: the number of rows of r(t)."""
         return int(self.function.size1_out(0))
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(r, rdot, rddot) at times ``t`` (s), each of shape (n, m), in one evaluation."""
+        """Return (r, rdot, rddot) at times ``t`` (s), each of shape (n, m), in one evaluation.
+
+        The CasADi map of :attr:`function` over n times is built once per n and kept with
+        the gait (building one costs ~0.5 ms; evaluations repeat sizes).
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times (s); any shape is flattened to n times.
+
+        Returns
+        -------
+        r : (n, m) ndarray
+            Base configuration (rad).
+        rdot : (n, m) ndarray
+            Base velocity (rad/s).
+        rddot : (n, m) ndarray
+            Base acceleration (rad/s^2).
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
         maps = self.__dict__.setdefault("_maps", {})
         if t.size not in maps:  # building a map costs ~0.5 ms; evaluations repeat sizes
@@ -75,26 +112,88 @@ class Gait:
         return self.sample(t)[which]
 
     def r(self, t) -> np.ndarray:
-        """Base configuration (rad), shape (n, m)."""
+        """Return the base configuration (rad) at times ``t``, shape (n, m).
+
+        The first output of :meth:`sample`.
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times (s).
+
+        Returns
+        -------
+        (n, m) ndarray
+            r(t) (rad).
+        """
         return self._eval(t, 0)
 
     def rdot(self, t) -> np.ndarray:
-        """Base velocity (rad/s), shape (n, m)."""
+        """Return the base velocity (rad/s) at times ``t``, shape (n, m).
+
+        The second output of :meth:`sample`.
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times (s).
+
+        Returns
+        -------
+        (n, m) ndarray
+            rdot(t) (rad/s).
+        """
         return self._eval(t, 1)
 
     def rddot(self, t) -> np.ndarray:
-        """Base acceleration (rad/s^2), shape (n, m)."""
+        """Return the base acceleration (rad/s^2) at times ``t``, shape (n, m).
+
+        The third output of :meth:`sample`.
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times (s).
+
+        Returns
+        -------
+        (n, m) ndarray
+            rddot(t) (rad/s^2).
+        """
         return self._eval(t, 2)
 
     def closure_mismatch(self) -> tuple[float, float]:
-        """(max |r(T) - r(0)|, max |rdot(T) - rdot(0)|) evaluated without wrapping."""
+        """Return (max |r(T) - r(0)|, max |rdot(T) - rdot(0)|) evaluated without wrapping.
+
+        The maxima are over the base variables; T is the period.
+
+        Returns
+        -------
+        dr : float
+            Mismatch of r (rad).
+        drdot : float
+            Mismatch of rdot (rad/s).
+        """
         f = self.function
         a = f(0.0)
         b = f(self.period)
         return (float(np.max(np.abs((b[0] - a[0]).full()))), float(np.max(np.abs((b[1] - a[1]).full()))))
 
     def check_closed(self, tol: float = CLOSURE_TOL) -> None:
-        """Raise :class:`GaitNotClosedError` with the mismatch if the curve does not close."""
+        """Raise :class:`GaitNotClosedError` with the mismatch if the curve does not close.
+
+        The curve closes when both mismatches of :meth:`closure_mismatch` are at most ``tol``.
+
+        Parameters
+        ----------
+        tol : float
+            Largest accepted mismatch (rad for r, rad/s for rdot).
+
+        Raises
+        ------
+        GaitNotClosedError
+            |r(T) - r(0)| or |rdot(T) - rdot(0)| exceeds ``tol``; the message gives both.
+        """
         dr, drd = self.closure_mismatch()
         if dr > tol or drd > tol:
             raise GaitNotClosedError(
@@ -103,11 +202,15 @@ class Gait:
             )
 
     def __repr__(self) -> str:
+        """Return ``<ClassName 'name' T=period>``."""
         return f"<{type(self).__name__} {self.name!r} T={self.period:g}>"
 
 
 class ExpressionGait(Gait):
     """A gait given by one closed-form expression in ``t`` per base variable.
+
+    The expressions are parsed safely (:func:`snakeplan.expressions.parse_expression`) and
+    the curve is checked to close when the gait is made.
 
     Parameters
     ----------
@@ -117,8 +220,24 @@ class ExpressionGait(Gait):
     period : float
         T (s), > 0.
     name : str
+        The gait's name.
     params : mapping of str to float, optional
         Extra named constants.
+
+    Attributes
+    ----------
+    expressions : tuple of str
+        The expressions as given, one per base variable (rad).
+    params : dict of str to float
+        The extra named constants.
+
+    Raises
+    ------
+    InputError
+        ``expressions`` is a string or empty, the period is not a finite number > 0, or an
+        expression does not parse.
+    GaitNotClosedError
+        The curve does not close over the period (within CLOSURE_TOL).
     """
 
     def __init__(self, expressions: Sequence[str], period: float = 2 * math.pi, name: str = "expression",
@@ -138,20 +257,50 @@ class ExpressionGait(Gait):
         self.check_closed()
 
     def expression(self, t):
+        """Return r(t) as a CasADi SX column (m, 1): the parsed expressions at ``t``.
+
+        Parameters
+        ----------
+        t : casadi.SX
+            Scalar symbol of time (s).
+
+        Returns
+        -------
+        casadi.SX
+            r(t), shape (m, 1) (rad).
+        """
         return ca.substitute(ca.vertcat(*self._exprs), self._t, t)
 
 
 class FourierGait(Gait):
-    """r_i(t) = mean_i + sum_k (a_ik cos(k w t) + b_ik sin(k w t)), w = 2 pi / T.
+    """A gait given by a truncated Fourier series per base variable.
+
+    r_i(t) = mean_i + sum_k (a_ik cos(k w t) + b_ik sin(k w t)), w = 2 pi / T, k = 1..K,
+    with a_ik = ``cos[i, k - 1]`` and b_ik = ``sin[i, k - 1]``.
 
     Parameters
     ----------
-    mean : array_like, shape (m,)
+    mean : (m,) array_like
         Offsets (rad).
-    cos, sin : array_like, shape (m, K)
+    cos, sin : (m, K) array_like
         Coefficients of harmonics 1..K (rad).
     period : float
         T (s).
+    name : str
+        The gait's name.
+
+    Attributes
+    ----------
+    mean : (m,) ndarray
+        Offsets (rad).
+    cos, sin : (m, K) ndarray
+        Coefficients of harmonics 1..K (rad).
+
+    Raises
+    ------
+    InputError
+        The coefficients' shapes do not match (m, K), a coefficient is not finite, or the
+        period is not a finite number > 0.
     """
 
     def __init__(self, mean, cos, sin, period: float = 2 * math.pi, name: str = "fourier"):
@@ -168,6 +317,18 @@ class FourierGait(Gait):
         self.name = name
 
     def expression(self, t):
+        """Return r(t) as a CasADi SX column (m, 1): the Fourier sums at ``t``.
+
+        Parameters
+        ----------
+        t : casadi.SX
+            Scalar symbol of time (s).
+
+        Returns
+        -------
+        casadi.SX
+            r(t), shape (m, 1) (rad).
+        """
         w = 2 * math.pi / self.period
         K = self.cos.shape[1]
         rows = []
@@ -180,12 +341,29 @@ class FourierGait(Gait):
 
     @property
     def m(self) -> int:
+        """Base dimension: the number of offsets."""
         return int(self.mean.size)
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(r, rdot, rddot) at times ``t`` (s), each (n, m), in closed form with numpy (the
-        same sums as :meth:`expression`, without building a CasADi function: seeds and
-        guesses sample dozens of these curves once each)."""
+        """Return (r, rdot, rddot) at times ``t`` (s), each (n, m), in closed form with numpy.
+
+        The same sums as :meth:`expression`, without building a CasADi function: seeds and
+        guesses sample dozens of these curves once each.
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times (s); any shape is flattened to n times.
+
+        Returns
+        -------
+        r : (n, m) ndarray
+            Base configuration (rad).
+        rdot : (n, m) ndarray
+            Base velocity (rad/s).
+        rddot : (n, m) ndarray
+            Base acceleration (rad/s^2).
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
         w = 2 * math.pi / self.period
         kw = w * np.arange(1, self.cos.shape[1] + 1)  # (K,)
@@ -197,7 +375,27 @@ class FourierGait(Gait):
 
     @classmethod
     def fit(cls, gait: Gait, harmonics: int, samples: int = 256, name: str | None = None) -> "FourierGait":
-        """The least-squares (FFT) Fourier approximation of another gait."""
+        """Return the least-squares (FFT) Fourier approximation of another gait.
+
+        ``gait`` is sampled at ``samples`` evenly spaced times over one period and the first
+        ``harmonics`` harmonics of its FFT are kept.
+
+        Parameters
+        ----------
+        gait : Gait
+            The gait to approximate.
+        harmonics : int
+            Number K of harmonics kept.
+        samples : int
+            Number of samples over one period.
+        name : str, optional
+            Name of the new gait; default ``"<gait name>-fourier<harmonics>"``.
+
+        Returns
+        -------
+        FourierGait
+            The approximation, with the period of ``gait``.
+        """
         T = gait.period
         t = np.arange(samples) * T / samples
         c = np.fft.rfft(gait.r(t), axis=0) / samples
@@ -215,10 +413,25 @@ class PiecewiseCubicGait(Gait):
 
     Parameters
     ----------
-    breaks : array_like, shape (n + 1,)
+    breaks : (n + 1,) array_like
         Strictly increasing times (s) starting at 0; the period is breaks[-1].
-    coefficients : array_like, shape (4, n, m)
-        Power-basis coefficients, lowest power first.
+    coefficients : (4, n, m) array_like
+        Power-basis coefficients, lowest power first (rad / s^j for the power j).
+    name : str
+        The gait's name.
+
+    Attributes
+    ----------
+    breaks : (n + 1,) ndarray
+        The break times (s).
+    coefficients : (4, n, m) ndarray
+        The power-basis coefficients.
+
+    Raises
+    ------
+    InputError
+        ``breaks`` does not start at 0 or does not increase strictly, or ``coefficients``
+        does not have n pieces of four coefficients.
     """
 
     def __init__(self, breaks, coefficients, name: str = "piecewise"):
@@ -232,6 +445,20 @@ class PiecewiseCubicGait(Gait):
         self.name = name
 
     def expression(self, t):
+        """Return r(t) as a CasADi SX column (m, 1): the cubic piece that holds ``t``.
+
+        ``t`` is wrapped into [0, T) first, so times past one period repeat the curve.
+
+        Parameters
+        ----------
+        t : casadi.SX
+            Scalar symbol of time (s).
+
+        Returns
+        -------
+        casadi.SX
+            r(t), shape (m, 1) (rad).
+        """
         T = self.period
         tau = t - T * ca.floor(t / T)  # local time in [0, T)
         inner = ca.DM(self.breaks[1:-1])
@@ -245,9 +472,27 @@ class PiecewiseCubicGait(Gait):
 
 
 def hermite_coefficients(r0, r1, v0, v1, h):
-    """Power-basis coefficients (c0, c1, c2, c3) of the cubic with r(0) = r0, r(h) = r1,
-    r'(0) = v0, r'(h) = v1. Works on numpy arrays and CasADi expressions alike, so the
-    optimizer's base curve and :class:`HermiteGait` are the same polynomials."""
+    """Return the power-basis coefficients (c0, c1, c2, c3) of a cubic Hermite piece.
+
+    The cubic with r(0) = r0, r(h) = r1, r'(0) = v0, r'(h) = v1. Works on numpy arrays and
+    CasADi expressions alike, so the optimizer's base curve and :class:`HermiteGait` are the
+    same polynomials.
+
+    Parameters
+    ----------
+    r0, r1 : float, ndarray or casadi expression
+        Values at the start and the end of the piece (rad).
+    v0, v1 : float, ndarray or casadi expression
+        Rates at the start and the end of the piece (rad/s).
+    h : float, ndarray or casadi expression
+        Length of the piece (s), broadcast against the values.
+
+    Returns
+    -------
+    tuple
+        (c0, c1, c2, c3): r(s) = c0 + c1 s + c2 s^2 + c3 s^3 on [0, h], each of the
+        broadcast shape of the arguments (rad / s^j).
+    """
     d = r1 - r0
     c2 = 3 * d / h**2 - (2 * v0 + v1) / h
     c3 = -2 * d / h**3 + (v0 + v1) / h**2
@@ -255,15 +500,32 @@ def hermite_coefficients(r0, r1, v0, v1, h):
 
 
 class HermiteGait(PiecewiseCubicGait):
-    """The C^1 periodic cubic Hermite curve through knots (t_k, r_k, rdot_k), k = 0..n-1,
-    closing from t_{n-1} to t_n = period back to (r_0, rdot_0): the optimizer's base curve.
+    """The C^1 periodic cubic Hermite curve through knots: the optimizer's base curve.
+
+    The curve runs through the knots (t_k, r_k, rdot_k), k = 0..n-1, closing from t_{n-1}
+    to t_n = period back to (r_0, rdot_0).
 
     Parameters
     ----------
-    breaks : array_like, shape (n + 1,)
+    breaks : (n + 1,) array_like
         Knot times (s), from 0 to the period.
-    r, rdot : array_like, shape (n, m)
+    r, rdot : (n, m) array_like
         Values (rad) and rates (rad/s) at the first n knots.
+    name : str
+        The gait's name.
+
+    Attributes
+    ----------
+    knot_r : (n, m) ndarray
+        The knots' values (rad).
+    knot_rdot : (n, m) ndarray
+        The knots' rates (rad/s).
+
+    Raises
+    ------
+    InputError
+        ``r`` and ``rdot`` are not both of shape (n, m), a knot is not finite, or ``breaks``
+        does not start at 0 or does not increase strictly.
     """
 
     def __init__(self, breaks, r, rdot, name: str = "hermite"):
@@ -285,14 +547,31 @@ class HermiteGait(PiecewiseCubicGait):
 class SplineGait(PiecewiseCubicGait):
     """The periodic cubic spline through samples (t_j, r_j), j = 0..n, with r_n = r_0.
 
-    The gait's time starts at the first sample: r(0) = r_0, r(t_j - t_0) = r_j.
+    The gait's time starts at the first sample: r(0) = r_0, r(t_j - t_0) = r_j. The last
+    sample is set to the first exactly before the spline is fitted.
 
     Parameters
     ----------
-    t : array_like, shape (n + 1,)
+    t : (n + 1,) array_like
         Strictly increasing sample times (s); the period is t_n - t_0.
-    r : array_like, shape (n + 1, m)
-        Samples (rad); the last must equal the first (within CLOSURE_TOL).
+    r : (n + 1, m) array_like
+        Samples (rad); the last must equal the first (within CLOSURE_TOL). A one-dimensional
+        ``r`` is one base variable.
+    name : str
+        The gait's name.
+
+    Attributes
+    ----------
+    samples : (n + 1, m) ndarray
+        The samples (rad), the last equal to the first.
+
+    Raises
+    ------
+    InputError
+        Fewer than 4 samples, ``t`` and ``r`` of different lengths, a sample that is not
+        finite, or times that do not increase strictly.
+    GaitNotClosedError
+        |r_n - r_0| exceeds CLOSURE_TOL.
     """
 
     def __init__(self, t, r, name: str = "spline"):
@@ -343,7 +622,26 @@ TABLE1: dict[str, tuple[str, str]] = {
 
 
 def table1(key: str) -> ExpressionGait:
-    """A Table 1 gait by key (``"dynamic-1"``) or full name (``"table1-dynamic-1"``)."""
+    """Return a Table 1 gait by key (``"dynamic-1"``) or full name (``"table1-dynamic-1"``).
+
+    The gait is made from :data:`TABLE1` with the period 2 pi s and the name
+    ``"table1-<key>"``.
+
+    Parameters
+    ----------
+    key : str
+        A key of :data:`TABLE1`, with or without the prefix ``table1-``.
+
+    Returns
+    -------
+    ExpressionGait
+        The gait, exactly as printed in the paper.
+
+    Raises
+    ------
+    InputError
+        An unknown key; the message lists the valid names.
+    """
     k = key.removeprefix("table1-")
     if k not in TABLE1:
         raise unknown_name("Table 1 gait", key, [f"table1-{n}" for n in TABLE1])
@@ -351,12 +649,36 @@ def table1(key: str) -> ExpressionGait:
 
 
 def names() -> list[str]:
-    """Names of the built-in gaits."""
+    """Return the names of the built-in gaits.
+
+    The built-in gaits are the paper's Table 1 gaits, named ``"table1-<key>"``.
+
+    Returns
+    -------
+    list of str
+        The names, in the order of :data:`TABLE1`.
+    """
     return [f"table1-{k}" for k in TABLE1]
 
 
 def get(name: str) -> Gait:
-    """A built-in gait by name; unknown names list the valid ones."""
+    """Return a built-in gait by name; unknown names list the valid ones.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`names`.
+
+    Returns
+    -------
+    Gait
+        The gait.
+
+    Raises
+    ------
+    InputError
+        An unknown name; the message lists the valid ones.
+    """
     if name not in names():
         raise unknown_name("gait", name, names())
     return table1(name)

@@ -3,7 +3,7 @@
 Each shape gives what the planner needs of it:
 
 * its **exact signed distance** to points (numpy; negative inside), for the start and goal
-  checks and the corridor search (:mod:`snakeplan.corridor`);
+  checks and the corridor search (:mod:`snakeplan.planning.corridor`);
 * **keep-out rows** for the NLP (CasADi): an expression that is a *lower bound* of the
   distance from a point, or from a segment (a link of the robot's drawing), to the shape,
   smooth enough for IPOPT, so that ``row >= margin`` keeps the point or link at least
@@ -11,7 +11,9 @@ Each shape gives what the planner needs of it:
 
 For a disc the rows are exact: |p - c| - R for a point and the distance from the centre to
 the segment (its closest point by a clamped projection; the squared distance to a convex set
-is C1). For a convex polygon with outward unit normals n_i and supports c_i = max_v n_i . v:
+is C1); the rows hold both squared, compared with (R + margin)^2 (:func:`keep_out_row`),
+which is smooth at the centre too. For a convex polygon with outward unit normals n_i and
+supports c_i = max_v n_i . v:
 
 * a point p is at distance >= max_i (n_i . p - c_i) (each half-plane contains the polygon),
   exact inside and on the edges' normal strips, a lower bound near the corners;
@@ -64,13 +66,29 @@ def _finite(values, what) -> tuple:
 
 @dataclass(frozen=True)
 class Disc:
-    """A disc: centre (x, y) (m) and radius (m)."""
+    """A disc: centre (x, y) (m) and radius (m).
+
+    The values are checked and stored as floats when the disc is made.
+
+    Attributes
+    ----------
+    x, y : float
+        Centre (m), within MAX_POSE of the origin.
+    radius : float
+        Radius (m), > 0.
+
+    Raises
+    ------
+    InputError
+        A value that is not a finite number within MAX_POSE of the origin, or a radius <= 0.
+    """
 
     x: float
     y: float
     radius: float
 
     def __post_init__(self):
+        """Check the centre and the radius and store them as floats."""
         x, y, r = _finite((self.x, self.y, self.radius), "a disc's centre and radius")
         if not r > 0:
             raise InputError(f"a disc needs a positive radius, got {self.radius!r}")
@@ -79,26 +97,88 @@ class Disc:
         object.__setattr__(self, "radius", r)
 
     def describe(self) -> str:
+        """Return a short description for messages, e.g. ``disc centre (1, 2), radius 0.5``.
+
+        Returns
+        -------
+        str
+            The description.
+        """
         return f"disc centre ({self.x:g}, {self.y:g}), radius {self.radius:g}"
 
     def to_data(self) -> list:
+        """Return the disc's data form ``[x, y, radius]`` (m), as in problem and plan files.
+
+        Returns
+        -------
+        list of float
+            ``[x, y, radius]``.
+        """
         return [self.x, self.y, self.radius]
 
     def extent(self) -> tuple:
-        """(x_min, y_min, x_max, y_max) (m)."""
+        """Return the bounding box (x_min, y_min, x_max, y_max) (m).
+
+        Returns
+        -------
+        tuple of float
+            (x_min, y_min, x_max, y_max) (m).
+        """
         return (self.x - self.radius, self.y - self.radius, self.x + self.radius, self.y + self.radius)
 
     def distance(self, points) -> np.ndarray:
-        """Exact signed distance (m) from points (n, 2) or (2,); negative inside."""
+        """Return the exact signed distance (m) from points (n, 2) or (2,); negative inside.
+
+        Parameters
+        ----------
+        points : (n, 2) or (2,) array_like
+            Points (x, y) (m).
+
+        Returns
+        -------
+        (n,) ndarray
+            |p - c| - R per point (m).
+        """
         P = np.atleast_2d(np.asarray(points, dtype=float))
         return np.hypot(P[:, 0] - self.x, P[:, 1] - self.y) - self.radius
 
     def point_row(self, p, lib):
-        """Squared distance from the centre to the point p (CasADi or numpy)."""
+        """Return the squared distance from the centre to the point p (CasADi or numpy).
+
+        :func:`keep_out_row` compares it with (radius + margin)^2; it is smooth at the centre too.
+
+        Parameters
+        ----------
+        p : sequence of 2 floats or CasADi expressions
+            The point (x, y) (m).
+        lib : module
+            ``casadi`` or ``numpy`` (unused: the row needs no function of it).
+
+        Returns
+        -------
+        float or casadi.SX
+            |p - c|^2 (m^2).
+        """
         return (p[0] - self.x) ** 2 + (p[1] - self.y) ** 2
 
     def segment_row(self, a, b, lib):
-        """Squared distance from the centre to the segment [a, b] (CasADi or numpy)."""
+        """Return the squared distance from the centre to the segment [a, b] (CasADi or numpy).
+
+        The closest point of the segment is found by a clamped projection (the squared
+        distance to a convex set is C1); _EPS2 guards a segment of zero length.
+
+        Parameters
+        ----------
+        a, b : sequence of 2 floats or CasADi expressions
+            The segment's ends (x, y) (m).
+        lib : module
+            ``casadi`` or ``numpy``: its ``fmin`` and ``fmax`` clamp the projection.
+
+        Returns
+        -------
+        float or casadi.SX
+            The squared distance (m^2).
+        """
         ex, ey = b[0] - a[0], b[1] - a[1]
         t = ((self.x - a[0]) * ex + (self.y - a[1]) * ey) / (ex * ex + ey * ey + _EPS2)
         t = lib.fmin(lib.fmax(t, 0.0), 1.0)
@@ -108,13 +188,31 @@ class Disc:
 
 @dataclass(frozen=True)
 class Polygon:
-    """A convex polygon: vertices ((x, y), ...) (m), stored counter-clockwise. ``box`` is set
-    for an axis-aligned box (x_min, y_min, x_max, y_max), which keeps its data form."""
+    """A convex polygon: vertices ((x, y), ...) (m), stored counter-clockwise.
+
+    ``box`` is set for an axis-aligned box (x_min, y_min, x_max, y_max), which keeps its data
+    form. The vertices are checked when the polygon is made: 3 to MAX_POLYGON_VERTICES finite
+    pairs within MAX_POSE of the origin, no two consecutive ones equal, convex with a positive
+    area; given clockwise, they are stored counter-clockwise.
+
+    Attributes
+    ----------
+    vertices : tuple of (float, float)
+        The vertices (m), counter-clockwise.
+    box : (float, float, float, float) or None
+        (x_min, y_min, x_max, y_max) (m) of a box made by :meth:`from_box`, else None.
+
+    Raises
+    ------
+    InputError
+        Vertices that are not such a convex polygon; the message says why.
+    """
 
     vertices: tuple
     box: tuple | None = None
 
     def __post_init__(self):
+        """Check the vertices and store them counter-clockwise as floats."""
         try:
             V = [tuple(v) for v in self.vertices]
         except TypeError:
@@ -141,7 +239,24 @@ class Polygon:
 
     @classmethod
     def from_box(cls, bounds) -> Polygon:
-        """The box (x_min, y_min, x_max, y_max) (m)."""
+        """Return the box (x_min, y_min, x_max, y_max) (m) as a polygon.
+
+        Parameters
+        ----------
+        bounds : sequence of 4 floats
+            (x_min, y_min, x_max, y_max) (m).
+
+        Returns
+        -------
+        Polygon
+            Its four corners counter-clockwise from (x_min, y_min), with ``box`` set.
+
+        Raises
+        ------
+        InputError
+            Not four finite numbers within MAX_POSE of the origin, or x_min >= x_max or
+            y_min >= y_max.
+        """
         if len(bounds) != 4:
             raise InputError(f"a box needs [x_min, y_min, x_max, y_max], got {bounds!r}")
         x0, y0, x1, y1 = _finite(bounds, "a box's [x_min, y_min, x_max, y_max]")
@@ -150,28 +265,73 @@ class Polygon:
         return cls(((x0, y0), (x1, y0), (x1, y1), (x0, y1)), box=(x0, y0, x1, y1))
 
     def describe(self) -> str:
+        """Return a short description for messages: the box's intervals, or the vertex count.
+
+        Returns
+        -------
+        str
+            E.g. ``box [0, 1] x [2, 3]`` or ``polygon of 5 vertices from (0, 0)``.
+        """
         if self.box is not None:
             return f"box [{self.box[0]:g}, {self.box[2]:g}] x [{self.box[1]:g}, {self.box[3]:g}]"
         return f"polygon of {len(self.vertices)} vertices from ({self.vertices[0][0]:g}, {self.vertices[0][1]:g})"
 
     def to_data(self) -> dict:
+        """Return the polygon's data form, as in problem and plan files.
+
+        Returns
+        -------
+        dict
+            ``{"box": [x_min, y_min, x_max, y_max]}`` for a box, else
+            ``{"polygon": [[x, y], ...]}`` (m).
+        """
         if self.box is not None:
             return {"box": list(self.box)}
         return {"polygon": [list(v) for v in self.vertices]}
 
     def extent(self) -> tuple:
+        """Return the bounding box (x_min, y_min, x_max, y_max) (m).
+
+        Returns
+        -------
+        tuple of float
+            (x_min, y_min, x_max, y_max) (m).
+        """
         V = np.array(self.vertices)
         return (*V.min(axis=0), *V.max(axis=0))
 
     def halfplanes(self):
-        """(normals (m, 2), supports (m,)): the polygon is {p : normals p <= supports}."""
+        """Return (normals (m, 2), supports (m,)): the polygon is {p : normals p <= supports}.
+
+        One half-plane per edge, m being the number of vertices.
+
+        Returns
+        -------
+        normals : (m, 2) ndarray
+            Outward unit normals n_i of the edges.
+        supports : (m,) ndarray
+            c_i = max_v n_i . v (m).
+        """
         V = np.array(self.vertices)
         e = np.roll(V, -1, axis=0) - V
         n = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
         return n, np.sum(n * V, axis=1)
 
     def distance(self, points) -> np.ndarray:
-        """Exact signed distance (m) from points (n, 2) or (2,); negative inside."""
+        """Return the exact signed distance (m) from points (n, 2) or (2,); negative inside.
+
+        Outside, the distance to the nearest edge; inside, minus the distance to the boundary.
+
+        Parameters
+        ----------
+        points : (n, 2) or (2,) array_like
+            Points (x, y) (m).
+
+        Returns
+        -------
+        (n,) ndarray
+            The signed distances (m).
+        """
         P = np.atleast_2d(np.asarray(points, dtype=float))
         V = np.array(self.vertices)
         n, c = self.halfplanes()
@@ -183,12 +343,44 @@ class Polygon:
         return np.where(inside > 0, outside, inside)
 
     def point_row(self, p, lib):
-        """A smooth lower bound of the distance from the point p (see the module docstring)."""
+        """Return a smooth lower bound of the distance from the point p (see the module docstring).
+
+        The smooth max of n_i . p - c_i over the edges, conservative by at most
+        log(m) / SHARPNESS where one term dominates.
+
+        Parameters
+        ----------
+        p : sequence of 2 floats or CasADi expressions
+            The point (x, y) (m).
+        lib : module
+            ``casadi`` or ``numpy``: its ``fmax``, ``exp`` and ``log`` build the smooth max.
+
+        Returns
+        -------
+        float or casadi.SX
+            The lower bound (m).
+        """
         n, c = self.halfplanes()
         return _softmax([n[i, 0] * p[0] + n[i, 1] * p[1] - c[i] for i in range(len(c))], lib)
 
     def segment_row(self, a, b, lib):
-        """A smooth lower bound of the distance from the segment [a, b] (separating axes)."""
+        """Return a smooth lower bound of the distance from the segment [a, b] (separating axes).
+
+        The smooth max of the gaps of the separating-axis test over the polygon's normals and
+        the segment's normal (see the module docstring).
+
+        Parameters
+        ----------
+        a, b : sequence of 2 floats or CasADi expressions
+            The segment's ends (x, y) (m).
+        lib : module
+            ``casadi`` or ``numpy``: its ``fmax``, ``sqrt``, ``exp`` and ``log`` build the row.
+
+        Returns
+        -------
+        float or casadi.SX
+            The lower bound (m).
+        """
         n, c = self.halfplanes()
         gaps = [_softmin([n[i, 0] * q[0] + n[i, 1] * q[1] for q in (a, b)], lib) - c[i] for i in range(len(c))]
         ex, ey = b[0] - a[0], b[1] - a[1]
@@ -202,7 +394,7 @@ class Polygon:
 
 
 def _softmax(z, lib):
-    """(1/k) log sum exp(k z) - log(m) / k <= max z, computed stably."""
+    """Return (1/k) log sum exp(k z) - log(m) / k <= max z, computed stably."""
     k = SHARPNESS
     top = z[0]
     for v in z[1:]:
@@ -214,13 +406,38 @@ def _softmax(z, lib):
 
 
 def _softmin(z, lib):
-    """-(1/k) log sum exp(-k z) <= min z: minus the smooth max of -z, without its shift."""
+    """Return -(1/k) log sum exp(-k z) <= min z: minus the smooth max of -z, without its shift."""
     return -(_softmax([-v for v in z], lib) + math.log(len(z)) / SHARPNESS)
 
 
 def keep_out_row(obstacle, margin: float, point=None, segment=None, lib=None):
-    """(expression, lower bound): ``expression >= lower bound`` keeps ``point`` (2-vector) or
-    ``segment`` ((a, b), two 2-vectors) at least ``margin`` (m) from the obstacle."""
+    """Return (expression, lower bound) of one keep-out row of the NLP.
+
+    ``expression >= lower bound`` keeps ``point`` (2-vector) or ``segment`` ((a, b), two
+    2-vectors) at least ``margin`` (m) from the obstacle. For a disc the expression is the
+    squared distance from the centre and the bound (radius + margin)^2, smooth at the centre
+    too; for a polygon it is the smooth lower bound of the distance and the bound ``margin``.
+
+    Parameters
+    ----------
+    obstacle : Disc or Polygon
+        The obstacle.
+    margin : float
+        The clearance to keep (m).
+    point : sequence of 2 floats or CasADi expressions, optional
+        The point (x, y) (m); used when ``segment`` is None.
+    segment : (a, b), optional
+        A segment, its ends two 2-vectors (m).
+    lib : module, optional
+        ``casadi`` (default) or ``numpy``.
+
+    Returns
+    -------
+    expression : float or casadi.SX
+        The row (m^2 for a disc, m for a polygon).
+    bound : float
+        Its lower bound (m^2 for a disc, m for a polygon).
+    """
     import casadi as ca
 
     lib = ca if lib is None else lib
@@ -232,8 +449,28 @@ def keep_out_row(obstacle, margin: float, point=None, segment=None, lib=None):
 
 
 def from_data(value, where: str | None = None):
-    """An obstacle from its data form (see the module docstring); an InputError says why (after
-    ``where: ``, when given)."""
+    """Return an obstacle from its data form (see the module docstring).
+
+    An InputError says why (after ``where: ``, when given).
+
+    Parameters
+    ----------
+    value : list, tuple, dict, Disc or Polygon
+        ``[x, y, radius]``, ``{"disc": [x, y, radius]}``, ``{"box": [x_min, y_min, x_max,
+        y_max]}``, ``{"polygon": [[x, y], ...]}`` (m), or an obstacle, returned as it is.
+    where : str, optional
+        Where the value was read (a file and key, a flag), put before the reason.
+
+    Returns
+    -------
+    Disc or Polygon
+        The obstacle.
+
+    Raises
+    ------
+    InputError
+        The value is none of these forms, or its numbers do not make a valid shape.
+    """
     try:
         if isinstance(value, (list, tuple)):
             if len(value) != 3:
@@ -256,8 +493,27 @@ def from_data(value, where: str | None = None):
 
 
 def from_text(text: str):
-    """An obstacle from its command-line form: ``X,Y,R``, ``disc:X,Y,R``, ``box:XMIN,YMIN,XMAX,YMAX``
-    or ``polygon:X1,Y1,X2,Y2,...``."""
+    """Return an obstacle from its command-line form (``--obstacle``).
+
+    The forms are ``X,Y,R``, ``disc:X,Y,R``, ``box:XMIN,YMIN,XMAX,YMAX`` or
+    ``polygon:X1,Y1,X2,Y2,...`` (m).
+
+    Parameters
+    ----------
+    text : str
+        The flag's value.
+
+    Returns
+    -------
+    Disc or Polygon
+        The obstacle.
+
+    Raises
+    ------
+    InputError
+        Not numbers separated by commas, an unknown shape, an odd number of polygon
+        coordinates, or numbers that do not make a valid shape; the message names the flag.
+    """
     kind, _, rest = text.partition(":") if ":" in text else ("disc", "", text)
     parts = [p.strip() for p in rest.split(",")]
     try:
@@ -274,7 +530,20 @@ def from_text(text: str):
 
 
 def signed_distance(obstacles, points) -> np.ndarray:
-    """(n_obstacles, n) exact signed distances (m) from points (n, 2)."""
+    """Return the (n_obstacles, n) exact signed distances (m) from points (n, 2).
+
+    Parameters
+    ----------
+    obstacles : sequence of Disc or Polygon
+        The obstacles.
+    points : (n, 2) or (2,) array_like
+        Points (x, y) (m).
+
+    Returns
+    -------
+    (n_obstacles, n) ndarray
+        Signed distance of each point to each obstacle (m); negative inside.
+    """
     return np.array([ob.distance(points) for ob in obstacles]).reshape(len(obstacles), -1)
 
 
@@ -283,12 +552,34 @@ LINK_SPACING = 0.005
 
 
 def footprint_clearance(obstacles, poses, r=None, robot=None, keep_out: str = "origin") -> float:
-    """The closest approach (m; negative: inside) to the obstacles of a robot at world poses
-    ``poses`` (n, 3) with base configurations ``r`` (n, m): of its body origin, and by
-    ``keep_out`` of its wheels' contact points (``wheels``) and links (``body``) of
-    ``robot``'s drawing. Points are exact; a link is sampled every LINK_SPACING or closer and
-    the distance, 1-Lipschitz along it, bounded below by the samples' least minus half the
-    spacing."""
+    """Return the closest approach (m; negative: inside) of a robot to the obstacles.
+
+    The robot is at world poses ``poses`` (n, 3) with base configurations ``r`` (n, m): the
+    approach of its body origin, and by ``keep_out`` of its wheels' contact points
+    (``wheels``) and links (``body``) of ``robot``'s drawing. Points are exact; a link is
+    sampled every LINK_SPACING or closer and the distance, 1-Lipschitz along it, bounded
+    below by the samples' least minus half the spacing.
+
+    Parameters
+    ----------
+    obstacles : sequence of Disc or Polygon
+        The obstacles.
+    poses : (n, 3) array_like
+        World poses (x, y, theta) of the body frame (m, m, rad).
+    r : (n, m) array_like, optional
+        Base configurations at the poses (rad or m, as the robot's base variables are);
+        needed unless ``keep_out`` is ``"origin"``.
+    robot : PlanarRobot, optional
+        The robot whose drawing gives the wheels and links; without it only the body origin
+        is checked.
+    keep_out : {"origin", "wheels", "body"}
+        What is kept out: the body origin; and the wheels' contact points; and the links too.
+
+    Returns
+    -------
+    float
+        The closest approach (m); ``math.inf`` without obstacles or poses.
+    """
     P = np.asarray(poses, dtype=float).reshape(-1, 3)
     if not obstacles or not len(P):
         return math.inf

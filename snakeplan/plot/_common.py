@@ -24,25 +24,28 @@ CLIP_PERCENTILE = 95.0
 
 
 def new_figure(width: float, height: float) -> Figure:
-    """A figure on the Agg canvas (no pyplot, no global state, no display needed)."""
+    """Return a figure on the Agg canvas (no pyplot, no global state, no display needed)."""
     fig = Figure(figsize=(width, height), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
 
 
 def base_label(system, i: int) -> str:
-    """Axis label of base variable i, e.g. 'alpha1 (rad)'."""
+    """Return the axis label of base variable i, e.g. 'alpha1 (rad)'."""
     return f"{system.base_names[i]} (rad)"
 
 
 def require_planar_base(system, what: str) -> None:
+    """Raise an InputError naming ``what`` unless the system's base is two-dimensional (m = 2)."""
     if system.m != 2:
         raise InputError(f"{what} is drawn over a two-dimensional base; {system.name} has m = {system.m}")
 
 
 def signed_mesh(ax, R1, R2, Z):
-    """Shade a signed function on a grid (red > 0, blue < 0, white at 0, scale clipped at
-    CLIP_PERCENTILE) with its zero level as a black contour; returns the mesh."""
+    """Shade a signed function on a grid, with its zero level as a black contour.
+
+    Red > 0, blue < 0, white at 0, the scale clipped at CLIP_PERCENTILE; returns the mesh.
+    """
     finite = np.abs(Z[np.isfinite(Z)])
     vmax = float(np.percentile(finite, CLIP_PERCENTILE)) if finite.size else 1.0
     vmax = vmax if vmax > 0 else 1.0
@@ -62,9 +65,12 @@ def mark_singular(ax, system) -> None:
 
 
 def curve_over_base(ax, system, c, bounds, lw: float = 1.5) -> None:
-    """A closed base curve c (n, 2) on a base-space axes: the curve with arrows along its
-    direction of travel (counter-clockwise loops collect +area), the singular configurations,
-    the axes limited to ``bounds`` ((lo, hi) per base variable), equal scales, labels."""
+    """Draw a closed base curve c (n, 2) on a base-space axes.
+
+    The curve with arrows along its direction of travel (counter-clockwise loops collect
+    +area), the singular configurations, the axes limited to ``bounds`` ((lo, hi) per base
+    variable), equal scales, labels.
+    """
     ax.plot(c[:, 0], c[:, 1], color="k", lw=lw + 0.5, gid="gait")
     for k in np.linspace(0, len(c) - 1, 7)[:-1].astype(int):
         ax.annotate("", xy=c[k + 1], xytext=c[k], arrowprops={"arrowstyle": "->", "color": "k", "lw": lw})
@@ -77,8 +83,27 @@ def curve_over_base(ax, system, c, bounds, lw: float = 1.5) -> None:
 
 
 def check_picture_path(path, animation: bool = False) -> str:
-    """The picture format of ``path`` from its suffix; an InputError naming the file when
-    the format is unknown or its folder does not exist."""
+    """Return the picture format of ``path`` from its suffix.
+
+    An InputError naming the file when the format is unknown or its folder does not exist.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The picture file to be written.
+    animation : bool
+        Accept only the animation format (``gif``) instead of the Agg canvas's picture formats.
+
+    Returns
+    -------
+    str
+        The format: the suffix in lower case, without its dot (e.g. ``"png"``).
+
+    Raises
+    ------
+    InputError
+        The format is unknown or the folder does not exist.
+    """
     path = os.fspath(path)
     suffix = os.path.splitext(path)[1].lower().lstrip(".")
     formats = ("gif",) if animation else tuple(sorted(FigureCanvasAgg.get_supported_filetypes()))
@@ -93,8 +118,34 @@ def check_picture_path(path, animation: bool = False) -> str:
 
 def save_figure(fig: Figure, path, dpi: int = 110, *, force: bool = False, inputs=()) -> str:
     """Write ``fig`` to ``path`` (format from the suffix) atomically; returns the path.
+
     ``force`` and ``inputs`` are those of :func:`snakeplan.files.check_output`: an existing
-    file that is not a picture of this format, a link or a device is replaced only with force."""
+    file that is not a picture of this format, a link or a device is replaced only with force.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure to write.
+    path : str or os.PathLike
+        The picture file; its suffix gives the format.
+    dpi : int
+        Resolution (dots per inch).
+    force : bool
+        Replace a link or a file of another kind, write into a device (see
+        :func:`snakeplan.files.check_output`).
+    inputs : iterable of paths
+        The command's input files, which are never written.
+
+    Returns
+    -------
+    str
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        An unknown format, a missing folder, or a target :func:`snakeplan.files.check_output` refuses.
+    """
     path = os.fspath(path)
     suffix = check_picture_path(path)
     with atomic_path(path, "." + suffix, force=force, inputs=inputs) as tmp:

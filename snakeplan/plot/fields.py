@@ -1,5 +1,8 @@
-"""Functions over the base space: height functions F (paper Fig. 2 a-c), gamma functions G
-(Fig. 2 d-f), and where purely kinematic motion is possible (Delta_rho, Fig. 3)."""
+"""Functions over the base space: height functions, gamma functions and Delta_rho.
+
+The height functions F (paper Fig. 2 a-c), the gamma functions G (Fig. 2 d-f), and where
+purely kinematic motion is possible (Delta_rho, Fig. 3).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +12,13 @@ from .. import analysis
 from ._common import CLIP_PERCENTILE, DIRECTIONS, base_label, mark_singular, new_figure, require_planar_base, signed_mesh
 
 def height(system, *, grid: int = 101, bounds=None, curves=()):
-    """The three height functions F^i over the base, signed regions shaded.
+    """Draw the three height functions F^i over the base, signed regions shaded.
+
+    F^i = dA^i_1/dr2 - dA^i_2/dr1 (:func:`snakeplan.analysis.height_functions`), so that
+    I_GEO^i over a gait is the integral of F^i over the region it encloses counter-clockwise.
+    Red is positive, blue negative; the colour scale is clipped at the CLIP_PERCENTILE-th
+    percentile of |F^i| over the grid, since the functions blow up at the singular
+    configurations.
 
     Parameters
     ----------
@@ -19,14 +28,19 @@ def height(system, *, grid: int = 101, bounds=None, curves=()):
         Points per base axis.
     bounds : ((float, float), (float, float)), optional
         Base box (rad); default the system's ``base_bounds``.
-    curves : sequence of (label, (n, 2) array)
-        Base curves (e.g. gaits) drawn on every panel.
+    curves : sequence of (str, (n, 2) ndarray)
+        Base curves (e.g. gaits) drawn on every panel, as (label, points (rad)).
 
     Returns
     -------
     matplotlib.figure.Figure
         Three axes (``F1 (x)``, ``F2 (y)``, ``F3 (theta)``), each with a colorbar; the
         zero level is a black contour, singular configurations are red crosses.
+
+    Raises
+    ------
+    InputError
+        The base is not two-dimensional, or ``grid`` is out of its bounds.
     """
     require_planar_base(system, "the height functions")
     return _signed_panels(system, analysis.height_functions, "F", grid, bounds, curves,
@@ -35,7 +49,34 @@ def height(system, *, grid: int = 101, bounds=None, curves=()):
 
 
 def gamma(system, *, grid: int = 101, bounds=None, curves=()):
-    """The three gamma functions G^i = Gamma_bar^i over the base (same layout as :func:`height`)."""
+    """Draw the three gamma functions G^i = Gamma_bar^i over the base.
+
+    The same layout as :func:`height`. G gives the dynamic part of the body velocity from
+    the momentum, xi_dyn = G rho (:func:`snakeplan.analysis.gamma_functions`).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        Two-dimensional base, one momentum variable.
+    grid : int
+        Points per base axis.
+    bounds : ((float, float), (float, float)), optional
+        Base box (rad); default the system's ``base_bounds``.
+    curves : sequence of (str, (n, 2) ndarray)
+        Base curves (e.g. gaits) drawn on every panel, as (label, points (rad)).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three axes (``G1 (x)``, ``G2 (y)``, ``G3 (theta)``), each with a colorbar; the
+        zero level is a black contour, singular configurations are red crosses.
+
+    Raises
+    ------
+    InputError
+        The base is not two-dimensional, the system has not one momentum variable, or
+        ``grid`` is out of its bounds.
+    """
     require_planar_base(system, "the gamma functions")
     return _signed_panels(system, analysis.gamma_functions, "G", grid, bounds, curves,
                           "gamma function G^{i} = Gamma_bar^{i} (xi_dyn = G rho)")
@@ -64,7 +105,12 @@ def _signed_panels(system, fn, letter, grid, bounds, curves, what):
 
 
 def delta_rho(system, *, grid: int = 81, bounds=None, seeds: int = 5, curve_length: float = 1.2, curves=()):
-    """Where purely kinematic motion is impossible, and the two rho_dot = 0 direction fields.
+    """Draw where purely kinematic motion is impossible, and the two rho_dot = 0 direction fields.
+
+    Where Delta_rho < 0, rdot^T Sigma_bar rdot is sign-definite, so no base velocity keeps
+    rho constant (:func:`snakeplan.analysis.delta_rho`). Elsewhere the two direction fields
+    v^T Sigma_bar v = 0 (:func:`snakeplan.analysis.kinematic_directions`) are drawn on a
+    17 x 17 grid, with integral curves (:func:`snakeplan.analysis.kinematic_curve`).
 
     Parameters
     ----------
@@ -72,12 +118,14 @@ def delta_rho(system, *, grid: int = 81, bounds=None, seeds: int = 5, curve_leng
         Two-dimensional base, one momentum variable.
     grid : int
         Points per base axis for the shaded region.
+    bounds : ((float, float), (float, float)), optional
+        Base box (rad); default the system's ``base_bounds``.
     seeds : int
         The integral curves start on a ``seeds`` x ``seeds`` grid (each traced both ways).
     curve_length : float
         Arc length of each half integral curve (rad).
-    curves : sequence of (label, (n, 2) array)
-        Base curves drawn on every panel.
+    curves : sequence of (str, (n, 2) ndarray)
+        Base curves drawn on every panel, as (label, points (rad)).
 
     Returns
     -------
@@ -85,6 +133,12 @@ def delta_rho(system, *, grid: int = 81, bounds=None, seeds: int = 5, curve_leng
         Three axes: ``Delta_rho < 0`` (shaded, gid ``delta-rho-negative``: a masked
         pcolormesh whose unmasked cells are the grid points with Delta_rho < 0), and the
         fields ``rho_dot = 0, field 1`` / ``field 2`` with arrows and integral curves.
+
+    Raises
+    ------
+    InputError
+        The base is not two-dimensional, the system has not one momentum variable, or
+        ``grid`` or ``seeds`` is out of its bounds.
     """
     require_planar_base(system, "Delta_rho")
     R1, R2, pts = analysis.base_grid(system, grid, bounds)

@@ -1,5 +1,8 @@
-"""One gait in detail: its curve over the height function of its main direction and the time
-histories of r, rho, xi and the accumulated phases I_GEO / I_DYN."""
+"""One gait in detail: its curve over a height function and its time histories.
+
+The curve over the height function of its main direction and the time histories of r, rho,
+xi and the accumulated phases I_GEO / I_DYN.
+"""
 
 from __future__ import annotations
 
@@ -17,29 +20,54 @@ from ._common import (
 
 
 def main_direction(mo) -> int:
-    """Index (0 x, 1 y, 2 theta) of the body direction with the largest net phase
-    |I_GEO + I_DYN| (m or rad)."""
+    """Return the index (0 x, 1 y, 2 theta) of the body direction with the largest net phase.
+
+    The net phase of direction i is |I_GEO^i + I_DYN^i| (m or rad) at the motion's end.
+
+    Parameters
+    ----------
+    mo : Motion
+        The motion (its ``I_geo`` and ``I_dyn``, each (3,): m, m, rad).
+
+    Returns
+    -------
+    int
+        0, 1 or 2.
+    """
     return int(np.argmax(np.abs(mo.I_geo + mo.I_dyn)))
 
 
 def gait(system, mo, *, direction: str | None = None, grid: int = 81, label: str | None = None):
-    """The gait of a motion over one height function, with its time histories.
+    """Draw the gait of a motion over one height function, with its time histories.
+
+    The curve panel shows one period of the base curve over F^i of ``direction``, in a box
+    around the curve, with I_GEO^i and I_DYN^i in its title; the time histories are r (rad),
+    rho, xi (m/s, m/s, rad/s) and the accumulated phases (m, m, rad), against t (s).
 
     Parameters
     ----------
     system : MixedSystem
+        The system the motion ran on.
     mo : Motion
         E.g. ``evaluate(system, gait)`` or ``Solution.motion``.
     direction : {"x", "y", "theta"}, optional
         Whose height function is drawn under the curve; default :func:`main_direction`.
     grid : int
         Points per base axis of the height function.
+    label : str, optional
+        Name of the gait in the figure's title; default the motion's gait name.
 
     Returns
     -------
     matplotlib.figure.Figure
         Axes ``curve`` (only for two-dimensional bases), ``r``, ``rho``, ``xi``, ``phases``
         (solid I_GEO, dashed I_DYN, per body direction), all against time.
+
+    Raises
+    ------
+    InputError
+        ``direction`` is not one of x, y, theta, or (two-dimensional bases) ``grid`` is out
+        of its bounds.
     """
     if direction is not None and direction not in DIRECTIONS:
         raise InputError(f"unknown direction {direction!r}; choose one of {', '.join(DIRECTIONS)}")

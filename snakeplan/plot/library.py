@@ -1,5 +1,8 @@
-"""The planner's gait library: per family and body direction, the gait a phase along that
-direction starts from, drawn in the base over the height function of the direction."""
+"""The planner's gait library, drawn in the base over the height functions.
+
+Per family and body direction, the gait a phase along that direction starts from, drawn in
+the base over the height function of the direction.
+"""
 
 from __future__ import annotations
 
@@ -19,16 +22,20 @@ from ._common import (
 def library(system, libraries: dict, junction, limits_box=None):
     """Draw a system's gait libraries (``planning.gait_library`` per family).
 
+    Each panel shows one period of the guess gait (241 samples) over F_i of its direction,
+    in a box around the guess and the junction.
+
     Parameters
     ----------
     system : MixedSystem
         A system with a two-dimensional base.
     libraries : dict
-        {family: library}; a library maps ``x``, ``y``, ``theta`` to (capability, guess gait).
-    junction : (2,) array
+        {family: library}; a library maps ``x``, ``y``, ``theta`` to (capability, guess gait),
+        the capability in m, m, rad per cycle.
+    junction : (2,) ndarray
         The rest configuration every library gait starts and ends at (rad).
-    limits_box : ((2,), (2,)), optional
-        The joint box (low, high) (rad), drawn as a frame.
+    limits_box : ((2,) ndarray, (2,) ndarray), optional
+        The joint box (low, high) (rad), drawn as a dashed frame.
 
     Returns
     -------
@@ -36,6 +43,11 @@ def library(system, libraries: dict, junction, limits_box=None):
         One row per family, one column per direction (gid ``family:direction``): the guess's
         closed curve over F_i, arrows along its direction of travel, the junction, the
         singular configurations; the title gives the capability (the most one cycle moves).
+
+    Raises
+    ------
+    InputError
+        The base is not two-dimensional.
     """
     require_planar_base(system, "the gait library")
     fams = list(libraries)

@@ -1,5 +1,8 @@
-"""A motion plan in the plane: the path of the body origin, the robot at the start, at every
-phase boundary and at the goal, the obstacles and the goal pose."""
+"""A motion plan in the plane: path, robot at the phase boundaries, obstacles and goal.
+
+The path of the body origin, the robot at the start, at every phase boundary and at the
+goal, the obstacles and the goal pose.
+"""
 
 from __future__ import annotations
 
@@ -16,14 +19,35 @@ PHASE_COLOURS = ("tab:green", "tab:blue", "tab:purple", "tab:orange", "tab:brown
 
 
 def plan(system, data: dict):
-    """Draw a plan file's contents (``planning.plan_to_dict``: samples from g(0) = identity,
-    the ``plan`` table with start, goal, phases and obstacles).
+    """Draw a plan file's contents.
+
+    The contents are those of ``planning.plan_to_dict``: samples from g(0) = identity, the
+    ``plan`` table with start, goal, phases and obstacles. The samples are moved to the world
+    by the start pose; the robot at a phase boundary is drawn at the sample nearest in time,
+    the last one in black; the goal is a star with an arrow along its heading, and the title
+    gives the final pose error (:func:`snakeplan.lie.pose_error`).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The plan's system (a planar robot, for the drawing).
+    data : dict
+        The plan file's data: ``samples`` (``t`` (s), ``x``, ``y`` (m), ``theta`` (rad) and
+        one column per base variable (rad)), ``plan`` (``start`` and ``goal`` poses (m, m,
+        rad), ``phases`` with ``t_start``, ``t_end`` (s), ``cycles``, ``family``, and the
+        optional ``obstacles`` in their data form) and ``problem`` (its ``name``). The plan
+        has at least one phase.
 
     Returns
     -------
     matplotlib.figure.Figure
         One axes: the trace per phase (gid ``phase-k``), the robot at each phase boundary
         (tags ``boundary-k``), obstacles (gid ``obstacle``), the goal (gid ``goal``).
+
+    Raises
+    ------
+    InputError
+        The system has no planar robot to draw.
     """
     pl = data["plan"]
     smp = data["samples"]
@@ -66,8 +90,21 @@ def plan(system, data: dict):
 
 
 def obstacle_patch(ob):
-    """A patch (gid ``obstacle``) of an obstacle's data form: [x, y, radius], {disc = ...},
-    {box = [x_min, y_min, x_max, y_max]} or {polygon = [[x, y], ...]}."""
+    """Return a patch (gid ``obstacle``) of an obstacle's data form.
+
+    The data form is [x, y, radius], {disc = ...}, {box = [x_min, y_min, x_max, y_max]} or
+    {polygon = [[x, y], ...]} (m), as in :mod:`snakeplan.obstacles`; it is not validated here.
+
+    Parameters
+    ----------
+    ob : list or dict
+        The obstacle's data form.
+
+    Returns
+    -------
+    matplotlib.patches.Patch
+        A grey, half-transparent Circle (disc) or Polygon (box, polygon).
+    """
     from matplotlib.patches import Circle, Polygon
 
     style = {"color": "0.5", "alpha": 0.5, "gid": "obstacle"}

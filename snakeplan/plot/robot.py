@@ -16,15 +16,18 @@ WHEEL_FRACTION = 0.22
 
 
 def world_drawing(system, r, pose) -> dict:
-    """The robot's drawing geometry in the world frame.
+    """Return the robot's drawing geometry in the world frame.
+
+    The body-frame drawing of the robot at ``r`` (``PlanarRobot.drawing``), rotated by theta
+    and moved to (x, y).
 
     Parameters
     ----------
     system : MixedSystem
         Must have a planar robot (the built-in systems and problem-file robots do).
-    r : (m,) array
-        Base configuration.
-    pose : (3,) array
+    r : (m,) ndarray
+        Base configuration (rad or m, as the robot's base variables are).
+    pose : (3,) ndarray
         World pose (x, y, theta) of the body frame (m, m, rad).
 
     Returns
@@ -32,6 +35,11 @@ def world_drawing(system, r, pose) -> dict:
     dict
         ``wheel_contacts`` (nw, 2) m, ``wheel_headings`` (nw,) rad, ``body_positions``
         (nb, 2) m, ``body_masses`` (nb,) kg, ``links`` (nl, 2, 2) m, ``origin`` (2,) m.
+
+    Raises
+    ------
+    InputError
+        The system has no planar robot, or ``r`` has not m values.
     """
     if system.robot is None:
         raise InputError(f"{system.name} has no planar robot to draw")
@@ -55,16 +63,70 @@ def world_drawing(system, r, pose) -> dict:
 
 
 def robot_size(system, r) -> float:
-    """Largest distance of a drawn point from the body origin at ``r`` (m)."""
+    """Return the largest distance of a drawn point from the body origin at ``r`` (m).
+
+    The drawn points are the wheels' contact points, the bodies and the links' ends. The size
+    scales the drawn wheels, the goal arrow of a plan picture and the margins of an animation.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        Must have a planar robot.
+    r : (m,) ndarray
+        Base configuration (rad or m, as the robot's base variables are).
+
+    Returns
+    -------
+    float
+        The size (m); 1.0 when the drawing has no point.
+
+    Raises
+    ------
+    InputError
+        The system has no planar robot, or ``r`` has not m values.
+    """
     d = world_drawing(system, r, (0.0, 0.0, 0.0))
     pts = np.concatenate([d["wheel_contacts"], d["body_positions"], d["links"].reshape(-1, 2)])
     return float(np.max(np.linalg.norm(pts, axis=1))) if pts.size else 1.0
 
 
 def draw_robot(ax, system, r, pose, *, color="k", alpha=1.0, size=None, tag="robot") -> list:
-    """Draw links (lines), bodies (dots sized by mass) and wheels (short bars along their
-    rolling direction, centred on the contact point) into ``ax``. Wheels carry the gid
-    ``"{tag}:wheel:{j}"``, so their midpoints can be read back. Returns the artists."""
+    """Draw the robot into ``ax``: links (lines), bodies (dots sized by mass) and wheels.
+
+    Wheels are short bars along their rolling direction, centred on the contact point,
+    WHEEL_FRACTION of ``size`` long. Wheels carry the gid ``"{tag}:wheel:{j}"``, so their
+    midpoints can be read back; links carry ``"{tag}:link:{j}"`` and bodies
+    ``"{tag}:body:{j}"``. Returns the artists.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes to draw into (world coordinates, m).
+    system : MixedSystem
+        Must have a planar robot.
+    r : (m,) ndarray
+        Base configuration (rad or m, as the robot's base variables are).
+    pose : (3,) ndarray
+        World pose (x, y, theta) of the body frame (m, m, rad).
+    color : matplotlib colour
+        Colour of the links and bodies (the wheels are red).
+    alpha : float
+        Opacity, 0 to 1.
+    size : float, optional
+        The robot's size (m) that scales the wheels; default :func:`robot_size` at ``r``.
+    tag : str
+        Prefix of the artists' gids.
+
+    Returns
+    -------
+    list of matplotlib.lines.Line2D
+        The artists drawn: links, bodies, wheels.
+
+    Raises
+    ------
+    InputError
+        The system has no planar robot, or ``r`` has not m values.
+    """
     d = world_drawing(system, r, pose)
     size = size or robot_size(system, r)
     half = 0.5 * WHEEL_FRACTION * size
@@ -85,13 +147,17 @@ def draw_robot(ax, system, r, pose, *, color="k", alpha=1.0, size=None, tag="rob
 
 
 def motion(systems, motions, *, labels=None, ncols: int | None = None, snapshots: str = "cycles"):
-    """Motions in the plane: the trace of the body origin and the robot at start and end.
+    """Draw motions in the plane: the trace of the body origin and the robot at start and end.
+
+    Each motion gets its own panel (paper Fig. 4), the robot drawn to scale: faint grey at
+    the start, black at the end.
 
     Parameters
     ----------
     systems : MixedSystem or sequence of MixedSystem
         One system for all motions, or one per motion.
     motions : Motion or sequence of Motion
+        The motions to draw, each with its world poses (m, m, rad).
     labels : sequence of str, optional
         Panel titles (default the gait names).
     ncols : int, optional
@@ -103,6 +169,11 @@ def motion(systems, motions, *, labels=None, ncols: int | None = None, snapshots
     -------
     matplotlib.figure.Figure
         One axes per motion, titled with its label and net displacement; equal aspect.
+
+    Raises
+    ------
+    InputError
+        The numbers of systems and motions differ, or a system has no planar robot.
     """
     motions = [motions] if not isinstance(motions, (list, tuple)) else list(motions)
     systems = list(systems) if isinstance(systems, (list, tuple)) else [systems] * len(motions)
@@ -142,9 +213,43 @@ def _motion_panel(ax, system, mo, label, snapshots):
 
 def animate(system, mo, path, *, frames: int = 60, fps: int = 20, dpi: int = 80, force: bool = False,
             inputs=()) -> str:
-    """Write an animated GIF of a motion (pillow writer): the robot at ``frames`` evenly
-    spaced times and the trace so far. Written atomically (``force``, ``inputs``: see
-    :func:`snakeplan.files.check_output`); returns the path."""
+    """Write an animated GIF of a motion (pillow writer).
+
+    The robot at ``frames`` evenly spaced times and the trace so far. Written atomically
+    (``force``, ``inputs``: see :func:`snakeplan.files.check_output`); returns the path.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The motion's system; must have a planar robot.
+    mo : Motion
+        The motion to animate.
+    path : str or os.PathLike
+        The GIF file to write.
+    frames : int
+        Number of frames, 1 to ``bounds.MAX_FRAMES``.
+    fps : int
+        Frames per second.
+    dpi : int
+        Resolution (dots per inch).
+    force : bool
+        Replace a link or a file of another kind, write into a device (see
+        :func:`snakeplan.files.check_output`).
+    inputs : iterable of paths
+        The command's input files, which are never written.
+
+    Returns
+    -------
+    str
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        ``frames`` out of its bounds, a path that is not a GIF or whose folder does not
+        exist, a target :func:`snakeplan.files.check_output` refuses, or a system without
+        a planar robot.
+    """
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     from ..bounds import MAX_FRAMES, check_count

@@ -1,5 +1,8 @@
-"""The picture of a sweep: the objective's measure over the grid, the measured family as
-colour and marker, failed points marked (a line for one axis, a heat map for two)."""
+"""The picture of a sweep: the objective's measure over the grid, family and failures marked.
+
+The objective's measure over the grid, the measured family as colour and marker, failed
+points marked (a line for one axis, a heat map for two).
+"""
 
 from __future__ import annotations
 
@@ -29,7 +32,7 @@ def _numeric(values) -> bool:
 
 
 def _positions(values):
-    """Plot positions and tick labels of an axis: the values if numeric, else 0, 1, 2..."""
+    """Return the plot positions and tick labels of an axis: the values if numeric, else 0, 1, 2..."""
     if _numeric(values):
         return np.asarray(values, dtype=float), None
     return np.arange(len(values), dtype=float), [str(v) for v in values]
@@ -70,7 +73,7 @@ def _line(ax, axis, rows, label):
 
 
 def _heat(fig, ax, ax0, ax1, rows, label):
-    """Heat map of the motion over axes (ax0 along x, ax1 along y); rows in C order over (ax0, ax1)."""
+    """Draw a heat map of the motion over axes (ax0 along x, ax1 along y); rows in C order over (ax0, ax1)."""
     x, xt = _positions(ax0["values"])
     y, yt = _positions(ax1["values"])
     n0, n1 = len(x), len(y)
@@ -104,12 +107,33 @@ def _heat(fig, ax, ax0, ax1, rows, label):
 
 
 def sweep(manifest: dict, rows: list[dict]):
-    """Figure of a sweep (``manifest, rows = snakeplan.sweep.load_sweep(folder)``).
+    """Draw a sweep (``manifest, rows = snakeplan.sweep.load_sweep(folder)``).
 
     One axis: the objective's measure against the value, each point marked by its measured
     family (hollow: converged but not verified), failed points as red crosses on the baseline.
     Two axes: a heat map over the grid with family markers and red crosses. More axes: one
     heat map of the first two per combination of the others (at most MAX_PANELS).
+
+    Parameters
+    ----------
+    manifest : dict
+        The sweep's manifest: ``axes`` (a list of {``key``, ``values``}), ``motion`` (what the
+        table's motion column measures, the axis label) and ``problem`` (its ``name``).
+    rows : list of dict
+        The sweep table, one row per grid point in C order over the axes (the first axis
+        varies slowest), with ``point``, ``status`` (solved, unverified, failed, pending),
+        ``family`` and ``motion`` (m or rad).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes for one sweep axis, else one heat map per combination of the axes after the
+        first two; points carry the gid ``point:ID:FAMILY``, failed points ``failed``.
+
+    Raises
+    ------
+    InputError
+        The table's rows do not match the grid, or more than MAX_PANELS panels are needed.
     """
     axes = manifest["axes"]
     label = manifest.get("motion", "objective")
