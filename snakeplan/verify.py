@@ -31,7 +31,7 @@ import numpy as np
 
 from . import lie, verify_plan
 from .errors import InputError, input_error
-from .schema.problem import box_bounds, main_direction
+from .schema.values import box_bounds, main_direction
 from .simulate import classify
 from .solution import (
     SCHEMA,

@@ -69,7 +69,7 @@ SEQUENCE = (list, tuple)
 #: Largest |r| of a stored knot, rest_at or junction (rad) and |rdot| of a knot (rad/s). A
 #: joint of a mechanism moves a few radians (the named problems' boxes are |alpha| <= 1.2),
 #: 1e3 rad is 160 turns; 1e6 rad/s is 1e3 rad in snakeplan's shortest period (1e-3 s,
-#: schema.problem.MIN_PERIOD). Within them the cubic, the model's trigonometry and the
+#: schema.values.MIN_PERIOD). Within them the cubic, the model's trigonometry and the
 #: integrator's initial state are finite (a knot of 1e308 made solve_ivp's y0 infinite).
 MAX_ANGLE = 1e3
 MAX_RATE = 1e6
@@ -81,7 +81,7 @@ LIMIT_BOUNDS = {"alpha": MAX_ANGLE, "alpha_dot": MAX_RATE, "alpha_ddot": 1e9}
 MAX_SOLVE_TIME = 1e7
 #: The only status of a success (Solution and planning.plan_to_dict set success only with it).
 CONVERGED = "Solve_Succeeded"
-#: Collocation schemes (schema.problem.SCHEMES); ``tau`` is their points to TAU_TOL (numpy's and
+#: Collocation schemes (schema.values.SCHEMES); ``tau`` is their points to TAU_TOL (numpy's and
 #: CasADi's agree to 1e-15 for degrees 1-9).
 SCHEMES, TAU_TOL = ("radau", "legendre"), 1e-12
 #: Tables and lists ('{' and '[') a file may hold, counted in its text before it is parsed

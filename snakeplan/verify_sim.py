@@ -26,7 +26,7 @@ import numpy as np
 from scipy.integrate import DOP853, OdeSolution, solve_ivp
 
 from . import lie
-from .schema.problem import box_bounds
+from .schema.values import box_bounds
 
 #: The dense grids are evaluated in pieces of at most this many points, so memory does not
 #: grow with the motion (a plan of MAX_CYCLES cycles at MAX_INTERVALS knots has 4e7 points).

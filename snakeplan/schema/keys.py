@@ -25,7 +25,7 @@ from .. import obstacles
 from ..bounds import MAX_OBSTACLES, MAX_PLAN_TOLERANCE, MAX_POLYGON_VERTICES, MAX_POSE
 from ..errors import InputError, input_error, shown
 from ..systems.custom import MAX_ROBOT_ITEMS
-from .problem import (
+from .values import (
     BOX_BOUNDS,
     FAMILIES,
     MAX_ANGLE,
@@ -95,7 +95,7 @@ LENGTHS = {
 
 #: Range of the numbers of each key (each entry of a list): (low, high, unit, low excluded,
 #: high excluded). The integer keys have theirs in snakeplan.bounds (check_sizes), the period
-#: its range in snakeplan.schema.problem (check_period).
+#: its range in snakeplan.schema.values (check_period).
 RANGES = {
     "gait.rho0": (-sys.float_info.max, sys.float_info.max, "", False, False),  # finite
     "gait.kinodynamic_fraction": (0.0, 0.5, "", False, True),

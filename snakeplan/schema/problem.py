@@ -17,116 +17,28 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from ..bounds import (
-    MAX_CYCLES,
-    MAX_DEGREE,
-    MAX_INTERVALS,
-    MAX_STARTS,
-    MAX_TRANSCRIBED_INTERVALS,
-    check_count,
-)
-from ..errors import InputError, input_error, shown
-from ..systems.custom import MAX_ROBOT_ITEMS
+from ..errors import InputError, shown
 from .ipopt import check_ipopt_options
-
-FAMILIES = ("kinematic", "dynamic", "kinodynamic", "free")
-SCHEMES = ("radau", "legendre")
-DIRECTIONS = ("x", "y", "theta")
-#: The values of Objective.maximize: a direction, optionally negated.
-MAXIMIZE = DIRECTIONS + tuple("-" + d for d in DIRECTIONS)
-WHERE_CONSTRAINT = ("path", "start", "end")
-WHERE_COST = ("integral", "end")
-
-#: Range of the period T (s). The transcription's steps are T / N and its effort term scales as
-#: T^-4: at T = 1e-9 s every number overflows and IPOPT stops on "NaN or Inf" only after the
-#: whole solve; at 1 ms with the default rate box the base barely moves (an amplitude of a
-#: few mrad) and IPOPT fails cleanly. Above 1e4 s (almost 3 h a cycle) the momentum decays
-#: long before a cycle ends, and no gait of these robots is that slow.
-MIN_PERIOD, MAX_PERIOD = 1e-3, 1e4
-
-#: Bounds of the limits (and of the configurations a problem names), so that an absurd box is
-#: refused with its key instead of failing deep in the solve ("Fourier coefficients must be
-#: finite" for a joint box of [-1e308, 1e308]). The base variables are angles: a joint box, a
-#: rest configuration or a plan junction beyond 10 rad (more than 1.5 turns) means nothing to
-#: these robots (the named problems use 1.2). Rates up to 1e3 rad/s and accelerations up to
-#: 1e6 rad/s^2 are far beyond any gait (the named problems use 2 rad/s) and keep every
-#: transcribed number well inside the float range, as does rho_max <= 1e6 (rho0 need only be
-#: finite: with a huge one IPOPT reports diverging iterates, which a sweep records).
-#: The singularity keep-out radius is at most pi (beyond it every configuration is excluded).
-MAX_ANGLE = 10.0
-MAX_RATE = 1e3
-MAX_ACCELERATION = 1e6
-MAX_MARGIN = math.pi
-MAX_RHO = 1e6
-#: Largest objective weight (effort, target_weights): beyond it the weighted term swamps
-#: every other one by more than the optimizer's precision.
-MAX_WEIGHT = 1e6
-#: Largest seed of the random starts (a signed 64-bit integer: every file and RNG holds it).
-MAX_SEED = 2**63 - 1
-#: Magnitude bound (and unit) of each box of :class:`Limits`.
-BOX_BOUNDS = {"alpha": (MAX_ANGLE, "rad"), "alpha_dot": (MAX_RATE, "rad/s"), "alpha_ddot": (MAX_ACCELERATION, "rad/s^2")}
-
-
-def _finite(value) -> bool:
-    """Whether ``value`` is a finite real number (not a bool, not a string)."""
-    if isinstance(value, bool):
-        return False
-    try:
-        return math.isfinite(float(value))
-    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond the float range
-        return False
-
-
-def _real(value, what: str, low: float, high: float, unit: str = "", open_low: bool = False) -> float:
-    """``value`` as a float in [low, high] (``(low, high]`` if ``open_low``); else an
-    InputError: a number, finite (NaN and infinities), in range (an integer beyond the float
-    range is out of range, not "not finite")."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(f"{what} must be a number, got {shown(value)}")
-    if isinstance(value, (float, np.floating)) and not math.isfinite(value):
-        raise InputError(f"{what} must be finite, got {shown(value)}")
-    try:
-        x = float(value)
-    except OverflowError:
-        x = math.inf
-    if not (low < x if open_low else low <= x) or not x <= high:
-        raise InputError(f"{what} must be in {'(' if open_low else '['}{low:g}, {high:g}]{' ' + unit if unit else ''}, "
-                         f"got {shown(value)}")
-    return x
-
-
-def _numbers(value, n: int) -> tuple | None:
-    """``value`` as a tuple of ``n`` floats (an int beyond the float range: inf), or None if
-    it is not ``n`` numbers."""
-    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__") or len(value) != n:
-        return None
-    out = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-            return None
-        try:
-            out.append(float(v))
-        except OverflowError:  # an integer beyond the float range
-            out.append(math.inf if v > 0 else -math.inf)
-    return tuple(out)
-
-
-def _pair(value, what: str, bound: float, unit: str) -> tuple[float, float] | None:
-    if value is None:
-        return None
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a pair [low, high], got {shown(value)}") from None
-    except OverflowError:
-        raise InputError(f"{what} must lie within [{-bound:g}, {bound:g}] {unit}, got {shown(value)}") from None
-    if math.isnan(lo) or math.isnan(hi) or not (math.isfinite(lo) and math.isfinite(hi)):
-        raise InputError(f"{what} must be finite, got [{lo:g}, {hi:g}]")
-    if not (lo < hi):
-        raise InputError(f"{what} must have low < high, got [{lo:g}, {hi:g}]")
-    if not (-bound <= lo and hi <= bound):
-        raise InputError(f"{what} must lie within [{-bound:g}, {bound:g}] {unit}, got [{lo:g}, {hi:g}]")
-    return (lo, hi)
+from .values import (
+    BOX_BOUNDS,
+    FAMILIES,
+    MAX_MARGIN,
+    MAX_RHO,
+    MAX_SEED,
+    MAX_WEIGHT,
+    MAXIMIZE,
+    SCHEMES,
+    WHERE_CONSTRAINT,
+    WHERE_COST,
+    as_numbers,
+    box_bounds,
+    check_box,
+    check_period,
+    check_real,
+    check_rest,
+    check_sizes,
+    main_direction,
+)
 
 
 @dataclass(frozen=True)
@@ -166,14 +78,14 @@ class Objective:
         if self.maximize is not None and self.maximize not in MAXIMIZE:
             raise InputError(f"objective maximize must be one of x, y, theta (optionally '-'), got {shown(self.maximize)}")
         if self.target is not None:
-            t = _numbers(self.target, 3)
+            t = as_numbers(self.target, 3)
             if t is None or not all(math.isfinite(v) for v in t):
                 raise InputError(f"objective target must be three finite numbers (x, y, theta), got {shown(self.target)}")
             object.__setattr__(self, "target", t)
         if self.target_mode not in ("equality", "least_squares"):
             raise InputError(f"objective target_mode must be 'equality' or 'least_squares', got {shown(self.target_mode)}")
-        _real(self.effort, "objective effort", 0.0, MAX_WEIGHT)
-        w = _numbers(self.target_weights, 3)
+        check_real(self.effort, "objective effort", 0.0, MAX_WEIGHT)
+        w = as_numbers(self.target_weights, 3)
         if w is None or not all(math.isfinite(v) and 0.0 <= v <= MAX_WEIGHT for v in w):
             raise InputError(f"objective target_weights must be three finite numbers in [0, {MAX_WEIGHT:g}], "
                              f"got {shown(self.target_weights)}")
@@ -183,36 +95,6 @@ class Objective:
     def direction(self) -> tuple[int, float]:
         """(index 0..2 of the main direction, its sign): for kino-dynamic constraints."""
         return main_direction(self.maximize, self.target)
-
-
-def main_direction(maximize, target) -> tuple[int, float]:
-    """(index 0..2 of x, y, theta, sign +-1) of an objective's main direction.
-
-    Parameters
-    ----------
-    maximize : str or None
-        ``"x"``, ``"-theta"``, ...; when given, it decides.
-    target : sequence of 3 numbers, or None
-        Otherwise the target's largest component (by magnitude, the first of equals) and
-        its sign (+1 for 0).
-    """
-    if maximize is not None:
-        return DIRECTIONS.index(maximize.lstrip("-")), (-1.0 if maximize.startswith("-") else 1.0)
-    t = [float(v) for v in target]
-    i = max(range(3), key=lambda j: abs(t[j]))
-    return i, (1.0 if t[i] >= 0 else -1.0)
-
-
-def _box(value, what: str, bound: float, unit: str):
-    """A box: one (low, high) pair for every base variable, or one pair per base variable."""
-    if value is None:
-        return None
-    if isinstance(value, (list, tuple)) and value and all(isinstance(v, (list, tuple)) for v in value):
-        if len(value) > MAX_ROBOT_ITEMS:
-            raise InputError(f"{what} has {len(value)} pairs, more than {MAX_ROBOT_ITEMS} (snakeplan's bound on "
-                             "the base variables of a robot)")
-        return tuple(_pair(v, f"{what}[{i}]", bound, unit) for i, v in enumerate(value))
-    return _pair(value, what, bound, unit)
 
 
 @dataclass(frozen=True)
@@ -243,36 +125,17 @@ class Limits:
 
     def __post_init__(self):
         for key, (bound, unit) in BOX_BOUNDS.items():
-            object.__setattr__(self, key, _box(getattr(self, key), f"limits.{key}", bound, unit))
+            object.__setattr__(self, key, check_box(getattr(self, key), f"limits.{key}", bound, unit))
         if self.alpha is None or self.alpha_dot is None:
             raise InputError("limits.alpha and limits.alpha_dot are required: maximizing motion needs limits")
-        _real(self.singularity_margin, "limits.singularity_margin", 0.0, MAX_MARGIN, "rad")
+        check_real(self.singularity_margin, "limits.singularity_margin", 0.0, MAX_MARGIN, "rad")
         if self.rho_max is not None:
-            _real(self.rho_max, "limits.rho_max", 0.0, MAX_RHO, open_low=True)
+            check_real(self.rho_max, "limits.rho_max", 0.0, MAX_RHO, open_low=True)
 
     def bounds(self, key: str, m: int):
         """(low, high), each of shape (m,), of the box ``key`` (alpha, alpha_dot or
         alpha_ddot) for a base of m variables; None for an unset alpha_ddot."""
         return box_bounds(getattr(self, key), m, f"limits.{key}")
-
-
-def box_bounds(box, m: int, what: str = "box"):
-    """(low (m,), high (m,)) of a box given as one [low, high] pair for every base variable
-    or as m such pairs (None for None); any other shape is an :class:`InputError` naming
-    ``what``."""
-    if box is None:
-        return None
-    try:
-        a = np.asarray(box, dtype=float)
-    except (TypeError, ValueError):
-        a = np.zeros(0)
-    if a.shape == (2,):
-        return np.full(m, a[0]), np.full(m, a[1])
-    if a.ndim == 2 and a.shape[1] == 2 and a.shape[0] >= 1:
-        if a.shape[0] != m:
-            raise InputError(f"{what} gives {a.shape[0]} boxes; the system has {m} base variables")
-        return a[:, 0].copy(), a[:, 1].copy()
-    raise InputError(f"{what}: expected [low, high] or {m} such pairs, got {shown(box)}")
 
 
 @dataclass(frozen=True)
@@ -292,51 +155,6 @@ class CustomCost:
     weight: float
     name: str
     where: str = "integral"
-
-
-def _rest(value) -> tuple:
-    """``rest_at`` as floats: at most MAX_ROBOT_ITEMS finite angles within MAX_ANGLE."""
-    n = len(value) if hasattr(value, "__len__") and not isinstance(value, (str, bytes, Mapping)) else -1
-    if n > MAX_ROBOT_ITEMS:
-        raise InputError(f"rest_at has {n} values, more than {MAX_ROBOT_ITEMS} (snakeplan's bound on the base "
-                         "variables of a robot)")
-    rest = _numbers(value, n) if n > 0 else None
-    if rest is None:
-        raise InputError(f"rest_at must be a non-empty list of numbers, got {shown(value)}")
-    if not all(math.isfinite(v) for v in rest):
-        raise InputError(f"rest_at must be finite, got {shown(value)}")
-    if not all(abs(v) <= MAX_ANGLE for v in rest):
-        raise InputError(f"rest_at must lie within [{-MAX_ANGLE:g}, {MAX_ANGLE:g}] rad, got {shown(value)}")
-    return rest
-
-
-def check_period(period, key: str = "period", source="") -> float:
-    """``period`` (s) as a float, if a finite number in [MIN_PERIOD, MAX_PERIOD]."""
-    if not _finite(period) or not (MIN_PERIOD <= float(period) <= MAX_PERIOD):
-        raise input_error(source, key, f"must be finite and in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {shown(period)}")
-    return float(period)
-
-
-def check_sizes(intervals, degree, cycles, starts, source="", keys=("intervals", "degree", "cycles", "starts")):
-    """Check the sizes of a problem against :mod:`snakeplan.bounds` before anything is built:
-    each in its range, and the intervals the NLP would transcribe (N times the cycles).
-
-    Returns
-    -------
-    tuple of int
-        (intervals, degree, cycles, starts), integral floats made ints.
-    """
-    k_n, k_d, k_c, k_s = keys
-    n = check_count(intervals, MAX_INTERVALS, k_n, source, low=4)
-    d = check_count(degree, MAX_DEGREE, k_d, source, low=1)
-    c = check_count(cycles, MAX_CYCLES, k_c, source, low=1)
-    s = check_count(starts, MAX_STARTS, k_s, source, low=0)
-    if n * c > MAX_TRANSCRIBED_INTERVALS:
-        # ~15 (degree + 1) variables per transcribed interval: 60 at degree 3 (bounds.py)
-        raise input_error(source, k_n, f"{n} intervals x {c} cycles = {n * c} transcribed intervals (about "
-                                       f"{15 * (d + 1) * n * c:,} NLP variables) is more than snakeplan's bound of "
-                                       f"{MAX_TRANSCRIBED_INTERVALS}: use fewer intervals or cycles")
-    return n, d, c, s
 
 
 @dataclass(frozen=True)
@@ -445,16 +263,16 @@ class Problem:
                 raise InputError(f"key {key}: must be Unicode text, got {shown(text)}") from None
         if self.retrace and (self.intervals % 2):
             raise InputError("retrace needs an even number of intervals")
-        if not (_real(self.kinodynamic_fraction, "kinodynamic_fraction", 0.0, 0.5) < 0.5):
+        if not (check_real(self.kinodynamic_fraction, "kinodynamic_fraction", 0.0, 0.5) < 0.5):
             raise InputError(f"kinodynamic_fraction must be in [0, 0.5), got {shown(self.kinodynamic_fraction)}")
         if not isinstance(self.objective, Objective):
             raise InputError("objective must be an Objective")
         if not isinstance(self.limits, Limits):
             raise InputError("limits must be Limits")
         # finite only: a sweep may try a huge rho0 (IPOPT then reports diverging iterates)
-        _real(self.rho0, "rho0", -sys.float_info.max, sys.float_info.max)
+        check_real(self.rho0, "rho0", -sys.float_info.max, sys.float_info.max)
         if self.rest_at is not None:
-            object.__setattr__(self, "rest_at", _rest(self.rest_at))
+            object.__setattr__(self, "rest_at", check_rest(self.rest_at))
         object.__setattr__(self, "params", dict(self.params))
         object.__setattr__(self, "solver", check_ipopt_options(self.solver))
         if not isinstance(self.unchecked_ipopt, Mapping) or not all(isinstance(k, str) for k in self.unchecked_ipopt):
