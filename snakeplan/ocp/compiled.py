@@ -41,17 +41,39 @@ _WARNED = False
 
 
 def enabled() -> bool:
-    """Whether point functions are compiled: inside :func:`jit` as it says, else unless
-    ``SNAKEPLAN_JIT`` is 0; never without a C compiler."""
+    """Return whether point functions are compiled.
+
+    Inside :func:`jit` as it says, else unless ``SNAKEPLAN_JIT`` is 0 (or ``false``, ``no``,
+    ``off``); never without a C compiler.
+
+    Returns
+    -------
+    bool
+        True when NLPs built under the current setting compile their point functions to machine code.
+    """
     wanted = _OVERRIDE[-1] if _OVERRIDE else os.environ.get("SNAKEPLAN_JIT", "1") not in ("0", "false", "no", "off")
     return wanted and _compiler() is not None
 
 
 @contextmanager
 def jit(flag: bool):
-    """Compile (True) or not (False) the point functions of NLPs built inside the block,
-    whatever ``SNAKEPLAN_JIT`` says. Sweeps turn compiling off: each parameter value is a new
-    NLP structure, and its ~1.4 s compile costs more than a warm start's iterations save."""
+    """Compile (True) or not (False) the point functions of NLPs built inside the block.
+
+    The block's choice holds whatever ``SNAKEPLAN_JIT`` says. Sweeps turn compiling off: each
+    parameter value is a new NLP structure, and its ~1.4 s compile costs more than a warm
+    start's iterations save.
+
+    Parameters
+    ----------
+    flag : bool
+        Compile (True) or keep the point functions in CasADi's virtual machine (False).
+        Without a C compiler nothing is compiled either way.
+
+    Yields
+    ------
+    None
+        Blocks nest: the innermost one decides, and leaving it restores the choice outside.
+    """
     _OVERRIDE.append(bool(flag))
     try:
         yield
@@ -60,7 +82,16 @@ def jit(flag: bool):
 
 
 def cache_dir() -> Path:
-    """The folder of compiled libraries: ``$SNAKEPLAN_CACHE/jit`` or ``~/.cache/snakeplan/jit``."""
+    """Return the folder of compiled libraries.
+
+    It follows ``SNAKEPLAN_CACHE`` (:func:`snakeplan.files.cache_root`); the libraries are built
+    into it by :func:`compile_functions`, which makes it private to this user.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$SNAKEPLAN_CACHE/jit`` or ``~/.cache/snakeplan/jit`` (it may not exist yet).
+    """
     return cache_root() / "jit"
 
 
@@ -69,7 +100,12 @@ def _compiler() -> str | None:
 
 
 def compile_functions(functions: list[ca.Function]) -> list[ca.Function]:
-    """The same functions, evaluated by compiled code (same names, inputs and outputs).
+    """Return the same functions, evaluated by compiled code (same names, inputs and outputs).
+
+    All of them go into one shared library, built once per machine under :func:`cache_dir`
+    and keyed by the SHA-256 of its C source, the compiler, :data:`CFLAGS` and the CasADi
+    version; a cached library is loaded only if it is trusted, and rebuilt otherwise (see the
+    module docstring).
 
     Parameters
     ----------
@@ -115,9 +151,12 @@ def _digest(path: Path) -> str:
 
 
 def _trusted(lib: Path) -> bool:
-    """Whether a cached library may be loaded: it, its checksum file and its folder are
-    private (:func:`snakeplan.files.is_private`), and its bytes have the SHA-256 recorded when it was built.
-    A truncated, replaced or foreign entry is not trusted, and is rebuilt."""
+    """Return whether a cached library may be loaded.
+
+    It, its checksum file and its folder are private (:func:`snakeplan.files.is_private`), and
+    its bytes have the SHA-256 recorded when it was built. A truncated, replaced or foreign
+    entry is not trusted, and is rebuilt.
+    """
     sums = lib.with_suffix(".sha256")
     try:
         return (is_private(lib.parent) and is_private(lib) and is_private(sums)
@@ -127,9 +166,11 @@ def _trusted(lib: Path) -> bool:
 
 
 def _build(source: str, lib: Path, cc: str) -> None:
-    """Compile into a temporary file beside ``lib`` and move it into place with its SHA-256
-    (atomic, so concurrent processes never load a half-written library). The folder is
-    made private to this user."""
+    """Compile into a temporary file beside ``lib`` and move it into place with its SHA-256.
+
+    The move is atomic, so concurrent processes never load a half-written library. The folder
+    is made private to this user.
+    """
     lib.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
     if not is_private(lib.parent):
         raise OSError(f"the cache folder {lib.parent} is writable by other users; not using it")

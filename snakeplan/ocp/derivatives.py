@@ -21,17 +21,26 @@ from .compiled import enabled as compiled_enabled
 
 
 def mapped_nlp(tr) -> dict:
-    """The same NLP with the interval function *mapped* over the C N intervals (one CasADi
+    """Build the transcription's NLP with the interval function mapped over its intervals.
+
+    The same NLP with the interval function *mapped* over the C N intervals (one CasADi
     map node in an MX graph) instead of inlined in one SX graph: equal functions, but
     nlpsol builds it in a few hundredths of a second where the inlined graph takes tenths
     (measured at N = 60: 0.03 against 0.43 s; the iterates are identical). For use with
     :func:`derivative_functions` and :func:`objective_gradient`, which supply every
     derivative IPOPT asks for, so CasADi never differentiates the mapped graph.
 
+    Parameters
+    ----------
+    tr : Transcription
+        The transcription (:class:`~snakeplan.ocp.transcription.Transcription`) whose NLP it is.
+
     Returns
     -------
     dict
-        ``{"x", "f", "g"}`` MX expressions for :func:`casadi.nlpsol`.
+        ``{"x", "f", "g", "p"}`` MX expressions for :func:`casadi.nlpsol`: the decision
+        vector x (n_x,), the objective f (scalar), the constraints g (n_g,) and the NLP
+        parameters p (n_p,).
     """
     X = ca.MX.sym("x", tr.x.numel())
     Pm = ca.MX.sym("p", tr.P.numel())
@@ -44,14 +53,28 @@ def mapped_nlp(tr) -> dict:
 
 
 def objective_gradient(tr) -> ca.Function:
-    """(x, p) -> (f, grad f), from the objective's own SX graph (nlpsol's ``grad_f``)."""
+    """Build nlpsol's ``grad_f``: (x, p) -> (f, grad f), from the objective's own SX graph.
+
+    The option that goes with :func:`mapped_nlp`: the gradient comes from the SX graph of the
+    transcription's ``f_x``, so CasADi never differentiates the mapped graph.
+
+    Parameters
+    ----------
+    tr : Transcription
+        The transcription whose objective ``f_x`` is differentiated.
+
+    Returns
+    -------
+    casadi.Function
+        Inputs ``x`` (n_x,) and ``p`` (n_p,); outputs ``f`` (scalar) and ``grad_f_x`` (n_x,).
+    """
     f = tr.f_x
     return ca.Function("grad_f", [tr.x, tr.P], [f, ca.gradient(f, tr.x)], ["x", "p"],
                        ["f", "grad_f_x"])
 
 
 def derivative_functions(tr) -> dict:
-    """Exact first and second derivatives assembled interval by interval.
+    """Assemble the exact first and second derivatives of the NLP interval by interval.
 
     The NLP is G(x, a) with a = A(x) the stacked interval outputs. When G and f are
     affine in a with constant coefficients (everything but custom terms on the phases),
@@ -60,8 +83,27 @@ def derivative_functions(tr) -> dict:
     derivative functions are mapped over the intervals and the results scattered into
     the sparse Jacobian and Hessian (in MX): building takes a fraction of a second
     instead of the seconds CasADi needs for the whole inlined graph, and evaluating costs
-    the same. Returns the ``jac_g`` and ``hess_lag`` options for :func:`casadi.nlpsol`,
-    or {} when the structure does not hold (CasADi's own derivatives are then used).
+    the same.
+
+    Parameters
+    ----------
+    tr : Transcription
+        The transcription (its ``G_xa``, ``f_xa``, ``aux``, ``interval`` and ``aux_index``).
+
+    Returns
+    -------
+    dict
+        The ``jac_g`` and ``hess_lag`` options for :func:`casadi.nlpsol`: ``jac_g`` maps
+        (``x`` (n_x,), ``p``) to (``g`` (n_g,), ``jac_g_x`` (n_g, n_x)), ``hess_lag`` maps
+        (``x``, ``p``, ``lam_f``, ``lam_g`` (n_g,)) to ``triu_hess_gamma_x_x`` (n_x, n_x),
+        the upper triangle of the Lagrangian's Hessian. {} when the structure does not hold
+        (CasADi's own derivatives are then used).
+
+    Raises
+    ------
+    RuntimeError
+        If the interval Jacobian's remainder K, checked at two random points, is not constant
+        (an internal inconsistency, not bad input).
     """
     x, a, G, f, P = tr.x, tr.aux, tr.G_xa, tr.f_xa, tr.P
     ng, nx = G.numel(), x.numel()
@@ -186,13 +228,15 @@ def _point_function(tr):
 
 
 def _point_derivatives(tr):
-    """The point function phi(p) = (zdot, qdot, rdot^T sigma rdot) of p = (r, rdot, z)
-    differentiated: (Function (p, nu) -> nonzeros of Hess(nu^T phi), its sparsity,
-    Function p -> nonzeros of d phi / d p, its sparsity), compiled (:mod:`.compiled`).
+    """Differentiate the point function phi(p) = (zdot, qdot, rdot^T sigma rdot), p = (r, rdot, z).
+
+    Returns (Function (p, nu) -> nonzeros of Hess(nu^T phi), its sparsity, Function p ->
+    nonzeros of d phi / d p, its sparsity), compiled (:mod:`.compiled`).
 
     phi depends on the system and the family alone (not on N, the period or the problem's
     numbers), so the pair is built once per system and family and shared by every
-    transcription of them in the process: a plan's phases, a sweep's points."""
+    transcription of them in the process: a plan's phases, a sweep's points.
+    """
     memo = tr.red.__dict__.setdefault("_point_derivatives", {})
     key = (tr.kinematic, tr.kin_residual is not None, compiled_enabled())
     if key not in memo:
@@ -209,7 +253,7 @@ def _point_derivatives(tr):
 
 
 def _constant_jacobian(tr, Jw, w, Jp_fn, Jp_sp, T, M) -> np.ndarray:
-    """K = d out / d w - sum_j M_j^T Jphi(p_j) T_j, which is constant; checked at two points."""
+    """Return K = d out / d w - sum_j M_j^T Jphi(p_j) T_j, which is constant; checked at two points."""
     J_fn = ca.Function("J_interval", [w], [Jw])
     rng = np.random.default_rng(7)
     Ks = []
@@ -226,8 +270,10 @@ def _constant_jacobian(tr, Jw, w, Jp_fn, Jp_sp, T, M) -> np.ndarray:
 
 
 def _point_maps(tr):
-    """The linear maps of the point function's inputs and multipliers: (T_j with
-    p_j = T_j w, M_j with nu_j = M_j mu), j = 1..d."""
+    """Return the linear maps of the point function's inputs and multipliers.
+
+    (T_j with p_j = T_j w, M_j with nu_j = M_j mu), j = 1..d.
+    """
     m, nz, nq, d, h = tr.m, tr.nz, tr.nq, tr.d, tr.h
     kin = [True] if tr.kin_residual is not None else []
     n_phi = nz + nq + len(kin)  # zdot, qdot and the kinematic residual
@@ -258,5 +304,5 @@ def _point_maps(tr):
 
 
 def _cse(expr):
-    """Common-subexpression elimination (CasADi >= 3.6; ~15 % fewer instructions here)."""
+    """Eliminate common subexpressions (CasADi >= 3.6; ~15 % fewer instructions here)."""
     return ca.cse(expr) if hasattr(ca, "cse") else expr

@@ -17,9 +17,32 @@ from ..interrupts import reraise, watch
 
 
 def guess_from_gait(tr, gait, problem=None) -> np.ndarray:
-    """Decision vector from a gait: knots sampled from it (time-scaled to the period),
-    fiber states integrated along the resulting Hermite curve with the NLP's own ODE from
-    ``problem``'s rho0 (default: the problem the transcription was built for)."""
+    """Build a decision vector from a gait.
+
+    The knots are sampled from the gait (time-scaled to the transcription's period), the fiber
+    states integrated along the resulting Hermite curve with the NLP's own ODE from
+    ``problem``'s rho0 (default: the problem the transcription was built for), as
+    :func:`guess_from_knots`.
+
+    Parameters
+    ----------
+    tr : Transcription
+        The transcription the vector is for.
+    gait : Gait
+        The base curve; its period is scaled to the transcription's period T (s).
+    problem : Problem, optional
+        The problem whose rho0 starts the fiber states (default ``tr.problem``).
+
+    Returns
+    -------
+    (n_x,) ndarray
+        The decision vector, in the transcription's order (see :func:`guess_from_knots`).
+
+    Raises
+    ------
+    InputError
+        If the sampled knots are not finite (:class:`~snakeplan.gaits.HermiteGait`).
+    """
     scale = gait.period / tr.T
     tk = tr.knot_times
     Rk = gait.r(tk * scale)
@@ -28,9 +51,34 @@ def guess_from_gait(tr, gait, problem=None) -> np.ndarray:
 
 
 def guess_from_knots(tr, Rk, Vk, problem=None) -> np.ndarray:
-    """Decision vector from knot values ``Rk`` (N, m) rad and rates ``Vk`` (N, m) rad/s: the
-    Hermite curve through them, and the fiber states integrated along it (CVODES, 1e-10)
-    from ``problem``'s rho0 at every collocation point and at the end."""
+    """Build a decision vector from knot values and rates.
+
+    The Hermite curve through the knots is the base curve; the fiber states are integrated
+    along it (CVODES, 1e-10) from ``problem``'s rho0 at every collocation point and at the
+    end. The vector holds, knot by knot, r_k, rdot_k and each cycle's fiber states (nz, d + 1)
+    column-major, then the end state z_end (nz,).
+
+    Parameters
+    ----------
+    tr : Transcription
+        The transcription the vector is for.
+    Rk : (N, m) ndarray
+        Knot values r_k (rad) at the transcription's knot times.
+    Vk : (N, m) ndarray
+        Knot rates rdot_k (rad/s).
+    problem : Problem, optional
+        The problem whose rho0 starts the fiber states (default ``tr.problem``).
+
+    Returns
+    -------
+    (n_x,) ndarray
+        The decision vector.
+
+    Raises
+    ------
+    InputError
+        If ``Rk`` or ``Vk`` is not of shape (N, m) or not finite (:class:`~snakeplan.gaits.HermiteGait`).
+    """
     herm = HermiteGait(np.append(tr.knot_times, tr.T), Rk, Vk, name="guess")
     times = tr.point_times()
     flat = np.unique(np.append(times.ravel(), tr.C * tr.T))
@@ -48,9 +96,11 @@ def guess_from_knots(tr, Rk, Vk, problem=None) -> np.ndarray:
 
 
 def _integrate_fiber(tr, gait, times, rho0):
-    """The fiber states z at ``times`` (sorted, from 0) along ``gait``, (len(times), nz), with
-    eta0 = ln h(r(0)); an integration that fails gives the start state throughout (a guess
-    need not be good, an interrupt still stops)."""
+    """Return the fiber states z at ``times`` (sorted, from 0) along ``gait``, (len(times), nz).
+
+    The start state has eta0 = ln h(r(0)); an integration that fails gives the start state
+    throughout (a guess need not be good, an interrupt still stops).
+    """
     t = ca.SX.sym("t")
     r, rd, _ = gait.function(t)
     z = ca.SX.sym("z", tr.nz)

@@ -40,11 +40,35 @@ from .steady import SteadyTranscription
 
 
 def body_geometry(pose, r, robot=None, keep_out="origin"):
-    """What keeps out of obstacles, in the world frame, as CasADi expressions: (points, a list
-    of 2 x 1; segments, a list of (a, b) pairs of 2 x 1). ``origin``: the body origin at
-    ``pose`` (3 x 1); ``wheels``: and every wheel's contact point c_w(r) of ``robot`` (a
-    system's bodies-and-wheels description); ``body``: and every link of the robot's drawing,
-    as a segment."""
+    """Return what keeps out of obstacles, in the world frame, as CasADi expressions.
+
+    ``origin``: the body origin at ``pose``; ``wheels``: and every wheel's contact point
+    c_w(r) of ``robot``; ``body``: and every link of the robot's drawing, as a segment.
+    Without a robot only the origin keeps out.
+
+    Parameters
+    ----------
+    pose : (3, 1) casadi.SX
+        World pose (x, y, theta) of the body frame (m, m, rad).
+    r : (m, 1) casadi.SX
+        Base configuration (rad) at which the contact points and links are placed.
+    robot : PlanarRobot, optional
+        A system's bodies-and-wheels description (``system.robot``).
+    keep_out : {"origin", "wheels", "body"}
+        What keeps out.
+
+    Returns
+    -------
+    points : list of (2, 1) casadi.SX
+        World positions (m) of the origin and, unless ``origin``, the wheels' contact points.
+    segments : list of tuple
+        (a, b) pairs of (2, 1) casadi.SX, the links' world end points (m); empty unless ``body``.
+
+    Raises
+    ------
+    InputError
+        If a wheel's or link's geometry is not a 2-vector (:meth:`~snakeplan.mechanics.planar.PlanarRobot.point`).
+    """
     points, segments = [pose[:2]], []
     if robot is None or keep_out == "origin":
         return points, segments
@@ -61,8 +85,39 @@ def body_geometry(pose, r, robot=None, keep_out="origin"):
 
 
 def keep_out_rows(pose, r, robot, keep_out, obstacles, margin) -> tuple:
-    """(rows, lower bounds): each point and segment of :func:`body_geometry` at least
-    ``margin`` (m) from every obstacle (:func:`snakeplan.obstacles.keep_out_row`)."""
+    """Build the rows that keep the body at ``pose`` at least ``margin`` from every obstacle.
+
+    Each point and segment of :func:`body_geometry` at least ``margin`` from every obstacle
+    (:func:`snakeplan.obstacles.keep_out_row`): row >= lower bound, with no upper bound.
+
+    Parameters
+    ----------
+    pose : (3, 1) casadi.SX
+        World pose (x, y, theta) of the body frame (m, m, rad).
+    r : (m, 1) casadi.SX
+        Base configuration (rad).
+    robot : PlanarRobot or None
+        A system's bodies-and-wheels description, as for :func:`body_geometry`.
+    keep_out : {"origin", "wheels", "body"}
+        What keeps out (:func:`body_geometry`).
+    obstacles : sequence of snakeplan.obstacles.Disc or Polygon
+        What the body keeps out of.
+    margin : float
+        Clearance (m).
+
+    Returns
+    -------
+    rows : list of casadi.SX
+        One scalar row per obstacle and point or segment, obstacle by obstacle.
+    lbs : list of float
+        Their lower bounds: (radius + margin)^2 (m^2) for a disc, whose row is a squared
+        distance; ``margin`` (m) for a polygon.
+
+    Raises
+    ------
+    InputError
+        If a wheel's or link's geometry is not a 2-vector (:func:`body_geometry`).
+    """
     points, segments = body_geometry(pose, r, robot, keep_out)
     rows, lbs = [], []
     for ob in obstacles:
@@ -79,23 +134,73 @@ def keep_out_rows(pose, r, robot, keep_out, obstacles, margin) -> tuple:
 
 @dataclass(frozen=True)
 class JointPhase:
-    """One phase of a joint NLP: ``problem`` is its own gait problem (cycles C, at rest at the
-    junction), repeated ``repeats`` times."""
+    """One phase of a joint NLP.
+
+    ``problem`` is its own gait problem (cycles C, at rest at the junction), repeated
+    ``repeats`` times.
+
+    Attributes
+    ----------
+    problem : Problem or SteadyPhaseProblem
+        The phase's gait problem, at rest at the junction at its start and end.
+    repeats : int
+        How many times the transcribed motion repeats (1 for a steady phase: its problem's own
+        ``repeats`` counts its steady cycles).
+    """
 
     problem: object
     repeats: int = 1
 
     @property
     def cycles(self) -> int:
-        """Gait cycles the phase takes in the plan."""
+        """Gait cycles the phase takes in the plan.
+
+        The transcribed motion of C cycles, repeated ``repeats`` times; the joint objective
+        weighs the phase's objective by it.
+
+        Returns
+        -------
+        int
+            The problem's cycles C times ``repeats``.
+        """
         return int(self.problem.cycles) * int(self.repeats)
 
 
 @dataclass
 class JointResult:
-    """The outcome of :meth:`JointNLP.solve`: IPOPT's status, and per phase the decision
-    vector, the constraint values and multipliers of its own rows, its per-cycle objective
-    and its displacement D_i (3,)."""
+    """The outcome of :meth:`JointNLP.solve`.
+
+    IPOPT's status, and per phase the decision vector, the constraint values and multipliers
+    of its own rows, its per-cycle objective and its displacement D_i (3,).
+
+    Attributes
+    ----------
+    success : bool
+        IPOPT converged (``Solve_Succeeded``) to a finite objective.
+    return_status : str
+        IPOPT's return status.
+    iterations : int
+        IPOPT's iterations.
+    solve_time, build_time : float
+        Wall time (s) of IPOPT and of building the joint NLP.
+    objective : float
+        The joint objective, the plan's total effort (NaN when IPOPT threw).
+    x : list of (n_i,) ndarray
+        Per phase, its decision vector.
+    g : list of (n_g_i,) ndarray
+        Per phase, the values of its own constraint rows.
+    lam_x : list of (n_i,) ndarray
+        Per phase, the multipliers of its variable bounds.
+    lam_g : list of (n_g_i,) ndarray
+        Per phase, the multipliers of its own constraint rows.
+    phase_objective : list of float
+        Per phase, its own objective f_i (one cycle's for a repeated cycle, the whole
+        phase's for a steady phase).
+    legs : list of (3,) ndarray
+        Per phase, its displacement D_i (m, m, rad).
+    lam_coupling : (n_c,) ndarray or None
+        The multipliers of the coupling rows (the composition's three, then the keep-out rows).
+    """
 
     success: bool
     return_status: str
@@ -115,22 +220,65 @@ class JointResult:
 class JointNLP:
     """The joint NLP of a sequence of phases.
 
+    Each phase has a transcription of its own (the cached one of its structure, or a new one
+    when another phase of the plan already uses that); the coupling rows compose the phases'
+    displacements to ``displacement`` and, with obstacles, keep every collocation point's
+    body out of them (see the module docstring).
+
     Parameters
     ----------
     phases : sequence of JointPhase
-    system : System
+        The phases, in order.
+    system : MixedSystem
         The (built) system all phases use.
-    start : (3,)
+    start : (3,) array_like
         World start pose (m, m, rad).
-    displacement : (3,)
-        The goal relative to the start, start^-1 goal; its heading is met modulo 2 pi (the
-        representative nearest to the guess's heading).
-    guess : sequence of (n_i,) arrays
-        A decision vector per phase (e.g. the phases solved one after another).
-    obstacles : sequence of snakeplan.obstacles.Disc or Polygon
-        What the trace keeps out of, by ``clearance`` (m).
-    keep_out : str
-        What keeps out: ``origin``, ``wheels`` or ``body`` (:func:`body_geometry`).
+    displacement : (3,) array_like
+        The goal relative to the start, start^-1 goal (m, m, rad); its heading is met modulo
+        2 pi (the representative nearest to the guess's heading).
+    guess : sequence of (n_i,) ndarray
+        A decision vector per phase (e.g. the phases solved one after another); clipped into
+        the phase's variable bounds.
+    obstacles : sequence of snakeplan.obstacles.Disc or Polygon, optional
+        What the trace keeps out of, by ``clearance``.
+    clearance : float, optional
+        The keep-out margin (m).
+    keep_out : {"origin", "wheels", "body"}, optional
+        What keeps out (:func:`body_geometry`).
+
+    Attributes
+    ----------
+    phases : list of JointPhase
+        The phases.
+    trs : list of Transcription
+        Each phase's transcription.
+    guess : list of (n_i,) ndarray
+        The guess, within the variable bounds.
+    sizes : list of int
+        Each phase's number of decision variables n_i.
+    target : (3,) ndarray
+        The composed displacement asked for (m, m, rad), its heading the representative chosen.
+    coupling : casadi.SX
+        The coupling rows (n_c, 1): the composed displacement (3), then the keep-out rows.
+    weights : list of float
+        Each phase's weight in the objective: its cycles.
+    nlp : dict
+        ``{"x", "f", "g"}`` SX expressions for :func:`casadi.nlpsol`: the phases' rows, then
+        the coupling rows.
+    lbx, ubx : (n_x,) ndarray
+        Variable bounds, phase after phase.
+    lbg, ubg : (n_g,) ndarray
+        Row bounds: the phases' rows, then the coupling rows.
+    derivatives : dict
+        The ``jac_g`` and ``hess_lag`` options of the joint NLP, or {} (CasADi's own).
+    build_time : float
+        Wall time (s) of building it.
+
+    Raises
+    ------
+    InputError
+        If a phase's problem cannot be transcribed on ``system`` or its numbers do not fit it
+        (:class:`~snakeplan.ocp.transcription.Transcription`).
     """
 
     def __init__(self, phases, system, start, displacement, guess, obstacles=(), clearance=0.0, keep_out="origin"):
@@ -209,8 +357,16 @@ class JointNLP:
         self.build_time = time.perf_counter() - t0
 
     def retarget(self, displacement) -> None:
-        """Ask the composed displacement to equal ``displacement`` (3,) instead: the bounds of
-        its three rows change, the built NLP (and its IPOPT instance) stay."""
+        """Ask the composed displacement to equal ``displacement`` instead.
+
+        The bounds of its three rows change, the built NLP (and its IPOPT instance) stay. The
+        heading is met modulo 2 pi: the representative nearest to the current target's heading.
+
+        Parameters
+        ----------
+        displacement : (3,) array_like
+            The new goal relative to the start, start^-1 goal (m, m, rad).
+        """
         target = np.asarray(displacement, dtype=float).copy()
         target[2] += 2 * math.pi * round((self.target[2] - target[2]) / (2 * math.pi))
         self.target = target
@@ -224,8 +380,10 @@ class JointNLP:
         return ca.vertcat(z[i["x"]], z[i["y"]], z[i["theta"]])
 
     def _derivatives(self) -> dict:
-        """Block-diagonal phase derivatives plus the coupling's (see the module docstring);
-        {} (CasADi's own) if a phase has none."""
+        """Return the block-diagonal phase derivatives plus the coupling's (see the module docstring).
+
+        {} (CasADi's own) if a phase has none.
+        """
         per = [tr.derivatives for tr in self.trs]
         if not all(per):
             return {}
@@ -257,10 +415,31 @@ class JointNLP:
         }
 
     def solve(self, options=None, start: JointResult | None = None) -> JointResult:
-        """Solve with IPOPT (the gait solver's defaults, updated by ``options``) from the guess,
-        or warm from a previous result ``start`` of this NLP (its x and multipliers, with IPOPT's
+        """Solve with IPOPT from the guess, or warm from a previous result of this NLP.
+
+        IPOPT runs with the gait solver's defaults, updated by ``options``, from the guess, or
+        warm from a previous result ``start`` of this NLP (its x and multipliers, with IPOPT's
         warm-start options, as a gait solve from a solution). The IPOPT instance is built once
-        per set of options."""
+        per set of options. IPOPT's failures are data: a result always comes back.
+
+        Parameters
+        ----------
+        options : dict, optional
+            IPOPT options over :data:`~snakeplan.ocp.solve.DEFAULT_IPOPT`.
+        start : JointResult, optional
+            A previous result of this NLP to start from.
+
+        Returns
+        -------
+        JointResult
+            The outcome, per phase.
+
+        Raises
+        ------
+        snakeplan.errors.Interrupted
+            On an interrupt (Ctrl-C, SIGTERM) inside IPOPT: it stops the plan, not just this
+            joint attempt.
+        """
         ipopt = {**DEFAULT_IPOPT, **(options or {})}
         args = {"x0": np.concatenate(self.guess), "lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg}
         if start is not None:

@@ -1,4 +1,6 @@
-"""What a problem asks of its collocation: the family's rows, the limits, the objective, the
+"""The rows a problem adds to its collocation NLP, and the numbers a built NLP takes.
+
+What a problem asks of its collocation: the family's rows, the limits, the objective, the
 custom terms, and the numbers that a built NLP takes as arguments.
 
 :class:`ProblemRows` is the part of :class:`~snakeplan.ocp.transcription.Transcription` that
@@ -33,12 +35,27 @@ KEEP_OUT_POINTS = 8
 
 
 class ProblemRows:
-    """The problem's rows, costs and numbers on a transcription (a base of it)."""
+    """The problem's rows, costs and numbers on a transcription (a base of it).
+
+    A base class of :class:`~snakeplan.ocp.transcription.Transcription`, with no constructor
+    of its own: its methods read ``self.problem`` and write their rows with the
+    transcription's ``_add`` on its variables and interval outputs.
+
+    Attributes
+    ----------
+    P : casadi.SX
+        The NLP parameters p (n_p, 1): the problem numbers that enter expressions.
+    singular_points : (n, m) ndarray
+        The singular configurations (rad) the base curve keeps ``limits.singularity_margin``
+        from (:func:`snakeplan.analysis.keep_out_points`).
+    """
 
     # -- the numbers of a problem of this structure --------------------------------------
     def _declare_parameters(self):
-        """The NLP parameters p: the problem numbers that enter expressions (bounds do not:
-        they are IPOPT's arguments). Their values come from :meth:`bounds`."""
+        """Declare the NLP parameters p: the problem numbers that enter expressions.
+
+        Bounds do not: they are IPOPT's arguments. Their values come from :meth:`bounds`.
+        """
         obj, fam = self.problem.objective, self.problem.family
         self._params = {}
         if obj.maximize is None and obj.target is not None:
@@ -53,8 +70,10 @@ class ProblemRows:
         self.P = ca.vertcat(*self._param_sym.values()) if self._params else ca.SX.zeros(0, 1)
 
     def _z_bounds(self, start: bool):
-        """bounds(problem) of one interval's fiber states (nz, d + 1), column-major; at the
-        start of the motion g(0) = identity and rho(0) = rho0 (the phases start at 0)."""
+        """Return the function bounds(problem) of one interval's fiber states (nz, d + 1), column-major.
+
+        At the start of the motion g(0) = identity and rho(0) = rho0 (the phases start at 0).
+        """
         nz, d = self.nz, self.d
 
         def bounds(P):
@@ -71,13 +90,28 @@ class ProblemRows:
         return bounds
 
     def bounds(self, problem) -> dict:
-        """The numbers of ``problem`` for this transcription's NLP, which must have been built
-        for a problem of the same :func:`~snakeplan.ocp.solve.structure_key`.
+        """Return the numbers of ``problem`` for this transcription's NLP.
+
+        The NLP must have been built for a problem of the same
+        :meth:`~snakeplan.schema.problem.Problem.structure_key`. The bounds of the last
+        problem asked for are kept, and the arrays are read-only: they are shared with every
+        caller.
+
+        Parameters
+        ----------
+        problem : Problem
+            A problem of this transcription's structure.
 
         Returns
         -------
         dict
             ``lbx``, ``ubx`` (nx,), ``lbg``, ``ubg`` (ng,) and ``p`` (np,): IPOPT's arguments.
+
+        Raises
+        ------
+        InputError
+            If the system has no single momentum and ``rho0`` is not 0, if ``rest_at`` does not
+            have m values, or if a box of ``limits`` does not fit the m base variables.
         """
         if self._last_bounds is not None and self._last_bounds[0] is problem:
             return self._last_bounds[1]
@@ -174,7 +208,34 @@ class ProblemRows:
             self._add("singularity margin", ca.vec(ca.vertcat(*rows)), keep_out)
 
     def signals(self, t, r, rd, rdd, z):
-        """The named symbolic signals custom constraints and costs receive."""
+        """Return the named symbolic signals custom constraints and costs receive.
+
+        The namespace a custom constraint's or cost's ``fn`` is called with
+        (:meth:`~snakeplan.schema.problem.Problem.subject_to`,
+        :meth:`~snakeplan.schema.problem.Problem.add_cost`), on the transcription's symbols
+        at one point of the motion.
+
+        Parameters
+        ----------
+        t : float or casadi.SX
+            Time (s).
+        r : (m, 1) casadi.SX
+            Base configuration (rad).
+        rd : (m, 1) casadi.SX
+            Base rates (rad/s).
+        rdd : (m, 1) casadi.SX
+            Base accelerations (rad/s^2).
+        z : (nz + nq, 1) casadi.SX
+            Fiber states and phases, in the order of ``state_names``.
+
+        Returns
+        -------
+        types.SimpleNamespace
+            ``t``, ``r``, ``rdot``, ``rddot``; for every base variable ``<name>``,
+            ``<name>_dot`` and ``<name>_ddot``; the pose ``x``, ``y`` (m), ``theta`` (rad);
+            ``rho`` (0 for purely kinematic problems); ``I_geo`` and ``I_dyn`` (3, 1) (zeros
+            for purely kinematic problems).
+        """
         s = SimpleNamespace(t=t, r=r, rdot=rd, rddot=rdd)
         for i, name in enumerate(self.system.base_names):
             setattr(s, name, r[i])
@@ -219,8 +280,16 @@ class ProblemRows:
         return f
 
     def effort_expression(self):
-        """Integral of |rddot|^2 over one period, exact for the piecewise-linear rddot:
-        h/3 (a^2 + a b + b^2) per interval and joint, a and b its end values."""
+        """Return the integral of |rddot|^2 over one period.
+
+        Exact for the piecewise-linear rddot: h/3 (a^2 + a b + b^2) per interval and joint, a
+        and b its end values.
+
+        Returns
+        -------
+        casadi.SX
+            The scalar integral (rad^2/s^3), summed over the joints and the N intervals.
+        """
         _, _, c2, c3 = self._pieces()
         a, b = 2 * c2, 2 * c2 + 6 * self.h * c3
         return self.h / 3 * ca.sum1(ca.sum2(a * a + a * b + b * b))
@@ -245,7 +314,7 @@ class ProblemRows:
                 self._relation(con, con.fn(self._end_signals()))
 
     def _affine_in_r(self, con) -> bool:
-        """Does the constraint depend on the base configuration alone, affinely?"""
+        """Return whether the constraint depends on the base configuration alone, affinely."""
         m = self.m
         r, rd, rdd = ca.SX.sym("r", m), ca.SX.sym("rd", m), ca.SX.sym("rdd", m)
         z, t = ca.SX.sym("z", self.nz + self.nq), ca.SX.sym("t")
@@ -262,7 +331,7 @@ class ProblemRows:
         return True
 
     def _bernstein_points(self, k):
-        """The four Bernstein control points (m,) of the cubic base piece on interval k."""
+        """Return the four Bernstein control points (m,) of the cubic base piece on interval k."""
         k1 = (k + 1) % self.N
         R0, R1, V0, V1 = self.R[:, k], self.R[:, k1], self.V[:, k], self.V[:, k1]
         return [R0, R0 + self.h * V0 / 3, R1 - self.h * V1 / 3, R1]

@@ -28,7 +28,7 @@ SEED_REGULARITY = 1e-3
 
 
 def _polygon_gait(vertices, period, name) -> FourierGait:
-    """A closed polygon (vertices (n, 2), traversed in order) smoothed into a Fourier gait."""
+    """Smooth a closed polygon (vertices (n, 2), traversed in order) into a Fourier gait."""
     V = np.vstack([vertices, vertices[:1]])
     seg = np.linalg.norm(np.diff(V, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)]) / np.sum(seg)
@@ -39,7 +39,26 @@ def _polygon_gait(vertices, period, name) -> FourierGait:
 
 
 def candidate_shapes(problem, m: int) -> list[Gait]:
-    """Closed curves inside the joint box, for a two-dimensional base."""
+    """Return closed curves inside the joint box, for a two-dimensional base.
+
+    Diamonds with edges along the diagonals (as the paper's polygons) and figure-eights across
+    either diagonal (as its kino-dynamic gaits), at two sizes (diamonds at 45 % and 80 % of the
+    box's half widths), each traversed both ways; for the dynamic, free and kino-dynamic
+    families also retraced arcs (both joints functions of one periodic signal: zero area).
+    Polygons are smoothed into Fourier gaits of :data:`HARMONICS` harmonics.
+
+    Parameters
+    ----------
+    problem : Problem
+        Its joint box ``limits.alpha``, its period and its family.
+    m : int
+        The base dimension; other than 2, no shapes.
+
+    Returns
+    -------
+    list of Gait
+        Fourier gaits of period ``problem.period`` (s); empty unless m = 2.
+    """
     if m != 2:
         return []
     lo, hi = problem.limits.bounds("alpha", m)
@@ -70,9 +89,36 @@ def candidate_shapes(problem, m: int) -> list[Gait]:
 
 
 def trace_kinematic(system, P0, V0, length, steps=24):
-    """RK4 along the rho_dot = 0 direction field closest to V0, for a batch of K starts
-    (P0, V0 of shape (K, 2)), keeping each direction continuous, for arc lengths ``length``
-    (K,). Returns points (K, steps + 1, 2); a row is NaN where the fields do not exist."""
+    """Trace the rho_dot = 0 integral curves from a batch of K starts, by RK4.
+
+    RK4 along the rho_dot = 0 direction field closest to V0, for a batch of K starts, keeping
+    each direction continuous, for arc lengths ``length``. A row is NaN where the fields do
+    not exist.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with one momentum and a two-dimensional base.
+    P0 : (K, 2) array_like
+        Start points (rad).
+    V0 : (K, 2) array_like
+        Start directions (of any length: normalised); the field closest to each is followed.
+    length : (K,) array_like
+        Arc length of each curve (rad).
+    steps : int, optional
+        RK4 steps per curve.
+
+    Returns
+    -------
+    (K, steps + 1, 2) ndarray
+        The points (rad) of each curve, from P0.
+
+    Raises
+    ------
+    InputError
+        If the system has no single momentum or no two-dimensional base
+        (:func:`snakeplan.analysis.kinematic_directions`).
+    """
     from ..analysis import kinematic_directions
 
     P = [np.asarray(P0, dtype=float)]
@@ -100,9 +146,26 @@ def trace_kinematic(system, P0, V0, length, steps=24):
 
 
 def kinematic_candidates(problem, system) -> list[Gait]:
-    """Closed curves made of the rho_dot = 0 integral curves, as the paper builds its purely
-    kinematic polygons: loops A, B, -A, -B and figure-eights of a loop and its mirror image
-    (A, B the two null directions at the loop's origin), traced in one batch."""
+    """Build closed curves made of the rho_dot = 0 integral curves.
+
+    As the paper builds its purely kinematic polygons: loops A, B, -A, -B and figure-eights
+    of a loop and its mirror image (A, B the two null directions at the loop's origin),
+    traced in one batch (:func:`trace_kinematic`), from three origins in the joint box, at
+    two sizes. Curves that leave the joint box or the fields are dropped; the others are
+    smoothed into Fourier gaits, each traversed both ways.
+
+    Parameters
+    ----------
+    problem : Problem
+        Its joint box ``limits.alpha`` and its period.
+    system : MixedSystem
+        The system; other than one momentum and a two-dimensional base, no curves.
+
+    Returns
+    -------
+    list of Gait
+        Fourier gaits of period ``problem.period`` (s); empty when there are none.
+    """
     from ..analysis import kinematic_directions
 
     if system.m != 2 or system.reduced.n_p != 1:
@@ -149,7 +212,7 @@ def kinematic_candidates(problem, system) -> list[Gait]:
 
 
 def _score(problem, system, gait) -> float:
-    """How far the gait moves the robot along the objective's direction (larger is better)."""
+    """Return how far the gait moves the robot along the objective's direction (larger is better)."""
     i, s = problem.objective.direction
     if problem.family == "kinematic":
         # I_GEO of a periodic curve: the rectangle rule on a uniform grid is spectrally
@@ -177,7 +240,28 @@ def _fits_rates(problem, gait) -> Gait:
 
 
 def best_seed(problem, system) -> Gait | None:
-    """The candidate shape that moves farthest along the objective, or None."""
+    """Return the candidate shape that moves farthest along the objective, or None.
+
+    For purely kinematic problems the candidates are :func:`kinematic_candidates`, with
+    :func:`candidate_shapes` as the fall-back when there are none; for the other families
+    :func:`candidate_shapes`. Each is slowed into 90 % of the rate box, skipped where its
+    sampled regularity falls to :data:`SEED_REGULARITY` or below or its evaluation fails,
+    and ranked by its geometric phase (purely kinematic problems) or by
+    :func:`snakeplan.evaluate` (the displacement along the objective's direction, or minus
+    the distance to a target).
+
+    Parameters
+    ----------
+    problem : Problem
+        Its family, objective, limits, period, cycles and rho0.
+    system : MixedSystem
+        The built system.
+
+    Returns
+    -------
+    Gait or None
+        The best candidate, or None when no candidate qualifies.
+    """
     best, best_score = None, -math.inf
     shapes = kinematic_candidates(problem, system) if problem.family == "kinematic" else []
     # ranking purely kinematic problems by I_GEO alone would favour big loops that are far

@@ -35,13 +35,27 @@ WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound
               "warm_start_mult_bound_push": 1e-9}
 
 def ipopt_options(problem) -> dict:
-    """The IPOPT options a problem asks for: its checked ``solver`` table (files and the CLI
-    can set only these), then the Python API's ``unchecked_ipopt``, passed as given."""
+    """Return the IPOPT options a problem asks for.
+
+    Its checked ``solver`` table (files and the CLI can set only these), then the Python
+    API's ``unchecked_ipopt``, passed as given.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem.
+
+    Returns
+    -------
+    dict
+        The options, ``unchecked_ipopt`` winning over ``solver`` (without
+        :data:`DEFAULT_IPOPT`, which they update when the solver is built).
+    """
     return {**problem.solver, **problem.unchecked_ipopt}
 
 
 def _solver(tr: Transcription, options: dict, callback):
-    """IPOPT for the transcription, with ``callback`` (a :class:`_Progress`) at every iteration."""
+    """Build IPOPT for the transcription, with ``callback`` (a :class:`_Progress`) at every iteration."""
     ipopt = dict(DEFAULT_IPOPT)
     ipopt.update(options)
     opts = {"ipopt": ipopt, "print_time": False, "iteration_callback": callback, **tr.derivatives}
@@ -51,8 +65,26 @@ def _solver(tr: Transcription, options: dict, callback):
 
 
 def default_guess(problem: Problem, system, seed: int | None = None) -> Gait:
-    """A Fourier seed inside the joint box: a loop of radius 35 % of the box around its centre
-    (seed None) or a seeded random two-harmonic curve."""
+    """Return a Fourier seed inside the joint box.
+
+    A loop of radius 35 % of the box around its centre (seed None) or a seeded random
+    two-harmonic curve; its rates are scaled down into 90 % of the rate box where they
+    exceed it.
+
+    Parameters
+    ----------
+    problem : Problem
+        Its joint and rate boxes (``limits.alpha``, ``limits.alpha_dot``) and its period.
+    system : MixedSystem
+        The system (its base dimension m).
+    seed : int, optional
+        Seed of the random curve; None gives the loop.
+
+    Returns
+    -------
+    Gait
+        A :class:`~snakeplan.gaits.FourierGait` of period ``problem.period`` (s).
+    """
     m = system.m
     lo, hi = problem.limits.bounds("alpha", m)
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)  # (m,)
@@ -81,9 +113,17 @@ def default_guess(problem: Problem, system, seed: int | None = None) -> Gait:
 def solve(problem: Problem, callback=None):
     """Solve a gait design problem.
 
+    The problem is transcribed (cached by its structure) and solved with IPOPT from every
+    starting point: the guess (a Solution, warm from its iterate and multipliers when the NLP
+    layout is the same, else from its curve; a gait; or without a guess the seed of
+    :func:`~snakeplan.ocp.seeds.best_seed`, else :func:`default_guess`), then
+    ``problem.starts`` seeded random starts (those that reach a singular configuration are
+    left out). The best result is kept: a success before a failure, then the lower objective.
+
     Parameters
     ----------
     problem : Problem
+        The gait design problem.
     callback : callable, optional
         Called as ``callback(iteration, objective)`` during IPOPT's iterations.
 
@@ -91,8 +131,19 @@ def solve(problem: Problem, callback=None):
     -------
     Solution
         Always returned; ``success`` is False when IPOPT did not converge.
-    """
 
+    Raises
+    ------
+    InputError
+        If the problem does not fit its system (e.g. a family that needs a momentum the system
+        has not, or custom terms that return the wrong kind of expression).
+    SingularConfigurationError
+        If a gait given as the guess reaches a singular configuration.
+    SnakeplanError
+        If the guess is neither a Gait nor a Solution.
+    snakeplan.errors.Interrupted
+        On an interrupt (Ctrl-C, SIGTERM) inside IPOPT.
+    """
     system = problem.build_system()
     tr = _transcription(problem, system)
     starts = _starting_points(problem, system, tr)
@@ -113,7 +164,11 @@ _SOLVERS: OrderedDict = OrderedDict()
 
 
 def clear_caches() -> None:
-    """Forget cached transcriptions and IPOPT instances (benchmarks measure cold builds)."""
+    """Forget cached transcriptions and IPOPT instances (benchmarks measure cold builds).
+
+    Up to 8 of each are kept otherwise, for problems that differ only in their guess, starts
+    or names; after this the next solve builds its NLP and IPOPT instance anew.
+    """
     _TRANSCRIPTIONS.clear()
     _SOLVERS.clear()
 
@@ -179,9 +234,22 @@ _REPORT: dict = {"fn": None}
 
 @contextmanager
 def reporting(fn):
-    """While inside, every IPOPT solve that runs longer than PROGRESS_SECONDS calls
+    """Report the progress of long IPOPT solves to ``fn`` while inside.
+
+    While inside, every IPOPT solve that runs longer than PROGRESS_SECONDS calls
     ``fn(line)`` every PROGRESS_SECONDS: its iterations, wall time, objective and largest
-    constraint violation (so a person can follow a long solve)."""
+    constraint violation (so a person can follow a long solve).
+
+    Parameters
+    ----------
+    fn : callable
+        Called as ``fn(line)`` with one line of text (str).
+
+    Yields
+    ------
+    None
+        Leaving the block restores the reporter outside it.
+    """
     old = _REPORT.get("fn")
     _REPORT["fn"] = fn
     try:
@@ -191,7 +259,7 @@ def reporting(fn):
 
 
 def _start_report(progress, lbg, ubg) -> None:
-    """A solve starts: its iteration count from 0, its bounds for the violation, the clock."""
+    """Start a solve's report: its iteration count from 0, its bounds for the violation, the clock."""
     progress.it = 0
     now = time.perf_counter()
     _REPORT.update(lbg=np.asarray(lbg, dtype=float).ravel(), ubg=np.asarray(ubg, dtype=float).ravel(),
@@ -199,9 +267,12 @@ def _start_report(progress, lbg, ubg) -> None:
 
 
 class _Progress(ca.Callback):
-    """IPOPT iteration callback: forwards (iteration, objective) to ``fn`` (the ``callback`` of
-    :func:`solve`), and inside :func:`reporting` a progress line every PROGRESS_SECONDS. One
-    lives with each IPOPT instance (CasADi keeps no reference to it)."""
+    """IPOPT iteration callback, for :func:`solve`'s ``callback`` and :func:`reporting`.
+
+    It forwards (iteration, objective) to ``fn`` (the ``callback`` of :func:`solve`), and
+    inside :func:`reporting` a progress line every PROGRESS_SECONDS. One lives with each
+    IPOPT instance (CasADi keeps no reference to it).
+    """
 
     def __init__(self, nx, ng, fn=None):
         ca.Callback.__init__(self)
@@ -248,25 +319,60 @@ class _Progress(ca.Callback):
 
 
 def _built(tr, options, callback):
-    """(IPOPT instance, its _Progress callback): the two live and are cached together."""
+    """Build an IPOPT instance and its _Progress callback: the two live and are cached together."""
     progress = _Progress(tr.x.numel(), tr.ng, callback)
     return _solver(tr, options, progress), progress
 
 
 def solution_from_nlp(*, problem, system, transcription, x, objective, g, lam_x, lam_g, success, return_status,
                       iterations, solve_time, build_time, function_time, start, detail="") -> Solution:
-    """The :class:`~snakeplan.solution.Solution` of one IPOPT run on ``transcription``.
-
-    Parameters
-    ----------
-    x, g, lam_x, lam_g : (n_x,), (n_g,), (n_x,), (n_g,) ndarray
-        IPOPT's iterate, its constraint values and multipliers.
-    success, return_status : bool, str
-        IPOPT's verdict; ``success`` holds only for ``Solve_Succeeded`` and a finite objective.
+    """Build the :class:`~snakeplan.solution.Solution` of one IPOPT run on ``transcription``.
 
     The largest violation of each named constraint group (and of the variable bounds) is
     measured here against the bounds of this problem: the transcription serves every problem
     of its structure, so its own bounds are not this problem's.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem solved.
+    system : MixedSystem
+        The system it was solved on.
+    transcription : Transcription
+        The NLP IPOPT ran on (of ``problem``'s structure).
+    x : (n_x,) ndarray
+        IPOPT's iterate.
+    objective : float
+        The objective there.
+    g : (n_g,) ndarray
+        The constraint values there.
+    lam_x : (n_x,) ndarray
+        The multipliers of the variable bounds.
+    lam_g : (n_g,) ndarray
+        The multipliers of the constraint rows.
+    success : bool
+        IPOPT's verdict; the Solution's ``success`` holds only with ``Solve_Succeeded`` and a
+        finite objective as well.
+    return_status : str
+        IPOPT's return status.
+    iterations : int
+        IPOPT's iterations.
+    solve_time : float
+        Wall time (s) of IPOPT.
+    build_time : float
+        Wall time (s) of building the NLP and solver.
+    function_time : float
+        Wall time (s) of the function evaluations inside IPOPT.
+    start : str
+        Which starting point gave this run.
+    detail : str, optional
+        What else is known of the outcome (IPOPT's own error text).
+
+    Returns
+    -------
+    Solution
+        The knots, the collocated fiber states by name, the end state, the outcome and the
+        violations.
     """
     tr = transcription
     parts = tr.unpack(x)
@@ -290,13 +396,17 @@ def solution_from_nlp(*, problem, system, transcription, x, objective, g, lam_x,
 def run_ipopt(make_solver, args: dict) -> tuple[dict, dict, float, float]:
     """Build (or fetch) an IPOPT instance and run it once; IPOPT's failures are data.
 
+    The run of :func:`solve` and :meth:`~snakeplan.ocp.multiphase.JointNLP.solve`: a run that
+    throws (e.g. an evaluation error at the first iterate, or an option IPOPT refuses when
+    the instance is created) comes back as a failed result, not as an exception.
+
     Parameters
     ----------
     make_solver : callable
         () -> (nlpsol Function, its progress callback or None). It runs inside the guard: an
         option IPOPT refuses raises when the instance is created.
     args : dict
-        nlpsol's arguments: ``x0`` (n_x,), ``lbx``, ``ubx``, ``lbg`` (n_g,), ``ubg``, and
+        The arguments of nlpsol: ``x0`` (n_x,), ``lbx``, ``ubx``, ``lbg`` (n_g,), ``ubg``, and
         optionally ``p``, ``lam_x0``, ``lam_g0``.
 
     Returns
@@ -312,8 +422,10 @@ def run_ipopt(make_solver, args: dict) -> tuple[dict, dict, float, float]:
         ``time.perf_counter()`` when IPOPT started iterating and when it stopped (the time
         before ``started`` went into building).
 
-    An interrupt (Ctrl-C, SIGTERM) inside IPOPT is raised as
-    :class:`~snakeplan.errors.Interrupted`, never returned as a failed solve.
+    Raises
+    ------
+    snakeplan.errors.Interrupted
+        On an interrupt (Ctrl-C, SIGTERM) inside IPOPT, never returned as a failed solve.
     """
     x0 = np.asarray(args["x0"], dtype=float)
     n_g = np.asarray(args["lbg"]).size

@@ -43,12 +43,43 @@ class SteadyPhaseProblem(Problem):
     3 N); ``rest_at`` is the junction the phase starts and ends at, at rest with rho = 0;
     ``objective.target`` is the phase's displacement (equality), or with least-squares
     weights 0 only the direction of a kino-dynamic phase. ``repeats`` (k >= 0) is a number
-    the built NLP takes as a parameter.
+    the built NLP takes as a parameter. The other fields are those of
+    :class:`~snakeplan.schema.problem.Problem`.
+
+    Attributes
+    ----------
+    period : float
+        3 T (s), the three transcribed cycles together.
+    intervals : int
+        3 N, a multiple of :data:`SEGMENTS`.
+    rest_at : (m,) tuple of float
+        The junction (rad) the phase starts and ends at, at rest with rho = 0.
+    objective : Objective
+        Its target is the phase's displacement (m, m, rad).
+    repeats : int
+        The repetitions k >= 0 of the steady cycle s.
+
+    Raises
+    ------
+    InputError
+        If ``repeats`` is not a whole number >= 0, ``intervals`` not a multiple of 3, the
+        family neither dynamic nor kino-dynamic, ``cycles`` not 1, ``rest_at`` unset, no
+        target displacement, or custom costs, ``steady`` or ``retrace`` set.
     """
 
     repeats: int = 1
 
     def __post_init__(self):
+        """Check the phase's fields on top of the problem's own.
+
+        Beyond :class:`~snakeplan.schema.problem.Problem`'s own checks, ``repeats`` is made an
+        int.
+
+        Raises
+        ------
+        InputError
+            If a field does not fit a steady phase (see the class docstring).
+        """
         super().__post_init__()
         if isinstance(self.repeats, bool) or not isinstance(self.repeats, (int, np.integer)) or self.repeats < 0:
             raise InputError(f"a steady phase's repeats must be a whole number >= 0, got {self.repeats!r}")
@@ -64,21 +95,71 @@ class SteadyPhaseProblem(Problem):
 
     @property
     def cycle_period(self) -> float:
-        """T (s): the period of each of the phase's k + 2 cycles."""
+        """T (s): the period of each of the phase's k + 2 cycles.
+
+        Every cycle of the phase (a, each repetition of s, b) lasts T; ``period`` covers the
+        three transcribed ones.
+
+        Returns
+        -------
+        float
+            ``period`` / 3 (s).
+        """
         return float(self.period) / SEGMENTS
 
     @property
     def phase_cycles(self) -> int:
-        """k + 2: the cycles the phase takes."""
+        """Cycles the phase takes: k + 2.
+
+        The start-up cycle a, k repetitions of the steady cycle s, the stopping cycle b.
+
+        Returns
+        -------
+        int
+            ``repeats`` + 2.
+        """
         return self.repeats + 2
 
 
 def steady_phase_problem(base: Problem, family: str, junction, leg, repeats: int, effort: float,
                          name: str, weights=None) -> SteadyPhaseProblem:
-    """The steady phase of ``base``'s system, limits, cycle period and intervals per cycle
-    that moves the robot by ``leg`` (3,) in ``repeats`` + 2 cycles from rest at ``junction``.
-    ``weights``: least-squares target weights instead of the equality (0s: the target gives
-    only a kino-dynamic phase's direction)."""
+    """Build the steady phase that moves the robot by ``leg`` in ``repeats`` + 2 cycles from rest.
+
+    The steady phase of ``base``'s system, limits, cycle period and intervals per cycle
+    that moves the robot by ``leg`` in ``repeats`` + 2 cycles from rest at ``junction``, with
+    rho0 = 0, no guess and no extra starts; ``base``'s other fields are kept, but not its
+    custom constraints and costs.
+
+    Parameters
+    ----------
+    base : Problem
+        The system, limits, cycle period T (s) and intervals per cycle N.
+    family : {"dynamic", "kinodynamic"}
+        The phase's gait family.
+    junction : (m,) array_like
+        The configuration (rad) the phase starts and ends at, at rest.
+    leg : (3,) array_like
+        The displacement (m, m, rad) the phase moves the robot by.
+    repeats : int
+        The repetitions k >= 0 of the steady cycle.
+    effort : float
+        The objective's effort weight.
+    name : str
+        The problem's name.
+    weights : (3,) array_like, optional
+        Least-squares target weights instead of the equality (0s: the target gives only a
+        kino-dynamic phase's direction).
+
+    Returns
+    -------
+    SteadyPhaseProblem
+        Of period 3 T and 3 N intervals.
+
+    Raises
+    ------
+    InputError
+        If the phase's fields are not valid (:class:`SteadyPhaseProblem`, :class:`Objective`).
+    """
     obj = (Objective(target=tuple(float(v) for v in leg), target_mode="equality", effort=effort) if weights is None
            else Objective(target=tuple(float(v) for v in leg), target_mode="least_squares",
                           target_weights=tuple(weights), effort=effort))
@@ -90,10 +171,32 @@ def steady_phase_problem(base: Problem, family: str, junction, leg, repeats: int
 
 
 class SteadyTranscription(Transcription):
-    """The collocation NLP of a :class:`SteadyPhaseProblem`: the curve a, s, b of 3 N
-    intervals (rest at the junction at its start, so at its end: the curve is closed),
-    with the steady conditions at the knots N and 2 N, rho = 0 at the end, and the phase's
-    displacement, effort and family conditions with the steady cycle weighed k times."""
+    """The collocation NLP of a :class:`SteadyPhaseProblem`.
+
+    The curve a, s, b of 3 N intervals (rest at the junction at its start, so at its end:
+    the curve is closed), with the steady conditions at the knots N and 2 N, rho = 0 at the
+    end, and the phase's displacement, effort and family conditions with the steady cycle
+    weighed k times. Here N is the intervals per cycle, ``Ns``; the transcription's own
+    ``N`` counts all 3 Ns intervals.
+
+    Parameters
+    ----------
+    problem : SteadyPhaseProblem
+        The phase.
+    system : MixedSystem
+        The (built) system, a mixed system with one momentum.
+
+    Attributes
+    ----------
+    Ns : int
+        Intervals per cycle.
+
+    Raises
+    ------
+    InputError
+        If ``problem`` is not a SteadyPhaseProblem or the system has no single momentum, or
+        for the reasons of :class:`~snakeplan.ocp.transcription.Transcription`.
+    """
 
     def __init__(self, problem: SteadyPhaseProblem, system):
         if not isinstance(problem, SteadyPhaseProblem):
@@ -111,8 +214,10 @@ class SteadyTranscription(Transcription):
 
     # -- the segments' ends ----------------------------------------------------------------
     def _state_at_knot(self, k):
-        """Full state (core states, phases) at knot k of the curve: at the start of interval k
-        (k < 3 N), or the end of the curve (k = 3 N)."""
+        """Return the full state (core states, phases) at knot k of the curve.
+
+        At the start of interval k (k < 3 N), or the end of the curve (k = 3 N).
+        """
         if k == self.N:
             return self.Zfull_end
         _c, _k, _a, Q = self._records[k]
@@ -123,20 +228,49 @@ class SteadyTranscription(Transcription):
         return ca.vertcat(z[i["x"]], z[i["y"]], z[i["theta"]])
 
     def segment_displacements(self):
-        """(D_a, D_s, D_b): each cycle's displacement (3 x 1 SX), relative to its own start."""
+        """Return each cycle's displacement (D_a, D_s, D_b), relative to its own start.
+
+        D_a is the pose at the end of a (the phase starts at the identity), D_s and D_b the
+        relative poses between the ends of consecutive cycles (:func:`snakeplan.lie.relative`).
+
+        Returns
+        -------
+        D_a : (3, 1) casadi.SX
+            The start-up cycle's displacement (m, m, rad).
+        D_s : (3, 1) casadi.SX
+            The steady cycle's displacement (m, m, rad).
+        D_b : (3, 1) casadi.SX
+            The stopping cycle's displacement (m, m, rad).
+        """
         Ns = self.Ns
         P1, P2, P3 = self._pose_at(Ns), self._pose_at(2 * Ns), self._pose_at(3 * Ns)
         return P1, lie.relative(P1, P2, ca), lie.relative(P2, P3, ca)
 
     def leg_expression(self, repeats=None):
-        """D_a D_s^k D_b (3 x 1 SX): where the phase takes the robot (k the parameter, or a number)."""
+        """Return where the phase takes the robot: D_a D_s^k D_b.
+
+        D_s^k is in closed form (:func:`snakeplan.lie.power`), so the expression's size does
+        not grow with k, and k may be the NLP parameter.
+
+        Parameters
+        ----------
+        repeats : int or casadi.SX, optional
+            The repetitions k of the steady cycle; by default the NLP parameter ``repeats``.
+
+        Returns
+        -------
+        (3, 1) casadi.SX
+            The phase's displacement (m, m, rad).
+        """
         k = self._param_sym["repeats"] if repeats is None else repeats
         D_a, D_s, D_b = self.segment_displacements()
         return lie.compose(lie.compose(D_a, lie.power(D_s, k, ca), ca), D_b, ca)
 
     def _weighted_phases(self):
-        """The phase's I_GEO and I_DYN (each 3 x 1 SX): a's, k times s's, b's; affine in the
-        interval outputs with the parameter k as coefficient."""
+        """Return the phase's I_GEO and I_DYN (each 3 x 1 SX): a's, k times s's, b's.
+
+        Affine in the interval outputs with the parameter k as coefficient.
+        """
         k = self._param_sym["repeats"]
         Q1 = self._state_at_knot(self.Ns)[self.nz:]
         Q2 = self._state_at_knot(2 * self.Ns)[self.nz:]
@@ -181,8 +315,16 @@ class SteadyTranscription(Transcription):
         return f
 
     def phase_effort(self):
-        """Integral of |rddot|^2 over the whole phase a s^k b (SX; k the parameter; k = 0 weighs
-        s once), exact for the piecewise-linear rddot, as :meth:`Transcription.effort_expression`."""
+        """Return the integral of |rddot|^2 over the whole phase a s^k b.
+
+        k is the parameter; k = 0 weighs s once. Exact for the piecewise-linear rddot, as
+        :meth:`Transcription.effort_expression`.
+
+        Returns
+        -------
+        casadi.SX
+            The scalar integral (rad^2/s^3), with the steady cycle weighed max(k, 1) times.
+        """
         _, _, c2, c3 = self._pieces()
         a, b = 2 * c2, 2 * c2 + 6 * self.h * c3
         per = self.h / 3 * ca.sum1(a * a + a * b + b * b)  # (1, 3 N): per interval
@@ -192,8 +334,23 @@ class SteadyTranscription(Transcription):
         return ca.sum2(per[:, :Ns]) + ca.fmax(k, 1) * ca.sum2(per[:, Ns:2 * Ns]) + ca.sum2(per[:, 2 * Ns:])
 
     def world_points(self, W, repeats: int):
-        """(r, world pose) of every collocation point of the phase a s^k b started at world
-        pose W (3 x 1), each 3 x 1 SX / m x 1 SX: the steady cycle's points once per repetition."""
+        """Return (r, world pose) of every collocation point of the phase a s^k b started at W.
+
+        The steady cycle's points are placed once per repetition.
+
+        Parameters
+        ----------
+        W : (3, 1) casadi.DM or casadi.SX
+            The phase's world start pose (m, m, rad).
+        repeats : int
+            The repetitions k of the steady cycle.
+
+        Returns
+        -------
+        list of tuple
+            (r, pose) per point: r (m, 1) casadi.SX, the base configuration (rad); pose
+            (3, 1) casadi.SX, the world pose (m, m, rad).
+        """
         Ns = self.Ns
         D_a, D_s, _ = self.segment_displacements()
         P1, P2 = self._pose_at(Ns), self._pose_at(2 * Ns)
@@ -215,10 +372,30 @@ class SteadyTranscription(Transcription):
 
 
 def phase_gait(solution, repeats: int, name: str | None = None) -> HermiteGait:
-    """The whole phase a s^k b as one closed Hermite curve of k + 2 cycles: the knots of a,
-    those of s repeated k times, those of b (all of one spacing T / N). ``solution``: a
-    steady phase's Solution, or its three-cycle curve a, s, b as a HermiteGait of equally
-    spaced knots."""
+    """Build the whole phase a s^k b as one closed Hermite curve of k + 2 cycles.
+
+    The knots of a, those of s repeated k times, those of b (all of one spacing T / N).
+
+    Parameters
+    ----------
+    solution : Solution or HermiteGait
+        A steady phase's Solution, or its three-cycle curve a, s, b as a HermiteGait of
+        equally spaced knots.
+    repeats : int
+        The repetitions k of the steady cycle.
+    name : str, optional
+        The gait's name (default: the curve's name, or the solution's problem's, with ``-phase``).
+
+    Returns
+    -------
+    HermiteGait
+        The phase's base curve, of period (k + 2) T (s).
+
+    Raises
+    ------
+    InputError
+        If the curve's number of knots is not a multiple of 3.
+    """
     if isinstance(solution, HermiteGait):
         R, V, period = np.asarray(solution.knot_r), np.asarray(solution.knot_rdot), solution.period
         name = name or f"{solution.name}-phase"
@@ -237,9 +414,25 @@ def phase_gait(solution, repeats: int, name: str | None = None) -> HermiteGait:
 
 
 def three_cycle_guess(gait: HermiteGait, scale: float = 1.0, about=None) -> HermiteGait:
-    """A start for the steady NLP from a rest-to-rest cycle g: g three times (a = s = b = g;
-    the steady cycle's ends then agree in r and rdot, not yet in rho), its excursion from
-    ``about`` (m,) (default r(0)) scaled by ``scale``."""
+    """Build a start for the steady NLP from a rest-to-rest cycle g: g three times.
+
+    a = s = b = g (the steady cycle's ends then agree in r and rdot, not yet in rho), its
+    excursion from ``about`` (default r(0)) scaled by ``scale``.
+
+    Parameters
+    ----------
+    gait : HermiteGait
+        The rest-to-rest cycle g, of period T (s).
+    scale : float, optional
+        Factor on the excursion from ``about`` (and on the rates).
+    about : (m,) array_like, optional
+        The centre of the scaling (rad); default r(0).
+
+    Returns
+    -------
+    HermiteGait
+        The three-cycle curve, of period 3 T (s), its knots those of g three times.
+    """
     T = gait.period
     b = gait.breaks[:-1]
     r, rd, _ = gait.sample(b)

@@ -36,10 +36,29 @@ from .rows import ProblemRows
 
 
 def collocation_coefficients(d: int, scheme: str):
-    """(tau (d+1,), C (d+1, d+1), D (d+1,), B (d+1,)) for Lagrange collocation.
+    """Return the coefficients of Lagrange collocation of degree d.
 
     C[i, j] is the derivative at tau_j of the i-th Lagrange basis polynomial, D[i] its value
-    at tau = 1, B[i] its integral over [0, 1] (tau_0 = 0 is the interval start)."""
+    at tau = 1, B[i] its integral over [0, 1] (tau_0 = 0 is the interval start).
+
+    Parameters
+    ----------
+    d : int
+        The polynomial degree: d collocation points per interval.
+    scheme : {"radau", "legendre"}
+        The collocation points (:func:`casadi.collocation_points`).
+
+    Returns
+    -------
+    tau : (d + 1,) ndarray
+        The interval's nodes in [0, 1], tau_0 = 0.
+    C : (d + 1, d + 1) ndarray
+        The basis polynomials' derivatives at the nodes.
+    D : (d + 1,) ndarray
+        The basis polynomials' values at tau = 1.
+    B : (d + 1,) ndarray
+        The basis polynomials' integrals over [0, 1].
+    """
     tau = np.append(0.0, ca.collocation_points(d, scheme))
     basis = lagrange(tau)
     C = np.array([[np.polyder(p)(t) for t in tau] for p in basis])
@@ -54,6 +73,25 @@ class CollocationPoint(NamedTuple):
     ``cycle``, ``interval`` and ``j`` place it (tau_j of the interval; j = 0 is the interval's
     start); ``t`` is its time (s), ``r``, ``rdot``, ``rddot`` (m,) the base curve there (rad,
     rad/s, rad/s^2) and ``z`` the fiber states with the phases (nz + nq,).
+
+    Attributes
+    ----------
+    cycle : int
+        The cycle c, 0-based.
+    interval : int
+        The interval k of the cycle, 0-based.
+    j : int
+        The node tau_j of the interval; j = 0 is the interval's start.
+    t : float
+        Its time (s), from the start of the motion.
+    r : (m, 1) casadi.SX
+        The base configuration there (rad).
+    rdot : (m, 1) casadi.SX
+        The base rates (rad/s).
+    rddot : (m, 1) casadi.SX
+        The base accelerations (rad/s^2).
+    z : (nz + nq, 1) casadi.SX
+        The fiber states with the phases, in the order of ``state_names``.
     """
 
     cycle: int
@@ -67,13 +105,32 @@ class CollocationPoint(NamedTuple):
 
     @property
     def signals(self) -> tuple:
-        """``(t, r, rdot, rddot, z)``, the arguments of :meth:`Transcription.signals`."""
+        """``(t, r, rdot, rddot, z)``, the arguments of :meth:`Transcription.signals`.
+
+        In the order that method takes them: ``tr.signals(*pt.signals)``.
+
+        Returns
+        -------
+        tuple
+            The point's time (float, s), base curve and fiber states (casadi.SX).
+        """
         return self.t, self.r, self.rdot, self.rddot, self.z
 
 
 @dataclass
 class Group:
-    """A named block of constraints g[start:stop] with bounds [lb, ub]."""
+    """A named block of constraints g[start:stop] with bounds [lb, ub].
+
+    The rows of one ``_add``, or of consecutive ones of the same name; the violation reports
+    give the largest violation per name.
+
+    Attributes
+    ----------
+    name : str
+        The block's name, as in the violation reports.
+    start, stop : int
+        Its rows g[start:stop].
+    """
 
     name: str
     start: int
@@ -83,15 +140,50 @@ class Group:
 class Transcription(ProblemRows):
     """The NLP of a :class:`~snakeplan.schema.problem.Problem` on a built system.
 
+    The variables are the base curve's knots and the core fiber states at every node; the
+    constraints and the objective are written on auxiliary symbols that stand for each
+    interval's collocation outputs (see the module docstring). One transcription serves every
+    problem of its structure; a problem's numbers come from :meth:`bounds`.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem it is built for.
+    system : MixedSystem
+        The built system (``problem.build_system()``).
+
     Attributes
     ----------
     nlp : dict
-        ``{"x", "f", "g"}`` SX expressions for :func:`casadi.nlpsol`.
+        ``{"x", "f", "g", "p"}`` SX expressions for :func:`casadi.nlpsol`.
     lbx, ubx, lbg, ubg : numpy arrays
+        The bounds of the problem it was built for: (n_x,), (n_x,), (n_g,), (n_g,).
     groups : list of Group
         Named constraint blocks, for reports.
     state_names : list of str
         Names of the fiber states z.
+    kinematic : bool
+        Purely kinematic (the family, or a system without one momentum): rho is not a state.
+    N, d, C, m : int
+        Intervals per cycle, collocation degree, cycles, base dimension.
+    T, h : float
+        The period and the interval length T / N (s).
+    tau : (d + 1,) ndarray
+        The collocation nodes of an interval, tau_0 = 0.
+    nz, nq : int
+        Numbers of core fiber states (NLP variables) and of phases (expressions).
+    x : casadi.SX
+        The decision vector (n_x, 1), interval by interval (keeps the KKT matrix banded).
+    ng : int
+        Number of constraint rows n_g.
+
+    Raises
+    ------
+    InputError
+        If the family needs one momentum and the system has none, if ``rho0`` is not 0
+        without one, if ``rest_at`` does not have m values, if a box of ``limits`` does not
+        fit the m base variables, or if a custom cost does not return a scalar or a custom
+        constraint a relation.
     """
 
     def __init__(self, problem, system):
@@ -184,18 +276,29 @@ class Transcription(ProblemRows):
 
     @property
     def _A(self):
-        """The interval outputs a as SX expressions of x: every interval inlined (tenths of a
-        second; only the inlined NLP needs it)."""
+        """The interval outputs a as SX expressions of x, every interval inlined.
+
+        Tenths of a second to build; only the inlined NLP needs it.
+        """
         if not hasattr(self, "_A_expr"):
             self._A_expr = ca.vertcat(*[self.interval(w) for w in self.aux_w])
         return self._A_expr
 
     @property
     def nlp(self) -> dict:
-        """``{"x", "f", "g", "p"}``: the NLP as one SX graph, every interval inlined, for CasADi's
-        own derivatives (when :func:`~snakeplan.ocp.derivatives.derivative_functions` cannot assemble them) and for the
-        joint NLP of a plan. Built on first use; a solve with assembled derivatives uses
-        :func:`~snakeplan.ocp.derivatives.mapped_nlp` instead."""
+        """The NLP as one SX graph, every interval inlined.
+
+        ``{"x", "f", "g", "p"}``: for CasADi's own derivatives (when
+        :func:`~snakeplan.ocp.derivatives.derivative_functions` cannot assemble them) and for
+        the joint NLP of a plan. Built on first use; a solve with assembled derivatives uses
+        :func:`~snakeplan.ocp.derivatives.mapped_nlp` instead.
+
+        Returns
+        -------
+        dict
+            The decision vector ``x`` (n_x, 1), the objective ``f``, the constraints ``g``
+            (n_g, 1) and the parameters ``p`` (n_p, 1), as SX.
+        """
         if not hasattr(self, "_nlp"):
             g, f = ca.Function("G", [self.x, self.aux, self.P], [self.G_xa, self.f_xa])(self.x, self._A, self.P)
             self._nlp = {"x": self.x, "f": f, "g": g, "p": self.P}
@@ -203,8 +306,16 @@ class Transcription(ProblemRows):
 
     @property
     def f_x(self):
-        """The objective as an expression of x and p (f reads the interval outputs only
-        through custom terms on the phases; then those intervals are inlined)."""
+        """The objective as an expression of x and p.
+
+        f reads the interval outputs only through custom terms on the phases; then those
+        intervals are inlined.
+
+        Returns
+        -------
+        casadi.SX
+            The scalar objective.
+        """
         if not hasattr(self, "_objective_x"):
             self._objective_x = self.nlp["f"] if ca.depends_on(self.f_xa, self.aux) else self.f_xa
         return self._objective_x
@@ -228,7 +339,28 @@ class Transcription(ProblemRows):
             self.kin_residual = None
 
     def base(self, k, s):
-        """Symbolic (r, rdot, rddot) on interval k at local time s (s), exact Hermite cubic."""
+        """Return the symbolic (r, rdot, rddot) on interval k at local time s, exact Hermite cubic.
+
+        r = c0 + s (c1 + s (c2 + s c3)) with the coefficients of the interval's end knots
+        (:func:`~snakeplan.gaits.hermite_coefficients`, cached per interval): the same
+        polynomials as :class:`~snakeplan.gaits.HermiteGait`.
+
+        Parameters
+        ----------
+        k : int
+            The interval, 0..N-1 (the last closes onto knot 0).
+        s : float or casadi.SX
+            Local time (s) in [0, h].
+
+        Returns
+        -------
+        r : (m, 1) casadi.SX
+            The base configuration (rad).
+        rd : (m, 1) casadi.SX
+            The base rates (rad/s).
+        rdd : (m, 1) casadi.SX
+            The base accelerations (rad/s^2).
+        """
         N = self.N
         cache = self.__dict__.setdefault("_hermite", {})
         if k not in cache:  # the coefficients are shared by every point of the interval
@@ -241,11 +373,14 @@ class Transcription(ProblemRows):
         return r, rd, rdd
 
     def _add(self, name, expr, lb, ub=None, linear=False):
-        """Constraint rows lb <= expr <= ub; ``lb`` is a number or array, or a function of the
-        problem returning (lb, ub) (then ``ub`` is None): the problem's numbers (limits).
-        ``linear``: affine in the decision variables and the interval outputs, so the rows
-        add nothing to L_xx (:func:`~snakeplan.ocp.derivatives.derivative_functions` leaves them out of its Hessian;
-        its test against CasADi's full Hessian would catch a wrong flag)."""
+        """Add the constraint rows lb <= expr <= ub.
+
+        ``lb`` is a number or array, or a function of the problem returning (lb, ub) (then
+        ``ub`` is None): the problem's numbers (limits). ``linear``: affine in the decision
+        variables and the interval outputs, so the rows add nothing to L_xx
+        (:func:`~snakeplan.ocp.derivatives.derivative_functions` leaves them out of its Hessian;
+        its test against CasADi's full Hessian would catch a wrong flag).
+        """
         expr = ca.vec(ca.SX(expr))
         n = expr.numel()
         if n == 0:
@@ -261,10 +396,13 @@ class Transcription(ProblemRows):
             self.groups.append(Group(name, start, start + n))
 
     def _interval_function(self):
-        """One interval in SX: w = (r_k, r_k+1, rdot_k, rdot_k+1, vec Z (nz, d+1)) ->
+        """Build the function of one interval in SX.
+
+        w = (r_k, r_k+1, rdot_k, rdot_k+1, vec Z (nz, d+1)) ->
         [collocation residuals (nz d); end state (nz); phase increment (nq);
         phases relative to the interval start (nq (d+1)); rdot^T sigma rdot at the
-        collocation points (d, purely kinematic only)]."""
+        collocation points (d, purely kinematic only)].
+        """
         m, d, h, nz = self.m, self.d, self.h, self.nz
         w = ca.SX.sym("w", 4 * m + nz * (d + 1))
         R0, R1, V0, V1 = w[:m], w[m:2 * m], w[2 * m:3 * m], w[3 * m:4 * m]
@@ -331,8 +469,16 @@ class Transcription(ProblemRows):
 
     @property
     def points(self) -> list[CollocationPoint]:
-        """Every point of every interval, symbolic: for custom constraints and costs and the
-        planner's keep-out, built on first use (most NLPs never need them)."""
+        """Every point of every interval, symbolic.
+
+        For custom constraints and costs and the planner's keep-out, built on first use (most
+        NLPs never need them).
+
+        Returns
+        -------
+        list of CollocationPoint
+            C N (d + 1) points, cycle by cycle, interval by interval, node by node.
+        """
         if not hasattr(self, "_points_list"):
             out = []
             d, h, N = self.d, self.h, self.N
@@ -348,19 +494,38 @@ class Transcription(ProblemRows):
         return self._points_list
 
     def state_at_cycle_end(self, c):
-        """Symbolic fiber state (core states and phases) at the end of cycle c (0-based)."""
+        """Return the symbolic fiber state (core states and phases) at the end of cycle c.
+
+        The core states are the variables continuity ties to the cycle's end (the next cycle's
+        first node, or ``Zend`` after the last cycle); the phases are accumulated over the
+        intervals up to there.
+
+        Parameters
+        ----------
+        c : int
+            The cycle, 0-based.
+
+        Returns
+        -------
+        (nz + nq, 1) casadi.SX
+            The core states, then the phases, in the order of ``state_names``.
+        """
         return self._cycle_ends[c]
 
     def _next_knots(self):
-        """(r_{k+1}, rdot_{k+1}) as (m, N) SX matrices, column k for interval k (closing onto
-        knot 0)."""
+        """Return (r_{k+1}, rdot_{k+1}) as (m, N) SX matrices, column k for interval k.
+
+        The last column closes onto knot 0.
+        """
         R, V = self.R, self.V
         return ca.horzcat(R[:, 1:], R[:, :1]), ca.horzcat(V[:, 1:], V[:, :1])
 
     def _pieces(self):
-        """The cubic pieces of the base curve as (m, N) SX matrices, column k on interval k:
+        """Return the cubic pieces of the base curve as (m, N) SX matrices, column k on interval k.
+
         (c0, c1, c2, c3) of r = c0 + c1 s + c2 s^2 + c3 s^3 in the local time s, built with
-        whole-matrix operations (one per coefficient, not one per interval)."""
+        whole-matrix operations (one per coefficient, not one per interval).
+        """
         if not hasattr(self, "_piece_matrices"):
             R1, V1 = self._next_knots()
             self._piece_matrices = hermite_coefficients(self.R, R1, self.V, V1, self.h)
@@ -369,28 +534,86 @@ class Transcription(ProblemRows):
     # -- numeric helpers ------------------------------------------------------------------
     @property
     def knot_times(self) -> np.ndarray:
+        """Times of the knots of one cycle, t_k = k h, k = 0..N-1.
+
+        Every cycle has the same knots: the base curve is periodic.
+
+        Returns
+        -------
+        (N,) ndarray
+            The knot times (s).
+        """
         return np.arange(self.N) * self.h
 
     def point_times(self) -> np.ndarray:
-        """Times of every (cycle, interval, tau_j) point, shape (C, N, d + 1)."""
+        """Return the times of every (cycle, interval, tau_j) point.
+
+        t = (c N + k + tau_j) h for cycle c, interval k and node j: the times of the fiber
+        states ``unpack(x)["z"]``.
+
+        Returns
+        -------
+        (C, N, d + 1) ndarray
+            The times (s) from the start of the motion.
+        """
         c = np.arange(self.C)[:, None, None]
         k = np.arange(self.N)[None, :, None]
         return (c * self.N + k + self.tau[None, None, :]) * self.h
 
     def guess_from_gait(self, gait, problem=None) -> np.ndarray:
-        """:func:`snakeplan.ocp.guesses.guess_from_gait` on this transcription."""
+        """Build a decision vector from a gait.
+
+        :func:`snakeplan.ocp.guesses.guess_from_gait` on this transcription.
+
+        Parameters
+        ----------
+        gait : Gait
+            The base curve; its period is scaled to T.
+        problem : Problem, optional
+            The problem whose rho0 starts the fiber states (default: the one it was built for).
+
+        Returns
+        -------
+        (n_x,) ndarray
+            The decision vector.
+        """
         return guess_from_gait(self, gait, problem)
 
     @property
     def derivatives(self) -> dict:
-        """:func:`snakeplan.ocp.derivatives.derivative_functions` of this transcription, built
-        once (``{}`` when they cannot be assembled: CasADi's own are used then)."""
+        """The exact derivatives of this transcription's NLP, built once.
+
+        :func:`snakeplan.ocp.derivatives.derivative_functions` of this transcription (``{}``
+        when they cannot be assembled: CasADi's own are used then).
+
+        Returns
+        -------
+        dict
+            nlpsol's ``jac_g`` and ``hess_lag`` options, or ``{}``.
+        """
         if not hasattr(self, "_derivatives"):
             self._derivatives = derivative_functions(self)
         return self._derivatives
 
     def unpack(self, x) -> dict:
-        """Named arrays from a decision vector."""
+        """Return named arrays from a decision vector.
+
+        The decision vector's layout read back (knot by knot r_k, rdot_k and each cycle's core
+        states; then the end state), with the phases from :meth:`phases`.
+
+        Parameters
+        ----------
+        x : (n_x,) array_like
+            A decision vector of this transcription.
+
+        Returns
+        -------
+        dict
+            ``r`` and ``rdot`` (N, m) ndarray, the knot values (rad) and rates (rad/s); ``z``
+            (C, N, d + 1, nz + nq) ndarray, the fiber states with the phases at every point,
+            in the order of ``state_names``; ``z_end`` (nz + nq,) ndarray, the same at the end
+            of the motion.
+        """
         x = np.asarray(x, dtype=float).ravel()
         N, C, d, nz, m = self.N, self.C, self.d, self.nz, self.m
         R = np.zeros((N, m))
@@ -409,10 +632,23 @@ class Transcription(ProblemRows):
         return {"r": R, "rdot": V, "z": full, "z_end": np.concatenate([Zend, P[:, -1]])}
 
     def phases(self, x) -> np.ndarray:
-        """The phases I_GEO, I_DYN at every path point and at the end of the motion, (nq,
-        C N (d+1) + 1), from a decision vector: each interval's phases relative to its start
-        (from the interval function, evaluated for all intervals at once) plus the sum of the
-        increments of the intervals before it."""
+        """Return the phases I_GEO, I_DYN at every path point and at the end of the motion.
+
+        From a decision vector: each interval's phases relative to its start (from the
+        interval function, evaluated for all intervals at once) plus the sum of the
+        increments of the intervals before it.
+
+        Parameters
+        ----------
+        x : (n_x,) array_like
+            A decision vector of this transcription.
+
+        Returns
+        -------
+        (nq, C N (d + 1) + 1) ndarray
+            Rows I_geo1..3 (then I_dyn1..3 unless purely kinematic), each triple (m, m, rad);
+            columns the points interval by interval, node by node, then the end of the motion.
+        """
         if not hasattr(self, "_interval_map"):
             self._interval_map = self.interval.map(len(self.aux_index))
         x = np.asarray(x, dtype=float).ravel()
@@ -428,8 +664,11 @@ class Transcription(ProblemRows):
 
 
 def _integration_matrices(points):
-    """For collocation points tau_1..tau_d: A[j, l] = integral_0^tau_j of the l-th Lagrange
-    polynomial on those points, B[l] = integral_0^1 -- a quadrature state's collocated values."""
+    """Return the integration matrices of the Lagrange polynomials on the collocation points.
+
+    For collocation points tau_1..tau_d: A[j, l] = integral_0^tau_j of the l-th Lagrange
+    polynomial on those points, B[l] = integral_0^1 -- a quadrature state's collocated values.
+    """
     integrals = [np.polyint(p) for p in lagrange(points)]
     A = np.array([[P(t) for P in integrals] for t in points])
     B = np.array([P(1.0) for P in integrals])
