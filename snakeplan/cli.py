@@ -12,6 +12,7 @@ on stderr, mapped to their exit code in :func:`main` alone, without a traceback 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -234,7 +235,7 @@ def _solve_command(args, verifier) -> int:
     try:
         m = sol.motion
     except SnakeplanError as exc:  # the curve cannot be re-simulated: write it, marked failed
-        sol.success = False
+        sol = dataclasses.replace(sol, success=False, detail=f"the solution could not be re-simulated: {_one_line(exc)}")
         target = failed_target(out)
         sol.save(target)
         raise SnakeplanError(f"{problem.name}: the solution could not be re-simulated ({_one_line(exc)}); "
@@ -367,13 +368,8 @@ def _base_problem(args):
 
 def _cmd_library(args) -> int:
     """Print the gait library (capabilities per family along x, y, theta) of a system."""
-    from .planning import (
-        PLAN_FAMILIES,
-        PlanProblem,
-        _junction,
-        gait_library,
-        steady_reference,
-    )
+    from .planning import PLAN_FAMILIES, PlanProblem, gait_library, steady_reference
+    from .planning.strategy import _junction
 
     base = _base_problem(args)
     if args.plot:

@@ -19,7 +19,6 @@ from __future__ import annotations
 import difflib
 import math
 import os
-import re
 import stat
 import sys
 import tomllib
@@ -31,7 +30,8 @@ from .bounds import MAX_PROBLEM_BYTES
 from .errors import InputError, did_you_mean, input_error, shown, shown_key
 from .schema.ipopt import check_ipopt_options
 from .schema.keys import _BOX, _NUMBER, KEYS, SCHEMA, TYPES, check_choice, check_value  # noqa: F401 - re-exported
-from .schema.problem import Limits, Objective, Problem, check_period, check_sizes
+from .schema.problem import Limits, Objective, Problem
+from .schema.values import check_period, check_sizes
 
 
 def _packaged() -> dict[str, Path]:
@@ -362,63 +362,30 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
         raise InputError(f"{source}: {exc}") from None
 
 
-_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
-
-
-def toml_string(text: str) -> str:
-    """``text`` as a TOML basic string. Besides what TOML requires (quote, backslash, control
-    characters), every non-printable character is escaped, so that ``snakeplan show`` never
-    writes a terminal escape sequence or a line break of a hostile name."""
-    out = []
-    for ch in text:
-        if ch in _ESCAPES:
-            out.append(_ESCAPES[ch])
-        elif ch.isprintable():
-            out.append(ch)
-        else:
-            out.append(f"\\u{ord(ch):04X}" if ord(ch) <= 0xFFFF else f"\\U{ord(ch):08X}")
-    return '"' + "".join(out) + '"'
-
-
-def _toml_key(key) -> str:
-    key = str(key)
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else toml_string(key)
 
 
 def problem_to_toml(problem: Problem) -> str:
-    """The resolved problem (defaults filled in) as a ``snakeplan.problem/1`` TOML text
-    (``Problem.unchecked_ipopt`` is not written: it never goes to a file)."""
+    """The resolved problem (defaults filled in) as a ``snakeplan.problem/1`` TOML text.
 
-    def val(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return toml_string(v)
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{_toml_key(k)} = {val(x)}" for k, x in v.items()) + " }"
-        return repr(float(v)) if isinstance(v, float) else str(v)
+    The tables are :meth:`Problem.to_dict`'s, written by tomli-w; keys without a value
+    (None) are left out, a robot given as data replaces the parameters, and custom
+    constraints and costs (code) and ``Problem.unchecked_ipopt`` are not written. Every
+    character that is not printable is escaped (``\\uXXXX``; tomli-w escapes only those TOML
+    requires), so that ``snakeplan show`` never prints a terminal escape sequence, a bidi
+    control or a line break of a hostile name.
+    """
+    import tomli_w
 
-    o, lim = problem.objective, problem.limits
-    tables = {
-        "system": ({"name": problem.system, "robot": dict(problem.robot)} if problem.robot is not None
-                   else {"name": problem.system, "params": dict(problem.params)}),
-        "gait": {"family": problem.family, "period": problem.period, "cycles": problem.cycles, "rho0": problem.rho0,
-                 "steady": problem.steady, "retrace": problem.retrace,
-                 "kinodynamic_fraction": problem.kinodynamic_fraction,
-                 **({"rest_at": list(problem.rest_at)} if problem.rest_at is not None else {})},
-        "objective": {k: v for k, v in (("maximize", o.maximize), ("target", o.target), ("target_mode", o.target_mode),
-                                       ("target_weights", o.target_weights), ("per_cycle", o.per_cycle),
-                                       ("effort", o.effort)) if v is not None},
-        "limits": {k: v for k, v in (("alpha", lim.alpha), ("alpha_dot", lim.alpha_dot), ("alpha_ddot", lim.alpha_ddot),
-                                    ("singularity_margin", lim.singularity_margin), ("rho_max", lim.rho_max))
-                   if v is not None},
-        "transcription": {"intervals": problem.intervals, "degree": problem.degree, "scheme": problem.scheme},
-        "solver": {"starts": problem.starts, "seed": problem.seed, "ipopt": dict(problem.solver)},
-    }
-    lines = [f"schema = {val(SCHEMA)}", f"name = {val(problem.name)}", f"description = {val(problem.description)}"]
-    for table, items in tables.items():
-        lines.append(f"\n[{table}]")
-        lines += [f"{_toml_key(k)} = {val(v)}" for k, v in items.items()]
-    return "\n".join(lines) + "\n"
+    data = problem.to_dict()
+    doc = {"schema": SCHEMA, "name": data["name"], "description": data["description"]}
+    for table in ("system", "gait", "objective", "limits", "transcription", "solver"):
+        doc[table] = {k: v for k, v in data[table].items() if v is not None}
+    if problem.robot is not None:
+        doc["system"].pop("params", None)
+    text = tomli_w.dumps(doc)
+    # tomli-w writes every string as a basic string ("..."), where \uXXXX is an escape
+    return "".join(ch if ch.isprintable() or ch == "\n" else _escaped(ch) for ch in text)
+
+
+def _escaped(ch: str) -> str:
+    return f"\\u{ord(ch):04X}" if ord(ch) <= 0xFFFF else f"\\U{ord(ch):08X}"

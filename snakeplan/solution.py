@@ -336,6 +336,17 @@ class Solution:
             raise InputError(f"{path}: not a valid {SCHEMA} file ({type(exc).__name__}: {exc})") from None
 
 
+def json_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of a ``snakeplan.solution/1`` file: solution and plan
+    files (``snakeplan/schema/solution-1.json``, shipped with the package).
+
+    It is the file's shape, for other tools; :func:`snakeplan.verify` checks the numbers.
+    """
+    from importlib import resources
+
+    return json.loads(resources.files("snakeplan.schema").joinpath("solution-1.json").read_text("utf-8"))
+
+
 def save_json(path, data: dict) -> None:
     """Write JSON atomically, NaN and Inf refused (:func:`snakeplan.files.write_json`)."""
     write_json(path, data)
@@ -468,4 +479,4 @@ def _depth(data) -> int:
     return deepest
 
 
-__all__ = ["SCHEMA", "Solution", "load_json", "parse_json", "problem_sha256", "save_json"]
+__all__ = ["SCHEMA", "Solution", "json_schema", "load_json", "parse_json", "problem_sha256", "save_json"]

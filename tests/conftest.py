@@ -1,4 +1,6 @@
-"""Shared fixtures: the built-in systems (built once per session) and seeded randomness."""
+"""Shared fixtures: the built-in systems (built once per session), seeded randomness, a
+per-run cache, and every solution or plan file the suite writes checked against the
+published JSON Schema."""
 
 import numpy as np
 import pytest
@@ -33,3 +35,32 @@ def _compiled_cache(tmp_path_factory):
         os.environ.pop("SNAKEPLAN_CACHE", None)
     else:
         os.environ["SNAKEPLAN_CACHE"] = old
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _written_files_match_the_json_schema():
+    """Every ``snakeplan.solution/1`` document snakeplan writes in this process (through
+    :func:`snakeplan.files.json_text`, which every writer uses) must match the published
+    JSON Schema (snakeplan/schema/solution-1.json); files a test edits by hand are not
+    written through it (tests/test_hostile_files.py checks that the hook sees a write)."""
+    import json
+
+    import jsonschema
+
+    from snakeplan import files
+    from snakeplan.solution import SCHEMA, json_schema
+
+    validator = jsonschema.Draft202012Validator(json_schema())
+    real = files.json_text
+
+    def checked(data, path=""):
+        text = real(data, path)
+        if isinstance(data, dict) and data.get("schema") == SCHEMA and "problem" in data:
+            written = json.loads(text)  # (what the file holds: tuples are arrays there)
+            errors = sorted(validator.iter_errors(written), key=lambda e: list(e.absolute_path))
+            assert not errors, f"{path}: {errors[0].json_path}: {errors[0].message}"
+        return text
+
+    files.json_text = checked
+    yield
+    files.json_text = real

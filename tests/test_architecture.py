@@ -37,7 +37,7 @@ def test_every_import_contract_is_kept():
     ("solution.py", "from .ocp import solve", "layers"),
     ("errors.py", "from . import lie", "layers"),
     ("lie.py", "import matplotlib", "only plot imports matplotlib"),
-    ("planning.py", "from . import plot", "plot is a leaf: only the command line imports it"),
+    ("planning/strategy.py", "from .. import plot", "plot is a leaf: only the command line imports it"),
     ("simulate.py", "import dask", "only sweep imports dask"),
 ])
 def test_a_breach_breaks_its_contract(tmp_path, module, line, broken):

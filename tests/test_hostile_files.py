@@ -32,7 +32,7 @@ from snakeplan.bounds import (
     MAX_JSON_DEPTH,
     MAX_TRANSCRIBED_INTERVALS,
 )
-from snakeplan.solution import SCHEMA, Solution, load_json
+from snakeplan.solution import SCHEMA, Solution, json_schema, load_json
 from snakeplan.verify import verify
 from snakeplan.verify_schema import (
     MAX_JSON_CONTAINERS,
@@ -312,44 +312,11 @@ def test_a_plan_whose_phases_claim_too_many_cycles_is_refused(solved, tmp_path, 
 
 # -- the written file against a declared schema, and random edits ----------------------------
 
-NUM = {"type": "number"}
-POSE = {"type": "object", "required": ["x", "y", "theta"], "properties": {k: NUM for k in ("x", "y", "theta")}}
-TRIPLE = {"type": "array", "items": NUM, "minItems": 3, "maxItems": 3}
-SERIES = {"type": "array", "items": NUM, "minItems": 2}
-MATRIX = {"type": "array", "items": {"type": "array", "items": NUM}, "minItems": 4}
-#: What Solution.to_dict writes (docs/verification.md's table), as JSON Schema.
-SOLUTION_SCHEMA = {
-    "type": "object",
-    "required": ["schema", "snakeplan_version", "problem", "problem_sha256", "system", "status", "objective",
-                 "period", "cycles", "requested_family", "family", "phases", "displacement", "rho_max_abs",
-                 "predicted", "violations", "collocation", "samples"],
-    "properties": {
-        "schema": {"const": SCHEMA},
-        "problem_sha256": {"type": "string", "pattern": "^[0-9a-f]{64}$"},
-        "system": {"type": "object", "required": ["name", "params"],
-                   "properties": {"params": {"type": "object", "additionalProperties": NUM}}},
-        "status": {"type": "object", "required": ["success", "return_status", "iterations", "solve_time_s"],
-                   "properties": {"success": {"type": "boolean"}, "iterations": {"type": "integer"}}},
-        "objective": NUM, "period": {"type": "number", "exclusiveMinimum": 0},
-        "cycles": {"type": "integer", "minimum": 1, "maximum": MAX_CYCLES},
-        "phases": {"type": "object", "properties": {"I_geo": TRIPLE, "I_dyn": TRIPLE}},
-        "displacement": POSE, "rho_max_abs": {"type": "number", "minimum": 0},
-        "predicted": {"type": "object", "required": ["displacement", "I_geo", "I_dyn", "rho_max_abs"],
-                      "properties": {"displacement": POSE, "I_geo": TRIPLE, "I_dyn": TRIPLE}},
-        "violations": {"type": "object", "additionalProperties": NUM},
-        "collocation": {"type": "object",
-                        "required": ["grid", "degree", "points", "tau", "base_names", "r", "rdot", "state_names",
-                                     "states", "z_end"],
-                        "properties": {"grid": SERIES, "r": MATRIX, "rdot": MATRIX, "tau": SERIES,
-                                       "degree": {"type": "integer", "minimum": 1}}},
-        "samples": {"type": "object", "required": ["t", "rho", "x", "y", "theta"],
-                    "additionalProperties": SERIES},
-    },
-}
+def test_a_written_file_matches_the_published_schema(solved):
+    import jsonschema
 
-
-def test_a_written_file_matches_the_declared_schema(solved):
-    jsonschema = pytest.importorskip("jsonschema")
+    SOLUTION_SCHEMA = json_schema()
+    jsonschema.Draft202012Validator.check_schema(SOLUTION_SCHEMA)
     jsonschema.validate(solved[1], SOLUTION_SCHEMA)
     layout = check_structure(solved[1], "kin.json")
     assert (layout.kind, layout.intervals, layout.cycles, layout.samples) == ("solution", 24, 1, 401)
@@ -360,6 +327,19 @@ def test_a_written_file_matches_the_declared_schema(solved):
         jsonschema.validate(bad, SOLUTION_SCHEMA)
     with pytest.raises(sp.InputError):
         check_structure(bad, "kin.json")
+
+
+def test_every_file_the_suite_writes_is_checked_against_the_schema(solved, tmp_path):
+    """(tests/conftest.py) A solution document written through snakeplan's writer that
+    does not match the published schema stops the test that wrote it."""
+    from snakeplan.files import write_json
+
+    bad = copy.deepcopy(solved[1])
+    bad["family"] = "purple"
+    with pytest.raises(AssertionError, match=r"\$\.family: 'purple' is not one of"):
+        write_json(tmp_path / "bad.json", bad)
+    assert not (tmp_path / "bad.json").exists()
+    write_json(tmp_path / "good.json", solved[1])
 
 
 def _paths(data, prefix=()):

@@ -7,8 +7,9 @@ import os
 import numpy as np
 import pytest
 
-from snakeplan import __version__, library_store, planning
+from snakeplan import __version__, planning
 from snakeplan.ocp import Limits, Problem
+from snakeplan.planning import library, search, store, strategy
 
 BASE = Problem(family="kinodynamic", intervals=12)
 
@@ -16,13 +17,13 @@ BASE = Problem(family="kinodynamic", intervals=12)
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
     monkeypatch.setenv("SNAKEPLAN_CACHE", str(tmp_path))
-    monkeypatch.setattr(planning, "_LIBRARY", {})
+    monkeypatch.setattr(library, "_LIBRARY", {})
     return tmp_path / "library"
 
 
 def _library(pp):
     system = pp.base.build_system()
-    return planning.gait_library(pp, system, planning._junction(pp, system), "kinodynamic")
+    return planning.gait_library(pp, system, strategy._junction(pp, system), "kinodynamic")
 
 
 def _entry(cache):
@@ -36,8 +37,8 @@ def test_a_new_process_loads_the_library_instead_of_solving(cache, monkeypatch):
     path = _entry(cache)
     assert oct(path.parent.stat().st_mode & 0o777) == "0o700"
     # a new process: nothing in memory, and no solve may run
-    monkeypatch.setattr(planning, "_LIBRARY", {})
-    monkeypatch.setattr(planning, "solve", lambda *a, **k: pytest.fail("the library was solved again"))
+    monkeypatch.setattr(library, "_LIBRARY", {})
+    monkeypatch.setattr(library, "solve", lambda *a, **k: pytest.fail("the library was solved again"))
     loaded = _library(pp)
     for d in ("x", "y", "theta"):
         assert loaded[d][0] == built[d][0]
@@ -64,14 +65,14 @@ def _corruptions():
         data = json.loads(path.read_text())
         data["directions"]["y"]["guess"]["r"] = data["directions"]["y"]["guess"]["r"][:-1]
         body = {k: v for k, v in data.items() if k != "content_sha256"}
-        data["content_sha256"] = library_store._content_digest(body)
+        data["content_sha256"] = store._content_digest(body)
         path.write_text(json.dumps(data))
 
     def old_version(path):
         data = json.loads(path.read_text())
         data["snakeplan_version"] = "0.0.1"
         body = {k: v for k, v in data.items() if k != "content_sha256"}
-        data["content_sha256"] = library_store._content_digest(body)
+        data["content_sha256"] = store._content_digest(body)
         path.write_text(json.dumps(data))
 
     def nan(path):
@@ -92,23 +93,23 @@ def test_a_corrupt_entry_is_rebuilt_not_trusted(cache, monkeypatch, corrupt):
     pp = planning.PlanProblem(base=BASE, goal=(1.0, 0.0, 0.0))
     built = _library(pp)
     path = _entry(cache)
-    text = planning._store_text(next(iter(planning._LIBRARY)), "kinodynamic")
-    assert library_store.load(text, __version__, 2) is not None
+    text = library._store_text(next(iter(library._LIBRARY)), "kinodynamic")
+    assert store.load(text, __version__, 2) is not None
     corrupt(path)
-    assert library_store.load(text, __version__, 2) is None
-    monkeypatch.setattr(planning, "_LIBRARY", {})
+    assert store.load(text, __version__, 2) is None
+    monkeypatch.setattr(library, "_LIBRARY", {})
     solves = []
-    real = planning.solve
-    monkeypatch.setattr(planning, "solve", lambda p: solves.append(p) or real(p))
+    real = library.solve
+    monkeypatch.setattr(library, "solve", lambda p: solves.append(p) or real(p))
     rebuilt = _library(pp)
     assert len(solves) == 3  # x, y and theta solved again
     assert rebuilt["x"][0] == pytest.approx(built["x"][0], rel=1e-9)
-    assert library_store.load(text, __version__, 2) is not None  # and the entry is good again
+    assert store.load(text, __version__, 2) is not None  # and the entry is good again
 
 
 def test_keys_with_callables_stay_in_memory():
-    assert library_store.key_text(("a", 1.0, (2, 3))) == "('a', 1.0, (2, 3))"
-    assert library_store.key_text(("a", lambda s: s)) is None
+    assert store.key_text(("a", 1.0, (2, 3))) == "('a', 1.0, (2, 3))"
+    assert store.key_text(("a", lambda s: s)) is None
 
 
 def test_the_library_command_shows_the_capabilities_and_reuses_the_cache(cache, monkeypatch, capsys):
@@ -121,7 +122,7 @@ def test_the_library_command_shows_the_capabilities_and_reuses_the_cache(cache, 
     assert first["system"] == "variable_inertia_snakeboard" and first["intervals"] == 12
     assert row["family"] == "kinodynamic" and row["source"] == "solved"
     assert row["x"] > 0.1 and row["y"] >= 0 and row["theta"] > 0  # it moves along every direction
-    monkeypatch.setattr(planning, "_LIBRARY", {})  # as a new process
+    monkeypatch.setattr(library, "_LIBRARY", {})  # as a new process
     assert main(args) == 0
     (again,) = json.loads(capsys.readouterr().out)["families"]
     assert again["source"] == "loaded from the cache"
@@ -139,7 +140,7 @@ def test_the_library_command_shows_the_capabilities_and_reuses_the_cache(cache, 
 
 def _reference(pp, direction="x"):
     system = pp.base.build_system()
-    return planning.steady_reference(pp, system, planning._junction(pp, system), "kinodynamic", direction)
+    return planning.steady_reference(pp, system, strategy._junction(pp, system), "kinodynamic", direction)
 
 
 def test_a_steady_reference_is_a_steady_phase_along_its_direction_and_is_stored(cache, monkeypatch):
@@ -149,7 +150,7 @@ def test_a_steady_reference_is_a_steady_phase_along_its_direction_and_is_stored(
 
     pp = planning.PlanProblem(base=BASE, goal=(1.0, 0.0, 0.0))
     system = pp.base.build_system()
-    junction = planning._junction(pp, system)
+    junction = strategy._junction(pp, system)
     cap = _library(pp)["x"][0]
     ref = _reference(pp)
     assert ref is not None and ref.period == pytest.approx(3 * BASE.period)
@@ -160,16 +161,16 @@ def test_a_steady_reference_is_a_steady_phase_along_its_direction_and_is_stored(
     # taken with its steady cycle REFERENCE_CYCLES - 2 times, it is the phase its NLP solved:
     # REFERENCE_CYCLES cycles to exp(REFERENCE_CYCLES * fraction * capability * e_x)
     # (re-simulated: within the collocation error at N = 12), for one of the tried fractions
-    k = planning.REFERENCE_CYCLES - 2
+    k = library.REFERENCE_CYCLES - 2
     moved = evaluate(system, phase_gait(ref, k), cycles=1, rho0=0.0).displacement.as_array()
-    errors = [lie.pose_error(moved, lie.exp(np.array([planning.REFERENCE_CYCLES * f * cap, 0.0, 0.0])))
-              for f, _ in planning.REFERENCE_TRIES]
+    errors = [lie.pose_error(moved, lie.exp(np.array([library.REFERENCE_CYCLES * f * cap, 0.0, 0.0])))
+              for f, _ in library.REFERENCE_TRIES]
     assert min(errors) <= 5e-3, errors
     assert moved[0] > 1.0 * cap  # it moves along +x, farther than one cycle at full speed
     # along -x: the same curve backwards (exactly: r(3T - t), -rdot(3T - t)), which moves the
     # robot by the inverse pose, up to what the forward phase leaves of rho at its end (the
     # collocation error at N = 12; the backward phase starts with none)
-    back = planning._steady_guess(pp, system, junction, "kinodynamic", "x", True, None, planning._Tally())
+    back = search._steady_guess(pp, system, junction, "kinodynamic", "x", True, None, strategy._Tally())
     t = np.linspace(0.0, ref.period, 50, endpoint=False)
     rb, rdb, _ = back.sample(t)
     rf, rdf, _ = ref.sample(np.mod(ref.period - t, ref.period))
@@ -179,14 +180,14 @@ def test_a_steady_reference_is_a_steady_phase_along_its_direction_and_is_stored(
     assert lie.pose_error(moved_back, lie.inverse(moved)) <= 1e-2
     # a new process loads it instead of solving it
     [path] = [p for p in cache.glob("library-*.json") if "steady-reference" in p.read_text()]
-    monkeypatch.setattr(planning, "_LIBRARY", {})
-    monkeypatch.setattr(planning, "solve", lambda *a, **k: pytest.fail("the reference was solved again"))
+    monkeypatch.setattr(library, "_LIBRARY", {})
+    monkeypatch.setattr(library, "solve", lambda *a, **k: pytest.fail("the reference was solved again"))
     loaded = _reference(pp)
     np.testing.assert_array_equal(loaded.knot_r, ref.knot_r)
     np.testing.assert_array_equal(loaded.breaks, ref.breaks)
     # a corrupt entry is solved again, not trusted
     path.write_bytes(path.read_bytes()[:-40])
-    monkeypatch.setattr(planning, "_LIBRARY", {})
+    monkeypatch.setattr(library, "_LIBRARY", {})
     with pytest.raises(pytest.fail.Exception, match="solved again"):
         _reference(pp)
 
@@ -194,17 +195,17 @@ def test_a_steady_reference_is_a_steady_phase_along_its_direction_and_is_stored(
 def test_a_reference_that_does_not_converge_is_remembered_as_none(cache, monkeypatch):
     pp = planning.PlanProblem(base=BASE, goal=(1.0, 0.0, 0.0))
     _library(pp)
-    real, tried = planning.solve, []
+    real, tried = library.solve, []
 
     def failing(prob):  # every try stops at its first iteration
         tried.append(prob.name)
         return real(prob.replace(solver={**prob.solver, "max_iter": 1}))
 
-    monkeypatch.setattr(planning, "solve", failing)
+    monkeypatch.setattr(library, "solve", failing)
     assert _reference(pp, "y") is None
-    assert len(tried) == len(planning.REFERENCE_TRIES)  # each (fraction, scale) once
-    monkeypatch.setattr(planning, "_LIBRARY", {})
-    monkeypatch.setattr(planning, "solve", lambda *a, **k: pytest.fail("the reference was solved again"))
+    assert len(tried) == len(library.REFERENCE_TRIES)  # each (fraction, scale) once
+    monkeypatch.setattr(library, "_LIBRARY", {})
+    monkeypatch.setattr(library, "solve", lambda *a, **k: pytest.fail("the reference was solved again"))
     _library(pp)
     assert _reference(pp, "y") is None  # loaded: known not to converge
 
@@ -219,8 +220,8 @@ def test_the_library_command_solves_the_steady_references_when_asked(cache, monk
     refs = rows["kinodynamic"]["steady_references"]
     assert set(refs) == {"x", "y", "theta"} and refs["x"] is True
     # a new process loads them (and says along which directions they converged)
-    monkeypatch.setattr(planning, "_LIBRARY", {})
-    monkeypatch.setattr(planning, "solve", lambda *a, **k: pytest.fail("solved again"))
+    monkeypatch.setattr(library, "_LIBRARY", {})
+    monkeypatch.setattr(library, "solve", lambda *a, **k: pytest.fail("solved again"))
     assert main(args) == 0
     out = capsys.readouterr().out
     have = ", ".join(d for d in ("x", "y", "theta") if refs[d])
@@ -250,14 +251,14 @@ def test_the_library_keeps_the_farther_of_the_seeded_and_the_coarse_to_fine_opti
     calls = []
 
     def fake(prob):  # seeded at N: loop 0.1; coarse 0.5; refined from coarse 0.7 and loop 0.3
-        far, ok = ((0.5, coarse_ok) if prob.intervals == planning.COARSE_INTERVALS
+        far, ok = ((0.5, coarse_ok) if prob.intervals == library.COARSE_INTERVALS
                    else (seeded if prob.guess is None else 0.7, True))
         curve = loop(0.1 if prob.guess is None else 0.3)
         calls.append((prob.intervals, prob.guess is not None))
         return SimpleNamespace(success=ok, to_gait=lambda: curve,
                                motion=SimpleNamespace(displacement=SimpleNamespace(as_array=lambda: np.full(3, far))))
 
-    monkeypatch.setattr(planning, "solve", fake)
+    monkeypatch.setattr(library, "solve", fake)
     lib = _library(pp)
     assert [lib[d][0] for d in ("x", "y", "theta")] == [capability] * 3
     per_direction = [(24, False), (20, False), (24, True)] if coarse_ok else [(24, False), (20, False)]

@@ -150,7 +150,12 @@ def test_bad_command_line_obstacles(text, message):
 
 def test_corridor_goes_around_a_disc_on_the_line():
     pytest.importorskip("ompl")
-    from snakeplan.corridor import blocked, corridor, segment_clearance, waypoint_poses
+    from snakeplan.planning.corridor import (
+        blocked,
+        corridor,
+        segment_clearance,
+        waypoint_poses,
+    )
 
     disc = O.Disc(0.5, 0.25, 0.1)
     assert blocked((0, 0, 0), (1, 0.5, 0), [disc], 0.15) == [1]

@@ -415,25 +415,26 @@ def test_phase_problems_of_one_structure_share_it_and_the_library_keys_on_the_ba
     differ in a number the structure key leaves to the built NLP."""
     from snakeplan import planning
     from snakeplan.ocp import Objective, Problem
+    from snakeplan.planning import library, phases
 
     base = Problem(family="kinodynamic", intervals=8)
     system = base.build_system()
     pp = planning.PlanProblem(base=base, goal=(1.0, 0.0, 0.0))
     j = np.zeros(2)
-    a = planning._phase_problem(pp, system, j, "kinodynamic", 2, Objective(target=(0.5, 0, 0)), "a")
-    b = planning._phase_problem(pp, system, j, "kinodynamic", 2, Objective(target=(0.7, 0.1, 0)), "b")
+    a = phases._phase_problem(pp, system, j, "kinodynamic", 2, Objective(target=(0.5, 0, 0)), "a")
+    b = phases._phase_problem(pp, system, j, "kinodynamic", 2, Objective(target=(0.7, 0.1, 0)), "b")
     assert a.structure_key() == b.structure_key()
-    planning._LIBRARY.clear()
+    library._LIBRARY.clear()
     calls = []
-    real = planning.solve
+    real = library.solve
     try:
-        planning.solve = lambda prob: calls.append(prob.kinodynamic_fraction) or real(prob.replace(solver={"max_iter": 3}))
+        library.solve = lambda prob: calls.append(prob.kinodynamic_fraction) or real(prob.replace(solver={"max_iter": 3}))
         planning.gait_library(pp, system, j, "kinodynamic")
         n = len(calls)
         planning.gait_library(planning.PlanProblem(base=base.replace(kinodynamic_fraction=0.3), goal=(1, 0, 0)),
                               system, j, "kinodynamic")
     finally:
-        planning.solve = real
+        library.solve = real
     assert n > 0 and len(calls) == 2 * n and set(calls[n:]) == {0.3}
 
 
@@ -473,17 +474,18 @@ def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference
     from snakeplan import planning
     from snakeplan.gaits import HermiteGait
     from snakeplan.ocp import Problem
+    from snakeplan.planning import phases, search, strategy
 
     base = Problem(family="kinodynamic", intervals=8)
     system = base.build_system()
     one = HermiteGait(np.linspace(0, base.period, 5), np.full((4, 2), 0.1), np.zeros((4, 2)), name="one-cycle")
     three = HermiteGait(np.linspace(0, 3 * base.period, 13), np.full((12, 2), 0.2), np.zeros((12, 2)), name="ref")
     lib = {"x": (1.0, one), "y": (0.5, one), "theta": (2.0, one), "seeds": [], "source": "test"}
-    monkeypatch.setattr(planning, "gait_library", lambda *a: lib)
+    monkeypatch.setattr(search, "gait_library", lambda *a: lib)
     asked = []
-    monkeypatch.setattr(planning, "steady_reference", lambda pp, s, j, fam, d, log=None: asked.append((fam, d)) or three)
+    monkeypatch.setattr(search, "steady_reference", lambda pp, s, j, fam, d, log=None: asked.append((fam, d)) or three)
     calls = []
-    monkeypatch.setattr(planning, "_attempt",  # (every attempt fails: no phase, no motion)
+    monkeypatch.setattr(phases, "_attempt",  # (every attempt fails: no phase, no motion)
                         lambda pp, s, j, fam, leg, n, pose, tol, guess, log, tally, steady: calls.append(
                             (fam, n, steady, guess.name)) or (None, None))
     # dynamic phases start half a cycle higher (6.6: 9 cycles, kino-dynamic 8); a repeated
@@ -499,8 +501,8 @@ def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference
                                                                  ("kinodynamic", 12, True, "ref")])]:
         calls.clear()
         pp = planning.PlanProblem(base=base, goal=goal, families=fams)
-        planning._fewest_cycles(pp, system, np.zeros(2), np.array(goal), np.zeros(3), 1e-3, lambda m: None,
-                                planning._Tally())
+        search._fewest_cycles(pp, system, np.zeros(2), np.array(goal), np.zeros(3), 1e-3, lambda m: None,
+                              strategy._Tally())
         assert calls[:2] == seq
     for goal, first in [((4.2, 0.0, 0.0), ("kinodynamic", 6, True, "ref")),
                         ((-4.2, 0.0, 0.0), ("kinodynamic", 6, True, "ref-reversed")),
@@ -511,14 +513,14 @@ def test_steady_phases_start_one_cycle_above_the_bound_from_the_steady_reference
         asked.clear()
         pp = planning.PlanProblem(base=base, goal=goal, families=("kinodynamic",))
         leg = np.array(goal)
-        assert planning._fewest_cycles(pp, system, np.zeros(2), leg, np.zeros(3), 1e-3, lambda m: None,
-                                       planning._Tally()) is None
+        assert search._fewest_cycles(pp, system, np.zeros(2), leg, np.zeros(3), 1e-3, lambda m: None,
+                                     strategy._Tally()) is None
         assert calls[0] == first
         if first[2]:
             assert asked[0] == ("kinodynamic", "y" if goal[1] else "x")
     # the steady attempt's NLP starts from the three-cycle curve as it is (not taken three times)
-    prob = planning._attempt_problem(planning.PlanProblem(base=base, goal=(4.2, 0, 0)), system, np.zeros(2),
-                                     "kinodynamic", np.array([4.2, 0.0, 0.0]), 6, np.zeros(3), three, True)
+    prob = phases._attempt_problem(planning.PlanProblem(base=base, goal=(4.2, 0, 0)), system, np.zeros(2),
+                                   "kinodynamic", np.array([4.2, 0.0, 0.0]), 6, np.zeros(3), three, True)
     assert prob.guess is three and prob.repeats == 4
 
 
@@ -527,7 +529,7 @@ def _accepting_joint_solves(monkeypatch) -> list:
     the cycles asked of each solve go to."""
     from types import SimpleNamespace
 
-    from snakeplan import planning
+    from snakeplan.planning import refinement
 
     asked = []
 
@@ -536,8 +538,8 @@ def _accepting_joint_solves(monkeypatch) -> list:
         record["solves"] += 1
         return [SimpleNamespace(family=f, cycles=n, solution=None) for f, n, _ in items], True
 
-    monkeypatch.setattr(planning, "_joint", fake_joint)
-    monkeypatch.setattr(planning, "_effort", lambda ph: float(sum(p.cycles for p in ph)))
+    monkeypatch.setattr(refinement, "_joint", fake_joint)
+    monkeypatch.setattr(refinement, "_effort", lambda ph: float(sum(p.cycles for p in ph)))
     return asked
 
 
@@ -546,18 +548,18 @@ def test_the_refinement_tries_no_reduction_after_its_time_budget(monkeypatch):
     cycles starts; the record says so, and the accepted joint plan stands."""
     from types import SimpleNamespace
 
-    from snakeplan import planning
+    from snakeplan.planning import refinement, strategy
 
     phases = [SimpleNamespace(family="kinodynamic", cycles=3, solution=None),
               SimpleNamespace(family="dynamic", cycles=2, solution=None)]
     asked = _accepting_joint_solves(monkeypatch)
-    monkeypatch.setattr(planning, "_within_reach", lambda *a: True)
+    monkeypatch.setattr(refinement, "_within_reach", lambda *a: True)
     lines = []
     for budget, expected in [(0.0, [[3, 2]]), (1e9, [[3, 2], [2, 2], [1, 2], [1, 1], [1]])]:
         asked.clear()
-        monkeypatch.setattr(planning, "REFINE_MAX_SECONDS", budget)
-        best, record = planning._refine(None, None, None, phases, lines.append, planning._Tally())
-        assert asked == expected[:1 + planning.MAX_REDUCTIONS]
+        monkeypatch.setattr(refinement, "REFINE_MAX_SECONDS", budget)
+        best, record = refinement._refine(None, None, None, phases, lines.append, strategy._Tally())
+        assert asked == expected[:1 + refinement.MAX_REDUCTIONS]
         assert record["accepted"] and best is not None
         assert ("stopped" in record) == (budget == 0.0)
     assert any("no further reductions" in line for line in lines)
@@ -565,9 +567,9 @@ def test_the_refinement_tries_no_reduction_after_its_time_budget(monkeypatch):
 
 def _fake_library(monkeypatch):
     """Every family's library moves 1 m along x, 0.5 m along y and turns 0.5 rad per cycle."""
-    from snakeplan import planning
+    from snakeplan.planning import refinement
 
-    monkeypatch.setattr(planning, "gait_library", lambda pp, system, junction, family:
+    monkeypatch.setattr(refinement, "gait_library", lambda pp, system, junction, family:
                         {"x": (1.0, None), "y": (0.5, None), "theta": (0.5, None)})
 
 
@@ -576,7 +578,7 @@ def test_a_plan_within_reach_of_the_library_turns_no_more_than_its_cycles_can(mo
     translation is not bounded by the library (a cycle that turns as it moves goes farther)."""
     from types import SimpleNamespace
 
-    from snakeplan.planning import _within_reach
+    from snakeplan.planning.refinement import _within_reach
 
     _fake_library(monkeypatch)
 
@@ -597,7 +599,7 @@ def test_the_refinement_tries_no_reduction_beyond_the_library_and_no_plan_of_man
     phases is not refined (the record says why, and the sequential phases stand)."""
     from types import SimpleNamespace
 
-    from snakeplan import planning
+    from snakeplan.planning import refinement, strategy
 
     _fake_library(monkeypatch)
     asked = _accepting_joint_solves(monkeypatch)
@@ -605,14 +607,14 @@ def test_the_refinement_tries_no_reduction_beyond_the_library_and_no_plan_of_man
     phases = [SimpleNamespace(family="kinodynamic", cycles=2, solution=None),
               SimpleNamespace(family="dynamic", cycles=1, solution=None)]
     lines = []
-    best, record = planning._refine(pp, None, None, phases, lines.append, planning._Tally())
+    best, record = refinement._refine(pp, None, None, phases, lines.append, strategy._Tally())
     assert asked == [[2, 1], [1, 1]]  # then [1] (1 cycle: 0.5 rad) and [1] again are not tried
     assert record["accepted"] and record["cycles_after"] == 2 and record["solves"] == 2
     assert sum("beyond the gait library's capabilities" in line for line in lines) == 2
     asked.clear()
-    many = [SimpleNamespace(family="kinodynamic", cycles=1, solution=None, effort=1.0)] * (planning.REFINE_MAX_PHASES + 1)
-    best, record = planning._refine(pp, None, None, many, lines.append, planning._Tally())
+    many = [SimpleNamespace(family="kinodynamic", cycles=1, solution=None, effort=1.0)] * (refinement.REFINE_MAX_PHASES + 1)
+    best, record = refinement._refine(pp, None, None, many, lines.append, strategy._Tally())
     assert asked == [] and best is many and not record["accepted"] and record["solves"] == 0
-    assert record["stopped"] == (f"not tried: {len(many)} phases, more than the {planning.REFINE_MAX_PHASES} "
+    assert record["stopped"] == (f"not tried: {len(many)} phases, more than the {refinement.REFINE_MAX_PHASES} "
                                  "refined jointly")
     assert record["cycles_after"] == record["cycles_before"] == len(many)

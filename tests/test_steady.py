@@ -105,7 +105,7 @@ def test_steady_derivatives_equal_casadi_derivatives(vis, rng):
 def phase(vis):
     """A kino-dynamic phase of 3 m along x in 2 + 4 cycles, from a rest-to-rest loop."""
     loop = sp.gaits.FourierGait([0.0, 0.0], [[0.5, 0.0], [0.0, 0.0]], [[0.0, 0.0], [0.5, 0.0]], 2 * math.pi)
-    from snakeplan.planning import _rest_start
+    from snakeplan.planning.guesses import _rest_start
 
     guess = three_cycle_guess(_rest_start(loop, np.zeros(2), 30))
     prob = _steady(4).replace(guess=guess)

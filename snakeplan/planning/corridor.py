@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .errors import SnakeplanError
+from ..errors import SnakeplanError
 
 #: Extra width (m) beyond the robot's reach and the clearance: a gait's path wanders off
 #: the chord between its cycle ends.
@@ -42,7 +42,7 @@ def segment_clearance(obstacle, a, b) -> float:
     they meet."""
     import shapely
 
-    from .obstacles import Disc
+    from ..obstacles import Disc
 
     line = shapely.LineString([tuple(a), tuple(b)]) if np.any(a != b) else shapely.Point(tuple(a))
     if isinstance(obstacle, Disc):

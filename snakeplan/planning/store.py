@@ -34,9 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SnakeplanError
-from .files import atomic_path, cache_root, is_private, json_text, write_text
-from .gaits import HermiteGait
+from ..errors import SnakeplanError
+from ..files import atomic_path, cache_root, is_private, json_text, write_text
+from ..gaits import HermiteGait
 
 #: Format of an entry; bumped when the planner's library rules change what an entry means.
 FORMAT = "snakeplan.gait-library/1"

@@ -1,0 +1,79 @@
+"""The plan file: a plan problem as plain data (:func:`plan_problem_to_dict`), a plan in the
+solution format (:func:`plan_to_dict`), written atomically (:func:`save_plan`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import lie
+from .._version import __version__
+from ..solution import SCHEMA, problem_sha256, save_json
+from .problem import Plan, PlanProblem
+
+
+def plan_problem_to_dict(pp: PlanProblem) -> dict:
+    """The plan problem as plain data: the base problem and its ``goal`` table."""
+    d = pp.base.to_dict()
+    d["name"] = pp.name
+    d["goal"] = {"pose": list(pp.goal), "start": list(pp.start), "families": list(pp.families),
+                 "max_cycles": int(pp.max_cycles), "tolerance": float(pp.tolerance), "strategy": pp.strategy,
+                 "obstacles": [o.to_data() for o in pp.obstacles], "clearance": float(pp.clearance),
+                 "keep_out": pp.keep_out, "refine": bool(pp.refine),
+                 "junction": None if pp.junction is None else [float(v) for v in pp.junction]}
+    return d
+
+
+def plan_to_dict(pl: Plan) -> dict:
+    """A plan in the solution format (DESIGN §5): the whole plan is one closed base curve
+    (collocation = its Hermite knots), sampled and re-simulated from g(0) = identity; the
+    ``plan`` table adds the start and goal poses and the phases. An unsuccessful plan has no
+    curve: status, message and what was tried."""
+    pp = pl.problem
+    prob = plan_problem_to_dict(pp)
+    plan_tab = {"goal": list(pp.goal), "start": list(pp.start), "tolerance": float(pp.tolerance),
+                "strategy": pl.strategy, "message": pl.message, "tried": list(pl.tried),
+                "obstacles": [o.to_data() for o in pp.obstacles], "clearance": float(pp.clearance),
+                "keep_out": pp.keep_out, "refinement": pl.refinement, "phases": []}
+    out = {"schema": SCHEMA, "snakeplan_version": __version__, "problem": prob, "problem_sha256": problem_sha256(prob),
+           "system": {"name": pl.system.name, "params": dict(pl.system.params),
+                      **({"robot": pp.base.robot} if pp.base.robot is not None else {})},
+           "status": {"success": pl.success, "return_status": "Solve_Succeeded" if pl.success else "Not_Reachable",
+                      "iterations": pl.iterations, "solve_time_s": pl.solve_time, "start": pl.strategy},
+           "requested_family": "plan", "plan": plan_tab}
+    if not pl.success or not pl.phases:  # failed, or the empty plan: no curve to store
+        return out
+    gait = pl.to_gait()
+    m = pl.motion(start=(0.0, 0.0, 0.0))  # the file's samples start from g(0) = identity
+    R, RD, _ = gait.sample(np.mod(m.t, gait.period))
+    samples = {"t": m.t.tolist()}
+    for j, nm in enumerate(pl.system.base_names):
+        samples[nm] = R[:, j].tolist()
+        samples[f"{nm}_dot"] = RD[:, j].tolist()
+    samples["rho"] = (m.rho[:, 0] if m.rho.shape[1] else np.zeros_like(m.t)).tolist()
+    for i, k in enumerate(("x", "y", "theta")):
+        samples[k] = m.pose[:, i].tolist()
+    for p in pl.phases:
+        s = p.solution
+        plan_tab["phases"].append({"family": p.family, "cycles": p.cycles, "period": p.period,
+                                   "t_start": p.t_start, "t_end": p.t_start + p.duration,
+                                   "leg": p.leg.tolist(), "pose_start": p.pose_start.tolist(),
+                                   "iterations": s.iterations, "return_status": s.return_status})
+    rel = lie.relative(np.array(pp.start), pl.predicted_final)
+    out.update({
+        "objective": float(sum(p.solution.objective for p in pl.phases)),
+        "period": gait.period, "cycles": 1, "family": m.family,
+        "phases": {"I_geo": m.I_geo.tolist(), "I_dyn": m.I_dyn.tolist()},
+        "displacement": m.displacement.as_dict(), "rho_max_abs": m.rho_max_abs,
+        "predicted": {"displacement": dict(zip(("x", "y", "theta"), rel.tolist()))},
+        "violations": {},
+        "collocation": {"form": "closed cubic Hermite base (the phases' knots, each repeated per cycle)",
+                        "grid": gait.breaks[:-1].tolist(), "base_names": list(pl.system.base_names),
+                        "r": gait.knot_r.tolist(), "rdot": gait.knot_rdot.tolist()},
+        "samples": samples,
+    })
+    return out
+
+
+def save_plan(pl: Plan, path) -> None:
+    """Write the plan file atomically (NaN/Inf refused)."""
+    save_json(path, plan_to_dict(pl))
