@@ -26,7 +26,9 @@ import time
 import snakeplan.verify as verify_module
 from snakeplan import verify_sim
 from snakeplan.cli import main
-from snakeplan.solution import load_json, system_from_data
+from snakeplan.files import load_json
+from snakeplan.solution import SCHEMA
+from snakeplan.systems import from_data as system_from_data
 from snakeplan.verify import verify
 
 TARGET = 0.3  # s, at N = 60 (the issue "A solve costs little more than IPOPT")
@@ -70,7 +72,7 @@ def timed_verify(path, repeat, resimulate):
 
 
 def bench(path, repeat):
-    data = load_json(path)
+    data = load_json(path, SCHEMA)
     system = system_from_data(data, path)
     col, T, C = data["collocation"], float(data["period"]), int(data["cycles"])
     curve = verify_sim.Curve(col["grid"], col["r"], col["rdot"], T)

@@ -49,6 +49,15 @@ MAX_FILE_BYTES = 256 * 2**20
 MAX_PROBLEM_BYTES = 2**20
 #: Nesting depth of a JSON document.
 MAX_JSON_DEPTH = 32
+#: Tables and lists ('{' and '[') a file may hold, counted in its text before it is parsed
+#: (a parsed empty table or list costs ~40-60 bytes for its 2 bytes of text: 10 million
+#: ``{}`` took 1.6 GB). The largest legitimate file is a plan of MAX_CYCLES cycles of
+#: MAX_INTERVALS knots (the schema's grid bound): one list per knot row of ``r`` and
+#: ``rdot``, 2 * MAX_INTERVALS * MAX_CYCLES = 4e6. A solution holds fewer: one row per
+#: state (at most 64) and transcribed interval, 64 * MAX_TRANSCRIBED_INTERVALS = 1.3e6, plus
+#: two per knot. Everything else (tables, phases, obstacles, samples, a sweep block, a robot
+#: table) is a few per key: 100 000 is generous. At the bound, parsing takes ~0.4 GB.
+MAX_JSON_CONTAINERS = 2 * MAX_INTERVALS * MAX_CYCLES + 100_000
 #: Points of one sweep grid (each is a gait solve).
 MAX_SWEEP_POINTS = 10_000
 #: Dense samples of one stored motion (400 per cycle, DESIGN §5).

@@ -501,9 +501,11 @@ def _plan_command(args, verifier) -> int:
 
 def _plan_file(path):
     """(data, system) of a plan file (a successful one: it has a curve), else None."""
-    from .solution import load_json, system_from_data
+    from .files import load_json
+    from .solution import SCHEMA
+    from .systems import from_data as system_from_data
 
-    data = load_json(path)
+    data = load_json(path, SCHEMA)
     if data.get("requested_family") != "plan":
         return None
     if not data["status"]["success"]:

@@ -17,12 +17,14 @@ What a path may name is decided by :func:`check_output`, which the CLI calls on 
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 import tempfile
 from contextlib import contextmanager
 
-from .errors import InputError
+from .bounds import MAX_FILE_BYTES, MAX_JSON_DEPTH
+from .errors import InputError, input_error
 
 #: Leading bytes of the picture formats snakeplan writes, to recognise a picture it may replace.
 _MAGIC = {"png": (b"\x89PNG",), "pdf": (b"%PDF",), "gif": (b"GIF87a", b"GIF89a"), "jpg": (b"\xff\xd8\xff",),
@@ -334,3 +336,112 @@ def _first_non_finite(data, prefix: str = "") -> str:
         elif isinstance(v, (list, tuple)):
             stack.extend((f"{key}[{i}]", x) for i, x in reversed(list(enumerate(v))))
     return "a value"
+
+
+# -- reading untrusted JSON files -------------------------------------------------------
+def load_json(path, schema: str) -> dict:
+    """Read a JSON file of the given schema (default: a solution file).
+
+    The file is untrusted: anything but a readable regular file of at most
+    ``bounds.MAX_FILE_BYTES`` bytes of UTF-8 JSON, nested at most ``bounds.MAX_JSON_DEPTH``
+    deep, holding at most ``bounds.bounds.MAX_JSON_CONTAINERS`` tables and lists (counted as
+    ``{`` and ``[`` in the text before it is parsed: an empty one costs some 50 bytes parsed),
+    with no key twice in one table and no NaN or Infinity, whose top-level ``schema``
+    is ``schema``, is an :class:`InputError` of one line naming the file. A FIFO or a device
+    is refused from its ``stat`` and never opened (reading a FIFO would block).
+
+    Returns
+    -------
+    dict
+        The parsed document (its values are checked by the reader: ``verify_schema``).
+    """
+    return parse_json(_read_text(path), path, schema)
+
+
+def parse_json(text: str, source, schema: str) -> dict:
+    """The JSON document ``text`` (from ``source``, named in errors), checked as
+    :func:`load_json` checks a file's text: its size, its count of tables and lists, its
+    depth, no key twice, no NaN or Infinity, and its ``schema``."""
+    from . import bounds  # (read at the call: tests lower the bound)
+
+    path = source
+    size = len(text.encode("utf-8", "surrogatepass"))
+    if size > MAX_FILE_BYTES:
+        raise input_error(path, None, f"is {size} bytes; snakeplan reads at most {MAX_FILE_BYTES}")
+    containers = text.count("{") + text.count("[")  # an over-count (brackets in strings): never less
+    if containers > bounds.MAX_JSON_CONTAINERS:
+        raise input_error(path, None, f"holds {containers} tables and lists ('{{' and '['); a snakeplan file "
+                                      f"holds at most {bounds.MAX_JSON_CONTAINERS}")
+    try:
+        data = json.loads(text, parse_constant=_refuse_constant, object_pairs_hook=_unique_keys)
+    except RecursionError:  # the C scanner recurses once per level: a deep file ends here
+        raise input_error(path, None, f"nested deeper than {MAX_JSON_DEPTH} levels") from None
+    except (json.JSONDecodeError, ValueError) as exc:
+        raise input_error(path, None, f"not valid JSON ({exc})") from None
+    if _depth(data) > MAX_JSON_DEPTH:
+        raise input_error(path, None, f"nested deeper than {MAX_JSON_DEPTH} levels")
+    found = data.get("schema") if isinstance(data, dict) else None
+    if found != schema:
+        raise input_error(path, None, f"schema {found!r} is not {schema!r}")
+    return data
+
+
+def _read_text(path) -> str:
+    """The text of a regular file of at most MAX_FILE_BYTES bytes, decoded as UTF-8."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise input_error(path, None, "no such file") from None
+    except OSError as exc:
+        raise input_error(path, None, f"cannot read ({exc.strerror or exc})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise input_error(path, None, "is a directory, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise input_error(path, None, "not a regular file (a FIFO, socket or device)")
+    if st.st_size > MAX_FILE_BYTES:
+        raise input_error(path, None, f"is {st.st_size} bytes; snakeplan reads at most {MAX_FILE_BYTES}")
+    try:
+        # O_NONBLOCK: should the path be swapped for a FIFO after the stat, open does not wait
+        # for a writer; fstat of the open descriptor then says what was opened
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise input_error(path, None, f"cannot read ({exc.strerror or exc})") from None
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+            raise input_error(path, None, "not a regular file (a FIFO, socket or device)")
+        raw = fh.read(MAX_FILE_BYTES + 1)  # the file may have grown since the stat
+    if len(raw) > MAX_FILE_BYTES:
+        raise input_error(path, None, f"is more than {MAX_FILE_BYTES} bytes; snakeplan reads at most that")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise input_error(path, None, f"not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") from None
+
+
+def _refuse_constant(name):
+    raise ValueError(f"{name} is not allowed")
+
+
+def _unique_keys(pairs) -> dict:
+    """A JSON object as a dict; a key twice in one object is refused (readers disagree on
+    which value counts, so a certificate must not have two)."""
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen = set()
+        dup = next(k for k, _ in pairs if k in seen or seen.add(k))
+        raise ValueError(f"key {dup!r} appears twice in one table")
+    return out
+
+
+def _depth(data) -> int:
+    """Nesting depth of parsed JSON (a scalar is 0, ``[]`` is 1), without recursion."""
+    deepest, stack = 0, [(data, 1)]
+    while stack:
+        node, level = stack.pop()
+        if isinstance(node, (dict, list)):
+            deepest = max(deepest, level)
+            if deepest > MAX_JSON_DEPTH:
+                return deepest
+            stack.extend((v, level + 1) for v in (node.values() if isinstance(node, dict) else node)
+                         if isinstance(v, (dict, list)))
+    return deepest

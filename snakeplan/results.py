@@ -47,10 +47,11 @@ def write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool, ve
 
 def holds_success(path) -> bool:
     """Whether ``path`` holds a solution or plan file of a successful solve."""
-    from .solution import load_json
+    from .files import load_json
+    from .solution import SCHEMA
 
     try:
-        return bool(load_json(path)["status"]["success"])
+        return bool(load_json(path, SCHEMA)["status"]["success"])
     except (SnakeplanError, KeyError, TypeError):
         return False
 

@@ -1,6 +1,6 @@
 """Verification of a solution file: an independent re-simulation, so a file is a certificate.
 
-:func:`verify` reads the file as untrusted input (:func:`solution.load_json` bounds its size
+:func:`verify` reads the file as untrusted input (:func:`snakeplan.files.load_json` bounds its size
 and nesting, :func:`verify_schema.check_structure` every type and size), rebuilds the system
 from the file alone (its name and parameters, or its robot table), evaluates the stored base
 curve itself (the periodic cubic Hermite spline through the collocation knots) and never
@@ -30,16 +30,15 @@ from collections.abc import Mapping
 import numpy as np
 
 from . import lie, verify_plan
+from . import systems
 from .errors import InputError, input_error
+from .files import load_json, parse_json
 from .schema.values import box_bounds, main_direction
 from .simulate import classify
 from .solution import (
     SCHEMA,
     Solution,
-    load_json,
-    parse_json,
     problem_sha256,
-    system_from_data,
 )
 from .verify_report import Check, VerificationReport, VerifyTolerances  # noqa: F401  (re-exported)
 from .verify_schema import POSE, check_structure
@@ -107,7 +106,7 @@ def verify(source, against=None, tol: VerifyTolerances | None = None, full_model
         return rep
     with warnings.catch_warnings(record=True) as caught:  # the system's words go into the report
         warnings.simplefilter("always")
-        system = system_from_data(data, path)
+        system = systems.from_data(data, path)
         if layout.kind != "empty plan":
             system.reduced  # noqa: B018 (built here: it warns when rho cannot be scaled)
     rep.notes += list(dict.fromkeys(str(w.message) for w in caught))
@@ -124,7 +123,7 @@ def _document(source) -> tuple[dict, str]:
     elif isinstance(source, Mapping):
         name, data = "<solution data>", source
     else:
-        return load_json(source), str(source)
+        return load_json(source, SCHEMA), str(source)
     try:
         text = json.dumps(data, allow_nan=True)
     except (TypeError, ValueError, RecursionError) as exc:

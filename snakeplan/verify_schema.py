@@ -84,15 +84,6 @@ CONVERGED = "Solve_Succeeded"
 #: Collocation schemes (schema.values.SCHEMES); ``tau`` is their points to TAU_TOL (numpy's and
 #: CasADi's agree to 1e-15 for degrees 1-9).
 SCHEMES, TAU_TOL = ("radau", "legendre"), 1e-12
-#: Tables and lists ('{' and '[') a file may hold, counted in its text before it is parsed
-#: (a parsed empty table or list costs ~40-60 bytes for its 2 bytes of text: 10 million
-#: ``{}`` took 1.6 GB). The largest legitimate file is a plan of MAX_CYCLES cycles of
-#: MAX_INTERVALS knots (the schema's grid bound): one list per knot row of ``r`` and
-#: ``rdot``, 2 * MAX_INTERVALS * MAX_CYCLES = 4e6. A solution holds fewer: one row per
-#: state (at most 64) and transcribed interval, 64 * MAX_TRANSCRIBED_INTERVALS = 1.3e6, plus
-#: two per knot. Everything else (tables, phases, obstacles, samples, a sweep block, a robot
-#: table) is a few per key: 100 000 is generous. At the bound, parsing takes ~0.4 GB.
-MAX_JSON_CONTAINERS = 2 * MAX_INTERVALS * MAX_CYCLES + 100_000
 
 
 @dataclass(frozen=True)
@@ -272,7 +263,7 @@ def check_structure(data: dict, source) -> Layout:
     Parameters
     ----------
     data : dict
-        The parsed file (``solution.load_json``: the schema is already checked).
+        The parsed file (``snakeplan.files.load_json``: the schema is already checked).
     source : str or path
         Names the file in errors.
 

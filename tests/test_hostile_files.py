@@ -1,7 +1,7 @@
 """Untrusted files: every malformed or hostile solution file is a one-line InputError that
 names the file (and the key), raised before any system is built or any integration runs.
 
-Reading (solution.load_json): a directory, a FIFO (never opened: it would block), a file too
+Reading (files.load_json): a directory, a FIFO (never opened: it would block), a file too
 large, bytes that are not UTF-8, JSON nested 100 000 deep, millions of empty tables, NaN, a
 key twice. Structure (verify_schema.check_structure): a string or a boolean where a number
 belongs, an infinite number, samples of different lengths, knots of the wrong shape, a claim
@@ -25,20 +25,21 @@ from hypothesis import strategies as st
 
 import snakeplan as sp
 import snakeplan.verify as verify_module
-from snakeplan import solution, verify_schema
+from snakeplan import bounds, files
 from snakeplan.bounds import (
     MAX_CYCLES,
     MAX_INTERVALS,
+    MAX_JSON_CONTAINERS,
     MAX_JSON_DEPTH,
     MAX_TRANSCRIBED_INTERVALS,
 )
-from snakeplan.solution import SCHEMA, Solution, json_schema, load_json
+from snakeplan.solution import SCHEMA, Solution, json_schema
 from snakeplan.verify import verify
-from snakeplan.verify_schema import (
-    MAX_JSON_CONTAINERS,
-    check_structure,
-    collocation_points,
-)
+from snakeplan.verify_schema import check_structure, collocation_points
+
+
+def load_json(path):
+    return files.load_json(path, SCHEMA)
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +69,7 @@ def refused(tmp_path, data, match, monkeypatch=None):
     if monkeypatch is not None:
         def boom(*args, **kwargs):
             raise AssertionError("verify did work before refusing a malformed file")
-        monkeypatch.setattr(verify_module, "system_from_data", boom)
+        monkeypatch.setattr(sp.systems, "from_data", boom)
         monkeypatch.setattr(verify_module, "reduced_ivp", boom)
     path = write(tmp_path, data) if not isinstance(data, os.PathLike) else data
     with pytest.raises(sp.InputError, match=match) as exc:
@@ -106,7 +107,7 @@ def test_a_fifo_is_refused_without_being_opened(tmp_path):
 
 
 def test_a_file_over_the_size_bound_is_refused_before_reading(solved, tmp_path, monkeypatch):
-    monkeypatch.setattr(solution, "MAX_FILE_BYTES", 1000)
+    monkeypatch.setattr(files, "MAX_FILE_BYTES", 1000)
     size = solved[0].stat().st_size
     refused(tmp_path, solved[0], f"is {size} bytes; snakeplan reads at most 1000")
 
@@ -145,7 +146,7 @@ def test_millions_of_empty_tables_are_refused_before_parsing(solved, tmp_path, m
 
     def boom(*args, **kwargs):
         raise AssertionError("the file was parsed")
-    monkeypatch.setattr(solution.json, "loads", boom)
+    monkeypatch.setattr(files.json, "loads", boom)
     refused(tmp_path, path, f"holds {n} tables and lists .*; a snakeplan file holds at most {MAX_JSON_CONTAINERS}")
     monkeypatch.undo()
     # the bound is that of the largest file the structure check accepts, far above a real one
@@ -153,7 +154,7 @@ def test_millions_of_empty_tables_are_refused_before_parsing(solved, tmp_path, m
     assert MAX_JSON_CONTAINERS >= 64 * MAX_TRANSCRIBED_INTERVALS  # a solution: a row per state and interval
     text = solved[0].read_text()
     assert text.count("{") + text.count("[") < 300
-    monkeypatch.setattr(verify_schema, "MAX_JSON_CONTAINERS", 100)
+    monkeypatch.setattr(bounds, "MAX_JSON_CONTAINERS", 100)
     with pytest.raises(sp.InputError, match="tables and lists"):
         load_json(solved[0])
 

@@ -9,7 +9,8 @@ import pytest
 
 from snakeplan.cli import main
 from snakeplan.errors import InputError
-from snakeplan.solution import Solution, load_json
+from snakeplan.files import load_json
+from snakeplan.solution import SCHEMA, Solution
 from snakeplan.sweep import SweepGrid, load_sweep, parse_vary, read_table, run_sweep
 from snakeplan.sweep.point import point_data
 from snakeplan.verify import verify
@@ -107,7 +108,7 @@ def test_every_point_is_solved_verified_and_written(serial):
         assert sol.problem.intervals == 30
         assert abs(sol.displacement.x - r["x"]) <= REPEAT_TOL
         assert verify(path).verified
-        assert load_json(path)["sweep"]["values"] == {"system.params.L": r["system.params.L"]}
+        assert load_json(path, SCHEMA)["sweep"]["values"] == {"system.params.L": r["system.params.L"]}
     # the CSV holds the same rows
     table = read_table(serial.table)
     for a, b in zip(table, rows):
@@ -256,7 +257,7 @@ def test_an_infeasible_point_is_recorded_failed_with_its_status(tmp_path, capsys
     assert "most violated" in bad["message"] and "singularity margin" in bad["message"], bad["message"]
     assert bad["family"] is None and bad["motion"] is None  # a failed iterate is not reported as a gait
     assert bad["attempts"] >= 2  # warm from its neighbour, then a fresh multi-start
-    data = load_json(folder / bad["file"])  # the last iterate is still written, marked failed
+    data = load_json(folder / bad["file"], SCHEMA)  # the last iterate is still written, marked failed
     assert data["status"]["success"] is False
     assert not verify(folder / bad["file"]).converged
     assert (folder / "sweep.png").stat().st_size > 10_000

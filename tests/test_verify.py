@@ -528,10 +528,11 @@ PREVIOUS_TOL = 1e-7
 def _resimulation_args(path):
     import numpy as np
 
-    from snakeplan.solution import load_json, system_from_data
+    from snakeplan.files import load_json
+    from snakeplan.systems import from_data as system_from_data
     from snakeplan.verify_sim import Curve
 
-    data = load_json(path)
+    data = load_json(path, SCHEMA)
     system = system_from_data(data, path)
     col, T, C = data["collocation"], float(data["period"]), int(data["cycles"])
     curve = Curve(col["grid"], col["r"], col["rdot"], T)

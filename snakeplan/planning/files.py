@@ -7,7 +7,8 @@ import numpy as np
 
 from .. import lie
 from .._version import __version__
-from ..solution import SCHEMA, problem_sha256, save_json
+from ..files import write_json
+from ..solution import SCHEMA, problem_sha256
 from .problem import Plan, PlanProblem
 
 
@@ -76,4 +77,4 @@ def plan_to_dict(pl: Plan) -> dict:
 
 def save_plan(pl: Plan, path) -> None:
     """Write the plan file atomically (NaN/Inf refused)."""
-    save_json(path, plan_to_dict(pl))
+    write_json(path, plan_to_dict(pl))

@@ -45,6 +45,9 @@ _HATCH = ("a problem file may not choose code, libraries or paths (trusted Pytho
 class Option:
     """One allowed IPOPT option.
 
+    The constructor takes the attributes below, in this order; the helpers of this module
+    (``_pos``, ``_frac``, ``_flag``, ...) build the common kinds.
+
     Attributes
     ----------
     kind : str
@@ -69,7 +72,16 @@ class Option:
     choices: tuple[str, ...] = ()
 
     def describe(self) -> str:
-        """The type and range as text: ``a number in (0, 1]``, ``one of yes, no``."""
+        """Return the type and range as text: ``a number in (0, 1]``, ``one of yes, no``.
+
+        A yes/no choice adds ``(or true, false)``; an unbounded end shows as ``-inf`` / ``inf``
+        with an open bracket.
+
+        Returns
+        -------
+        str
+            The text messages and :func:`markdown_table` show.
+        """
         if self.kind == "choice":
             return "one of " + ", ".join(self.choices) + (" (or true, false)" if self.choices == _YES_NO else "")
         what = "an integer" if self.kind == "int" else "a number"
@@ -82,7 +94,35 @@ class Option:
         return f"{what} in {left}{lo}, {hi}{right}"
 
     def check(self, value, source, key):
-        """``value`` as IPOPT takes it (float, int or str), else an InputError naming ``key``."""
+        """Return ``value`` as IPOPT takes it (float, int or str), else raise an InputError naming ``key``.
+
+        A choice must be one of :attr:`choices` (a TOML boolean becomes ``"yes"`` / ``"no"``
+        for a yes/no option); an int option takes an int or a float with a whole value; a real
+        option takes a finite int or float. A bool is not a number. Numbers must lie in the
+        range :attr:`low`, :attr:`high` (ends excluded as :attr:`open_low`, :attr:`open_high`
+        say).
+
+        Parameters
+        ----------
+        value : object
+            The untrusted value.
+        source : str or path-like
+            The file (or ``--set``) the value came from, for the message; ``""`` for none.
+        key : str
+            The key in the message, ``solver.ipopt.NAME``.
+
+        Returns
+        -------
+        float, int or str
+            The value: a float for a real option, an int for an int option, a str for a
+            choice.
+
+        Raises
+        ------
+        InputError
+            ``SOURCE: key KEY: must be DESCRIPTION, got VALUE`` (:meth:`describe`) for a wrong
+            type, a value out of range or an unknown choice.
+        """
         bad = input_error(source, key, f"must be {self.describe()}, got {shown(value)}")
         if self.kind == "choice":
             if isinstance(value, bool) and self.choices == _YES_NO:
@@ -119,17 +159,17 @@ def _real(doc, low=None, high=None, open_low=False, open_high=False) -> Option:
 
 
 def _pos(doc) -> Option:
-    """A real > 0."""
+    """Return a real option > 0."""
     return Option("real", doc, 0.0, None, open_low=True)
 
 
 def _nonneg(doc) -> Option:
-    """A real >= 0."""
+    """Return a real option >= 0."""
     return Option("real", doc, 0.0)
 
 
 def _frac(doc) -> Option:
-    """A real in (0, 0.5] (IPOPT's bound_frac family)."""
+    """Return a real option in (0, 0.5] (IPOPT's bound_frac family)."""
     return Option("real", doc, 0.0, 0.5, open_low=True)
 
 
@@ -310,7 +350,7 @@ REFUSED_VALUES = {
 
 
 def _shown(name: str) -> str:
-    """An option name as it appears in a message: bare if plain, else quoted (one line)."""
+    """Return an option name as it appears in a message: bare if plain, else quoted (one line)."""
     plain = name.replace("_", "").replace("-", "").isalnum() and name.isascii() and len(name) <= 60
     return name if plain else shown(name, 60)
 
@@ -322,7 +362,13 @@ def _refusal(name: str) -> str | None:
 
 
 def check_ipopt_options(options, source="") -> dict:
-    """A validated copy of the IPOPT options of a problem (its ``[solver] ipopt`` table).
+    """Return a validated copy of the IPOPT options of a problem (its ``[solver] ipopt`` table).
+
+    The names are checked first, so that a refused option (``hsllib``) is reported even when
+    a bad value comes before it: every name must be a string, not refused (:data:`REFUSED`)
+    and allowed (:data:`OPTIONS`). Then every value is checked by its option
+    (:meth:`Option.check`, values of :data:`REFUSED_VALUES` with their own reason), and the
+    pairs of :data:`ORDERED` must be in order (an unset one at IPOPT's default).
 
     Parameters
     ----------
@@ -341,7 +387,9 @@ def check_ipopt_options(options, source="") -> dict:
     ------
     InputError
         ``SOURCE: key solver.ipopt.NAME: REASON`` for a refused or unknown option (with the
-        closest allowed name and the list of allowed ones), a wrong type or a value out of range.
+        closest allowed name and the list of allowed ones), a wrong type or a value out of range,
+        or a pair of :data:`ORDERED` out of order; ``SOURCE: key solver.ipopt: REASON`` when
+        ``options`` is not a mapping or a name is not a string.
     """
     if options is None:
         return {}
@@ -373,8 +421,17 @@ def check_ipopt_options(options, source="") -> dict:
 
 
 def markdown_table() -> str:
-    """The allowed options as a Markdown table (``problems/README.md`` includes it verbatim;
-    a test keeps the two equal)."""
+    """Return the allowed options as a Markdown table.
+
+    ``problems/README.md`` includes it verbatim; a test keeps the two equal. One row per
+    option of :data:`OPTIONS`, in its order: the name, :meth:`Option.describe` and
+    :attr:`Option.doc`.
+
+    Returns
+    -------
+    str
+        The table, ending with a newline.
+    """
     lines = ["| option | value | meaning |", "| --- | --- | --- |"]
     for name, option in OPTIONS.items():
         lines.append(f"| `{name}` | {option.describe()} | {option.doc} |")

@@ -1,5 +1,7 @@
-"""The schema of a ``snakeplan.problem/1`` file: its tables and keys, the type of every value,
-the length of every list and the range of every number.
+"""The schema of a ``snakeplan.problem/1`` file: its tables, keys, types, lengths and ranges.
+
+The schema holds the file's tables and keys, the type of every value, the length of every
+list and the range of every number.
 
 A problem file (and ``--set``) is untrusted: :func:`check_value` checks one value by its key
 before anything is built, in this order, so that a hostile value costs nothing and the
@@ -130,7 +132,7 @@ def _is_number(v) -> bool:
 
 
 def _shape(value, kind) -> bool:
-    """Whether ``value`` has the type and shape of ``kind`` (numbers of any magnitude)."""
+    """Return whether ``value`` has the type and shape of ``kind`` (numbers of any magnitude)."""
     if kind in (_NUMBER, _INT):
         return _is_number(value) and (kind == _NUMBER or isinstance(value, int))
     if kind == _BOOL:
@@ -153,8 +155,11 @@ def _shape(value, kind) -> bool:
 
 
 def _obstacle_shape(v) -> bool:
-    """{disc = [3 numbers]}, {box = [4 numbers]} or {polygon = [[x, y], ... at most
-    MAX_POLYGON_VERTICES]}."""
+    """Return whether ``v`` has the shape of an obstacle given as a table.
+
+    The tables are {disc = [3 numbers]}, {box = [4 numbers]} or {polygon = [[x, y], ... at
+    least 3, at most MAX_POLYGON_VERTICES]}.
+    """
     if not (isinstance(v, dict) and len(v) == 1):
         return False
     (kind, data), = v.items()
@@ -167,13 +172,30 @@ def _obstacle_shape(v) -> bool:
 
 
 def describe_range(rng) -> str:
+    """Return a range of :data:`RANGES` as text, e.g. ``[0, 0.5)`` or ``(0, 0.1] m and rad``.
+
+    Parameters
+    ----------
+    rng : (5,) tuple
+        (low, high, unit, low excluded, high excluded): two floats, a str (``""`` for no
+        unit) and two bools.
+
+    Returns
+    -------
+    str
+        The interval with ``(`` / ``)`` for an excluded end and ``[`` / ``]`` for an included
+        one, followed by the unit if any.
+    """
     low, high, unit, open_low, open_high = rng
     return f"{'(' if open_low else '['}{low:g}, {high:g}{')' if open_high else ']'}{' ' + unit if unit else ''}"
 
 
 def _number(v, key, source, rng, shown_as=None, name="") -> float:
-    """``v`` as a float: finite and within ``rng``; else an InputError naming ``key`` (and
-    ``name``, the entry's meaning) that shows ``shown_as`` (default: ``v``)."""
+    """Return ``v`` as a float: finite and within ``rng``.
+
+    Otherwise raise an InputError naming ``key`` (and ``name``, the entry's meaning) that
+    shows ``shown_as`` (default: ``v``).
+    """
     low, high, _, open_low, open_high = rng
     got = shown_as if shown_as is not None else shown(v)
     if isinstance(v, float) and not math.isfinite(v):
@@ -188,16 +210,58 @@ def _number(v, key, source, rng, shown_as=None, name="") -> float:
 
 
 def check_choice(key, value, label, choices, source="") -> None:
-    """``value`` must be one of ``choices``: ``unknown LABEL 'v'; valid: ...`` else."""
+    """Check that ``value`` is one of ``choices``.
+
+    Parameters
+    ----------
+    key : str
+        The dotted key in the message (``"gait.family"``).
+    value : object
+        The untrusted value.
+    label : str or None
+        What a wrong value is called (``"family"``): the message is then ``unknown LABEL 'v';
+        valid: ...``; None gives ``must be one of ..., got 'v'``.
+    choices : tuple of str
+        The valid values.
+    source : str or path-like
+        The file (or other source) of the value; ``""`` for none.
+
+    Raises
+    ------
+    InputError
+        When ``value`` is not one of ``choices``.
+    """
     if value not in choices:
         reason = f"unknown {label} {shown(value)}; valid: " if label else f"must be one of {', '.join(choices)}, got "
         raise input_error(source, key, reason + (", ".join(choices) if label else shown(value)))
 
 
 def check_value(key: str, value, source="") -> None:
-    """Check the value of the leaf ``key`` (a dotted key of :data:`TYPES`): its length, type
-    and shape, and that each number is finite and in :data:`RANGES`; an InputError names the
-    key (and the entry), the reason and the value, cut."""
+    """Check the value of the leaf ``key`` (a dotted key of :data:`TYPES`).
+
+    In the order of the module docstring: its length (:data:`LENGTHS`), its type and shape
+    (:data:`TYPES`), then that each number is finite and in :data:`RANGES`. Besides, a
+    plan's ``goal.families`` lists each family at most once, a string key of
+    :data:`CHOICES` takes one of its values, ``solver.seed`` is in [0, 2**63), and an obstacle
+    given as a table passes :func:`snakeplan.obstacles.from_data` (convex, within MAX_POSE).
+
+    Parameters
+    ----------
+    key : str
+        The dotted leaf key (``"gait.rest_at"``), one of :data:`TYPES`.
+    value : object
+        The untrusted value as read from the file or ``--set``.
+    source : str or path-like
+        The file (or other source) of the value; ``""`` for none.
+
+    Raises
+    ------
+    InputError
+        When a test fails: the message names the key (and the entry, ``key
+        gait.rest_at[3]``), the reason and the value, cut to one short line.
+    KeyError
+        When ``key`` is not a key of :data:`TYPES` (a caller's error, not the file's).
+    """
     kind = TYPES[key]
     bound = LENGTHS.get(key)
     if bound is not None and isinstance(value, list) and len(value) > bound:

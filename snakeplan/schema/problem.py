@@ -45,22 +45,39 @@ from .values import (
 class Objective:
     """What the gait should achieve.
 
+    Frozen and checked on construction; the constructor takes the attributes below as
+    keywords (all have defaults). Exactly one of ``maximize`` and ``target`` is set: with
+    neither, ``maximize`` becomes ``"x"``.
+
     Attributes
     ----------
     maximize : str or None
         ``"x"``, ``"y"`` or ``"theta"`` (optionally prefixed ``"-"``): maximize the net
         world-frame displacement along it (m or rad). Default ``"x"`` unless a target is given.
-    target : (x, y, theta) or None
-        Reach this net displacement instead (m, m, rad).
+    target : (3,) tuple of float or None
+        Reach this net displacement (x, y, theta) instead (m, m, rad); three finite numbers,
+        stored as floats.
     target_mode : str
         ``"equality"`` (a constraint) or ``"least_squares"`` (weighted by ``target_weights``).
+    target_weights : (3,) tuple of float
+        Weights of the squared errors of x, y and theta in ``"least_squares"`` mode (the cost
+        is sum_i w_i (displacement_i - target_i)^2), each in [0, MAX_WEIGHT] = [0, 1e6];
+        default (1, 1, 1).
     per_cycle : bool
         Maximize the displacement per cycle (True) or over all cycles.
     effort : float
-        Weight of (1/T) integral |rddot|^2 dt over one period ((rad/s^2)^2), >= 0. Besides
-        making optima well posed it keeps the optimizer from exploiting the discretisation:
-        with effort 0, "maximize x" finds knot-scale wiggles the collocation mispredicts
-        (3e-3 at N = 40, not shrinking with N); with 0.1 the error is 2e-5 at N = 40.
+        Weight of (1/T) integral |rddot|^2 dt over one period ((rad/s^2)^2), in
+        [0, MAX_WEIGHT] = [0, 1e6]; default 0.01. Besides making optima well posed it keeps
+        the optimizer from exploiting the discretisation: with effort 0, "maximize x" finds
+        knot-scale wiggles the collocation mispredicts (3e-3 at N = 40, not shrinking with N);
+        with 0.1 the error is 2e-5 at N = 40.
+
+    Raises
+    ------
+    InputError
+        When both ``maximize`` and ``target`` are given, ``maximize`` is not one of x, y,
+        theta (optionally negated), ``target`` is not three finite numbers, ``target_mode``
+        is unknown, or ``effort`` or ``target_weights`` is not finite or out of its range.
     """
 
     maximize: str | None = None
@@ -71,6 +88,7 @@ class Objective:
     effort: float = 0.01
 
     def __post_init__(self):
+        """Check the fields and store them converted (see the class's Raises)."""
         if self.maximize is None and self.target is None:
             object.__setattr__(self, "maximize", "x")  # the default objective
         if self.maximize is not None and self.target is not None:
@@ -93,7 +111,18 @@ class Objective:
 
     @property
     def direction(self) -> tuple[int, float]:
-        """(index 0..2 of the main direction, its sign): for kino-dynamic constraints."""
+        """Index and sign of the main direction: for kino-dynamic constraints.
+
+        The direction of ``maximize`` if set, else the target's largest component
+        (:func:`~snakeplan.schema.values.main_direction`).
+
+        Returns
+        -------
+        index : int
+            0, 1 or 2 for x, y, theta.
+        sign : float
+            +1.0 or -1.0.
+        """
         return main_direction(self.maximize, self.target)
 
 
@@ -101,20 +130,35 @@ class Objective:
 class Limits:
     """Limits on the base curve and the momentum.
 
+    Frozen and checked on construction; the constructor takes the attributes below as
+    keywords (all have defaults). Every box is a pair (low, high) with low < high, stored as
+    floats; the number of pairs of a per-joint box is checked against the system when it is
+    built (:meth:`Problem.build_system`, :meth:`bounds`).
+
     Attributes
     ----------
     alpha : (low, high) or ((low, high), ...)
         Box on the base variables (rad), held on the whole curve: one pair for every base
         variable, or one pair per base variable (in the system's base order); within
-        [-MAX_ANGLE, MAX_ANGLE] = [-10, 10].
+        [-MAX_ANGLE, MAX_ANGLE] = [-10, 10]. Required; default (-1.2, 1.2).
     alpha_dot : (low, high) or ((low, high), ...)
-        Box on the base rates (rad/s), likewise; within [-1e3, 1e3].
+        Box on the base rates (rad/s), likewise; within [-1e3, 1e3]. Required; default
+        (-2, 2).
     alpha_ddot : (low, high), ((low, high), ...) or None
-        Box on the base accelerations (rad/s^2), likewise; within [-1e6, 1e6].
+        Box on the base accelerations (rad/s^2), likewise; within [-1e6, 1e6]. None (the
+        default): no bound.
     singularity_margin : float
-        Keep-out radius (rad) around the system's singular configurations, in [0, pi].
+        Keep-out radius (rad) around the system's singular configurations, in [0, pi]; 0
+        keeps out of none. Default 0.2.
     rho_max : float or None
-        Bound on |rho| at the collocation points, in (0, 1e6].
+        Bound on |rho| at the collocation points, in (0, 1e6]; None (the default): no bound.
+
+    Raises
+    ------
+    InputError
+        When a box is not a pair (or pairs) of finite numbers with low < high within its
+        bound, has more than MAX_ROBOT_ITEMS pairs, ``alpha`` or ``alpha_dot`` is None, or
+        ``singularity_margin`` or ``rho_max`` is out of its range.
     """
 
     alpha: tuple[float, float] = (-1.2, 1.2)
@@ -124,6 +168,7 @@ class Limits:
     rho_max: float | None = None
 
     def __post_init__(self):
+        """Check the boxes and bounds and store them converted (see the class's Raises)."""
         for key, (bound, unit) in BOX_BOUNDS.items():
             object.__setattr__(self, key, check_box(getattr(self, key), f"limits.{key}", bound, unit))
         if self.alpha is None or self.alpha_dot is None:
@@ -133,14 +178,46 @@ class Limits:
             check_real(self.rho_max, "limits.rho_max", 0.0, MAX_RHO, open_low=True)
 
     def bounds(self, key: str, m: int):
-        """(low, high), each of shape (m,), of the box ``key`` (alpha, alpha_dot or
-        alpha_ddot) for a base of m variables; None for an unset alpha_ddot."""
+        """Return the bounds (low, high) of the box ``key`` for a base of m variables.
+
+        Parameters
+        ----------
+        key : str
+            ``"alpha"`` (rad), ``"alpha_dot"`` (rad/s) or ``"alpha_ddot"`` (rad/s^2).
+        m : int
+            Number of base variables of the system.
+
+        Returns
+        -------
+        tuple of two (m,) ndarray, or None
+            (low, high) of every base variable, in the box's unit; None for an unset
+            alpha_ddot.
+
+        Raises
+        ------
+        InputError
+            When a per-joint box does not have m pairs (``limits.KEY gives K boxes; the
+            system has M base variables``).
+        """
         return box_bounds(getattr(self, key), m, f"limits.{key}")
 
 
 @dataclass(frozen=True)
 class CustomConstraint:
-    """A user constraint: ``fn(signals)`` returns a CasADi relation (<=, >=, ==)."""
+    """A user constraint: ``fn(signals)`` returns a CasADi relation (<=, >=, ==).
+
+    Made by :meth:`Problem.subject_to`, which checks ``where`` and ``name``.
+
+    Attributes
+    ----------
+    fn : callable
+        Receives the symbolic signals by name (see :meth:`Problem.subject_to`) and returns a
+        CasADi relation.
+    name : str
+        Group name used in reports.
+    where : str
+        ``"path"`` (every collocation point and knot), ``"start"`` or ``"end"``.
+    """
 
     fn: Callable
     name: str
@@ -149,7 +226,22 @@ class CustomConstraint:
 
 @dataclass(frozen=True)
 class CustomCost:
-    """A user cost term: ``fn(signals)`` returns a scalar CasADi expression."""
+    """A user cost term: ``fn(signals)`` returns a scalar CasADi expression.
+
+    Made by :meth:`Problem.add_cost`, which checks ``where``.
+
+    Attributes
+    ----------
+    fn : callable
+        Receives the symbolic signals by name (see :meth:`Problem.subject_to`) and returns a
+        scalar CasADi expression.
+    weight : float
+        Factor of the term in the NLP's objective.
+    name : str
+        Name of the term in reports.
+    where : str
+        ``"integral"`` (integrated over the motion) or ``"end"`` (at its end).
+    """
 
     fn: Callable
     weight: float
@@ -161,10 +253,15 @@ class CustomCost:
 class Problem:
     """A gait design problem (frozen; see :meth:`replace`).
 
+    Checked on construction; the constructor takes the attributes below as keywords (all
+    have defaults: the variable inertia snakeboard, kinematic family, T = 2 pi s, N = 60,
+    degree 3, Radau points).
+
     Attributes
     ----------
-    system, params : str, mapping
-        Registry name of the system and its parameters (defaults filled in when solving).
+    system, params : str, mapping of str to float
+        Registry name of the system and its parameters (defaults filled in when solving);
+        ``params`` is stored as a dict.
     robot : mapping or None
         A robot in the planar builder's data form (see :mod:`snakeplan.systems.custom`);
         then ``system`` is its name.
@@ -179,9 +276,12 @@ class Problem:
         ``radau`` or ``legendre`` points; N times the cycles is at most
         MAX_TRANSCRIBED_INTERVALS (see :mod:`snakeplan.bounds`).
     objective : Objective
+        What the gait should achieve (default: maximize x per cycle).
     limits : Limits
+        Limits on the base curve and the momentum.
     rho0 : float
-        Initial scaled momentum.
+        Initial scaled momentum rho(0); any finite number (a sweep may try a huge one, and
+        IPOPT then reports diverging iterates).
     steady : bool
         Also require rho(T) = rho(0), so every cycle repeats the first exactly.
     retrace : bool
@@ -189,8 +289,8 @@ class Problem:
         construction) instead of I_GEO(T) = 0.
     kinodynamic_fraction : float
         Kino-dynamic family: each of I_GEO and I_DYN along the main direction must be at
-        least this fraction of their sum (and of the same sign).
-    rest_at : (m,) or None
+        least this fraction of their sum (and of the same sign); in [0, 0.5).
+    rest_at : (m,) tuple of float or None
         Start (and so end) the gait at rest at this configuration (rad): r(0) = rest_at,
         rdot(0) = 0, fixed as variable bounds. Motion plans join their phases there. The
         purely kinematic condition is then not imposed at t = T, where rdot = 0 makes it hold
@@ -202,18 +302,32 @@ class Problem:
     starts : int
         Extra seeded random Fourier starts, in [0, MAX_STARTS]; the best feasible solution is kept.
     seed : int
-        Seed of the random starts, >= 0.
+        Seed of the random starts, in [0, MAX_SEED] = [0, 2**63 - 1].
     solver : mapping
         IPOPT options (e.g. ``{"max_iter": 300, "tol": 1e-8}``), checked against the
         allowlist of :mod:`snakeplan.schema.ipopt` (no option that names a file, a
         library or a callback); problem and solution files carry them.
     name, description : str
-    unchecked_ipopt : mapping
+        Name of the problem (default ``"custom"``) and a description, for reports and files;
+        Unicode text (a lone surrogate is refused).
+    unchecked_ipopt : mapping of str to object
         The escape hatch for trusted Python code: IPOPT options passed to IPOPT as given,
         after ``solver`` (so they win), without any check, e.g. ``{"linear_solver": "ma57",
         "hsllib": "/opt/hsl/libhsl.so"}``. They are never read from a file or ``--set`` and
         never written to one (problem, solution or plan files, the problem's hash), and they
         do not take part in equality: they tune how a problem is solved, not which problem.
+
+    Raises
+    ------
+    InputError
+        When a field is invalid: an unknown family or scheme, a period or a size out of its
+        range (:func:`~snakeplan.schema.values.check_period`,
+        :func:`~snakeplan.schema.values.check_sizes`), a bad seed, a name or description that
+        is not Unicode text, retrace with an odd number of intervals, a kinodynamic_fraction
+        outside [0, 0.5), an objective or limits of the wrong type, a non-finite rho0, a bad
+        rest_at (:func:`~snakeplan.schema.values.check_rest`), an IPOPT option the allowlist
+        refuses (:func:`~snakeplan.schema.ipopt.check_ipopt_options`), or unchecked_ipopt not a
+        mapping with string keys.
     """
 
     system: str = "variable_inertia_snakeboard"
@@ -243,6 +357,7 @@ class Problem:
     unchecked_ipopt: Mapping[str, object] = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
+        """Check the fields and store them converted (see the class's Raises)."""
         if self.family not in FAMILIES:
             raise InputError(f"unknown family {shown(self.family)}; valid: {', '.join(FAMILIES)}")
         if self.scheme not in SCHEMES:
@@ -280,7 +395,24 @@ class Problem:
         object.__setattr__(self, "unchecked_ipopt", dict(self.unchecked_ipopt))
 
     def build_system(self):
-        """The system this problem is about: a built-in, or the robot given as data."""
+        """Return the system this problem is about: a built-in, or the robot given as data.
+
+        Then the per-joint boxes of :attr:`limits` and ``rest_at`` are checked against its
+        base: one pair (one value) per base variable.
+
+        Returns
+        -------
+        MixedSystem
+            The built-in ``system`` with ``params`` (:func:`snakeplan.systems.get`), or the
+            robot built from :attr:`robot` (:func:`snakeplan.systems.custom.robot_from_data`).
+
+        Raises
+        ------
+        InputError
+            When the system is unknown, a parameter or the robot's data is invalid, or a
+            per-joint box or ``rest_at`` does not have one entry per base variable (the last
+            two messages start with ``problem 'NAME':``).
+        """
         from .. import systems
         from ..systems.custom import robot_from_data
 
@@ -299,7 +431,7 @@ class Problem:
         return system
 
     def structure_key(self) -> tuple:
-        """Everything that shapes the NLP's expressions (hashable).
+        """Return everything that shapes the NLP's expressions (hashable).
 
         Not the guess, the starts or the names, and not the numbers a built NLP takes as
         arguments (:meth:`snakeplan.ocp.Transcription.bounds`): the target, its weights, the
@@ -308,6 +440,13 @@ class Problem:
         of a plan and the points of a sweep over those share one transcription and one IPOPT
         instance. The joint box and the margin do shape the NLP when the margin is on: they
         decide which singular configurations it keeps out of.
+
+        Returns
+        -------
+        tuple
+            The class name, system, parameters, robot (as sorted JSON), family, period,
+            cycles, intervals, degree, scheme, the objective's and limits' shaping parts,
+            steady, retrace, the length of rest_at, and the custom constraints and costs.
         """
         robot = json.dumps(self.robot, sort_keys=True) if self.robot is not None else None
         obj, lim = self.objective, self.limits
@@ -322,12 +461,19 @@ class Problem:
                 self.steady, self.retrace, rest, self.constraints, self.costs)
 
     def layout_key(self) -> tuple:
-        """What must match for a previous solution's iterate (and multipliers) to be reused.
+        """Return what must match for a previous solution's iterate (and multipliers) to be reused.
 
         The order and meaning of the NLP's variables and constraints. Parameter values, limits
         and the period do not change them, so a neighbour in a sweep warm-starts primal-dual
         (measured on an L sweep of vis-kinematic-x, N = 30: 103 iterations over six points,
         against 272 from the neighbour's curve alone and 437 cold).
+
+        Returns
+        -------
+        tuple
+            The class name, system, parameter names, robot (as sorted JSON), family,
+            intervals, degree, scheme, cycles, retrace, steady, whether rest_at is set, the
+            target mode (``"max"`` when maximizing) and the number of custom constraints.
         """
         return (type(self).__name__, self.system, tuple(sorted(self.params)),
                 json.dumps(self.robot, sort_keys=True) if self.robot is not None else None, self.family,
@@ -337,10 +483,20 @@ class Problem:
                 len(self.constraints))
 
     def to_dict(self) -> dict:
-        """The resolved problem as plain data, as solution and plan files embed it.
+        """Return the resolved problem as plain data, as solution and plan files embed it.
 
         Tuples become lists; custom constraints and costs are named (with ``where`` and the
-        weight), their functions are code and are not written.
+        weight), their functions are code and are not written. Neither are the guess nor
+        :attr:`unchecked_ipopt`.
+
+        Returns
+        -------
+        dict
+            ``name``, ``description`` and the tables ``system`` (``name``, ``params``, and
+            ``robot`` if set), ``gait`` (family, period, cycles, rho0, steady, retrace,
+            rest_at if set, kinodynamic_fraction), ``transcription``, ``objective``,
+            ``limits``, ``solver`` (starts, seed, ``ipopt``: :attr:`solver`), and the lists
+            ``constraints`` and ``costs``.
         """
         def plain(part) -> dict:
             return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(part).items()}
@@ -363,8 +519,21 @@ class Problem:
 
     @classmethod
     def from_dict(cls, p: Mapping) -> Problem:
-        """The problem a file embeds (the inverse of :meth:`to_dict`, without custom
-        constraints and costs, whose code a file does not hold).
+        """Return the problem a file embeds.
+
+        The inverse of :meth:`to_dict`, without custom constraints and costs, whose code a
+        file does not hold. Lists in the objective and limits become tuples.
+
+        Parameters
+        ----------
+        p : mapping
+            The problem as :meth:`to_dict` writes it (``rest_at`` and ``system.robot`` may be
+            missing).
+
+        Returns
+        -------
+        Problem
+            The problem, checked as on construction.
 
         Raises
         ------
@@ -387,11 +556,29 @@ class Problem:
         )
 
     def replace(self, **changes) -> Problem:
-        """A copy with the given fields changed (validated again)."""
+        """Return a copy with the given fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name (as the constructor takes them).
+
+        Returns
+        -------
+        Problem
+            The changed copy.
+
+        Raises
+        ------
+        InputError
+            When a new value is invalid (see the class's Raises).
+        TypeError
+            When a name is not a field.
+        """
         return replace(self, **changes)
 
     def subject_to(self, fn: Callable, name: str, where: str = "path") -> Problem:
-        """A copy with the constraint ``fn(signals)`` added.
+        """Return a copy with the constraint ``fn(signals)`` added.
 
         Parameters
         ----------
@@ -399,11 +586,23 @@ class Problem:
             Receives the symbolic signals by name (``s.alpha1``, ``s.alpha1_dot``,
             ``s.alpha1_ddot``, ..., ``s.rho``, ``s.x``, ``s.y``, ``s.theta``, ``s.t``,
             ``s.I_geo``, ``s.I_dyn``) and returns a CasADi relation, e.g.
-            ``lambda s: s.alpha1 - s.alpha2 <= 1.5``.
+            ``lambda s: s.alpha1 - s.alpha2 <= 1.5``. The base variables appear by their
+            names (with ``_dot`` and ``_ddot``), and as the vectors ``s.r``, ``s.rdot``,
+            ``s.rddot`` (:meth:`snakeplan.ocp.rows.ProblemRows.signals`).
         name : str
-            Group name used in reports.
+            Group name used in reports; not empty.
         where : str
             ``"path"`` (every collocation point and knot), ``"start"`` or ``"end"``.
+
+        Returns
+        -------
+        Problem
+            The copy, with a :class:`CustomConstraint` appended to :attr:`constraints`.
+
+        Raises
+        ------
+        InputError
+            When ``where`` is not one of path, start, end, or ``name`` is empty.
         """
         if where not in WHERE_CONSTRAINT:
             raise InputError(f"where must be one of {', '.join(WHERE_CONSTRAINT)}, got {shown(where)}")
@@ -412,8 +611,32 @@ class Problem:
         return replace(self, constraints=self.constraints + (CustomConstraint(fn, str(name), where),))
 
     def add_cost(self, fn: Callable, weight: float = 1.0, where: str = "integral", name: str = "custom cost") -> Problem:
-        """A copy with the cost ``weight * fn(signals)`` added (integrated over the motion, or
-        at its end)."""
+        """Return a copy with the cost ``weight * fn(signals)`` added.
+
+        The cost is integrated over the motion, or taken at its end.
+
+        Parameters
+        ----------
+        fn : callable
+            Receives the symbolic signals by name, as for :meth:`subject_to`, and returns a
+            scalar CasADi expression.
+        weight : float
+            Factor of the term in the objective.
+        where : str
+            ``"integral"`` (integrated over the motion) or ``"end"`` (at its end).
+        name : str
+            Name of the term in reports.
+
+        Returns
+        -------
+        Problem
+            The copy, with a :class:`CustomCost` appended to :attr:`costs`.
+
+        Raises
+        ------
+        InputError
+            When ``where`` is not one of integral, end.
+        """
         if where not in WHERE_COST:
             raise InputError(f"where must be one of {', '.join(WHERE_COST)}, got {shown(where)}")
         return replace(self, costs=self.costs + (CustomCost(fn, float(weight), str(name), where),))

@@ -64,7 +64,27 @@ BOX_BOUNDS = {"alpha": (MAX_ANGLE, "rad"), "alpha_dot": (MAX_RATE, "rad/s"), "al
 
 
 def is_finite(value) -> bool:
-    """Whether ``value`` is a finite real number (not a bool, not a string)."""
+    """Return whether ``value`` is a finite real number.
+
+    A bool is not one. The test is ``math.isfinite(float(value))``: whatever ``float``
+    cannot convert (``None``, a list) is not one, nor is an integer beyond the float range
+    (OverflowError), nor NaN or an infinity.
+
+    Parameters
+    ----------
+    value : object
+        The untrusted value.
+
+    Returns
+    -------
+    bool
+        True for a finite number.
+
+    Notes
+    -----
+    A string that ``float`` parses (``"1.5"``, also bytes such as ``b"2"``) passes as its
+    number, so :func:`check_period` takes ``"2.0"`` for 2.0 s.
+    """
     if isinstance(value, bool):
         return False
     try:
@@ -74,9 +94,36 @@ def is_finite(value) -> bool:
 
 
 def check_real(value, what: str, low: float, high: float, unit: str = "", open_low: bool = False) -> float:
-    """``value`` as a float in [low, high] (``(low, high]`` if ``open_low``); else an
-    InputError: a number, finite (NaN and infinities), in range (an integer beyond the float
-    range is out of range, not "not finite")."""
+    """Return ``value`` as a float in [low, high] (``(low, high]`` if ``open_low``).
+
+    Otherwise raise an InputError that says which test failed: a number (a bool is not
+    one), finite (NaN and infinities), in range (an integer beyond the float range is out of
+    range, not "not finite").
+
+    Parameters
+    ----------
+    value : object
+        The untrusted value: an int, a float or a numpy number.
+    what : str
+        The value's name in the message (e.g. ``"objective effort"``).
+    low, high : float
+        The range, in the unit ``unit``.
+    unit : str
+        The unit shown after the range in the message (``"rad"``); ``""`` for none.
+    open_low : bool
+        Whether ``low`` itself is excluded.
+
+    Returns
+    -------
+    float
+        The value, in the unit ``unit``.
+
+    Raises
+    ------
+    InputError
+        ``WHAT must be a number``, ``WHAT must be finite`` or ``WHAT must be in [LOW, HIGH] UNIT``,
+        with the value shown.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InputError(f"{what} must be a number, got {shown(value)}")
     if isinstance(value, (float, np.floating)) and not math.isfinite(value):
@@ -92,8 +139,24 @@ def check_real(value, what: str, low: float, high: float, unit: str = "", open_l
 
 
 def as_numbers(value, n: int) -> tuple | None:
-    """``value`` as a tuple of ``n`` floats (an int beyond the float range: inf), or None if
-    it is not ``n`` numbers."""
+    """Return ``value`` as a tuple of ``n`` floats, or None if it is not ``n`` numbers.
+
+    A string, bytes, a mapping or anything without a length is not; nor is an entry that is a
+    bool or not an int, float or numpy number. An int beyond the float range becomes inf (or
+    -inf); NaN and infinities are kept (the caller checks them).
+
+    Parameters
+    ----------
+    value : object
+        The untrusted sequence.
+    n : int
+        The number of entries it must have.
+
+    Returns
+    -------
+    tuple of float or None
+        The ``n`` numbers, or None.
+    """
     if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__") or len(value) != n:
         return None
     out = []
@@ -108,6 +171,33 @@ def as_numbers(value, n: int) -> tuple | None:
 
 
 def check_pair(value, what: str, bound: float, unit: str) -> tuple[float, float] | None:
+    """Return the pair (low, high) ``value`` as floats, or None for None.
+
+    The pair must be two entries ``float`` converts, finite, with low < high, and within
+    [-bound, bound].
+
+    Parameters
+    ----------
+    value : (2,) sequence of float or None
+        The untrusted pair [low, high].
+    what : str
+        The pair's name in the message (e.g. ``"limits.alpha[1]"``).
+    bound : float
+        Largest magnitude of low and high, in ``unit``.
+    unit : str
+        The unit of the pair (``"rad"``, ``"rad/s"``, ``"rad/s^2"``), shown in the message.
+
+    Returns
+    -------
+    (float, float) or None
+        (low, high) in ``unit``.
+
+    Raises
+    ------
+    InputError
+        When ``value`` is not a pair of numbers, is not finite, has low >= high or lies
+        outside [-bound, bound] (an integer beyond the float range lies outside).
+    """
     if value is None:
         return None
     try:
@@ -126,15 +216,24 @@ def check_pair(value, what: str, bound: float, unit: str) -> tuple[float, float]
 
 
 def main_direction(maximize, target) -> tuple[int, float]:
-    """(index 0..2 of x, y, theta, sign +-1) of an objective's main direction.
+    """Return the index and sign of an objective's main direction.
+
+    ``maximize`` decides when given; otherwise the direction is the target's largest
+    component (by magnitude, the first of equals) with its sign (+1 for 0).
 
     Parameters
     ----------
     maximize : str or None
         ``"x"``, ``"-theta"``, ...; when given, it decides.
-    target : sequence of 3 numbers, or None
-        Otherwise the target's largest component (by magnitude, the first of equals) and
-        its sign (+1 for 0).
+    target : (3,) sequence of float or None
+        The target displacement (x, y, theta) (m, m, rad), read when ``maximize`` is None.
+
+    Returns
+    -------
+    index : int
+        0, 1 or 2 for x, y, theta.
+    sign : float
+        +1.0 or -1.0.
     """
     if maximize is not None:
         return DIRECTIONS.index(maximize.lstrip("-")), (-1.0 if maximize.startswith("-") else 1.0)
@@ -144,7 +243,34 @@ def main_direction(maximize, target) -> tuple[int, float]:
 
 
 def check_box(value, what: str, bound: float, unit: str):
-    """A box: one (low, high) pair for every base variable, or one pair per base variable."""
+    """Return a checked box: one (low, high) pair for every base variable, or one pair per base variable.
+
+    A list or tuple whose entries are all lists or tuples is one pair per base variable (at
+    most MAX_ROBOT_ITEMS of them, each checked by :func:`check_pair` and named
+    ``WHAT[i]``); anything else is one pair for every base variable. The number of pairs is
+    checked against the system's base later (:func:`box_bounds`).
+
+    Parameters
+    ----------
+    value : (2,) or (k, 2) sequence of float, or None
+        The untrusted box.
+    what : str
+        The box's key in messages (``"limits.alpha"``).
+    bound : float
+        Largest magnitude of every bound, in ``unit`` (:data:`BOX_BOUNDS`).
+    unit : str
+        The box's unit (``"rad"``, ``"rad/s"``, ``"rad/s^2"``).
+
+    Returns
+    -------
+    (float, float), tuple of (float, float), or None
+        The pair, the k pairs, or None for None.
+
+    Raises
+    ------
+    InputError
+        When there are more than MAX_ROBOT_ITEMS pairs, or a pair fails :func:`check_pair`.
+    """
     if value is None:
         return None
     if isinstance(value, (list, tuple)) and value and all(isinstance(v, (list, tuple)) for v in value):
@@ -156,9 +282,31 @@ def check_box(value, what: str, bound: float, unit: str):
 
 
 def box_bounds(box, m: int, what: str = "box"):
-    """(low (m,), high (m,)) of a box given as one [low, high] pair for every base variable
-    or as m such pairs (None for None); any other shape is an :class:`InputError` naming
-    ``what``."""
+    """Return the bounds (low, high) of a box for a base of ``m`` variables.
+
+    The box is one [low, high] pair for every base variable or m such pairs; any other shape
+    is an :class:`InputError` naming ``what``.
+
+    Parameters
+    ----------
+    box : (2,) or (m, 2) array_like, or None
+        The box (in the unit of its key: rad, rad/s or rad/s^2).
+    m : int
+        Number of base variables of the system.
+    what : str
+        The box's name in messages (``"limits.alpha"``).
+
+    Returns
+    -------
+    tuple of two (m,) ndarray, or None
+        (low, high): the bounds of every base variable; None for a None box.
+
+    Raises
+    ------
+    InputError
+        When the box is neither one pair nor m pairs (``gives K boxes; the system has M base
+        variables`` for a wrong number of pairs).
+    """
     if box is None:
         return None
     try:
@@ -175,7 +323,26 @@ def box_bounds(box, m: int, what: str = "box"):
 
 
 def check_rest(value) -> tuple:
-    """``rest_at`` as floats: at most MAX_ROBOT_ITEMS finite angles within MAX_ANGLE."""
+    """Return ``rest_at`` as floats: at most MAX_ROBOT_ITEMS finite angles within MAX_ANGLE.
+
+    Parameters
+    ----------
+    value : (m,) sequence of float
+        The untrusted rest configuration (rad), one angle per base variable; the count is
+        checked against the system's m when the system is built
+        (:meth:`~snakeplan.schema.problem.Problem.build_system`).
+
+    Returns
+    -------
+    tuple of float
+        The configuration (rad).
+
+    Raises
+    ------
+    InputError
+        When it has more than MAX_ROBOT_ITEMS values, is not a non-empty list of numbers, is
+        not finite or lies outside [-MAX_ANGLE, MAX_ANGLE] rad.
+    """
     n = len(value) if hasattr(value, "__len__") and not isinstance(value, (str, bytes, Mapping)) else -1
     if n > MAX_ROBOT_ITEMS:
         raise InputError(f"rest_at has {n} values, more than {MAX_ROBOT_ITEMS} (snakeplan's bound on the base "
@@ -191,20 +358,64 @@ def check_rest(value) -> tuple:
 
 
 def check_period(period, key: str = "period", source="") -> float:
-    """``period`` (s) as a float, if a finite number in [MIN_PERIOD, MAX_PERIOD]."""
+    """Return ``period`` (s) as a float, if a finite number in [MIN_PERIOD, MAX_PERIOD].
+
+    Parameters
+    ----------
+    period : object
+        The untrusted period T (s); the test is :func:`is_finite`.
+    key : str
+        The key or flag in the message (``"gait.period"``, ``"--period"``).
+    source : str or path-like
+        The file (or other source) of the value; ``""`` for none.
+
+    Returns
+    -------
+    float
+        T (s).
+
+    Raises
+    ------
+    InputError
+        ``SOURCE: key KEY: must be finite and in [0.001, 10000] s``, with the value.
+    """
     if not is_finite(period) or not (MIN_PERIOD <= float(period) <= MAX_PERIOD):
         raise input_error(source, key, f"must be finite and in [{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {shown(period)}")
     return float(period)
 
 
 def check_sizes(intervals, degree, cycles, starts, source="", keys=("intervals", "degree", "cycles", "starts")):
-    """Check the sizes of a problem against :mod:`snakeplan.bounds` before anything is built:
-    each in its range, and the intervals the NLP would transcribe (N times the cycles).
+    """Check the sizes of a problem against :mod:`snakeplan.bounds` before anything is built.
+
+    Each is checked in its range (:func:`snakeplan.bounds.check_count`), and so are the
+    intervals the NLP would transcribe (N times the cycles, at most MAX_TRANSCRIBED_INTERVALS).
+
+    Parameters
+    ----------
+    intervals : int
+        Collocation intervals N per cycle, in [4, MAX_INTERVALS].
+    degree : int
+        Polynomial degree, in [1, MAX_DEGREE].
+    cycles : int
+        Number of cycles, in [1, MAX_CYCLES].
+    starts : int
+        Extra random starts, in [0, MAX_STARTS].
+    source : str or path-like
+        The file (or other source) of the values; ``""`` for none.
+    keys : (4,) tuple of str
+        The keys of intervals, degree, cycles and starts in messages.
 
     Returns
     -------
     tuple of int
         (intervals, degree, cycles, starts), integral floats made ints.
+
+    Raises
+    ------
+    InputError
+        When a size is not an integer or is out of its range, or N times the cycles is more
+        than MAX_TRANSCRIBED_INTERVALS (named by the intervals' key, with the NLP's estimated
+        number of variables).
     """
     k_n, k_d, k_c, k_s = keys
     n = check_count(intervals, MAX_INTERVALS, k_n, source, low=4)

@@ -21,7 +21,8 @@ import numpy as np
 
 from ..errors import InputError, SnakeplanError
 from ..files import atomic_path
-from ..solution import load_json, save_json
+from ..files import load_json, write_json
+from ..solution import SCHEMA as SOLUTION_SCHEMA
 from .table import read_table, row_from_result
 
 SCHEMA = "snakeplan.sweep/1"
@@ -73,13 +74,13 @@ class SweepFolder:
             self.points.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError(f"{self.dir}: cannot use as the sweep folder ({exc.strerror or exc})") from None
-        save_json(path, manifest)
+        write_json(path, manifest)
 
     def finished(self, pid: str, sha: str):
         """(table row, sweep block) of a point finished from the same point problem, or None."""
         for path, schema in ((self.solution(pid), None), (self.record(pid), POINT_SCHEMA)):
             if path.exists():
-                block = (load_json(path, schema) if schema else load_json(path)).get("sweep", {})
+                block = load_json(path, schema or SOLUTION_SCHEMA).get("sweep", {})
                 row = block.get("row", {})
                 # a worker that died is not the point's result: solve it again
                 if block.get("sha256") == sha and row.get("status") in FINISHED \
@@ -90,7 +91,7 @@ class SweepFolder:
 
     def warm(self, pid: str) -> dict:
         """What a neighbour continues from: the point's solution file and its NLP iterate."""
-        data = load_json(self.solution(pid))
+        data = load_json(self.solution(pid), SOLUTION_SCHEMA)
         data.pop("sweep", None)
         warm = {"id": pid, "solution": data, "x": None, "lam_x": None, "lam_g": None}
         if self.iterate(pid).exists():
@@ -113,7 +114,7 @@ class SweepFolder:
                 np.savez(fh, x=np.asarray(w["x"]), lam_x=np.asarray(w["lam_x"]), lam_g=np.asarray(w["lam_g"]))
         if sol is not None:
             try:
-                save_json(self.solution(pid), {**sol, "sweep": block})
+                write_json(self.solution(pid), {**sol, "sweep": block})
             except SnakeplanError as exc:  # NaN/Inf in the last iterate: keep the record, not the file
                 row = {**row, "file": "", "message": f"{row.get('message') or ''} (no solution file: {exc})".strip()}
                 block["row"] = row
@@ -121,7 +122,7 @@ class SweepFolder:
             else:
                 self.record(pid).unlink(missing_ok=True)
         if sol is None:
-            save_json(self.record(pid), {"schema": POINT_SCHEMA, "sweep": block})
+            write_json(self.record(pid), {"schema": POINT_SCHEMA, "sweep": block})
             self.solution(pid).unlink(missing_ok=True)  # an older file of this point is not its result
             if not own:
                 self.iterate(pid).unlink(missing_ok=True)

@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
-from ..errors import InputError, did_you_mean, shown, unknown_name
+from ..errors import InputError, did_you_mean, input_error, shown, unknown_name
 from ..mechanics.system import MixedSystem
 from . import robots
 
@@ -370,3 +370,20 @@ def free_three_link(**params) -> MixedSystem:
         When a parameter is unknown or not valid.
     """
     return get("free_three_link", params)
+
+
+def from_data(data: dict, source="<file>"):
+    """The system a solution or plan file names (a built-in with its parameters, or the
+    robot defined in the file)."""
+    try:
+        sysd = data["system"]
+        if sysd.get("robot") is not None:
+            from .custom import robot_from_data
+
+            return robot_from_data(sysd["name"], sysd["robot"], source=str(source))
+        try:
+            return get(sysd["name"], sysd["params"])
+        except InputError as exc:  # the registry's message names the parameter, not the file
+            raise input_error(source, "system", str(exc)) from None
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise InputError(f"{source}: no valid system in the file ({type(exc).__name__}: {exc})") from None
