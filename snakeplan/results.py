@@ -10,9 +10,11 @@ leaves what was at the path as it was.
 
 from __future__ import annotations
 
+import dataclasses
 import os
+from dataclasses import dataclass
 
-from .errors import SnakeplanError
+from .errors import OptimumError, SnakeplanError
 
 #: The NLP's predicted displacement must match the re-simulation within this (m, m, rad).
 PREDICTION_TOL = 1e-4
@@ -75,3 +77,109 @@ def optimum_failure(problem, sol, m) -> str | None:
         return (f"the optimizer found a {m.family} gait, not the requested {problem.family} one; try extra "
                 "random starts (--starts 5) or another period or limits")
     return None
+
+
+@dataclass(frozen=True)
+class Certified:
+    """What became of a result: the file written, its verification, and its verdict.
+
+    Attributes
+    ----------
+    path : str
+        The file written: the output asked for, or ``STEM.failed.json`` beside a successful
+        file that a failed result never replaces.
+    report : VerificationReport or None
+        The independent verification of the file as written (None when not asked for).
+    failure : str or None
+        Why the result is not a usable optimum, in words (None if it is).
+    prediction_error : float
+        The largest difference between the NLP's predicted displacement and the
+        re-simulated one (m or rad); 0 for a plan (its legs are checked by ``verify``).
+    """
+
+    path: str
+    report: object
+    failure: str | None
+    prediction_error: float = 0.0
+
+    def raise_for_outcome(self, name: str | None = None) -> None:
+        """Raise the error of a result that is not a verified, usable optimum.
+
+        Parameters
+        ----------
+        name : str, optional
+            The problem's name, put before the message.
+
+        Raises
+        ------
+        OptimumError
+            The solver failed, or its optimum is not what was asked for (exit 3).
+        SnakeplanError
+            The file failed its verification, or the NLP's prediction disagrees with the
+            re-simulation beyond :data:`PREDICTION_TOL` (exit 1).
+        """
+        prefix = f"{name}: " if name else ""
+        if self.failure is not None:
+            raise OptimumError(prefix + self.failure)
+        if self.report is not None and not self.report.verified:
+            bad = ", ".join(c.name for c in self.report.checks if not c.passed)
+            raise SnakeplanError(f"{prefix}{self.path} failed its independent verification ({bad})")
+        if self.prediction_error > PREDICTION_TOL:
+            raise SnakeplanError(f"{prefix}the NLP's displacement disagrees with the re-simulation by "
+                                 f"{self.prediction_error:.1e} (tolerance {PREDICTION_TOL:g}); try more intervals "
+                                 "(--intervals)")
+
+
+def certify(sol, out: str, *, force: bool = False, inputs=(), verify_it: bool = True, verifier=None) -> Certified:
+    """Judge a gait solution, write it and verify the file: the policy every command shares.
+
+    The solution is re-simulated; a solution that did not converge, or whose optimum is
+    motionless or of another family, is written as failed (never over a successful file);
+    any other is written through a temporary file that is verified before it is put in
+    place (:func:`write_certified`).
+
+    Parameters
+    ----------
+    sol : Solution
+        The result of :func:`snakeplan.solve`.
+    out : str
+        The output path asked for.
+    force : bool
+        Replace a link or a file of another kind at ``out``.
+    inputs : sequence of str
+        Files the command read, which ``out`` must not replace.
+    verify_it : bool
+        Verify the written file independently.
+    verifier : Verifier, optional
+        A verification process started with the command.
+
+    Returns
+    -------
+    Certified
+
+    Raises
+    ------
+    SnakeplanError
+        The curve cannot be re-simulated (the file is then written marked failed).
+    """
+    pred = sol.predicted["displacement"]
+    try:
+        m = sol.motion
+    except SnakeplanError as exc:  # the curve cannot be re-simulated: write it, marked failed
+        why = " ".join(str(exc).split())
+        sol = dataclasses.replace(sol, success=False, detail=f"the solution could not be re-simulated: {why}")
+        target = failed_target(out)
+        sol.save(target)
+        raise SnakeplanError(f"{sol.problem.name}: the solution could not be re-simulated ({why}); "
+                             f"wrote {target}") from None
+    if not sol.success:
+        worst = ", ".join(f"{k} ({v:.1e})" for k, v in sol.most_violated()) or "none"
+        failure = f"the solver did not converge ({sol.return_status}); most violated: {worst}"
+    else:
+        failure = optimum_failure(sol.problem, sol, m)
+    if failure is not None:
+        out = failed_target(out)
+        failure += f"; {out} is {'marked failed' if not sol.success else 'written'}"
+    err = max(abs(pred[k] - v) for k, v in m.displacement.as_dict().items())
+    report = write_certified(out, sol.to_dict(), force=force, inputs=inputs, verify_it=verify_it, verifier=verifier)
+    return Certified(str(out), report, failure, float(err))

@@ -8,6 +8,7 @@ import numpy as np
 from .. import lie
 from .._version import __version__
 from ..files import write_json
+from ..results import Certified, failed_target, write_certified
 from ..solution import SCHEMA, problem_sha256
 from .problem import Plan, PlanProblem
 
@@ -78,3 +79,33 @@ def plan_to_dict(pl: Plan) -> dict:
 def save_plan(pl: Plan, path) -> None:
     """Write the plan file atomically (NaN/Inf refused)."""
     write_json(path, plan_to_dict(pl))
+
+
+def certify_plan(pl, out: str, *, force: bool = False, inputs=(), verify_it: bool = True, verifier=None,
+                 data: dict | None = None) -> Certified:
+    """Write a plan and verify the file, as :func:`snakeplan.results.certify` does for a gait solution.
+
+    Parameters
+    ----------
+    pl : Plan
+        The result of :func:`snakeplan.planning.plan`.
+    out : str
+        The output path asked for.
+    force, inputs, verify_it, verifier
+        As for :func:`snakeplan.results.certify`.
+    data : dict, optional
+        ``plan_to_dict(pl)``, when the caller has it already.
+
+    Returns
+    -------
+    Certified
+        A plan that reached no goal is written marked failed (``failure`` says why) and not
+        verified.
+    """
+    data = plan_to_dict(pl) if data is None else data
+    if not pl.success:
+        out = failed_target(out)
+        write_json(out, data, force=force, inputs=inputs)
+        return Certified(str(out), None, f"{pl.message}; wrote {out} (marked failed)")
+    report = write_certified(out, data, force=force, inputs=inputs, verify_it=verify_it, verifier=verifier)
+    return Certified(str(out), report, None)
