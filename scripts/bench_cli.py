@@ -49,7 +49,7 @@ def cli_wall(problem: str, folder: str, repeats: int) -> float:
 def import_time() -> float:
     """Wall time (s) of importing what `snakeplan solve` needs, in a fresh process."""
     code = ("import time; t = time.perf_counter(); import snakeplan as sp; sp.solve; sp.load_problem; "
-            "import snakeplan.verify; print(time.perf_counter() - t)")
+            "import snakeplan.verification; print(time.perf_counter() - t)")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, env=CHILD_ENV)  # writes the cache
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=CHILD_ENV).stdout
     return float(out.strip())
@@ -59,7 +59,7 @@ def steps(problem_name: str, folder: str) -> dict:
     """Seconds per step of one solve in this process (caches cleared: a cold NLP build)."""
     from snakeplan.ocp import clear_caches
     from snakeplan.problems import load_problem
-    from snakeplan.verify import verify
+    from snakeplan.verification import verify
 
     solve_mod = importlib.import_module("snakeplan.ocp.solve")
     spent = {"seed search": 0.0, "transcription": 0.0}

@@ -44,7 +44,7 @@ from snakeplan.planning import (  # noqa: E402
     save_plan,
     steady_reference,
 )
-from snakeplan.verify import verify  # noqa: E402
+from snakeplan.verification import verify  # noqa: E402
 
 
 def main(argv=None):

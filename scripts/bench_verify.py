@@ -23,13 +23,13 @@ import statistics
 import tempfile
 import time
 
-import snakeplan.verify as verify_module
-from snakeplan import verify_sim
+import snakeplan.verification.checks as verify_module
+from snakeplan.verification import resimulation as verify_sim
 from snakeplan.cli import main
 from snakeplan.files import load_json
 from snakeplan.solution import SCHEMA
 from snakeplan.systems import from_data as system_from_data
-from snakeplan.verify import verify
+from snakeplan.verification import verify
 
 TARGET = 0.3  # s, at N = 60 (the issue "A solve costs little more than IPOPT")
 PROBLEMS = ("vis-kinodynamic-x", "vis-kinematic-x")

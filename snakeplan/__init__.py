@@ -33,6 +33,8 @@ _EXPORTS = {
     "Displacement": "simulate", "FamilyTolerances": "simulate", "Motion": "simulate", "classify": "simulate",
     "evaluate": "simulate",
     "Solution": "solution",
+    "verify": "verification", "VerificationReport": "verification", "VerifyTolerances": "verification",
+    "plan": "planning", "Plan": "planning", "PlanProblem": "planning", "load_plan_problem": "planning",
 }
 
 __all__ = ["__version__", *_EXPORTS]

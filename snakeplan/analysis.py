@@ -1,5 +1,7 @@
-"""Analysis on the base space: height and gamma functions, Delta_rho, the rho_dot = 0
-direction fields and the singular configurations, all read from the reduction.
+"""Analysis on the base space: height, gamma and direction fields, singular configurations.
+
+The height and gamma functions, Delta_rho, the rho_dot = 0 direction fields and the
+singular configurations, all read from the reduction.
 
 Functions take base points ``r`` of shape (n, m) (or (m,)) and return numpy arrays; they
 evaluate the CasADi Functions of :class:`~snakeplan.mechanics.reduction.ReducedDynamics`
@@ -30,7 +32,8 @@ def _map(fn, r: np.ndarray) -> np.ndarray:
     """Evaluate (the first output of) a CasADi Function of r at n points: (n, rows, cols).
 
     Maps are cached per function and size: building one costs more than evaluating it at a
-    few points, and tracing curves evaluates one point at a time."""
+    few points, and tracing curves evaluates one point at a time.
+    """
     n = r.shape[0]
     maps = _MAPS.setdefault(fn, {})
     if n not in maps:
@@ -42,8 +45,28 @@ def _map(fn, r: np.ndarray) -> np.ndarray:
 
 
 def rcond_K(system, r) -> np.ndarray:
-    """Inverse condition number of K(r) = [omega_xi; Omega^T I] at base points ``r``
-    (n, m), shape (n,); 0 where the reconstruction is singular."""
+    """Return the inverse condition number of K(r) = [omega_xi; Omega^T I] at base points ``r``.
+
+    The ratio of the smallest to the largest singular value of the (3, 3) matrix K, in
+    [0, 1]; 0 where the reconstruction is singular (also where K is zero or the ratio is NaN).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system, whose reduction gives K.
+    r : (n, m) or (m,) array_like
+        Base points (rad).
+
+    Returns
+    -------
+    (n,) ndarray
+        rcond(K) at each point.
+
+    Raises
+    ------
+    InputError
+        When ``r`` does not have m columns.
+    """
     K = _map(system.reduced.K, _points(system, r))
     s = np.linalg.svd(K, compute_uv=False)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -61,10 +84,28 @@ def _require_planar_momentum(system, what: str):
 
 
 def height_functions(system, r) -> np.ndarray:
-    """F^i(r) = dA^i_1/dr2 - dA^i_2/dr1, i = 1..3, shape (n, 3).
+    """Return the height functions F^i(r) = dA^i_1/dr2 - dA^i_2/dr1, i = 1..3, shape (n, 3).
 
     With this sign, I_GEO^i over a gait equals the integral of F^i over the region it
-    encloses counter-clockwise (DESIGN §3; the paper's F has the opposite sign).
+    encloses counter-clockwise (DESIGN §3; the paper's F has the opposite sign). So F
+    integrated over an area of the base (rad^2) gives (m, m, rad).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with a two-dimensional base (m = 2).
+    r : (n, 2) or (2,) array_like
+        Base points (rad).
+
+    Returns
+    -------
+    (n, 3) ndarray
+        F^1, F^2, F^3 at each point.
+
+    Raises
+    ------
+    InputError
+        When the base is not two-dimensional, or ``r`` does not have m columns.
     """
     red = system.reduced
     if red.height is None:
@@ -87,14 +128,34 @@ _H_MAX_PANELS = 128
 
 
 def integrating_factor(system, r) -> np.ndarray:
-    """h(r) = exp(-integral of sigma_p_rdot . dr from 0 to r), shape (n,), accurate over the
-    whole base box (see H_PANEL_NODES).
+    """Return the integrating factor h(r) = exp(-integral of sigma_p_rdot . dr from 0 to r), shape (n,).
+
+    Accurate over the whole base box (see H_PANEL_NODES); h(0) = 1, and h is identically 1
+    when the momentum is unscaled (no integrating factor exists).
 
     The path is the straight segment from 0, or, where that passes within H_MIN_CLEARANCE of
     a singular configuration, two segments through a waypoint beside it. h is path
     independent (curl(sigma_p_rdot) = 0, checked when the system is built, and the loop
     integral around each singular configuration vanishes: tests/test_analysis.py). NaN only
     where neither path is resolved (r itself at a singular configuration).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with one momentum variable (l - k = 1) and a two-dimensional base.
+    r : (n, 2) or (2,) array_like
+        Base points (rad).
+
+    Returns
+    -------
+    (n,) ndarray
+        h at each point (dimensionless, > 0), NaN where the path is not resolved.
+
+    Raises
+    ------
+    InputError
+        When the system has not exactly one momentum variable or its base is not
+        two-dimensional, or ``r`` does not have m columns.
     """
     red = _require_planar_momentum(system, "the integrating factor h")
     pts = _points(system, r)
@@ -117,8 +178,11 @@ def integrating_factor(system, r) -> np.ndarray:
 
 
 def _ln_h_segments(red, sing, a, b):
-    """(-integral of sigma_p_rdot . dr along the segments a_i -> b_i (n,), their clearance
-    from the singular configurations (n,)), by graded composite Gauss-Legendre."""
+    """Return the -integral of sigma_p_rdot . dr along the segments a_i -> b_i and their clearance.
+
+    Both are (n,): the increments of ln h, and the distances of the segments from the
+    singular configurations ``sing`` (rad); by graded composite Gauss-Legendre.
+    """
     d = b - a
     length = np.linalg.norm(d, axis=1)
     clearance = np.full(a.shape[0], np.inf)
@@ -145,8 +209,30 @@ def _ln_h_segments(red, sing, a, b):
 
 
 def gamma_functions(system, r) -> np.ndarray:
-    """G^i(r) = Gamma_bar^i(r) = Gamma^i(r) / h(r), i = 1..3, shape (n, 3) (one momentum
-    variable), with h from :func:`integrating_factor`."""
+    """Return the gamma functions G^i(r) = Gamma_bar^i(r) = Gamma^i(r) / h(r), i = 1..3, shape (n, 3).
+
+    For one momentum variable, with h from :func:`integrating_factor` on a two-dimensional
+    base; on a base of another dimension, the reduction's symbolic Gamma_bar; with the
+    momentum unscaled, Gamma itself (h = 1).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with one momentum variable (l - k = 1).
+    r : (n, m) or (m,) array_like
+        Base points (rad).
+
+    Returns
+    -------
+    (n, 3) ndarray
+        G^1, G^2, G^3 at each point.
+
+    Raises
+    ------
+    InputError
+        When the system has not exactly one momentum variable, or ``r`` does not have m
+        columns.
+    """
     red = system.reduced
     if red.n_p != 1:
         raise InputError(f"gamma functions need one momentum variable; {system.name} is {system.kind}")
@@ -160,8 +246,29 @@ def gamma_functions(system, r) -> np.ndarray:
 
 
 def sigma_bar(system, r) -> np.ndarray:
-    """Sigma_bar(r) = h(r) sigma_rdot_rdot(r), symmetric, shape (n, m, m), with h from
-    :func:`integrating_factor`."""
+    """Return Sigma_bar(r) = h(r) sigma_rdot_rdot(r), symmetric, shape (n, m, m).
+
+    With h from :func:`integrating_factor`; sigma_rdot_rdot is made symmetric
+    ((S + S^T) / 2) first. rho_dot = rdot^T Sigma_bar rdot, eq. (10).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with one momentum variable (l - k = 1) and a two-dimensional base.
+    r : (n, 2) or (2,) array_like
+        Base points (rad).
+
+    Returns
+    -------
+    (n, 2, 2) ndarray
+        Sigma_bar at each point.
+
+    Raises
+    ------
+    InputError
+        When the system has not exactly one momentum variable or its base is not
+        two-dimensional, or ``r`` does not have m columns.
+    """
     red = _require_planar_momentum(system, "Sigma_bar")
     pts = _points(system, r)
     S = _map(red.sigma_rdot_rdot, pts)
@@ -170,23 +277,59 @@ def sigma_bar(system, r) -> np.ndarray:
 
 
 def delta_rho(system, r) -> np.ndarray:
-    """Delta_rho = Sigma_bar_12^2 - Sigma_bar_11 Sigma_bar_22, shape (n,).
+    """Return Delta_rho = Sigma_bar_12^2 - Sigma_bar_11 Sigma_bar_22, shape (n,).
 
     Where Delta_rho < 0, rdot^T Sigma_bar rdot is sign-definite: no base velocity keeps rho
     constant, so no purely kinematic gait passes there.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with one momentum variable (l - k = 1) and a two-dimensional base.
+    r : (n, 2) or (2,) array_like
+        Base points (rad).
+
+    Returns
+    -------
+    (n,) ndarray
+        Delta_rho at each point.
+
+    Raises
+    ------
+    InputError
+        As :func:`sigma_bar`.
     """
     S = sigma_bar(system, r)
     return S[:, 0, 1] ** 2 - S[:, 0, 0] * S[:, 1, 1]
 
 
 def kinematic_directions(system, r) -> np.ndarray:
-    """The two unit directions v with v^T Sigma_bar v = 0 at each point, shape (n, 2, 2).
+    """Return the two unit directions v with v^T Sigma_bar v = 0 at each point, shape (n, 2, 2).
 
     ``out[:, j]`` is field j (j = 0: root with +sqrt(Delta_rho), 1: with -sqrt); NaN where
     Delta_rho < 0. Each field is defined up to sign; the first non-zero component is made
     positive-oriented consistently by choosing the better-conditioned of the two formulas.
     The directions are those of sigma_rdot_rdot = Sigma_bar / h (h > 0), which is ~20x
-    cheaper to evaluate than Sigma_bar with its quadrature of ln h.
+    cheaper to evaluate than Sigma_bar with its quadrature of ln h. NaN also where
+    sigma_rdot_rdot is zero (every direction keeps rho constant).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with one momentum variable (l - k = 1) and a two-dimensional base.
+    r : (n, 2) or (2,) array_like
+        Base points (rad).
+
+    Returns
+    -------
+    (n, 2, 2) ndarray
+        ``out[i, j]`` is the unit vector of field j at point i (components along r1, r2).
+
+    Raises
+    ------
+    InputError
+        When the system has not exactly one momentum variable or its base is not
+        two-dimensional, or ``r`` does not have m columns.
     """
     red = _require_planar_momentum(system, "kinematic directions")
     S = _map(red.sigma_rdot_rdot, _points(system, r))
@@ -211,9 +354,38 @@ def kinematic_directions(system, r) -> np.ndarray:
 
 
 def kinematic_curve(system, r0, direction, length: float, step: float = 1e-3):
-    """Integral curve of the rho_dot = 0 direction fields from ``r0`` (rad), arc length
-    ``length`` (rad), starting along the field direction closest to ``direction`` (2,) and
-    keeping the direction continuous. Returns points (n, 2); stops where Delta_rho < 0.
+    """Return an integral curve of the rho_dot = 0 direction fields from ``r0``.
+
+    The curve starts along the field direction closest to ``direction`` and keeps the
+    direction continuous: at every step it follows the field (of
+    :func:`kinematic_directions`) closest to the previous direction, oriented along it. It
+    stops where Delta_rho < 0 (there the field is undefined and the remaining points repeat
+    the last one). Integrated by :func:`scipy.integrate.solve_ivp` in arc length (rtol
+    1e-10, atol 1e-12, integrator steps of at most 50 times ``step``).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with one momentum variable (l - k = 1) and a two-dimensional base.
+    r0 : (2,) array_like
+        Start point (rad).
+    direction : (2,) array_like
+        Initial direction (any non-zero length).
+    length : float
+        Arc length of the curve (rad).
+    step : float
+        Arc length between output points (rad).
+
+    Returns
+    -------
+    (n, 2) ndarray
+        The points, n = max(2, int(length / step) + 1), evenly spaced in arc length.
+
+    Raises
+    ------
+    InputError
+        When the system has not exactly one momentum variable or its base is not
+        two-dimensional.
     """
     from scipy.integrate import solve_ivp
 
@@ -245,9 +417,12 @@ def kinematic_curve(system, r0, direction, length: float, step: float = 1e-3):
 class SingularConfiguration:
     """A configuration where the constraints lose rank (or K is singular).
 
+    Frozen; :func:`singular_configurations` finds them.
+
     Attributes
     ----------
-    r : (m,) rad
+    r : (m,) tuple of float
+        The configuration (rad).
     dimension : int
         Local dimension of the singular set through r: 0 for an isolated point,
         1 for a point on a curve of singular configurations, ...
@@ -263,8 +438,21 @@ def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[
     Seeds on a ``grid``^m lattice where rcond(K) is small are refined together by
     Gauss-Newton on the k x k minors of omega_xi (least-norm steps, so seeds on a curve of
     singular configurations land on the curve); converged points (all minors < tol,
-    relative) are merged within 1e-6 rad, and each is labelled with the local dimension of
-    the singular set (m - rank of the minors' Jacobian). Results are cached on the system.
+    relative) are merged within MERGE_RADIUS = 1e-4 rad (across the faces of a box that is
+    one turn), and each is labelled with the local dimension of the singular set: the number
+    of null directions of the minors' Jacobian (at most m - its rank) along which the set
+    extends. Results are cached on the system, per ``grid`` and ``tol``.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system; its base box is :attr:`~snakeplan.mechanics.system.MixedSystem.base_bounds`
+        (a coordinate whose box is one full turn is an angle on a circle: iterates wrap
+        across its faces).
+    grid : int
+        Seeds per base variable; those where rcond(K) < 0.25 are refined.
+    tol : float
+        Largest minor (relative to the minors' typical size) of a converged point.
 
     Returns
     -------
@@ -313,8 +501,10 @@ def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[
 
 
 def _minors(fn, r, typical):
-    """The constraint minors phi (n, q) and their Jacobians (n, q, m) at the points r (n, m),
-    relative to their typical size."""
+    """Return the constraint minors phi (n, q) and their Jacobians (n, q, m) at the points r (n, m).
+
+    Both relative to the minors' typical size ``typical``.
+    """
     n = r.shape[0]
     out = fn.map(n)(r.T)
     phi = np.array(out[0].full()).reshape(-1, n).T / typical
@@ -323,8 +513,10 @@ def _minors(fn, r, typical):
 
 
 def _gauss_newton(fn, r, typical, into_box, iterations: int = 60):
-    """Gauss-Newton on the minors with least-norm steps (a point near a curve of singular
-    configurations lands on the curve, not along it)."""
+    """Run Gauss-Newton on the minors with least-norm steps.
+
+    A point near a curve of singular configurations lands on the curve, not along it.
+    """
     for _ in range(iterations):
         if r.shape[0] == 0:
             break
@@ -342,12 +534,15 @@ PROBE_STEP = 1e-2
 
 
 def _local_dimension(fn, r, J, typical, into_box, tol) -> int:
-    """The dimension of the singular set through ``r``: the number of null directions of
-    the minors' Jacobian J (q, m) along which it extends. The rank alone overstates it at a
+    """Return the dimension of the singular set through ``r``.
+
+    It is the number of null directions of the minors' Jacobian J (q, m) along which the set
+    extends. The rank alone overstates it at a
     degenerate isolated point, where J loses rank too (the VIS at L = R = 1 has one at
     (-pi, -pi): J of rank 1, the set a point). So from PROBE_STEP along each null direction
     Gauss-Newton goes back to the set: it lands about PROBE_STEP away where the set extends,
-    and back on ``r`` where it is a point."""
+    and back on ``r`` where it is a point.
+    """
     sv, vt = np.linalg.svd(J)[1:]
     rank = int(np.sum(sv > 1e-8 * max(float(sv.max(initial=0.0)), 1e-300)))
     null = vt[rank:]
@@ -369,9 +564,12 @@ MERGE_RADIUS = 1e-4
 
 
 def _cluster_representatives(points, residual, period) -> np.ndarray:
-    """Indices of one point per cluster of ``points`` (n, m) within MERGE_RADIUS of each
-    other (differences wrapped by ``period`` (m,), inf where a coordinate does not wrap):
-    the one with the smallest ``residual``, in the order of first appearance."""
+    """Return the indices of one point per cluster of ``points`` (n, m).
+
+    A cluster is points within MERGE_RADIUS of each other (differences wrapped by ``period``
+    (m,), inf where a coordinate does not wrap); its point is the one with the smallest
+    ``residual``. The indices are in the order of first appearance (sorted).
+    """
     order = np.argsort(residual, kind="stable")
     keep: list[int] = []
     for i in order:
@@ -386,13 +584,28 @@ def _cluster_representatives(points, residual, period) -> np.ndarray:
 
 
 def keep_out_points(system, margin: float, lo: float, hi: float) -> np.ndarray:
-    """Singular configurations (and their 2 pi images) within ``margin`` of the box
-    [lo, hi]^m, as points (n, m) whose discs of radius ``margin`` make the keep-out region.
+    """Return the singular configurations (and their 2 pi images) within ``margin`` of the box [lo, hi]^m.
 
+    They are points (n, m) whose discs of radius ``margin`` make the keep-out region.
     Isolated points are kept as found. Where the singular set is a curve (e.g. the
     snakeboard's phi = +-pi/2, the wheeled snake's alpha1 = -alpha2), it is re-sampled on a
     seed grid fine enough that the discs around the samples cover a tube of radius
-    >= 0.97 margin around the curve, and thinned to about margin / 4 apart."""
+    >= 0.97 margin around the curve, and thinned to about margin / 4 apart.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system (:func:`singular_configurations`).
+    margin : float
+        Keep-out radius (rad), ``limits.singularity_margin``; with 0 no point is returned.
+    lo, hi : float
+        The box [lo, hi] of every base variable (rad): the joint limits.
+
+    Returns
+    -------
+    (n, m) ndarray
+        The centres of the keep-out discs (rad); n may be 0.
+    """
     found = singular_configurations(system)
     curves = margin > 0 and any(sc.dimension > 0 for sc in found)
     if curves:
@@ -415,7 +628,32 @@ def keep_out_points(system, margin: float, lo: float, hi: float) -> np.ndarray:
 
 
 def base_grid(system, n: int = 101, bounds=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A regular grid over the base box (2-D bases): (R1, R2, points (n*n, 2))."""
+    """Return a regular grid over the base box (2-D bases): (R1, R2, points (n*n, 2)).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with a two-dimensional base.
+    n : int
+        Points per axis, in [2, MAX_GRID] (checked first: the grid costs n^2 model
+        evaluations).
+    bounds : ((float, float), (float, float)) or None
+        The box ((r1 low, r1 high), (r2 low, r2 high)) (rad); None for the system's
+        :attr:`~snakeplan.mechanics.system.MixedSystem.base_bounds`.
+
+    Returns
+    -------
+    R1, R2 : (n, n) ndarray
+        Coordinates r1 and r2 of the grid (``numpy.meshgrid`` with ``indexing="xy"``: r1
+        varies along the columns, r2 along the rows) (rad).
+    points : (n*n, 2) ndarray
+        The grid points (r1, r2), in the order of ``R1.ravel()`` (rad).
+
+    Raises
+    ------
+    InputError
+        When the base is not two-dimensional, or ``n`` is not an integer in [2, MAX_GRID].
+    """
     from .bounds import MAX_GRID, check_count
 
     if system.m != 2:

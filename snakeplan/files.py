@@ -353,7 +353,7 @@ def load_json(path, schema: str) -> dict:
     Returns
     -------
     dict
-        The parsed document (its values are checked by the reader: ``verify_schema``).
+        The parsed document (its values are checked by the reader: :mod:`snakeplan.structure`).
     """
     return parse_json(_read_text(path), path, schema)
 

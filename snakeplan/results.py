@@ -27,7 +27,7 @@ def write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool, ve
     """Write ``data`` to ``out`` with its verification report, in one rename: the file is
     written to a temporary path, verified there, the report added, and only then put in
     place, so that an interrupt or a failure leaves what was at ``out`` as it was.
-    ``verifier``: a :class:`~snakeplan.verify_worker.Verifier` started with the command
+    ``verifier``: a :class:`~snakeplan.verification.worker.Verifier` started with the command
     (else the file is verified in this process). Returns the report (None without
     ``verify_it``)."""
     from .files import atomic_path, json_text, write_text
@@ -39,7 +39,7 @@ def write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool, ve
             if verifier is not None:
                 report = verifier.verify(tmp)
             else:
-                from .verify import verify
+                from .verification import verify
 
                 report = verify(tmp)
             data["verification"] = {**data.get("verification", {}), **report.as_dict()}

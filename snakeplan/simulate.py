@@ -53,6 +53,9 @@ REFINE_REGULARITY = 0.05
 class FamilyTolerances:
     """Named tolerances that decide a motion's gait family.
 
+    Frozen; the constructor takes the attributes below (default 1e-6 each,
+    :data:`DEFAULT_FAMILY_TOL`). :func:`classify` reads them.
+
     Attributes
     ----------
     rho : float
@@ -60,7 +63,7 @@ class FamilyTolerances:
     geo : float
         max_i |I_GEO^i| (m, m, rad) at or below which the geometric phase is zero.
     dyn : float
-        max_i |I_DYN^i| at or below which the dynamic phase is zero.
+        max_i |I_DYN^i| (m, m, rad) at or below which the dynamic phase is zero.
     """
 
     rho: float = 1e-6
@@ -74,10 +77,30 @@ FAMILIES = ("kinematic", "dynamic", "kinodynamic", "none")
 
 
 def classify(rho_max_abs: float, I_geo, I_dyn, tol: FamilyTolerances = DEFAULT_FAMILY_TOL) -> str:
-    """The gait family a motion belongs to, by measurement (DESIGN §3).
+    """Return the gait family a motion belongs to, by measurement (DESIGN §3).
 
-    Returns ``"kinematic"`` (rho == 0 all along, with geometric motion), ``"dynamic"``
+    ``"kinematic"`` (rho == 0 all along, with geometric motion), ``"dynamic"``
     (I_GEO == 0, I_DYN != 0), ``"kinodynamic"`` (both non-zero) or ``"none"`` (no phase).
+    "Zero" is at or below the tolerances ``tol``. A motion with rho != 0 whose I_GEO is
+    non-zero but whose I_DYN is zero is ``"kinematic"`` too; one with rho == 0 and I_GEO
+    zero is ``"none"`` whatever I_DYN.
+
+    Parameters
+    ----------
+    rho_max_abs : float
+        max |rho| over the motion.
+    I_geo : (3,) array_like
+        Geometric phase I_GEO at the end of the motion (m, m, rad).
+    I_dyn : (3,) array_like
+        Dynamic phase I_DYN at the end of the motion (m, m, rad).
+    tol : FamilyTolerances
+        The tolerances below which rho, I_GEO and I_DYN count as zero (largest component).
+
+    Returns
+    -------
+    str
+        One of :data:`FAMILIES`: ``"kinematic"``, ``"dynamic"``, ``"kinodynamic"`` or
+        ``"none"``.
     """
     geo = float(np.max(np.abs(I_geo)))
     dyn = float(np.max(np.abs(I_dyn)))
@@ -90,16 +113,40 @@ def classify(rho_max_abs: float, I_geo, I_dyn, tol: FamilyTolerances = DEFAULT_F
 
 @dataclass(frozen=True)
 class Displacement:
-    """Net world-frame displacement g(0)^-1 g(t_end): x, y (m) and theta (rad)."""
+    """Net world-frame displacement g(0)^-1 g(t_end): x, y (m) and theta (rad).
+
+    Frozen; the constructor takes the attributes in this order.
+
+    Attributes
+    ----------
+    x, y : float
+        Translation (m), in the frame of the start pose g(0).
+    theta : float
+        Rotation (rad).
+    """
 
     x: float
     y: float
     theta: float
 
     def as_array(self) -> np.ndarray:
+        """Return the displacement as an array (x, y, theta).
+
+        Returns
+        -------
+        (3,) ndarray
+            x, y (m) and theta (rad).
+        """
         return np.array([self.x, self.y, self.theta])
 
     def as_dict(self) -> dict:
+        """Return the displacement as a dict with keys ``x``, ``y``, ``theta``.
+
+        Returns
+        -------
+        dict of str to float
+            x, y (m) and theta (rad).
+        """
         return asdict(self)
 
 
@@ -107,34 +154,50 @@ class Displacement:
 class Motion:
     """The result of driving the base along a gait.
 
-    Arrays are sampled at the ``n`` times ``t`` (s).
+    Arrays are sampled at the ``n`` times ``t`` (s). Made by :func:`evaluate`; the
+    constructor takes the attributes below (except the properties :attr:`I_geo` and
+    :attr:`I_dyn`).
 
     Attributes
     ----------
-    t : (n,) s
-    r, rdot : (n, m) rad, rad/s
-    rho : (n, n_p)
+    system, gait : str
+        Names of the system and of the gait.
+    cycles : int
+        Number of periods driven.
+    period : float
+        The gait's period T (s).
+    t : (n,) ndarray
+        Sample times (s), from 0 to cycles T.
+    r, rdot : (n, m) ndarray
+        Base configuration (rad) and rates (rad/s).
+    rho : (n, n_p) ndarray
         Scaled momentum (the momentum variable of the reduction; p when unscaled).
-    p : (n, n_p)
+    p : (n, n_p) ndarray
         Generalized non-holonomic momentum.
-    xi : (n, 3)
+    xi : (n, 3) ndarray
         Body velocity (m/s, m/s, rad/s).
-    pose : (n, 3)
+    pose : (n, 3) ndarray
         World pose (x, y, theta) (m, m, rad).
-    I_geo_t, I_dyn_t : (n, 3)
-        Accumulated geometric and dynamic phases (body coordinates).
-    I_geo, I_dyn : (3,)
+    I_geo_t, I_dyn_t : (n, 3) ndarray
+        Accumulated geometric and dynamic phases (body coordinates) (m, m, rad).
+    I_geo, I_dyn : (3,) ndarray
         Their final values.
     displacement : Displacement
+        Net displacement from the start pose to the last one.
     rho_max_abs : float
+        max |rho| over the samples (0 without a momentum variable).
     family : str
+        The measured gait family (:func:`classify` with ``family_tol``).
+    family_tol : FamilyTolerances
+        The tolerances ``family`` was measured with.
     model : str
         ``"reduced"`` or ``"full"``.
     constraint_residual : float
         Full model only: max |omega(q) qdot| along the motion (0 for the reduced model,
         where the constraints hold by construction).
-    tolerance : float
-        The integrator's relative (= absolute) tolerance that held.
+    tolerance : float or None
+        The integrator's relative (= absolute) tolerance that held (:func:`evaluate` sets it;
+        with ``rtol`` and ``atol`` given apart, the relative one).
     """
 
     system: str
@@ -160,14 +223,37 @@ class Motion:
 
     @property
     def I_geo(self) -> np.ndarray:
+        """Geometric phase I_GEO at the end of the motion.
+
+        Returns
+        -------
+        (3,) ndarray
+            The last row of :attr:`I_geo_t` (m, m, rad).
+        """
         return self.I_geo_t[-1]
 
     @property
     def I_dyn(self) -> np.ndarray:
+        """Dynamic phase I_DYN at the end of the motion.
+
+        Returns
+        -------
+        (3,) ndarray
+            The last row of :attr:`I_dyn_t` (m, m, rad).
+        """
         return self.I_dyn_t[-1]
 
     def summary(self) -> dict:
-        """The JSON-ready summary (the ``evaluate --json`` object)."""
+        """Return the JSON-ready summary (the ``evaluate --json`` object).
+
+        Returns
+        -------
+        dict
+            ``system``, ``gait``, ``model``, ``cycles``, ``period`` (s), ``displacement``
+            (:meth:`Displacement.as_dict`), ``phases`` (``I_geo`` and ``I_dyn``, lists of 3),
+            ``family``, ``rho_max_abs``, ``rho_end`` (rho at the last sample, a list of n_p),
+            ``family_tolerances`` and ``constraint_residual``; plain floats and lists.
+        """
         return {
             "system": self.system,
             "gait": self.gait,
@@ -189,8 +275,28 @@ _REGULARITY_FNS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def regularity_along(system, gait, dense: int):
-    """CasADi Functions t -> Hadamard ratio of K(r(t)) (ReducedDynamics.regularity), for one
-    time and mapped over ``dense`` times; cached per gait and system (both weakly)."""
+    """Return CasADi Functions t -> Hadamard ratio of K(r(t)), for one time and mapped over ``dense`` times.
+
+    The ratio is :attr:`ReducedDynamics.regularity
+    <snakeplan.mechanics.reduction.ReducedDynamics.regularity>`, |det K| / prod |K_i|, in
+    [0, 1]. Cached per gait and system (both weakly).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system whose K is evaluated.
+    gait : Gait
+        The base curve r(t).
+    dense : int
+        Number of times of the mapped Function.
+
+    Returns
+    -------
+    one : casadi.Function
+        Scalar time t (s) -> the ratio at r(t).
+    mapped : casadi.Function
+        Times (1, dense) (s) -> the ratios (1, dense).
+    """
     per_system = _REGULARITY_FNS.setdefault(gait, weakref.WeakKeyDictionary())
     if system not in per_system:
         t = ca.SX.sym("t")
@@ -202,8 +308,10 @@ def regularity_along(system, gait, dense: int):
 
 
 def _check_finite(system, gait, t) -> None:
-    """An InputError naming the first time and base variable where the curve (its values,
-    rates or accelerations) is NaN or infinite: a gait undefined there, not a singularity."""
+    """Raise an InputError naming the first time and base variable where the curve is NaN or infinite.
+
+    The curve's values, rates or accelerations: a gait undefined there, not a singularity.
+    """
     for what, values in zip(("value", "rate", "acceleration"), gait.sample(t)):
         bad = ~np.isfinite(np.asarray(values, dtype=float))
         if bad.any():
@@ -216,11 +324,28 @@ _INVPHI = (math.sqrt(5.0) - 1.0) / 2.0  # 1/golden ratio
 
 
 def golden_minimum(f, a: float, b: float, xatol: float = 1e-12) -> tuple[float, float]:
-    """(t, f(t)) of a minimum of ``f`` on [a, b] by golden-section search, to ``xatol``.
+    """Return (t, f(t)) of a minimum of ``f`` on [a, b] by golden-section search, to ``xatol``.
 
     This 1-D refinement is all the regularity check needs; scipy.optimize's bounded
     minimize_scalar does the same, but importing scipy.optimize costs 0.4-0.7 s, more than a
     whole gait solve's IPOPT time. About 50 evaluations bring an interval of 1e-2 s to 1e-12 s.
+    The result is the best of the last two inner points and the ends ``a`` and ``b``.
+
+    Parameters
+    ----------
+    f : callable
+        float -> float, the function to minimize.
+    a, b : float
+        The interval, a < b.
+    xatol : float
+        Width of the interval at which the search stops.
+
+    Returns
+    -------
+    t : float
+        Where the minimum found is.
+    value : float
+        f(t).
     """
     x1, x2 = b - _INVPHI * (b - a), a + _INVPHI * (b - a)
     f1, f2 = f(x1), f(x2)
@@ -238,13 +363,37 @@ def golden_minimum(f, a: float, b: float, xatol: float = 1e-12) -> tuple[float, 
 
 
 def check_regular(system, gait, t_end: float, threshold: float = SINGULAR_REGULARITY, dense: int = 1000) -> None:
-    """Raise :class:`SingularConfigurationError` if the base curve reaches a singular
-    configuration (regularity of K <= threshold) in [0, t_end].
+    """Raise :class:`SingularConfigurationError` if the base curve reaches a singular configuration in [0, t_end].
 
-    The regularity |det K| / prod |K_i| is sampled densely over one period (the curve
-    repeats); every sampled local minimum below ``REFINE_REGULARITY`` is refined by a
-    bounded scalar search, so that a curve passing exactly through a singular point between
-    samples is caught."""
+    Singular is a regularity of K at or below ``threshold``. The regularity
+    |det K| / prod |K_i| is sampled densely over one period (the curve repeats); every
+    sampled local minimum below ``REFINE_REGULARITY`` (the 16 lowest) is refined by a
+    bounded scalar search (:func:`golden_minimum`), so that a curve passing exactly through
+    a singular point between samples is caught. The curve is first checked to be finite at
+    the samples.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system whose K is checked.
+    gait : Gait
+        The base curve.
+    t_end : float
+        End of the motion (s); the samples cover [0, min(t_end, T)].
+    threshold : float
+        Regularity at or below which a configuration counts as singular
+        (:data:`SINGULAR_REGULARITY`).
+    dense : int
+        Number of sample intervals (``dense + 1`` samples).
+
+    Raises
+    ------
+    SingularConfigurationError
+        With the time (s) and the base configuration (rad) of the first singular
+        configuration the motion reaches.
+    InputError
+        When the curve (its values, rates or accelerations) is NaN or infinite at a sample.
+    """
     t = np.linspace(0.0, min(t_end, gait.period), dense + 1)
     _check_finite(system, gait, t)
     fn, fn_dense = regularity_along(system, gait, t.size)
@@ -273,31 +422,46 @@ def evaluate(system, gait, cycles: int = 1, rho0=0.0, *, full_model: bool = Fals
              family_tol: FamilyTolerances = DEFAULT_FAMILY_TOL) -> Motion:
     """Drive the base of ``system`` along ``gait`` and integrate the fiber motion.
 
+    The curve is first checked for singular configurations (:func:`check_regular`). The
+    reduced model integrates rho, eta = ln h, the pose and the phases I_GEO, I_DYN (see the
+    module docstring); the full model integrates g and gdot with the base prescribed, and
+    reports rho = h p, I_GEO from :func:`line_integral_A` and the constraint residual.
+
     Parameters
     ----------
     system : MixedSystem
+        The system (a built-in or a robot; the full model needs one built from bodies and
+        wheels).
     gait : Gait
         Its base dimension must match the system's.
     cycles : int
-        Number of periods, >= 1.
-    rho0 : float or array_like (n_p,)
+        Number of periods, >= 1 (converted with ``int``).
+    rho0 : float or (n_p,) array_like
         Initial (scaled) momentum; default 0.
     full_model : bool
         Integrate the unreduced Lagrange-d'Alembert model instead of (9)-(10).
-    start : (3,)
-        Initial pose (x, y, theta); the displacement is measured relative to it.
+    start : (3,) array_like
+        Initial pose (x, y, theta) (m, m, rad); the displacement is measured relative to it.
     samples_per_cycle : int
         Output samples per period.
     rtol, atol : float, optional
         Integrator tolerances (CVODES); default RTOL/ATOL, or FULL_RTOL/FULL_ATOL for the
-        full model.
+        full model. With neither given, the full model retries with FULL_FALLBACK_TOL, in
+        order, when the integrator fails.
+    family_tol : FamilyTolerances
+        The tolerances that decide the motion's family (:func:`classify`).
 
     Returns
     -------
     Motion
+        The motion, sampled at ``cycles * samples_per_cycle + 1`` times from 0 to cycles T.
 
     Raises
     ------
+    InputError
+        If ``cycles`` < 1, the gait's base dimension differs from the system's, ``rho0`` is
+        not finite, the gait is not defined (NaN or infinite) at a sample of its first period
+        (:func:`check_regular`), or the full model is asked of a system without one.
     SingularConfigurationError
         If the gait reaches a singular configuration.
     IntegrationError
@@ -362,7 +526,10 @@ def _integrate(system, gait, model, make_dae, x0, t_grid, rtol, atol):
 
 
 def _reduced_dae(system, gait):
-    """State (rho, eta = ln h, pose, I_GEO, I_DYN) of the reduced equations along the gait."""
+    """Return the reduced equations along the gait: (t, state, ode).
+
+    The state is (rho, eta = ln h, pose, I_GEO, I_DYN).
+    """
     red = system.reduced
     t = ca.SX.sym("t")
     r, rd, _ = gait.function(t)
@@ -374,7 +541,10 @@ def _reduced_dae(system, gait):
 
 
 def _full_dae(system, gait):
-    """State (g, gdot, integral of xi) of the full model with the base prescribed by the gait."""
+    """Return the full model with the base prescribed by the gait: (t, state, ode).
+
+    The state is (g, gdot, integral of xi).
+    """
     fm = system.full_model
     t = ca.SX.sym("t")
     r, rd, rdd = gait.function(t)
@@ -437,7 +607,31 @@ def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family
 
 
 def line_integral_A(system, gait, t_grid, rtol: float = RTOL, atol: float = ATOL) -> np.ndarray:
-    """I_GEO(t) = integral of -A(r) rdot dt along the gait, on ``t_grid`` (n, 3)."""
+    """Return I_GEO(t) = integral of -A(r) rdot dt along the gait, on ``t_grid`` (n, 3).
+
+    Integrated with CVODES from 0 at ``t_grid[0]``; it depends only on the base curve.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system, whose reduction gives A.
+    gait : Gait
+        The base curve.
+    t_grid : (n,) array_like
+        Increasing times (s).
+    rtol, atol : float
+        Integrator tolerances (relative, absolute).
+
+    Returns
+    -------
+    (n, 3) ndarray
+        I_GEO at the times (body coordinates) (m, m, rad).
+
+    Raises
+    ------
+    IntegrationError
+        If the integrator fails or produces non-finite values.
+    """
     return _integrate(system, gait, "geometric_phase", lambda: _geometric_phase_dae(system, gait), np.zeros(3),
                       np.asarray(t_grid, dtype=float), rtol, atol)
 

@@ -314,7 +314,7 @@ class Solution:
     @classmethod
     def from_data(cls, data: dict, path="<solution data>") -> Solution:
         """A solution from the data of a solution file (``path`` names it in errors)."""
-        from .verify_schema import check_structure
+        from .structure import check_structure
 
         if check_structure(data, path).kind != "solution":
             raise InputError(f"{path}: a plan file, not a solution (read it with snakeplan verify)")

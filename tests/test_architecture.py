@@ -32,8 +32,8 @@ def test_every_import_contract_is_kept():
 
 
 @pytest.mark.parametrize(("module", "line", "broken"), [
-    ("verify_sim.py", "from .ocp import steady", "verify never imports ocp"),
-    ("verify.py", "from . import planning", "verify never imports ocp"),  # (through the planner)
+    ("verification/resimulation.py", "from ..ocp import steady", "verify never imports ocp"),
+    ("verification/checks.py", "from .. import planning", "verify never imports ocp"),  # (through the planner)
     ("solution.py", "from .ocp import solve", "layers"),
     ("errors.py", "from . import lie", "layers"),
     ("lie.py", "import matplotlib", "only plot imports matplotlib"),

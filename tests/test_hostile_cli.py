@@ -403,7 +403,7 @@ def test_an_interrupt_inside_cvodes_is_an_interrupt(tmp_path):
 
 
 def test_an_interrupt_during_verification_leaves_the_existing_file(tmp_path, capsys, monkeypatch):
-    from snakeplan import verify as verify_module
+    from snakeplan.verification import checks as verify_module
     from snakeplan.errors import Interrupted
 
     monkeypatch.chdir(tmp_path)

@@ -3,7 +3,7 @@ names the file (and the key), raised before any system is built or any integrati
 
 Reading (files.load_json): a directory, a FIFO (never opened: it would block), a file too
 large, bytes that are not UTF-8, JSON nested 100 000 deep, millions of empty tables, NaN, a
-key twice. Structure (verify_schema.check_structure): a string or a boolean where a number
+key twice. Structure (structure.check_structure): a string or a boolean where a number
 belongs, an infinite number, samples of different lengths, knots of the wrong shape, a claim
 of absurd size (cycles 1e9), knots and limits of absurd magnitude, negative violations, a
 success without a converged status, collocation points that are not the scheme's, base
@@ -24,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import snakeplan as sp
-import snakeplan.verify as verify_module
+import snakeplan.verification.checks as verify_module
 from snakeplan import bounds, files
 from snakeplan.bounds import (
     MAX_CYCLES,
@@ -34,8 +34,8 @@ from snakeplan.bounds import (
     MAX_TRANSCRIBED_INTERVALS,
 )
 from snakeplan.solution import SCHEMA, Solution, json_schema
-from snakeplan.verify import verify
-from snakeplan.verify_schema import check_structure, collocation_points
+from snakeplan.structure import check_structure, collocation_points
+from snakeplan.verification import verify
 
 
 def load_json(path):

@@ -15,7 +15,8 @@ from scipy.spatial import ConvexHull, QhullError
 
 from snakeplan import obstacles as O
 from snakeplan.errors import InputError
-from snakeplan.verify_plan import obstacle_shape, signed_gaps
+from snakeplan.structure.plan import obstacle_shape
+from snakeplan.verification.plans import signed_gaps
 
 #: exact geometry (numpy vs shapely): round-off
 EXACT = 1e-9

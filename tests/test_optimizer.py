@@ -13,7 +13,7 @@ import snakeplan as sp
 from snakeplan.ocp import Limits, Objective, Problem, solve
 from snakeplan.errors import InputError
 from snakeplan.solution import SOLUTION_FAMILY_TOL, Solution
-from snakeplan.verify import verify
+from snakeplan.verification import verify
 
 #: Intervals of the test problems (accuracy ~1e-5 on the displacement, solves in seconds).
 N = 40

@@ -32,3 +32,17 @@ def test_the_version_has_one_home():
     assert "version" in config["project"]["dynamic"] and "version" not in config["project"]
     assert config["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "snakeplan._version.__version__"}
     assert snakeplan.__version__ == __version__ == version("snakeplan")
+
+
+def test_the_public_api_exports_verify_plan_and_plan_problem_even_after_their_modules_load():
+    """``sp.verify`` is the function, not a module: the verifier's package is
+    ``snakeplan.verification``, so importing it cannot replace the name."""
+    import snakeplan as sp
+    import snakeplan.planning
+    import snakeplan.verification  # noqa: F401
+
+    from snakeplan.planning import PlanProblem, plan
+    from snakeplan.verification import verify
+
+    assert sp.verify is verify and sp.plan is plan and sp.PlanProblem is PlanProblem
+    assert {"verify", "plan", "PlanProblem", "Solution", "solve", "Problem"} <= set(sp.__all__)

@@ -15,7 +15,7 @@ from snakeplan import lie
 from snakeplan.cli import main
 from snakeplan.obstacles import Disc
 from snakeplan.planning import load_plan_problem, plan, plan_to_dict, save_plan
-from snakeplan.verify import verify
+from snakeplan.verification import verify
 
 #: exp, log, power and root are closed forms: exact up to round-off.
 GROUP = 1e-12

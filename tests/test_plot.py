@@ -211,7 +211,7 @@ def test_the_core_never_imports_matplotlib():
     import subprocess
     import sys
 
-    code = ("import sys, snakeplan, snakeplan.cli, snakeplan.verify, snakeplan.ocp, snakeplan.analysis; "
+    code = ("import sys, snakeplan, snakeplan.cli, snakeplan.verification, snakeplan.ocp, snakeplan.analysis; "
             "print('matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr

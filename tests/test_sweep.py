@@ -13,7 +13,7 @@ from snakeplan.files import load_json
 from snakeplan.solution import SCHEMA, Solution
 from snakeplan.sweep import SweepGrid, load_sweep, parse_vary, read_table, run_sweep
 from snakeplan.sweep.point import point_data
-from snakeplan.verify import verify
+from snakeplan.verification import verify
 
 #: The sweep of the tests: L/R of the variable inertia snakeboard (R = 1), purely kinematic
 #: gaits moving along x, at N = 30 (at N = 20 the collocated kinematic gaits reach max |rho|

@@ -19,7 +19,7 @@ import snakeplan as sp
 from snakeplan import lie
 from snakeplan.cli import PREDICTION_TOL, main
 from snakeplan.solution import FEASIBILITY_TOL, SCHEMA, problem_sha256
-from snakeplan.verify import VerifyTolerances, verify
+from snakeplan.verification import VerifyTolerances, verify
 
 #: The fixture's solve: N = 30 and effort 0.2 keep the NLP's prediction within solve's
 #: 1e-4 (measured 3.3e-5; at N = 24, effort 0.1 it misses by 1.2e-3 and solve would say so).
@@ -530,7 +530,7 @@ def _resimulation_args(path):
 
     from snakeplan.files import load_json
     from snakeplan.systems import from_data as system_from_data
-    from snakeplan.verify_sim import Curve
+    from snakeplan.verification.resimulation import Curve
 
     data = load_json(path, SCHEMA)
     system = system_from_data(data, path)
@@ -543,7 +543,7 @@ def _resimulation_args(path):
 def test_the_stacked_integration_agrees_with_each_model_alone_and_with_fewer_calls(solved):
     import numpy as np
 
-    from snakeplan import verify_sim
+    from snakeplan.verification import resimulation as verify_sim
 
     args, tt = _resimulation_args(solved[0])
     red, full = verify_sim.resimulate(*args)
@@ -566,7 +566,7 @@ def test_a_full_model_that_fails_alone_fails_models_only(solved, monkeypatch):
 
     import numpy as np
 
-    from snakeplan import verify_sim
+    from snakeplan.verification import resimulation as verify_sim
 
     monkeypatch.setattr(verify_sim, "_full_initial_state", lambda *a: np.full(6, math.nan))
     report = verify(solved[0])

@@ -10,8 +10,8 @@ import pytest
 
 from snakeplan.errors import InputError
 from snakeplan.ocp import Objective, Problem, solve
-from snakeplan.verify import verify
-from snakeplan.verify_worker import Verifier
+from snakeplan.verification import verify
+from snakeplan.verification.worker import Verifier
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +62,7 @@ def test_no_worker_where_there_is_nothing_to_hide(monkeypatch):
 
 def test_the_worker_answers_one_file_and_exits(solution_file):
     """The protocol: one JSON path in, one JSON line out."""
-    proc = subprocess.run([sys.executable, "-m", "snakeplan.verify_worker"], input=json.dumps(str(solution_file)) + "\n",
+    proc = subprocess.run([sys.executable, "-m", "snakeplan.verification.worker"], input=json.dumps(str(solution_file)) + "\n",
                           capture_output=True, text=True, timeout=120, check=True)
     answer = json.loads(proc.stdout)
     assert answer["report"]["verified"] is True
@@ -74,7 +74,9 @@ def test_the_worker_imports_this_snakeplan_not_one_in_the_current_folder(tmp_pat
     decoy = tmp_path / "snakeplan"
     decoy.mkdir()
     (decoy / "__init__.py").write_text("")
-    (decoy / "verify_worker.py").write_text(
+    (decoy / "verification").mkdir()
+    (decoy / "verification" / "__init__.py").write_text("")
+    (decoy / "verification" / "worker.py").write_text(
         "import sys\n"
         "def main():\n"
         "    sys.stdin.readline()\n"

@@ -112,7 +112,7 @@ def _cmd_show(args) -> int:
     return 0
 
 def _cmd_solve(args) -> int:
-    from ..verify_worker import Verifier
+    from ..verification.worker import Verifier
 
     with Verifier() if not args.no_verify else nullcontext() as verifier:  # its import runs beside the solve
         return _solve_command(args, verifier)
@@ -214,7 +214,7 @@ def _cmd_sweep(args) -> int:
 
 def _cmd_verify(args) -> int:
     from ..problems import load_problem
-    from ..verify import VerifyTolerances, verify
+    from ..verification import VerifyTolerances, verify
 
     tol = VerifyTolerances.with_overrides(_params(args.tol))
     overrides = _problem_overrides(args)

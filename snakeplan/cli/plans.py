@@ -21,7 +21,7 @@ from .common import (
 
 
 def _cmd_plan(args) -> int:
-    from ..verify_worker import Verifier
+    from ..verification.worker import Verifier
 
     with Verifier() if not args.no_verify else nullcontext() as verifier:  # its import runs beside the plan
         return _plan_command(args, verifier)

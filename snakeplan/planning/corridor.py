@@ -38,8 +38,23 @@ REACH_SAMPLES = 9
 
 
 def segment_clearance(obstacle, a, b) -> float:
-    """Exact distance (m) from the segment [a, b] (two (2,) points) to the obstacle; <= 0 if
-    they meet."""
+    """Return the exact distance (m) from the segment [a, b] to the obstacle; <= 0 if they meet.
+
+    Computed with shapely's exact geometry (a segment of one point is that point).
+
+    Parameters
+    ----------
+    obstacle : snakeplan.obstacles.Disc or Polygon
+        The obstacle.
+    a, b : (2,) ndarray
+        The segment's ends (x, y) (m).
+
+    Returns
+    -------
+    float
+        The distance (m): for a disc, from the segment to its centre less its radius; for a
+        polygon, 0 when they meet.
+    """
     import shapely
 
     from ..obstacles import Disc
@@ -51,9 +66,26 @@ def segment_clearance(obstacle, a, b) -> float:
 
 
 def reach(system, limits, keep_out: str) -> float:
-    """The robot's reach (m): 0 for ``origin``; else the largest
-    distance from the body origin of a wheel contact (``wheels``) or of a wheel contact or
-    link end (``body``) over a grid of the joint box."""
+    """Return the robot's reach (m): how far its wheels or links get from the body origin.
+
+    0 for ``origin`` (or a system without a robot drawing); else the largest distance from
+    the body origin of a wheel contact (``wheels``) or of a wheel contact or link end
+    (``body``) over a grid of the joint box (REACH_SAMPLES values per joint).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system (its ``robot`` drawing, None for none).
+    limits : Limits
+        The limits whose joint box (``alpha``) is sampled.
+    keep_out : str
+        ``origin``, ``wheels`` or ``body`` (:data:`snakeplan.planning.KEEP_OUT`).
+
+    Returns
+    -------
+    float
+        The reach (m), >= 0.
+    """
     if keep_out == "origin" or system.robot is None:
         return 0.0
     lo, hi = limits.bounds("alpha", system.m)
@@ -68,16 +100,52 @@ def reach(system, limits, keep_out: str) -> float:
 
 
 def blocked(start, goal, obstacles, width: float) -> list:
-    """The obstacles (1-based indices) that the straight segment start -> goal passes closer
-    than ``width`` (m)."""
+    """Return the obstacles (1-based indices) that the straight segment start -> goal passes closer than ``width``.
+
+    Parameters
+    ----------
+    start, goal : (2,) or (3,) array_like
+        The poses or points; only x, y (m) are used.
+    obstacles : sequence of snakeplan.obstacles.Disc or Polygon
+        The obstacles.
+    width : float
+        The distance (m) the segment must keep (:func:`segment_clearance`).
+
+    Returns
+    -------
+    list of int
+        The 1-based indices of the obstacles nearer the segment than ``width``, in order.
+    """
     a, b = np.asarray(start[:2], dtype=float), np.asarray(goal[:2], dtype=float)
     return [k + 1 for k, ob in enumerate(obstacles) if segment_clearance(ob, a, b) < width]
 
 
 def corridor(start, goal, obstacles, width: float, seed: int = 0):
-    """Waypoints ((K + 1, 2), m) from start to goal (their x, y) whose segments keep at least
-    ``width`` (m) from every obstacle, or None if the start or the goal is nearer an obstacle
-    or OMPL found none in its time.
+    """Find waypoints from start to goal whose segments keep at least ``width`` from every obstacle.
+
+    OMPL's RRT-Connect in a box around the start, the goal and the obstacles (padded by
+    2 width plus the larger of 1 m and a quarter of the widest obstacle's extent), ATTEMPTS
+    attempts of SEARCH_SECONDS each with the seeds ``seed`` + 1, ``seed`` + 2, ...; the path
+    is shortcut, and every segment of it is checked again with exact geometry
+    (:func:`segment_clearance`).
+
+    Parameters
+    ----------
+    start, goal : (2,) or (3,) array_like
+        The poses or points; only x, y (m) are used.
+    obstacles : sequence of snakeplan.obstacles.Disc or Polygon
+        The obstacles (at least one).
+    width : float
+        The distance (m) every point of the corridor keeps from every obstacle.
+    seed : int
+        The seed of OMPL's random generator (the same problem gives the same corridor).
+
+    Returns
+    -------
+    (K + 1, 2) ndarray or None
+        The waypoints (x, y) (m), the first the start's and the last the goal's; None if the
+        start or the goal is nearer an obstacle than ``width`` or OMPL found none in its
+        time.
 
     Raises
     ------
@@ -136,9 +204,24 @@ def corridor(start, goal, obstacles, width: float, seed: int = 0):
 
 
 def waypoint_poses(W, start_heading: float, goal_heading: float) -> np.ndarray:
-    """Poses (K + 1, 3) at the waypoints W (K + 1, 2): the heading turns from the start's to
-    the goal's (the shorter way round) in proportion to the length travelled, so each leg
-    turns a little and its path stays near its chord."""
+    """Return poses at the waypoints, the heading turned in proportion to the length travelled.
+
+    The heading turns from the start's to the goal's (the shorter way round) in proportion
+    to the length travelled, so each leg turns a little and its path stays near its chord;
+    it ends at the goal's heading modulo 2 pi.
+
+    Parameters
+    ----------
+    W : (K + 1, 2) ndarray
+        The waypoints (x, y) (m).
+    start_heading, goal_heading : float
+        The headings (rad) at the first and the last waypoint.
+
+    Returns
+    -------
+    (K + 1, 3) ndarray
+        The poses (x, y, theta) (m, m, rad) at the waypoints.
+    """
     seg = np.linalg.norm(np.diff(W, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)]) / max(float(np.sum(seg)), 1e-300)
     turn = math.remainder(goal_heading - start_heading, 2 * math.pi)

@@ -1,5 +1,8 @@
-"""The plan file: a plan problem as plain data (:func:`plan_problem_to_dict`), a plan in the
-solution format (:func:`plan_to_dict`), written atomically (:func:`save_plan`)."""
+"""The plan file: a plan problem as plain data and a plan in the solution format.
+
+A plan problem as plain data (:func:`plan_problem_to_dict`), a plan in the solution format
+(:func:`plan_to_dict`), written atomically (:func:`save_plan`).
+"""
 
 from __future__ import annotations
 
@@ -14,7 +17,22 @@ from .problem import Plan, PlanProblem
 
 
 def plan_problem_to_dict(pp: PlanProblem) -> dict:
-    """The plan problem as plain data: the base problem and its ``goal`` table."""
+    """Return the plan problem as plain data: the base problem and its ``goal`` table.
+
+    The base problem's tables (:meth:`~snakeplan.schema.problem.Problem.to_dict`) under the
+    plan's name, and a ``goal`` table of the plan's fields (the goal pose as ``pose``,
+    obstacles as their data forms, ``junction`` None for the default).
+
+    Parameters
+    ----------
+    pp : PlanProblem
+        The plan problem.
+
+    Returns
+    -------
+    dict
+        JSON-ready data.
+    """
     d = pp.base.to_dict()
     d["name"] = pp.name
     d["goal"] = {"pose": list(pp.goal), "start": list(pp.start), "families": list(pp.families),
@@ -26,10 +44,24 @@ def plan_problem_to_dict(pp: PlanProblem) -> dict:
 
 
 def plan_to_dict(pl: Plan) -> dict:
-    """A plan in the solution format (DESIGN §5): the whole plan is one closed base curve
-    (collocation = its Hermite knots), sampled and re-simulated from g(0) = identity; the
-    ``plan`` table adds the start and goal poses and the phases. An unsuccessful plan has no
-    curve: status, message and what was tried."""
+    """Return a plan in the solution format (DESIGN §5), as data.
+
+    The whole plan is one closed base curve (collocation = its Hermite knots), sampled and
+    re-simulated from g(0) = identity; the ``plan`` table adds the start and goal poses and
+    the phases. An unsuccessful plan has no curve: status, message and what was tried (and
+    so has the empty plan of a start that is the goal).
+
+    Parameters
+    ----------
+    pl : Plan
+        The plan.
+
+    Returns
+    -------
+    dict
+        The data of a ``snakeplan.solution/1`` file with ``requested_family`` ``"plan"``
+        and a ``plan`` table.
+    """
     pp = pl.problem
     prob = plan_problem_to_dict(pp)
     plan_tab = {"goal": list(pp.goal), "start": list(pp.start), "tolerance": float(pp.tolerance),
@@ -77,7 +109,22 @@ def plan_to_dict(pl: Plan) -> dict:
 
 
 def save_plan(pl: Plan, path) -> None:
-    """Write the plan file atomically (NaN/Inf refused)."""
+    """Write the plan file atomically (NaN/Inf refused).
+
+    Parameters
+    ----------
+    pl : Plan
+        The plan (:func:`plan_to_dict`).
+    path : str or os.PathLike
+        The JSON file to write.
+
+    Raises
+    ------
+    InputError
+        If the target may not be written (:func:`snakeplan.files.write_json`).
+    SnakeplanError
+        If a value is NaN or Inf.
+    """
     write_json(path, plan_to_dict(pl))
 
 

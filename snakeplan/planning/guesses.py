@@ -1,8 +1,10 @@
-"""The curves a phase's NLP starts from: a closed gait moved to start and end at rest at the
-junction (:func:`_rest_start`), traversed backwards (:func:`_reversed`) or shrunk about the
-junction (:func:`_shrunk`), and the purely kinematic polygons traced through the junction
-(:func:`junction_kinematic_seeds`), the nearest of them to a per-cycle target first
-(:func:`_nearest_seeds`)."""
+"""The curves a phase's NLP starts from.
+
+A closed gait moved to start and end at rest at the junction (:func:`_rest_start`),
+traversed backwards (:func:`_reversed`) or shrunk about the junction (:func:`_shrunk`), and
+the purely kinematic polygons traced through the junction (:func:`junction_kinematic_seeds`),
+the nearest of them to a per-cycle target first (:func:`_nearest_seeds`).
+"""
 
 from __future__ import annotations
 
@@ -16,9 +18,12 @@ from ..ocp.seeds import trace_kinematic
 
 
 def _rest_start(gait, junction, knots: int) -> HermiteGait:
-    """A guess at rest at the junction: the closed curve shifted so that its point nearest
-    the junction lands on it, restarted there, and time-warped with
-    phi(t) = t - T/(2 pi) sin(2 pi t / T) so that it starts and ends with zero rate."""
+    """Return a guess at rest at the junction.
+
+    The closed curve shifted so that its point nearest the junction lands on it, restarted
+    there, and time-warped with phi(t) = t - T/(2 pi) sin(2 pi t / T) so that it starts and
+    ends with zero rate.
+    """
     T = gait.period
     ts = np.linspace(0.0, T, 400, endpoint=False)
     r, _, _ = gait.sample(ts)
@@ -32,10 +37,33 @@ def _rest_start(gait, junction, knots: int) -> HermiteGait:
 
 
 def junction_kinematic_seeds(system, junction, limits, period) -> list:
-    """Purely kinematic closed curves through the junction, at rest there and at every
-    corner: the paper's polygons of rho_dot = 0 integral curves (loops A B -A -B and
-    figure-eights, A and B the two null directions at the junction), each leg traced along
-    its field and traversed from rest to rest, so the corners cost no momentum."""
+    """Return purely kinematic closed curves through the junction, at rest there and at every corner.
+
+    The paper's polygons of rho_dot = 0 integral curves (loops A B -A -B and figure-eights,
+    A and B the two null directions at the junction), each leg traced along its field
+    (:func:`snakeplan.ocp.seeds.trace_kinematic`) and traversed from rest to rest, so the
+    corners cost no momentum. Each word (``loop``, ``loop-rev``, ``eight-A``, ``eight-B``) is
+    traced with legs 0.25 and 0.45 times the narrower joint's half box long; a polygon that
+    leaves the joint box or meets a point where the fields do not exist is left out. The
+    last corner is closed exactly (the traced legs miss by ~1e-3).
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system; only one with a two-dimensional base and one momentum has such polygons.
+    junction : (m,) ndarray
+        The junction configuration (rad).
+    limits : Limits
+        The limits whose joint box (``alpha``) the polygons stay in.
+    period : float
+        The period (s) of each curve, shared equally by its legs.
+
+    Returns
+    -------
+    list of HermiteGait
+        The polygons, named ``junction-<word>-<size>``; empty unless the base is
+        two-dimensional with one momentum and the null directions exist at the junction.
+    """
     if system.m != 2 or system.reduced.n_p != 1:
         return []
     dirs = kinematic_directions(system, junction[None, :])[0]
@@ -63,8 +91,10 @@ def junction_kinematic_seeds(system, junction, limits, period) -> list:
 
 
 def _rest_to_rest(legs, period, name) -> HermiteGait:
-    """A Hermite curve through the traced legs (each (s + 1, 2)), equal time per leg, at rest
-    at every corner, with central-difference rates inside the legs."""
+    """Return a Hermite curve through the traced legs (each (s + 1, 2)), equal time per leg.
+
+    At rest at every corner, with central-difference rates inside the legs.
+    """
     dt = period / len(legs) / (legs[0].shape[0] - 1)
     R, V = [], []
     for seg in legs:
@@ -77,8 +107,11 @@ def _rest_to_rest(legs, period, name) -> HermiteGait:
 
 
 def _nearest_seeds(seeds, target, k: int) -> list:
-    """The k gaits of ``seeds`` = [(gait, one-cycle displacement (3,))] whose displacement
-    is nearest ``target`` (Euclidean in (x, y, theta): m and rad, both of order 0.1 here)."""
+    """Return the k gaits of ``seeds`` = [(gait, one-cycle displacement (3,))] nearest ``target``.
+
+    The gaits whose displacement is nearest ``target`` (Euclidean in (x, y, theta): m and
+    rad, both of order 0.1 here).
+    """
     dist = [float(np.linalg.norm(np.asarray(mv) - np.asarray(target))) for _, mv in seeds]
     return [seeds[i][0] for i in np.argsort(dist, kind="stable")[:k]]
 
@@ -98,7 +131,7 @@ def _guess_scale(fraction: float) -> float:
 
 
 def _shrunk(gait, scale: float, about) -> HermiteGait:
-    """The closed Hermite curve with its excursion from ``about`` (m,) scaled by ``scale``."""
+    """Return the closed Hermite curve with its excursion from ``about`` (m,) scaled by ``scale``."""
     b = gait.breaks
     r, rd, _ = gait.sample(b[:-1])
     about = np.asarray(about, dtype=float)
@@ -106,8 +139,10 @@ def _shrunk(gait, scale: float, about) -> HermiteGait:
 
 
 def _reversed(gait) -> HermiteGait:
-    """The same closed Hermite curve traversed backwards, exactly (same knots, mirrored in
-    time; rates change sign): its geometric phase changes sign."""
+    """Return the same closed Hermite curve traversed backwards, exactly.
+
+    Same knots, mirrored in time; rates change sign: its geometric phase changes sign.
+    """
     T, b = gait.period, gait.breaks
     r, rd, _ = gait.sample(np.mod(b[::-1][:-1], T))
     return HermiteGait(T - b[::-1], r, -rd, name=f"{gait.name}-reversed")

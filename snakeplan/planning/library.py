@@ -1,7 +1,9 @@
-"""The planner's gait library: per family, the most one cycle moves along each body
-direction and a guess for phases along it (:func:`gait_library`), and the steady reference
-phases (:func:`steady_reference`); cached in memory (``_LIBRARY``) and on disk
-(:mod:`snakeplan.planning.store`)."""
+"""The planner's gait library and the steady reference phases, cached in memory and on disk.
+
+Per family, the most one cycle moves along each body direction and a guess for phases along
+it (:func:`gait_library`), and the steady reference phases (:func:`steady_reference`);
+cached in memory (``_LIBRARY``) and on disk (:mod:`snakeplan.planning.store`).
+"""
 
 from __future__ import annotations
 
@@ -22,22 +24,44 @@ _LIBRARY: dict = {}
 
 
 def gait_library(pp, system, junction, family) -> dict:
-    """The planner's gait library for a family under the plan's limits: for each body
-    direction x, y, theta, (the most a one-cycle gait moves along it, a guess for phases
-    along it that starts at rest at the junction). Cached per base problem, family and
-    junction, in memory and on disk (:mod:`snakeplan.planning.store`: a new process loads it
-    instead of solving it again).
+    """Return the planner's gait library for a family under the plan's limits.
+
+    For each body direction x, y, theta, (the most a one-cycle gait moves along it, a guess
+    for phases along it that starts at rest at the junction). Cached per base problem,
+    family and junction, in memory and on disk (:mod:`snakeplan.planning.store`: a new
+    process loads it instead of solving it again; a cache that cannot be written is skipped).
 
     The capability comes from the unconstrained one-cycle optimum ("maximize d", as the
     named problems), so it bounds what a gait tied to the junction can do; it sets where the
     search for a leg's cycle count starts. The guesses: for purely kinematic gaits the
-    traced polygon through the junction that moves farthest along d (:func:
-    `junction_kinematic_seeds`); otherwise the optimum itself, moved to start at the
-    junction at rest (:func:`_rest_start`). (Maximizing d with the junction imposed stalls at
-    the motionless curve: it satisfies the junction, and its gradient vanishes.) Key
-    ``"seeds"``: the traced polygons, both ways round, with their one-cycle displacements
-    (purely kinematic families; empty otherwise); ``"source"``: whether it was solved or
-    loaded from the cache.
+    traced polygon through the junction that moves farthest along d
+    (:func:`~snakeplan.planning.guesses.junction_kinematic_seeds`); otherwise the optimum
+    itself, moved to start at the junction at rest (:func:`_rest_start`). (Maximizing d with
+    the junction imposed stalls at the motionless curve: it satisfies the junction, and its
+    gradient vanishes.) Key ``"seeds"``: the traced polygons, both ways round, with their
+    one-cycle displacements (purely kinematic families; empty otherwise); ``"source"``:
+    whether it was solved or loaded from the cache.
+
+    Parameters
+    ----------
+    pp : PlanProblem
+        The plan problem; its base problem gives the system, limits, transcription and
+        solver settings.
+    system : MixedSystem
+        The system built from ``pp.base``.
+    junction : (m,) ndarray
+        The junction configuration (rad) every phase starts and ends at, at rest.
+    family : str
+        The gait family: ``kinematic``, ``dynamic`` or ``kinodynamic``.
+
+    Returns
+    -------
+    dict
+        ``"x"``, ``"y"``, ``"theta"`` -> (capability: the most one cycle moves along the
+        direction (m, m or rad; 0 for a failed solve), guess HermiteGait at rest at the
+        junction); ``"seeds"`` -> list of (HermiteGait, (3,) ndarray one-cycle displacement
+        (m, m, rad)); ``"source"`` -> ``"solved"`` or ``"loaded from the cache"``. The cached
+        dict itself, shared by later calls.
     """
     key = _library_key(pp, family, junction)
     if key in _LIBRARY:
@@ -103,21 +127,27 @@ SEEDED_GUESS_FRACTION = 0.75
 
 
 def _coarse_to_fine(free):
-    """The one-cycle problem ``free`` solved at COARSE_INTERVALS, then at its own N from that
-    optimum's curve (None when the coarse solve fails)."""
+    """Solve the one-cycle problem ``free`` at COARSE_INTERVALS, then at its own N from that optimum.
+
+    The fine solve starts from the coarse optimum's curve; None when the coarse solve fails.
+    """
     coarse = solve(free.replace(intervals=COARSE_INTERVALS, name=f"{free.name}-coarse"))
     return solve(free.replace(guess=coarse.to_gait())) if coarse.success else None
 
 
 def _along(sol, i: int) -> float:
-    """How far a one-cycle solution's re-simulated motion moves along body direction i
-    (0 for a failed solve)."""
+    """Return how far a one-cycle solution's re-simulated motion moves along body direction i.
+
+    0 for a failed solve.
+    """
     return abs(float(sol.motion.displacement.as_array()[i])) if sol.success else 0.0
 
 
 def _farther(sol, other, i: int):
-    """Of two solutions of one "maximize along i" problem, the one whose re-simulated
-    motion moves farther along i (a failed one never)."""
+    """Return the one of two solutions of one "maximize along i" problem that moves farther along i.
+
+    The one whose re-simulated motion moves farther along i (a failed one never).
+    """
     if other is None or not other.success:
         return sol
     if not sol.success:
@@ -126,15 +156,21 @@ def _farther(sol, other, i: int):
 
 
 def _store_text(key: tuple, family: str) -> str | None:
-    """A library's key on disk: the in-memory key and the planner's rules for the family
-    (its effort weight, the coarse start), as stable text (None: it holds callables)."""
+    """Return a library's key on disk, as stable text (None: it holds callables).
+
+    The in-memory key and the planner's rules for the family (its effort weight, the coarse
+    start).
+    """
     return store.key_text(key + (FAMILY_EFFORT[family], COARSE_INTERVALS, SEEDED_GUESS_FRACTION))
 
 
 def _library_key(pp, family, junction) -> tuple:
-    """What a family's library depends on: the base problem's structure and (since the
-    structure key leaves out the numbers a built NLP takes as arguments) its limits,
-    kino-dynamic fraction, rest_at and solver options; the family; the junction."""
+    """Return what a family's library depends on, as an in-memory key.
+
+    The base problem's structure and (since the structure key leaves out the numbers a
+    built NLP takes as arguments) its limits, kino-dynamic fraction, rest_at and solver
+    options; the family; the junction.
+    """
     b = pp.base
     return (b.structure_key(), b.limits, float(b.kinodynamic_fraction), b.rest_at,
             tuple(sorted((k, repr(v)) for k, v in b.solver.items())), family, tuple(np.round(junction, 12)))
@@ -159,15 +195,39 @@ REFERENCE_MAX_SECONDS = 8.0
 
 
 def steady_reference(pp, system, junction, family, direction: str, log=None):
-    """The steady reference phase of ``family`` along +``direction`` (one of x, y, theta):
-    the three-cycle curve a, s, b (:mod:`snakeplan.ocp.steady`) of a converged steady phase
+    """Return the steady reference phase of ``family`` along +``direction``.
+
+    The three-cycle curve a, s, b (:mod:`snakeplan.ocp.steady`) of a converged steady phase
     of REFERENCE_CYCLES cycles from rest at the junction to lie.exp(REFERENCE_CYCLES *
     fraction * capability * e_direction), the first of REFERENCE_TRIES that converges, or
     None when the family cannot move along it or none does. Solved when a plan first needs
     it and cached like the library (in memory and on disk, keyed by the library's key and
     rules and its own, :func:`snakeplan.planning.store.save_reference`). The reference along
     -direction is this curve traversed backwards (:func:`_reversed`): reversing time
-    inverts the displacement and keeps every constraint."""
+    inverts the displacement and keeps every constraint.
+
+    Parameters
+    ----------
+    pp : PlanProblem
+        The plan problem; its base problem gives the system, limits, transcription and
+        solver settings.
+    system : MixedSystem
+        The system built from ``pp.base``.
+    junction : (m,) ndarray
+        The junction configuration (rad) the phase starts and ends at, at rest.
+    family : str
+        A family with momentum: ``dynamic`` or ``kinodynamic``.
+    direction : str
+        The body direction: ``x``, ``y`` or ``theta``.
+    log : callable, optional
+        Called with one line of text per NLP solve tried.
+
+    Returns
+    -------
+    HermiteGait or None
+        The three-cycle curve a, s, b, of period 3 T (s); None when the family cannot move
+        along the direction or no try converged.
+    """
     key = _library_key(pp, family, junction) + ("steady reference", direction)
     if key in _LIBRARY:
         return _LIBRARY[key]

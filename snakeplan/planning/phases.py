@@ -1,9 +1,11 @@
-"""One phase of a plan: n cycles of one family moving the robot by a leg, solved as a steady
-phase (start-up, steady and stopping cycles, :mod:`snakeplan.ocp.steady`) or as one
-rest-to-rest cycle repeated (:func:`_solve_phase`), among obstacles first without the
-keep-out rows (:func:`_clear_or_kept_out`), each attempt corrected by its re-simulation's miss
-(:func:`_attempt`); the phase NLPs (:func:`_phase_problem`, :func:`_attempt_problem`) and
-their iteration and time limits."""
+"""One phase of a plan: n cycles of one family moving the robot by a leg.
+
+A phase is solved as a steady phase (start-up, steady and stopping cycles,
+:mod:`snakeplan.ocp.steady`) or as one rest-to-rest cycle repeated (:func:`_solve_phase`),
+among obstacles first without the keep-out rows (:func:`_clear_or_kept_out`), each attempt
+corrected by its re-simulation's miss (:func:`_attempt`); the module holds the phase NLPs
+(:func:`_phase_problem`, :func:`_attempt_problem`) and their iteration and time limits.
+"""
 
 from __future__ import annotations
 
@@ -44,13 +46,16 @@ REPEATED_FRACTION = {"kinodynamic": 0.75, "dynamic": 0.55}
 
 
 def _is_steady(system, family, n) -> bool:
-    """A phase of n cycles is start-up, steady and stopping cycles: momentum, n >= 2."""
+    """Tell whether a phase of n cycles is start-up, steady and stopping cycles: momentum, n >= 2."""
     return family != "kinematic" and n >= 2 and system.reduced.n_p == 1
 
 
 def _phase_problem(pp, system, junction, family, cycles, objective, name) -> Problem:
-    """``cycles`` cycles of a closed gait of ``family``, from rest at the junction with
-    rho = 0 to rest with rho = 0 (so that phases join continuously in r, rdot and rho)."""
+    """Return the problem of ``cycles`` cycles of a closed gait of ``family``, at rest at the junction.
+
+    From rest at the junction with rho = 0 to rest with rho = 0 (so that phases join
+    continuously in r, rdot and rho).
+    """
     prob = pp.base.replace(family=family, cycles=cycles, rho0=0.0, steady=False, retrace=False,
                            objective=objective, name=name, rest_at=tuple(float(v) for v in junction))
     if family != "kinematic" and system.reduced.n_p == 1:
@@ -59,8 +64,11 @@ def _phase_problem(pp, system, junction, family, cycles, objective, name) -> Pro
 
 
 def _rho_zero(s):
-    """rho = 0 (one function for every phase: custom constraints are compared by identity, so
-    phases of one structure share a transcription and an IPOPT instance)."""
+    """Return the constraint rho = 0.
+
+    One function for every phase: custom constraints are compared by identity, so phases of
+    one structure share a transcription and an IPOPT instance.
+    """
     return s.rho == 0.0
 
 
@@ -91,7 +99,7 @@ STEADY_GUESS_SCALE = 0.7
 
 def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady_guess=None,
                  fraction=0.0):
-    """A phase of n cycles of ``family`` that moves the robot by ``leg``, or None.
+    """Solve a phase of n cycles of ``family`` that moves the robot by ``leg``; return it or None.
 
     A phase with momentum of n >= 3 cycles is first tried as start-up, n - 2 steady and
     stopping cycles (:mod:`snakeplan.ocp.steady`): one NLP of three cycles whatever n is,
@@ -105,7 +113,8 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
     times, :func:`snakeplan.ocp.steady.three_cycle_guess`). ``fraction``: the leg's need over
     the library's capability (its most demanding direction); a phase that can be steady is
     not also tried as one cycle repeated when fraction / n is beyond REPEATED_FRACTION
-    (measured, such attempts fail in 4-8 s)."""
+    (measured, such attempts fail in 4-8 s).
+    """
     if pp.obstacles and family != "kinematic":
         return _clear_or_kept_out(pp, system, junction, family, leg, n, pose, tol, guess, log, tally)
     if not _is_steady(system, family, n):
@@ -126,11 +135,13 @@ def _solve_phase(pp, system, junction, family, leg, n, pose, tol, guess, log, ta
 
 
 def _clear_or_kept_out(pp, system, junction, family, leg, n, pose, tol, guess, log, tally):
-    """A phase with momentum among obstacles: one cycle repeated n times, solved first without
-    the keep-out rows (a smaller NLP that converges where it can); kept if its footprint along
-    the re-simulation that accepted it (400 samples per cycle) stays the clearance clear of
-    every obstacle, else solved again with the rows, from it and then from ``guess``. None,
-    without the rows, if the phase cannot be had even without them."""
+    """Solve a phase with momentum among obstacles: one cycle repeated n times.
+
+    Solved first without the keep-out rows (a smaller NLP that converges where it can); kept
+    if its footprint along the re-simulation that accepted it (400 samples per cycle) stays
+    the clearance clear of every obstacle, else solved again with the rows, from it and then
+    from ``guess``. None, without the rows, if the phase cannot be had even without them.
+    """
     free, m = _attempt(pp.replace(obstacles=()), system, junction, family, leg, n, pose, tol, guess, log, tally,
                        steady=False)
     if free is None:
@@ -168,15 +179,18 @@ MAX_CORRECTIONS = 2
 
 
 def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally, steady, max_iter=None):
-    """One NLP of :func:`_solve_phase`: steady (a s^(n-2) b) or one cycle repeated n times
-    (``max_iter``: see :func:`_attempt_problem`). Returns (Solution, its re-simulated motion
-    from the world pose ``pose``), or (None, None) if the phase was not reached.
+    """Solve one NLP of :func:`_solve_phase`, corrected by its re-simulation's miss.
+
+    Steady (a s^(n-2) b) or one cycle repeated n times (``max_iter``: see
+    :func:`_attempt_problem`). Returns (Solution, its re-simulated motion from the world pose
+    ``pose``), or (None, None) if the phase was not reached.
 
     The NLP's displacement A (its aim, at first the leg L) and the re-simulated one M differ
     by the collocation error. When only that keeps M from L, the NLP is solved again from its
     solution for the aim A M^-1 L (the miss, in the body frame, added to the aim), a fixed
     point iteration that converges as fast as M depends smoothly on A. The phase records
-    the leg L it reaches; its solution's problem carries the aim."""
+    the leg L it reaches; its solution's problem carries the aim.
+    """
     aim, ok, why, iters = np.asarray(leg, dtype=float), False, "", 0
     for correction in range(MAX_CORRECTIONS + 1):
         prob = _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady, max_iter)
@@ -207,18 +221,23 @@ def _attempt(pp, system, junction, family, leg, n, pose, tol, guess, log, tally,
 
 
 def _usable(sol) -> bool:
-    """Whether a phase NLP's result is worth re-simulating: IPOPT converged, or stopped at its
-    'acceptable' level (its acceptable_tol, 1e-6 unless the solver table says otherwise). A
-    phase is accepted by its re-simulation, not by IPOPT's status (measured at N = 60: steady
-    attempts and references that ended acceptable after 140 iterations, rejected before)."""
+    """Tell whether a phase NLP's result is worth re-simulating.
+
+    IPOPT converged, or stopped at its 'acceptable' level (its acceptable_tol, 1e-6 unless
+    the solver table says otherwise). A phase is accepted by its re-simulation, not by
+    IPOPT's status (measured at N = 60: steady attempts and references that ended acceptable
+    after 140 iterations, rejected before).
+    """
     return sol.success or sol.return_status == "Solved_To_Acceptable_Level"
 
 
 def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady, max_iter=None):
-    """The NLP of one attempt: a steady phase for the leg ``aim``, or one cycle for its n-th
-    root with the obstacles kept out along all n cycles; ``guess`` a gait or a Solution (a
-    steady phase's: of three cycles, or one cycle taken three times); ``max_iter`` instead
-    of the attempt's own iteration limit."""
+    """Return the NLP of one attempt: a steady phase for the leg ``aim``, or one cycle for its n-th root.
+
+    The one cycle has the obstacles kept out along all n cycles; ``guess`` a gait or a
+    Solution (a steady phase's: of three cycles, or one cycle taken three times);
+    ``max_iter`` instead of the attempt's own iteration limit.
+    """
     if steady:
         prob = steady_phase_problem(pp.base, family, junction, aim, n - 2, FAMILY_EFFORT[family],
                                     f"{pp.name}-{family}-{n}")
@@ -242,9 +261,12 @@ def _attempt_problem(pp, system, junction, family, aim, n, pose, guess, steady, 
 
 
 def _keep_out(W, ob, clearance, robot, keep_out):
-    """Path constraint: at world pose W * (x, y, theta), the body origin (and, by
-    ``keep_out``, the wheels' contact points and the links of ``robot``) keeps at least the
-    clearance from the obstacle ``ob`` (:func:`snakeplan.ocp.multiphase.keep_out_rows`)."""
+    """Return the path constraint that keeps the robot the clearance from the obstacle ``ob``.
+
+    At world pose W * (x, y, theta), the body origin (and, by ``keep_out``, the wheels'
+    contact points and the links of ``robot``) keeps at least the clearance from the
+    obstacle ``ob`` (:func:`snakeplan.ocp.multiphase.keep_out_rows`).
+    """
     W = ca.DM(np.asarray(W, dtype=float))
 
     def fn(sig):

@@ -1,6 +1,8 @@
-"""The joint refinement: a sequential plan's phases solved again in one NLP
-(:mod:`snakeplan.ocp.multiphase`) in which only their composition must reach the goal, for
-the least total effort, then with fewer cycles (:func:`_refine`)."""
+"""The joint refinement: a sequential plan's phases solved again in one NLP.
+
+The NLP (:mod:`snakeplan.ocp.multiphase`) requires only the phases' composition to reach the
+goal, for the least total effort, then with fewer cycles (:func:`_refine`).
+"""
 
 from __future__ import annotations
 
@@ -52,9 +54,12 @@ REFINE_MAX_PHASES = 6
 
 
 def _refine(pp, system, junction, phases, log, tally):
-    """Refine a sequential plan in one NLP: the least total effort with only the composed
-    displacement fixed, then one cycle fewer at a time while a joint solve still reaches the
-    goal. Returns (phases, record); the sequential phases stand if no joint solve succeeds."""
+    """Refine a sequential plan in one NLP.
+
+    The least total effort with only the composed displacement fixed, then one cycle fewer
+    at a time while a joint solve still reaches the goal. Returns (phases, record); the
+    sequential phases stand if no joint solve succeeds.
+    """
     t0 = time.perf_counter()
     record = {"effort_before": _effort(phases), "cycles_before": sum(p.cycles for p in phases),
               "solves": 0, "iterations": 0, "accepted": False}
@@ -118,33 +123,41 @@ def _refine(pp, system, junction, phases, log, tally):
 
 
 def _within_reach(pp, system, junction, items) -> bool:
-    """Whether phases of these (family, cycles, _) can turn the robot from the start heading
-    to the goal's by the gait library's capabilities: headings add on SE(2), and a cycle of
-    family f turns the robot by at most cap_theta(f), the most the library's optimum turns (the
-    bound a leg's cycle count starts from; a local optimum, so a bound as good as it is).
+    """Tell whether phases of these (family, cycles, _) can turn the robot to the goal's heading.
+
+    From the start heading to the goal's, by the gait library's capabilities: headings add
+    on SE(2), and a cycle of family f turns the robot by at most cap_theta(f), the most the
+    library's optimum turns (the bound a leg's cycle count starts from; a local optimum, so
+    a bound as good as it is).
     Translations have no such bound: the library's optima move along x or y alone, and a
     cycle that turns as it moves goes farther (measured, snakeboard at N = 40: one
     kino-dynamic cycle moved 1.58 m to (1.5, 0.5, pi/2), its library's x optimum 1.19 m).
     (Measured, VIS around a disc at N = 40: a 1-cycle plan for a pi/4 turn, where the library
-    turns 0.736 rad per cycle, two joint solves failed in 19 s.)"""
+    turns 0.736 rad per cycle, two joint solves failed in 19 s.)
+    """
     turn = abs(float(lie.wrap_angle(pp.goal[2] - pp.start[2])))
     can_turn = sum(n * gait_library(pp, system, junction, fam)["theta"][0] for fam, n, _ in items)
     return turn <= can_turn + 1e-9
 
 
 def _effort(phases) -> float:
-    """The plan's total effort: each phase's cycles times its per-cycle effort term (the phase
-    NLPs' objective: their targets are constraints, and every transcribed cycle follows the
-    same base curve, whose effort is integrated over one period)."""
+    """Return the plan's total effort: each phase's cycles times its per-cycle effort term.
+
+    The per-cycle term is the phase NLPs' objective: their targets are constraints, and
+    every transcribed cycle follows the same base curve, whose effort is integrated over one
+    period (a steady phase's objective already weighs its steady cycle, :attr:`PlanPhase.effort`).
+    """
     return float(sum(p.effort for p in phases))
 
 
 def _joint(pp, system, junction, items, log, record, seconds=PHASE_MAX_SECONDS):
-    """One joint solve of the phases ``items`` = [(family, cycles, Solution to start from)],
-    IPOPT stopped after ``seconds``: (the refined PlanPhases, or None unless IPOPT converged
-    and every phase, re-simulated, is of its family and the phases compose to the goal within
-    half the plan's tolerance; whether fewer cycles are worth trying from here: IPOPT
-    converged and every phase is of its family)."""
+    """Solve the phases ``items`` = [(family, cycles, Solution to start from)] jointly, once.
+
+    IPOPT stopped after ``seconds``. Returns (the refined PlanPhases, or None unless IPOPT
+    converged and every phase, re-simulated, is of its family and the phases compose to the
+    goal within half the plan's tolerance; whether fewer cycles are worth trying from here:
+    IPOPT converged and every phase is of its family).
+    """
     label = " + ".join(f"{n} {fam}" for fam, n, _ in items)
     try:
         return _joint_solve(pp, system, junction, items, label, log, record, seconds)
@@ -156,8 +169,10 @@ def _joint(pp, system, junction, items, log, record, seconds=PHASE_MAX_SECONDS):
 
 
 def _joint_solve(pp, system, junction, items, label, log, record, seconds):
-    """Build and solve one joint NLP (see :func:`_joint`), and check its phases: (phases or
-    None, whether fewer cycles are worth trying)."""
+    """Build and solve one joint NLP (see :func:`_joint`), and check its phases.
+
+    Returns (phases or None, whether fewer cycles are worth trying).
+    """
     specs, guess = [], []
     for i, (fam, n, sol) in enumerate(items):
         name = f"{pp.name}-joint-{i + 1}-{fam}-{n}"
@@ -220,8 +235,10 @@ def _joint_solve(pp, system, junction, items, label, log, record, seconds):
 
 
 def _joint_phases(pp, system, items, specs, nlp, res):
-    """(the PlanPhases of a converged joint solve, '') or (None, why): every phase, re-simulated
-    from rest, must measure as its family."""
+    """Return (the PlanPhases of a converged joint solve, '') or (None, why).
+
+    Every phase, re-simulated from rest, must measure as its family.
+    """
     phases, pose, t = [], np.array(pp.start), 0.0
     for i, ((fam, n, _), spec, tr) in enumerate(zip(items, specs, nlp.trs)):
         sol = solution_from_nlp(problem=spec.problem, system=system, transcription=tr, x=res.x[i],

@@ -1,5 +1,8 @@
-"""The cycle search: for one leg, the family and the fewest cycles whose phase reaches it
-(:func:`_fewest_cycles`), the counts starting at the bound the gait library gives."""
+"""The cycle search: for one leg, the family and the fewest cycles whose phase reaches it.
+
+The search is :func:`_fewest_cycles`, the counts starting at the bound the gait library
+gives.
+"""
 
 from __future__ import annotations
 
@@ -26,14 +29,21 @@ SEARCH_ORDER = ("kinodynamic", "dynamic", "kinematic")
 
 
 def _fewest_cycles(pp, system, junction, leg, pose, tol, log, tally):
-    """(family, n, Solution) with the fewest cycles n found for this leg over the allowed
-    families. Each family's cycle counts start at the lower bound its gait library gives,
-    n >= r = max_i |log(leg)_i| / capability_i (for momentum without obstacles, r >= 1: the
-    smaller of r / REPEATED_FRACTION and r + START_STOP_DEFICIT, both per family), and grow by GROWTH,
-    MAX_TRIES of them up to max_cycles. All families' counts are tried in one sequence by n (ties: the most capable
-    family first), so the first phase found has the fewest cycles of all the counts tried,
-    and a family whose count is beaten costs no attempt (measured, VIS to (4.47, 2.24, pi/4)
-    at N = 60: kino-dynamic fails at 3, dynamic succeeds at 3, kino-dynamic 5 not tried)."""
+    """Return (family, n, Solution) with the fewest cycles n found for this leg, or None.
+
+    The search runs over the allowed families. Each family's cycle counts start at the lower
+    bound its gait library gives, n >= r = max_i |log(leg)_i| / capability_i (for momentum
+    without obstacles, r >= 1: the smaller of r / REPEATED_FRACTION and r +
+    START_STOP_DEFICIT, both per family; with obstacles r / REPEATED_FRACTION), and grow by
+    GROWTH, MAX_TRIES of them up to max_cycles. All families' counts are tried in one
+    sequence by n (ties: the most capable family first), so the first phase found has the
+    fewest cycles of all the counts tried, and a family whose count is beaten costs no
+    attempt (measured, VIS to (4.47, 2.24, pi/4) at N = 60: kino-dynamic fails at 3, dynamic
+    succeeds at 3, kino-dynamic 5 not tried). Purely kinematic phases start from the
+    KINEMATIC_GUESSES traced polygons nearest their per-cycle target; among obstacles, a
+    guess from which IPOPT found the keep-out rows infeasible is tried again shrunk about
+    the junction.
+    """
     v = lie.log(leg)
     need = np.abs(v)
     candidates = []
@@ -101,8 +111,10 @@ KINEMATIC_GUESSES = 3
 
 
 def _steady_guess(pp, system, junction, family, direction, negative, log, tally):
-    """The start of a steady phase along -``direction`` (``negative``) or +``direction``:
-    the family's steady reference, or None; its solve counts as library time."""
+    """Return the start of a steady phase along -``direction`` (``negative``) or +``direction``.
+
+    The family's steady reference, or None; its solve counts as library time.
+    """
     t = time.perf_counter()
     ref = steady_reference(pp, system, junction, family, direction, log)
     tally.library += time.perf_counter() - t

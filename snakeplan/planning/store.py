@@ -8,7 +8,7 @@ limits, the junction, the transcription (N, degree, scheme, period), the solver 
 the planner's own rules; all of these are in the key the planner passes
 (:func:`snakeplan.planning.gait_library`), and the entry also records the snakeplan version
 and this format. The file is ``$SNAKEPLAN_CACHE/library/library-<sha256 of the key>.json``
-(default ``~/.cache/snakeplan``).
+(default ``~/.cache/snakeplan``; the first 40 hex digits of the SHA-256).
 
 An entry is plain JSON (numbers only, never code) and is used only if it is trusted: a
 regular file and folder owned by this user that nobody else can write, at most
@@ -50,17 +50,50 @@ _MALFORMED = (ValueError, TypeError, KeyError, IndexError, AttributeError, Snake
 
 
 def folder() -> Path:
+    """Return the folder of the gait library entries.
+
+    Returns
+    -------
+    pathlib.Path
+        ``library`` in snakeplan's cache folder (:func:`snakeplan.files.cache_root`); not
+        created here.
+    """
     return cache_root() / "library"
 
 
 def key_text(key) -> str | None:
-    """The key as stable text (its repr: numbers, strings, tuples), or None when it holds
-    objects whose repr names an address (custom constraints and costs)."""
+    """Return the key as stable text, or None when it has none.
+
+    The text is the key's repr (numbers, strings, tuples); a key holding objects whose repr
+    names an address (custom constraints and costs) has no stable text.
+
+    Parameters
+    ----------
+    key : tuple
+        The planner's key of a library or steady reference.
+
+    Returns
+    -------
+    str or None
+        The text, or None when the repr holds ``" at 0x"`` or ``"<"``.
+    """
     text = repr(key)
     return None if " at 0x" in text or "<" in text else text
 
 
 def path_for(text: str) -> Path:
+    """Return the file of the entry stored under a key's text.
+
+    Parameters
+    ----------
+    text : str
+        The key as stable text (:func:`key_text`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``library-<the first 40 hex digits of the text's SHA-256>.json`` in :func:`folder`.
+    """
     return folder() / f"library-{hashlib.sha256(text.encode()).hexdigest()[:40]}.json"
 
 
@@ -74,16 +107,58 @@ def _content_digest(body: dict) -> str:
 
 
 def save(text: str, lib: dict, version: str) -> None:
-    """Write the library ``lib`` (as :func:`snakeplan.planning.gait_library` makes it) under
-    the key ``text``, atomically, in a folder private to this user."""
+    """Write a gait library under the key ``text``, atomically, in a folder private to this user.
+
+    The entry holds, per body direction, the capability and the guess gait, and the traced
+    polygons with their one-cycle displacements, with the format, version, key and the
+    SHA-256 of its content; the file is made readable and writable by this user only.
+
+    Parameters
+    ----------
+    text : str
+        The key as stable text (:func:`key_text`).
+    lib : dict
+        The library as :func:`snakeplan.planning.gait_library` makes it: ``"x"``, ``"y"``,
+        ``"theta"`` -> (capability (m or rad per cycle), guess HermiteGait), and ``"seeds"``
+        -> list of (HermiteGait, (3,) one-cycle displacement (m, m, rad)).
+    version : str
+        The snakeplan version the entry records.
+
+    Raises
+    ------
+    OSError
+        If the folder or the file cannot be written.
+    SnakeplanError
+        If a number is NaN or Inf (:func:`snakeplan.files.json_text`).
+    """
     _write(text, FORMAT, version, {
         "directions": {d: {"capability": float(lib[d][0]), "guess": _gait_data(lib[d][1])} for d in DIRECTIONS},
         "seeds": [{"gait": _gait_data(g), "displacement": [float(v) for v in mv]} for g, mv in lib["seeds"]]})
 
 
 def load(text: str, version: str, m: int):
-    """The library stored under the key ``text`` for a base of ``m`` joints, or None when
-    there is none or it is not trusted (see the module docstring)."""
+    """Return the library stored under the key ``text``, or None.
+
+    None when there is no entry or it is not trusted (see the module docstring): a file
+    that is not private, too large, not valid JSON, of another format, version, key or
+    checksum, or whose content is malformed.
+
+    Parameters
+    ----------
+    text : str
+        The key as stable text (:func:`key_text`).
+    version : str
+        The snakeplan version the entry must record.
+    m : int
+        The number of base joints the curves must have.
+
+    Returns
+    -------
+    dict or None
+        ``"x"``, ``"y"``, ``"theta"`` -> (capability (m or rad per cycle), guess
+        HermiteGait), and ``"seeds"`` -> list of (HermiteGait, (3,) ndarray one-cycle
+        displacement (m, m, rad)); or None.
+    """
     data = _read(text, FORMAT, version)
     try:
         return None if data is None else _checked(data, m)
@@ -92,15 +167,50 @@ def load(text: str, version: str, m: int):
 
 
 def save_reference(text: str, gait: HermiteGait | None, version: str) -> None:
-    """Write a steady reference phase (:func:`snakeplan.planning.steady_reference`) under the
-    key ``text``: its three-cycle curve, or None when its NLP did not converge (so that a
-    new process does not try it again)."""
+    """Write a steady reference phase under the key ``text``, atomically.
+
+    The steady reference phase (:func:`snakeplan.planning.steady_reference`): its three-cycle
+    curve, or None when its NLP did not converge (so that a new process does not try it
+    again).
+
+    Parameters
+    ----------
+    text : str
+        The key as stable text (:func:`key_text`).
+    gait : HermiteGait or None
+        The three-cycle curve a, s, b, or None.
+    version : str
+        The snakeplan version the entry records.
+
+    Raises
+    ------
+    OSError
+        If the folder or the file cannot be written.
+    SnakeplanError
+        If a number is NaN or Inf (:func:`snakeplan.files.json_text`).
+    """
     _write(text, REFERENCE_FORMAT, version, {"gait": None if gait is None else _gait_data(gait)})
 
 
 def load_reference(text: str, version: str, m: int):
-    """(found, gait or None): the steady reference stored under ``text`` for a base of ``m``
-    joints; found is False when there is none or it is not trusted."""
+    """Return the steady reference stored under ``text`` for a base of ``m`` joints.
+
+    Parameters
+    ----------
+    text : str
+        The key as stable text (:func:`key_text`).
+    version : str
+        The snakeplan version the entry must record.
+    m : int
+        The number of base joints the curve must have.
+
+    Returns
+    -------
+    found : bool
+        False when there is no entry or it is not trusted (see the module docstring).
+    gait : HermiteGait or None
+        The three-cycle curve a, s, b; None when it is not found or its NLP did not converge.
+    """
     data = _read(text, REFERENCE_FORMAT, version)
     try:
         if data is None:
@@ -121,8 +231,11 @@ def _write(text: str, fmt: str, version: str, content: dict) -> None:
 
 
 def _read(text: str, fmt: str, version: str) -> dict | None:
-    """The entry under ``text`` if it is trusted and of this format, version, key and
-    checksum (its content still to be checked), else None."""
+    """Return the entry under ``text`` if it is trusted, else None.
+
+    Trusted and of this format, version, key and checksum (its content still to be
+    checked).
+    """
     path = path_for(text)
     try:
         if not (is_private(path.parent) and is_private(path)) or path.stat().st_size > MAX_ENTRY_BYTES:
@@ -166,7 +279,7 @@ def _checked(data: dict, m: int):
 
 
 def _gait(d: dict, m: int) -> HermiteGait:
-    """A Hermite gait from an entry's curve; ValueError unless it is well formed."""
+    """Return a Hermite gait from an entry's curve; ValueError unless it is well formed."""
     breaks = np.asarray(d["breaks"], dtype=float)
     r, rd = np.asarray(d["r"], dtype=float), np.asarray(d["rdot"], dtype=float)
     k = breaks.size - 1

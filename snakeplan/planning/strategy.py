@@ -1,6 +1,9 @@
-"""The strategy that ties the planner together (:func:`plan`): direct, turn-move-turn or a
-corridor around the obstacles, the legs solved one after another (:func:`_chain`), then the
-joint refinement or the closing re-aim of the last phase (:func:`_closed`)."""
+"""The strategy that ties the planner together: :func:`plan`.
+
+Direct, turn-move-turn or a corridor around the obstacles, the legs solved one after another
+(:func:`_chain`), then the joint refinement or the closing re-aim of the last phase
+(:func:`_closed`).
+"""
 
 from __future__ import annotations
 
@@ -25,17 +28,35 @@ from .search import _fewest_cycles
 def plan(pp: PlanProblem, progress=None) -> Plan:
     """Plan a motion from ``pp.start`` to ``pp.goal`` (see :mod:`snakeplan.planning`).
 
+    The strategy ``pp.strategy`` gives the legs (``auto``: the corridor when the straight
+    line passes an obstacle closer than the clearance, else direct, then turn-move-turn);
+    each leg is solved as the phase of the fewest cycles it admits, and a plan of two or
+    more phases is refined jointly (``pp.refine``), and, when no refinement is kept, its
+    last phase re-aimed by the whole plan's miss. A start within the tolerance of the goal
+    gives the empty plan (no phases).
+
     Parameters
     ----------
     pp : PlanProblem
+        The plan problem.
     progress : callable, optional
-        Called with one line of text per phase solve.
+        Called with one line of text per phase solve (the lines of ``Plan.tried``), and
+        with IPOPT's progress during a long solve (:func:`snakeplan.ocp.solve.reporting`).
 
     Returns
     -------
     Plan
         ``success`` is False, with a message naming what was tried, when no plan within
         ``max_cycles`` per phase satisfies the limits.
+
+    Raises
+    ------
+    InputError
+        If ``keep_out`` is ``wheels`` or ``body`` among obstacles for a system not built from
+        bodies and wheels, or ``pp.junction`` does not have one value per base variable.
+    SnakeplanError
+        If the corridor strategy runs and OMPL is not installed
+        (:func:`snakeplan.planning.corridor.corridor`).
     """
     system = pp.base.build_system()
     if pp.keep_out != "origin" and pp.obstacles and system.robot is None:
@@ -61,7 +82,7 @@ def plan(pp: PlanProblem, progress=None) -> Plan:
 
 
 def _plan(pp, system, junction, t0, tried, tally, log) -> Plan:
-    """:func:`plan` after its checks: the strategies, the refinement, the result."""
+    """Run :func:`plan` after its checks: the strategies, the refinement, the result."""
     g = pp.displacement
     result = None
     # with the straight line blocked, a direct plan or turn-move-turn cannot exist (their
@@ -99,20 +120,25 @@ def _plan(pp, system, junction, t0, tried, tally, log) -> Plan:
 
 
 def _in_the_way(pp) -> list:
-    """The obstacles (1-based) that the straight line start -> goal passes closer than the
-    clearance: a direct or turn-move-turn plan's body origin stays near that line."""
+    """Return the obstacles (1-based) that the straight line start -> goal passes closer than the clearance.
+
+    A direct or turn-move-turn plan's body origin stays near that line.
+    """
     return blocked(pp.start, pp.goal, pp.obstacles, pp.clearance) if pp.obstacles else []
 
 
 def _corridor_plan(pp, system, junction, in_way, log, tally):
-    """Phases along a corridor around the obstacles (:func:`snakeplan.corridor.corridor`):
-    one leg per segment, its heading turned in proportion to the length travelled; a leg with
-    no phase of its own is tried as turn-move-turn. None if there is no corridor or a leg fails.
+    """Solve phases along a corridor around the obstacles; None if there is none or a leg fails.
+
+    The corridor is :func:`snakeplan.planning.corridor.corridor`'s: one leg per segment, its
+    heading turned in proportion to the length travelled; a leg with no phase of its own is
+    tried as turn-move-turn.
 
     The corridor is as wide as the space allows, the widest first: the robot's whole reach
     (``keep_out`` wheels or body) plus the clearance and CORRIDOR_MARGIN, then the clearance
     and the margin, then the clearance alone; the phases' NLP rows keep the wheels and links
-    out wherever the corridor is narrower than the robot."""
+    out wherever the corridor is narrower than the robot.
+    """
     t0 = time.perf_counter()
     widths = sorted({pp.clearance + reach(system, pp.base.limits, pp.keep_out) + CORRIDOR_MARGIN,
                      pp.clearance + CORRIDOR_MARGIN, pp.clearance}, reverse=True)
@@ -135,8 +161,10 @@ def _corridor_plan(pp, system, junction, in_way, log, tally):
 
 
 def _turn_move_turn(g) -> list:
-    """The legs turn towards g, translate along the body x axis, turn to g's heading (the
-    negligible ones left out)."""
+    """Return the legs: turn towards g, translate along the body x axis, turn to g's heading.
+
+    The negligible ones are left out.
+    """
     phi1 = math.atan2(g[1], g[0]) if math.hypot(g[0], g[1]) > NEGLIGIBLE else 0.0
     d = math.hypot(g[0], g[1])
     phi2 = float(lie.wrap_angle(g[2] - phi1))
@@ -145,9 +173,11 @@ def _turn_move_turn(g) -> list:
 
 @dataclass
 class _Tally:
-    """What a plan's stages add up as they run: IPOPT iterations, phase NLP solves, seconds in
-    the gait library, the phase solves and the corridor search, and the last phase attempt's
-    IPOPT status."""
+    """What a plan's stages add up as they run.
+
+    IPOPT iterations, phase NLP solves, seconds in the gait library, the phase solves and
+    the corridor search, and the last phase attempt's IPOPT status.
+    """
 
     iterations: int = 0
     solves: int = 0
@@ -158,8 +188,11 @@ class _Tally:
 
 
 def _stages(tally, refinement, elapsed) -> dict:
-    """Seconds per stage of a plan: the gait library (solved or loaded), the phase solves,
-    the joint refinement and the search around them (the rest)."""
+    """Return the seconds per stage of a plan.
+
+    The gait library (solved or loaded), the corridor search, the phase solves, the joint
+    refinement and the search around them (the rest).
+    """
     ref = float(refinement["time_s"]) if refinement is not None else 0.0
     out = {"library": tally.library, "corridor": tally.corridor, "phase solves": tally.phases, "refinement": ref}
     out["search"] = max(0.0, elapsed - sum(out.values()))
@@ -178,9 +211,11 @@ def _junction(pp, system) -> np.ndarray:
 
 def _chain(pp, system, junction, legs, log, tally, split=False):
     """Solve the legs one after another (each the fewest cycles it admits); None if one fails.
-    Each leg may use an equal share of the plan's tolerance (checked over its n cycles). With
-    ``split``, a leg with no phase of its own is tried as turn-move-turn, the three sharing
-    its tolerance."""
+
+    Each leg may use an equal share of half the plan's tolerance (checked over its n
+    cycles). With ``split``, a leg with no phase of its own is tried as turn-move-turn, the
+    three sharing its tolerance.
+    """
     phases, pose, t = [], np.array(pp.start), 0.0
     tol = 0.5 * pp.tolerance / len(legs)
     for leg in legs:
@@ -202,12 +237,15 @@ def _chain(pp, system, junction, legs, log, tally, split=False):
 
 
 def _closed(pp, system, junction, phases, log, tally):
-    """The sequential phases, re-simulated in one piece as verify does, within half the plan's
-    tolerance of the goal: a phase ends with rho = 0 only to the collocation error, and the
-    rest carries into the next phase (measured: two phases 1e-4 from their legs, 4.5e-3 from
-    the goal in one piece). Otherwise the last phase is solved again, warm, for its aim
-    pre-compensated by the whole plan's miss E = final^-1 goal (A <- A E), at most
-    MAX_CORRECTIONS times; the best plan found is returned (verify judges it)."""
+    """Return the sequential phases, their last re-aimed until the whole plan reaches the goal.
+
+    The phases are re-simulated in one piece as verify does, and kept if within half the
+    plan's tolerance of the goal: a phase ends with rho = 0 only to the collocation error,
+    and the rest carries into the next phase (measured: two phases 1e-4 from their legs,
+    4.5e-3 from the goal in one piece). Otherwise the last phase is solved again, warm, for
+    its aim pre-compensated by the whole plan's miss E = final^-1 goal (A <- A E), at most
+    MAX_CORRECTIONS times; the best plan found is returned (verify judges it).
+    """
     t0 = time.perf_counter()
     err, E = _whole_miss(pp, system, phases)
     best = (err, phases)

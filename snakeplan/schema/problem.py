@@ -397,8 +397,8 @@ class Problem:
     def build_system(self):
         """Return the system this problem is about: a built-in, or the robot given as data.
 
-        Then the per-joint boxes of :attr:`limits` and ``rest_at`` are checked against its
-        base: one pair (one value) per base variable.
+        Once it is built, the per-joint boxes of :attr:`limits` and ``rest_at`` are checked
+        against its base: one pair (one value) per base variable.
 
         Returns
         -------
@@ -486,7 +486,7 @@ class Problem:
         """Return the resolved problem as plain data, as solution and plan files embed it.
 
         Tuples become lists; custom constraints and costs are named (with ``where`` and the
-        weight), their functions are code and are not written. Neither are the guess nor
+        weight), their functions are code and are not written. Nor are the guess and
         :attr:`unchecked_ipopt`.
 
         Returns

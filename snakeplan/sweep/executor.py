@@ -36,6 +36,7 @@ def is_reference(arg) -> bool:
     Returns
     -------
     bool
+        True for a tuple ``("result-of", pid)``.
     """
     return isinstance(arg, tuple) and len(arg) == 2 and arg[0] == "result-of"
 
@@ -52,19 +53,79 @@ class Executor:
     workers = 0
 
     def submit(self, fn, args: list, key: str, priority: int):
-        """Start ``fn(*args)`` (a future in ``args`` stands for its result) and return its future."""
+        """Start ``fn(*args)`` (a future in ``args`` stands for its result) and return its future.
+
+        Parameters
+        ----------
+        fn : callable
+            The job's function.
+        args : list
+            Its arguments; a future of this backend stands for that job's result.
+        key : str
+            A name of the job unique within the run.
+        priority : int
+            The job's rank in the order given (lower first).
+
+        Returns
+        -------
+        future
+            The job's future (of the backend's kind).
+
+        Raises
+        ------
+        NotImplementedError
+            Always: a backend supplies it.
+        """
         raise NotImplementedError
 
     def first_completed(self, futures: list) -> list:
-        """Wait until at least one of ``futures`` is done and return the done ones, in order."""
+        """Wait until at least one of ``futures`` is done and return the done ones, in order.
+
+        Parameters
+        ----------
+        futures : list of future
+            The futures of the jobs still pending.
+
+        Returns
+        -------
+        list of future
+            The done ones, in the order of ``futures``.
+
+        Raises
+        ------
+        NotImplementedError
+            Always: a backend supplies it.
+        """
         raise NotImplementedError
 
     def failed(self, future, exc: Exception) -> dict:
-        """The result that stands for a job that raised ``exc`` (the serial backend re-raises)."""
+        """Return the result that stands for a job that raised ``exc``.
+
+        A serial job's exception propagates from :meth:`SerialExecutor.first_completed`
+        instead, so this serves the Dask backend.
+
+        Parameters
+        ----------
+        future : future
+            The job's future.
+        exc : Exception
+            What its result raised.
+
+        Returns
+        -------
+        dict
+            ``{"error": "<exception type>: <message>"}``.
+        """
         return {"error": f"{type(exc).__name__}: {exc}"}
 
     def cancel(self, futures) -> None:
-        """Cancel jobs that have not run (the loop was left early)."""
+        """Cancel jobs that have not run (the loop was left early).
+
+        Parameters
+        ----------
+        futures : list of future
+            The futures of the jobs still pending.
+        """
         for fut in futures:
             fut.cancel()
 
@@ -118,19 +179,51 @@ class Executor:
 
 
 class SerialExecutor(Executor):
-    """Jobs run one at a time in this process, the earliest submitted first."""
+    """Jobs run one at a time in this process, the earliest submitted first.
+
+    The constructor takes no parameters; ``workers`` is 0. A job's exception (an interrupt
+    included) propagates from :meth:`first_completed`, and so from :meth:`Executor.run`.
+    """
 
     def __init__(self):
         self._queue: list[tuple[int, Future, object, list]] = []
 
     def submit(self, fn, args, key, priority):
-        """Queue ``fn(*args)``; it runs when :meth:`first_completed` reaches it."""
+        """Queue ``fn(*args)``; it runs when :meth:`first_completed` reaches it.
+
+        Parameters
+        ----------
+        fn : callable
+            The job's function.
+        args : list
+            Its arguments; a :class:`concurrent.futures.Future` stands for that job's result.
+        key : str
+            A name of the job (unused here).
+        priority : int
+            The job's rank in the order given: the lowest queued runs first.
+
+        Returns
+        -------
+        concurrent.futures.Future
+            The job's future, done once the call has run.
+        """
         fut = Future()
         self._queue.append((priority, fut, fn, args))
         return fut
 
     def first_completed(self, futures):
-        """Run the queued call of lowest priority number and return its future."""
+        """Run the queued call of lowest priority number and return its future.
+
+        Parameters
+        ----------
+        futures : list of concurrent.futures.Future
+            The futures of the jobs still pending (the queue decides which runs).
+
+        Returns
+        -------
+        list of concurrent.futures.Future
+            The one future of the call that ran, done with its result.
+        """
         self._queue.sort(key=lambda item: item[0])
         _, fut, fn, args = self._queue.pop(0)
         fut.set_running_or_notify_cancel()
@@ -139,12 +232,22 @@ class SerialExecutor(Executor):
         return [fut]
 
     def cancel(self, futures):
-        """Forget the queued calls."""
+        """Forget the queued calls.
+
+        Parameters
+        ----------
+        futures : list of concurrent.futures.Future
+            The futures of the jobs still pending (all queued calls are forgotten).
+        """
         self._queue.clear()
 
 
 class DaskExecutor(Executor):
     """Jobs run on a Dask cluster: its own LocalCluster, an existing scheduler, or a client.
+
+    Its own LocalCluster has one single-threaded process per worker (CasADi and IPOPT hold
+    the GIL). A job is retried once if its worker dies; one that raised yields
+    ``{"error": message}`` (:meth:`Executor.failed`).
 
     Parameters
     ----------
@@ -154,6 +257,17 @@ class DaskExecutor(Executor):
         Address of an existing scheduler (``tcp://HOST:PORT``).
     client : dask.distributed.Client or None
         An existing client; it stays open after :meth:`close`.
+
+    Attributes
+    ----------
+    client : dask.distributed.Client
+        The client the jobs are submitted to.
+    cluster : dask.distributed.LocalCluster or None
+        The LocalCluster this executor started (None with ``scheduler`` or ``client``).
+    own : bool
+        Whether :meth:`close` closes the client (it started it).
+    workers : int
+        The client's workers (their thread count, at least 1).
 
     Raises
     ------
@@ -189,11 +303,40 @@ class DaskExecutor(Executor):
         self.workers = max(len(client.nthreads()), 1)
 
     def submit(self, fn, args, key, priority):
-        """Submit to the client (a parent's future in ``args`` is resolved on the worker)."""
+        """Submit to the client (a parent's future in ``args`` is resolved on the worker).
+
+        Parameters
+        ----------
+        fn : callable
+            The job's function.
+        args : list
+            Its arguments; a Dask future stands for that job's result.
+        key : str
+            The task's key on the scheduler, unique within the run.
+        priority : int
+            The job's rank in the order given (Dask runs higher priorities first: it gets
+            ``-priority``).
+
+        Returns
+        -------
+        dask.distributed.Future
+            The job's future (not pure; retried once).
+        """
         return self.client.submit(fn, *args, key=key, pure=False, retries=1, priority=-priority)
 
     def first_completed(self, futures):
-        """Wait for the first of ``futures`` to finish; return the finished ones in order."""
+        """Wait for the first of ``futures`` to finish; return the finished ones in order.
+
+        Parameters
+        ----------
+        futures : list of dask.distributed.Future
+            The futures of the jobs still pending.
+
+        Returns
+        -------
+        list of dask.distributed.Future
+            The finished ones, in the order of ``futures``.
+        """
         from dask.distributed import wait
 
         done = wait(futures, return_when="FIRST_COMPLETED").done
@@ -223,6 +366,15 @@ def make_executor(workers: int, scheduler: str | None = None, client=None) -> Ex
     Returns
     -------
     Executor
+        A :class:`SerialExecutor` for ``workers`` 0 without ``scheduler`` and ``client``,
+        else a :class:`DaskExecutor`.
+
+    Raises
+    ------
+    SnakeplanError
+        Dask is not installed, or the scheduler cannot be reached (:class:`DaskExecutor`).
+    InputError
+        ``scheduler`` is not a scheduler address.
     """
     if client is None and scheduler is None and workers == 0:
         return SerialExecutor()

@@ -32,6 +32,8 @@ RANGE_DIGITS = 12
 class Axis:
     """One varied key.
 
+    Frozen; the constructor checks the values.
+
     Attributes
     ----------
     key : str
@@ -39,12 +41,24 @@ class Axis:
     values : tuple
         The values, in sweep order (numbers, strings or booleans as in TOML; a number for a
         ``[low, high]`` key such as ``limits.alpha_dot`` means the symmetric box ``[-v, v]``).
+
+    Raises
+    ------
+    InputError
+        If there are no values, or a value is repeated.
     """
 
     key: str
     values: tuple
 
     def __post_init__(self):
+        """Check that there are values and that none is repeated.
+
+        Raises
+        ------
+        InputError
+            If there are no values, or a value is repeated (compared by repr).
+        """
         if not self.values:
             raise InputError(f"--vary {self.key}: no values")
         if len(set(map(repr, self.values))) != len(self.values):
@@ -52,7 +66,13 @@ class Axis:
 
     @property
     def text(self) -> str:
-        """The axis as a --vary argument (listed values)."""
+        """The axis as a --vary argument (listed values).
+
+        Returns
+        -------
+        str
+            ``KEY=v1,v2,...``, floats by their repr and booleans as ``true``/``false``.
+        """
         return f"{self.key}=" + ",".join(_format(v) for v in self.values)
 
 
@@ -67,9 +87,31 @@ def _round(v: float) -> float:
 
 
 def parse_vary(text: str) -> Axis:
-    """An axis from ``KEY=START:STOP:COUNT`` (COUNT evenly spaced values, ends included) or
-    ``KEY=v1,v2,...`` (listed values, each read as TOML: numbers, true/false, or a bare string).
+    """Return an axis from a --vary argument.
 
+    ``KEY=START:STOP:COUNT`` gives COUNT evenly spaced values, ends included, rounded to
+    RANGE_DIGITS significant digits (integers when the ends and all values are whole);
+    ``KEY=v1,v2,...`` gives listed values, each read as TOML: numbers, true/false, or a bare
+    string.
+
+    Parameters
+    ----------
+    text : str
+        ``KEY=START:STOP:COUNT`` or ``KEY=v1,v2,...``.
+
+    Returns
+    -------
+    Axis
+        The key and its values.
+
+    Raises
+    ------
+    InputError
+        If the text is not of either form, a range's ends are not finite, its COUNT is not an
+        integer from 1 to MAX_SWEEP_POINTS, or the values are empty or repeated.
+
+    Examples
+    --------
     >>> parse_vary("system.params.L=0.3:0.9:4").values
     (0.3, 0.5, 0.7, 0.9)
     >>> parse_vary("transcription.intervals=20:40:3").values
@@ -108,7 +150,30 @@ class SweepGrid:
     """The Cartesian product of axes, with point names and the continuation tree.
 
     Points are index tuples ``(i_0, ..., i_{d-1})``; ``point_id`` numbers them in C order
-    (last axis fastest) as ``p0000``, ``p0001``, ...
+    (last axis fastest) as ``p0000``, ``p0001``, ... (at least four digits).
+
+    Parameters
+    ----------
+    axes : iterable of Axis
+        The varied keys, each once; the first axis gives the continuation lines.
+
+    Attributes
+    ----------
+    axes : tuple of Axis
+        The axes, in the order given.
+    shape : tuple of int
+        The number of values of each axis.
+    size : int
+        The number of points, at most MAX_SWEEP_POINTS.
+    centre : tuple of int
+        The root of the continuation tree: the middle of every axis (the lower middle for an
+        even count).
+
+    Raises
+    ------
+    InputError
+        If there are no axes, a key is given twice, or the grid has more than
+        MAX_SWEEP_POINTS points.
     """
 
     def __init__(self, axes):
@@ -128,23 +193,71 @@ class SweepGrid:
 
     @property
     def keys(self) -> list[str]:
+        """The varied keys.
+
+        Returns
+        -------
+        list of str
+            The axes' dotted keys, in axis order.
+        """
         return [a.key for a in self.axes]
 
     def indices(self) -> list[tuple[int, ...]]:
-        """All points in C order."""
+        """Return all points in C order.
+
+        Returns
+        -------
+        list of tuple of int
+            The index tuples, last axis fastest.
+        """
         return list(product(*(range(n) for n in self.shape)))
 
     def point_id(self, index) -> str:
+        """Return the name of a point.
+
+        Parameters
+        ----------
+        index : tuple of int
+            The point's index tuple.
+
+        Returns
+        -------
+        str
+            ``p`` and the point's number in C order, zero-padded to at least four digits.
+        """
         flat = int(np.ravel_multi_index(tuple(index), self.shape))
         return f"p{flat:0{self._width}d}"
 
     def values(self, index) -> dict:
-        """{key: value} of a point."""
+        """Return {key: value} of a point.
+
+        Parameters
+        ----------
+        index : tuple of int
+            The point's index tuple.
+
+        Returns
+        -------
+        dict
+            The point's value of each varied key.
+        """
         return {a.key: a.values[i] for a, i in zip(self.axes, index)}
 
     def parent(self, index) -> tuple[int, ...] | None:
-        """The neighbour a point warm-starts from: one step toward the centre along the first
-        axis on which it is off-centre (None for the root)."""
+        """Return the neighbour a point warm-starts from.
+
+        One step toward the centre along the first axis on which it is off-centre.
+
+        Parameters
+        ----------
+        index : tuple of int
+            The point's index tuple.
+
+        Returns
+        -------
+        tuple of int or None
+            The parent's index tuple; None for the root (:attr:`centre`).
+        """
         for k, (i, c) in enumerate(zip(index, self.centre)):
             if i != c:
                 step = list(index)
@@ -153,15 +266,43 @@ class SweepGrid:
         return None
 
     def depth(self, index) -> int:
-        """Number of continuation steps from the root."""
+        """Return the number of continuation steps from the root.
+
+        Parameters
+        ----------
+        index : tuple of int
+            The point's index tuple.
+
+        Returns
+        -------
+        int
+            The grid distance from the centre (the sum of the index steps along every axis).
+        """
         return sum(abs(i - c) for i, c in zip(index, self.centre))
 
     def order(self) -> list[tuple[int, ...]]:
-        """A serial order in which every point comes after its parent (by depth, then C order)."""
+        """Return a serial order in which every point comes after its parent (by depth, then C order).
+
+        Returns
+        -------
+        list of tuple of int
+            All index tuples, the root first.
+        """
         return sorted(self.indices(), key=lambda ix: (self.depth(ix), ix))
 
     def neighbours(self, index) -> list[tuple[int, ...]]:
-        """Grid neighbours (one step along one axis), the parent first, then in C order."""
+        """Return the grid neighbours (one step along one axis), the parent first, then in C order.
+
+        Parameters
+        ----------
+        index : tuple of int
+            The point's index tuple.
+
+        Returns
+        -------
+        list of tuple of int
+            The neighbours' index tuples.
+        """
         out = []
         for k, n in enumerate(self.shape):
             for step in (-1, 1):
@@ -174,5 +315,11 @@ class SweepGrid:
         return ([p] if p is not None else []) + sorted(nb for nb in out if nb != p)
 
     def critical_path(self) -> int:
-        """Solves on the longest parent chain: the least serial work with unlimited workers."""
+        """Return the solves on the longest parent chain: the least serial work with unlimited workers.
+
+        Returns
+        -------
+        int
+            1 + the largest depth of a point.
+        """
         return 1 + max(self.depth(ix) for ix in self.indices())

@@ -22,10 +22,30 @@ RETRY_STARTS = 3
 
 
 def point_data(base: dict, values: dict, source: str) -> dict:
-    """The problem-file data of a point: the base data with the point's values set.
+    """Return the problem-file data of a point: the base data with the point's values set.
 
     A number given for a ``[low, high]`` key (``limits.alpha``, ``limits.alpha_dot``,
-    ``limits.alpha_ddot``) sets the symmetric box ``[-|v|, |v|]``.
+    ``limits.alpha_ddot``) sets the symmetric box ``[-|v|, |v|]`` (an integer too large for
+    a float stays an integer, for the problem's own check to refuse with its key).
+
+    Parameters
+    ----------
+    base : dict
+        The sweep's problem-file data (not changed: the point's data is a deep copy).
+    values : dict
+        {dotted key: value} of the point.
+    source : str
+        The problem's source, named in errors (with ``: --vary``).
+
+    Returns
+    -------
+    dict
+        The point's problem-file data (not validated yet: :func:`build_problem`).
+
+    Raises
+    ------
+    InputError
+        If a key is not valid for its table (:func:`snakeplan.problems.set_key`).
     """
     from ..problems import _BOX, TYPES, set_key
 
@@ -40,7 +60,25 @@ def point_data(base: dict, values: dict, source: str) -> dict:
 
 
 def build_problem(task: dict):
-    """The point's :class:`Problem` (strictly validated, like any problem file)."""
+    """Return the point's :class:`Problem` (strictly validated, like any problem file).
+
+    Parameters
+    ----------
+    task : dict
+        The point's task (see :func:`solve_point`): its ``problem`` data, ``source``,
+        ``id``, ``values`` and ``name``.
+
+    Returns
+    -------
+    Problem
+        The problem, named ``<name>-<id>``.
+
+    Raises
+    ------
+    InputError
+        If the point's data is not a valid problem (the message names the source, the point
+        and its values).
+    """
     from ..errors import shown
     from ..problems import problem_from_dict
 
@@ -51,8 +89,11 @@ def build_problem(task: dict):
 
 
 def _warm_guess(warm: dict):
-    """A previous point's solution as a guess, with its iterate and multipliers, so that
-    IPOPT starts primal-dual from it when the NLP layout matches (see :meth:`~snakeplan.schema.problem.Problem.layout_key`)."""
+    """Return a previous point's solution as a guess, with its iterate and multipliers.
+
+    So that IPOPT starts primal-dual from it when the NLP layout matches (see
+    :meth:`~snakeplan.schema.problem.Problem.layout_key`).
+    """
     from ..solution import Solution
 
     guess = Solution.from_data(warm["solution"], f"point {warm['id']}")
@@ -62,7 +103,7 @@ def _warm_guess(warm: dict):
 
 
 def _measure(problem, data: dict | None) -> dict:
-    """Table values of a solved point (None where there is no solution file)."""
+    """Return the table values of a solved point (None where there is no solution file)."""
     out = {"family": None, "x": None, "y": None, "theta": None, "motion": None, "rho_max": None,
            "I_geo": [None] * 3, "I_dyn": [None] * 3}
     if data is None:
@@ -82,7 +123,7 @@ def _measure(problem, data: dict | None) -> dict:
 
 
 def _finite_or_none(obj):
-    """The same data with every NaN or infinite float replaced by None."""
+    """Return the same data with every NaN or infinite float replaced by None."""
     if isinstance(obj, dict):
         return {k: _finite_or_none(v) for k, v in obj.items()}
     if isinstance(obj, list):
@@ -160,7 +201,7 @@ def solve_point(task: dict, warm: dict | None = None) -> dict:
             message = f"the solution could not be re-simulated ({exc})"
             sol = replace(sol, success=False, detail=message)
     if data is not None and sol.success and task.get("verify", True):
-        from ..verify import verify
+        from ..verification import verify
 
         report = verify(data)  # (checked as the file it is written as)
         data["verification"] = {**data.get("verification", {}), **report.as_dict()}

@@ -29,7 +29,28 @@ from .table import pending_row, write_parquet, write_table
 TABLE_EVERY = 10
 @dataclass
 class SweepProgress:
-    """What a progress callback receives after each point (resumed points included)."""
+    """What a progress callback receives after each point (resumed points included).
+
+    Attributes
+    ----------
+    done : int
+        Points finished so far, resumed ones included (a retry does not count again).
+    total : int
+        Points of the grid.
+    failures : int
+        Points whose row's status is ``failed`` so far.
+    elapsed : float
+        Seconds since the sweep started.
+    remaining : float or None
+        Estimated seconds left: the points not done at the mean time per point solved in
+        this run (None before the first solve).
+    row : dict
+        The point's table row (:func:`snakeplan.sweep.table.row_from_result`).
+    resumed : bool
+        The point was finished before (read from the folder, not solved).
+    retry : bool
+        The row is a retry of a failed point from its other solved neighbours.
+    """
 
     done: int
     total: int
@@ -48,12 +69,15 @@ class SweepResult:
     Attributes
     ----------
     directory : Path
+        The sweep folder.
     grid : SweepGrid
+        The grid swept.
     rows : list of dict
-        The table rows in grid (C) order.
+        The table rows in grid (C) order (``pending`` for points not solved yet).
     solved : list of str
         Points solved in this run (the rest were finished before: ``skipped``).
     skipped : list of str
+        Points finished before this run, read from the folder.
     wall_time : float
         Seconds of this run.
     workers : int
@@ -69,25 +93,64 @@ class SweepResult:
     workers: int = 0
 
     def row(self, point: str) -> dict:
+        """Return the table row of a point.
+
+        Parameters
+        ----------
+        point : str
+            The point's name (``p0003``).
+
+        Returns
+        -------
+        dict
+            Its row.
+
+        Raises
+        ------
+        StopIteration
+            If the sweep has no such point.
+        """
         return next(r for r in self.rows if r["point"] == point)
 
     @property
     def failures(self) -> list[str]:
+        """The points that failed.
+
+        Returns
+        -------
+        list of str
+            The names of the points whose status is ``failed``, in grid order.
+        """
         return [r["point"] for r in self.rows if r["status"] == "failed"]
 
     @property
     def iterations(self) -> int:
-        """IPOPT iterations of all points (all attempts)."""
+        """IPOPT iterations of all points (all attempts).
+
+        Returns
+        -------
+        int
+            The sum over the rows (0 for a row without iterations).
+        """
         return sum(int(r.get("iterations") or 0) for r in self.rows)
 
     @property
     def table(self) -> Path:
+        """The sweep's CSV table.
+
+        Returns
+        -------
+        Path
+            ``sweep.csv`` in the sweep folder.
+        """
         return self.directory / TABLE
 
 
 def _base_data(problem, overrides=None):
-    """(data, source, name) of a named problem, a problem file or problem data (a dict),
-    with ``overrides`` ({dotted key: value}) applied."""
+    """Return (data, source, name) of a named problem, a problem file or problem data (a dict).
+
+    With ``overrides`` ({dotted key: value}) applied.
+    """
     from ..problems import load_problem_data, set_key
 
     if isinstance(problem, dict):
@@ -113,7 +176,7 @@ def _motion_label(problem) -> str:
 
 
 def _child(task: dict, parent: dict | None) -> dict:
-    """The task of a point: continue from the parent's result (its ``warm`` entry)."""
+    """Solve the task of a point, continuing from the parent's result (its ``warm`` entry)."""
     return solve_point(task, parent.get("warm") if parent else None)
 
 
@@ -129,7 +192,7 @@ def _retry(task: dict, warms: list) -> dict:
 
 
 def _merge(old_attempts: list, result: dict) -> dict:
-    """A result whose attempts, iterations and solve time include earlier attempts."""
+    """Return a result whose attempts, iterations and solve time include earlier attempts."""
     attempts = list(old_attempts) + result["attempts"]
     return {**result, "attempts": attempts, "iterations": sum(a["iterations"] for a in attempts),
             "solve_time": sum(a["solve_time"] for a in attempts)}
@@ -181,6 +244,17 @@ def run_sweep(problem, vary, directory, *, workers: int | None = None, scheduler
     -------
     SweepResult
         Also when interrupted (KeyboardInterrupt propagates after the table is written).
+
+    Raises
+    ------
+    InputError
+        If the problem is a planning problem or not valid, a ``vary`` argument or the grid
+        is not valid, a point's problem is not valid (the message names the point and its
+        values; every point is built before anything is solved or written), or the folder
+        holds another sweep or cannot be used.
+    SnakeplanError
+        If the sweep runs on Dask and Dask is not installed, or the scheduler cannot be
+        reached.
     """
     t_start = time.perf_counter()
     data, source, name = _base_data(problem, overrides)

@@ -41,6 +41,13 @@ class SweepFolder:
     ----------
     directory : path
         The folder (see the module docstring for its layout).
+
+    Attributes
+    ----------
+    dir : Path
+        The folder.
+    points : Path
+        Its ``points`` folder.
     """
 
     def __init__(self, directory: Path):
@@ -48,16 +55,67 @@ class SweepFolder:
         self.points = self.dir / POINTS
 
     def solution(self, pid: str) -> Path:
+        """Return the path of a point's solution file.
+
+        Parameters
+        ----------
+        pid : str
+            The point's name (``p0003``).
+
+        Returns
+        -------
+        Path
+            ``points/<pid>.json``.
+        """
         return self.points / f"{pid}.json"
 
     def record(self, pid: str) -> Path:
+        """Return the path of a point's record, written when it has no solution to write.
+
+        Parameters
+        ----------
+        pid : str
+            The point's name.
+
+        Returns
+        -------
+        Path
+            ``points/<pid>.failed.json``.
+        """
         return self.points / f"{pid}.failed.json"
 
     def iterate(self, pid: str) -> Path:
+        """Return the path of a point's NLP iterate and multipliers.
+
+        Parameters
+        ----------
+        pid : str
+            The point's name.
+
+        Returns
+        -------
+        Path
+            ``points/<pid>.iterate.npz``.
+        """
         return self.points / f"{pid}.iterate.npz"
 
     def open(self, manifest: dict) -> None:
-        """Create the folder, or check it holds this same sweep."""
+        """Create the folder, or check it holds this same sweep.
+
+        A new folder gets ``points/`` and the manifest; a folder with a manifest of the same
+        ``sha256`` is resumed (its ``points/`` made again if deleted).
+
+        Parameters
+        ----------
+        manifest : dict
+            The sweep's manifest (``sweep.json``), with its identity ``sha256``.
+
+        Raises
+        ------
+        InputError
+            If the folder holds a different sweep, exists and is not a sweep folder (a file,
+            or a folder that is not empty and has no manifest), or cannot be created.
+        """
         path = self.dir / MANIFEST
         try:
             if path.exists():
@@ -77,7 +135,25 @@ class SweepFolder:
         write_json(path, manifest)
 
     def finished(self, pid: str, sha: str):
-        """(table row, sweep block) of a point finished from the same point problem, or None."""
+        """Return (table row, sweep block) of a point finished from the same point problem, or None.
+
+        A point is finished when its solution file (or record) was made from the same point
+        problem, its status is ``solved``, ``unverified`` or ``failed``, and its worker did not
+        die (return status CRASHED).
+
+        Parameters
+        ----------
+        pid : str
+            The point's name.
+        sha : str
+            The SHA-256 of the point's problem data.
+
+        Returns
+        -------
+        tuple of (dict, dict) or None
+            The point's table row and the file's ``sweep`` block; None when it is to be
+            solved (again).
+        """
         for path, schema in ((self.solution(pid), None), (self.record(pid), POINT_SCHEMA)):
             if path.exists():
                 block = load_json(path, schema or SOLUTION_SCHEMA).get("sweep", {})
@@ -90,7 +166,20 @@ class SweepFolder:
         return None
 
     def warm(self, pid: str) -> dict:
-        """What a neighbour continues from: the point's solution file and its NLP iterate."""
+        """Return what a neighbour continues from: the point's solution file and its NLP iterate.
+
+        Parameters
+        ----------
+        pid : str
+            The point's name (a point with a solution file).
+
+        Returns
+        -------
+        dict
+            ``id``, ``solution`` (the file's data without its ``sweep`` block), and ``x``,
+            ``lam_x``, ``lam_g`` (ndarray, or None without an iterate file): the ``warm``
+            argument of :func:`snakeplan.sweep.point.solve_point`.
+        """
         data = load_json(self.solution(pid), SOLUTION_SCHEMA)
         data.pop("sweep", None)
         warm = {"id": pid, "solution": data, "x": None, "lam_x": None, "lam_g": None}
@@ -100,7 +189,27 @@ class SweepFolder:
         return warm
 
     def write(self, task: dict, result: dict, neighbours_tried=()) -> dict:
-        """Write a point's files; returns its table row."""
+        """Write a point's files and return its table row.
+
+        The solution file with its ``sweep`` block (values, status, attempts, the row), or,
+        when there is no solution (or it has NaN or Inf), the record instead; the NLP
+        iterate when the point's own solution is what its neighbours continue from. Files of
+        the point that are no longer its result are removed.
+
+        Parameters
+        ----------
+        task : dict
+            The point's task (``id``, ``index``, ``values``, ``sha256``).
+        result : dict
+            Its result (:func:`snakeplan.sweep.point.solve_point`).
+        neighbours_tried : iterable of str
+            The neighbours the point was retried from.
+
+        Returns
+        -------
+        dict
+            The point's table row (:func:`snakeplan.sweep.table.row_from_result`).
+        """
         pid = task["id"]
         sol = result["solution"]
         file = f"{POINTS}/{pid}.json" if sol is not None else ""
@@ -130,7 +239,25 @@ class SweepFolder:
 
 
 def load_sweep(directory) -> tuple[dict, list[dict]]:
-    """(manifest, table rows) of a sweep folder."""
+    """Return (manifest, table rows) of a sweep folder.
+
+    Parameters
+    ----------
+    directory : str or path-like
+        The sweep folder.
+
+    Returns
+    -------
+    manifest : dict
+        The sweep's manifest (``sweep.json``).
+    rows : list of dict
+        The table's rows with typed cells (:func:`snakeplan.sweep.table.read_table`).
+
+    Raises
+    ------
+    InputError
+        If the folder has no manifest or no table yet, or the manifest is not valid.
+    """
     d = Path(directory)
     if not (d / MANIFEST).exists():
         raise InputError(f"{d}: not a sweep folder (no {MANIFEST})")

@@ -46,11 +46,37 @@ _DIRS = ("x", "y", "theta")
 
 
 def columns(keys) -> list[str]:
+    """Return the table's columns.
+
+    Parameters
+    ----------
+    keys : sequence of str
+        The varied keys, in axis order.
+
+    Returns
+    -------
+    list of str
+        ``point``, the keys, then :data:`RESULT_COLUMNS`.
+    """
     return ["point", *keys, *RESULT_COLUMNS]
 
 
 def row_from_result(result: dict, file: str | None) -> dict:
-    """A table row (point, varied values, results) from a :func:`solve_point` result."""
+    """Return a table row (point, varied values, results) from a :func:`solve_point` result.
+
+    Parameters
+    ----------
+    result : dict
+        The point's result (:func:`snakeplan.sweep.point.solve_point`).
+    file : str or None
+        The solution file, relative to the sweep folder (None or ``""``: none).
+
+    Returns
+    -------
+    dict
+        ``point``, the point's value of each varied key and the :data:`RESULT_COLUMNS`
+        (None where the result has no value; the phases split into ``I_geo_x`` ...).
+    """
     row = {"point": result["id"], **result["values"]}
     row.update(
         status=result["status"], return_status=result["return_status"], verified=result.get("verified"),
@@ -67,6 +93,20 @@ def row_from_result(result: dict, file: str | None) -> dict:
 
 
 def pending_row(point: str, values: dict) -> dict:
+    """Return the row of a point not solved yet.
+
+    Parameters
+    ----------
+    point : str
+        The point's name (``p0003``).
+    values : dict
+        {dotted key: value} of the point.
+
+    Returns
+    -------
+    dict
+        The row with status ``pending`` and every other result column None.
+    """
     return {"point": point, **values, "status": "pending", **{k: None for k in list(RESULT_COLUMNS)[1:]}}
 
 
@@ -83,7 +123,20 @@ def _cell(v) -> str:
 
 
 def write_table(path, rows: list[dict], keys) -> None:
-    """Write the CSV table atomically."""
+    """Write the CSV table atomically.
+
+    A header of :func:`columns`, then one line per row; None and non-finite floats are
+    empty cells, booleans ``true``/``false``, lists their JSON text.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV file.
+    rows : list of dict
+        The rows, in grid order.
+    keys : sequence of str
+        The varied keys.
+    """
     cols = columns(keys)
     with atomic_path(path, ".csv") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -93,8 +146,24 @@ def write_table(path, rows: list[dict], keys) -> None:
 
 
 def write_parquet(path, rows: list[dict], keys) -> bool:
-    """Write the table as Parquet if pyarrow is installed; returns whether it did. List values
-    of varied keys (e.g. a [low, high] box) are stored as their JSON text."""
+    """Write the table as Parquet if pyarrow is installed, atomically, and return whether it did.
+
+    List values of varied keys (e.g. a [low, high] box) are stored as their JSON text.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The Parquet file.
+    rows : list of dict
+        The rows, in grid order.
+    keys : sequence of str
+        The varied keys.
+
+    Returns
+    -------
+    bool
+        False when pyarrow is not installed (nothing written).
+    """
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -113,7 +182,7 @@ def write_parquet(path, rows: list[dict], keys) -> bool:
 
 
 def _parse_value(text: str):
-    """A varied key's cell: JSON (numbers, booleans, lists) where it parses, else the string."""
+    """Return a varied key's cell: JSON (numbers, booleans, lists) where it parses, else the string."""
     if text == "":
         return None
     try:
@@ -123,7 +192,22 @@ def _parse_value(text: str):
 
 
 def read_table(path) -> list[dict]:
-    """Rows of a sweep CSV with typed cells (numbers, booleans, None for empty)."""
+    """Return the rows of a sweep CSV with typed cells (numbers, booleans, None for empty).
+
+    Integer and float result columns are numbers, ``verified`` a boolean, the other result
+    columns and ``point`` strings; a varied key's cell is its JSON value where it parses
+    (numbers, booleans, lists), else the string.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV file (:func:`write_table`).
+
+    Returns
+    -------
+    list of dict
+        The rows, in file order.
+    """
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
     out = []

@@ -28,7 +28,7 @@ import os
 import subprocess
 import sys
 
-from .errors import InputError
+from ..errors import InputError
 
 
 class Verifier:
@@ -52,7 +52,7 @@ class Verifier:
         # the head of sys.path (which `python -c` would put there, and where another copy of a
         # package named snakeplan could be)
         root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-        code = (f"import sys; sys.path[0:1] = [{root!r}]; from snakeplan.verify_worker import main; "
+        code = (f"import sys; sys.path[0:1] = [{root!r}]; from snakeplan.verification.worker import main; "
                 "raise SystemExit(main())")
         try:
             self._proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -88,13 +88,13 @@ class Verifier:
         if isinstance(answer, dict) and isinstance(answer.get("input_error"), str):
             raise InputError(answer["input_error"])
         if isinstance(answer, dict) and isinstance(answer.get("report"), dict):
-            from .verify_report import report_from_dict
+            from .report import report_from_dict
 
             try:
                 return report_from_dict(str(path), answer["report"])
             except (KeyError, TypeError, ValueError):
                 pass
-        from .verify import verify
+        from .checks import verify
 
         return verify(path)
 
@@ -115,7 +115,7 @@ class Verifier:
 
 def main() -> int:
     """The worker: import the verification, then verify the one file asked for."""
-    from .verify import verify  # the import the command does not wait for
+    from .checks import verify  # the import the command does not wait for
 
     line = sys.stdin.readline()
     if not line:

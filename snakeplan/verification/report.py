@@ -7,9 +7,9 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
-from .errors import InputError
-from .simulate import FamilyTolerances
-from .solution import FEASIBILITY_TOL
+from ..errors import InputError
+from ..simulate import FamilyTolerances
+from ..solution import FEASIBILITY_TOL
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,8 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.integrate import DOP853, OdeSolution, solve_ivp
 
-from . import lie
-from .schema.values import box_bounds
+from .. import lie
+from ..schema.values import box_bounds
 
 #: The dense grids are evaluated in pieces of at most this many points, so memory does not
 #: grow with the motion (a plan of MAX_CYCLES cycles at MAX_INTERVALS knots has 4e7 points).
@@ -412,7 +412,7 @@ def check_margin(rep, system, curve, lim, n_int, lo, hi, tol):
     margin = float(lim.get("singularity_margin", 0.0))
     if margin <= 0:
         return
-    from .analysis import keep_out_points
+    from ..analysis import keep_out_points
 
     if not (math.isfinite(lo) and math.isfinite(hi)):
         rep.add("singularity margin", math.inf, tol.margin, detail="the curve is not finite")

@@ -29,20 +29,20 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from . import lie, verify_plan
-from . import systems
-from .errors import InputError, input_error
-from .files import load_json, parse_json
-from .schema.values import box_bounds, main_direction
-from .simulate import classify
-from .solution import (
+from .. import lie, systems
+from ..errors import InputError, input_error
+from ..files import load_json, parse_json
+from ..schema.values import box_bounds, main_direction
+from ..simulate import classify
+from ..solution import (
     SCHEMA,
     Solution,
     problem_sha256,
 )
-from .verify_report import Check, VerificationReport, VerifyTolerances  # noqa: F401  (re-exported)
-from .verify_schema import POSE, check_structure
-from .verify_sim import (
+from ..structure import POSE, check_structure
+from . import plans
+from .report import Check, VerificationReport, VerifyTolerances  # noqa: F401  (re-exported)
+from .resimulation import (
     DENSE_PER_INTERVAL,
     Curve,
     Resimulation,
@@ -142,7 +142,7 @@ def _checks(rep, data, layout, system, path, against, tol, full_model) -> Verifi
     plan = layout.kind in ("plan", "empty plan")
     _consistency(rep, data, system, tol, plan)
     if layout.kind == "empty plan":
-        verify_plan.check_empty(rep, data)
+        plans.check_empty(rep, data)
         _against(rep, data, against)
         return rep
 
@@ -168,13 +168,13 @@ def _checks(rep, data, layout, system, path, against, tol, full_model) -> Verifi
         rep.add("rho limit", max(sim.rho_dense - float(rho_max), 0.0), tol.rho_limit,
                 detail=f"max |rho| {sim.rho_dense:.6g} on the dense re-simulation, limit {rho_max:g}")
     if plan:
-        verify_plan.check_phases(rep, data, sim, tol)
+        plans.check_phases(rep, data, sim, tol)
     else:
         _check_family(rep, data, prob, sim, tol)
     disp = _check_stored(rep, data, layout, sim, curve, tol)
     pred = np.array([data["predicted"]["displacement"][k] for k in POSE], dtype=float)
     if plan:
-        verify_plan.check_predicted(rep, data, pred, disp)
+        plans.check_predicted(rep, data, pred, disp)
     else:
         rep.add("predicted", float(np.max(np.abs(pred - disp))), tol.prediction,
                 detail="the NLP's displacement vs the re-simulation (snakeplan solve's tolerance)")
@@ -185,7 +185,7 @@ def _checks(rep, data, layout, system, path, against, tol, full_model) -> Verifi
         else:
             rep.add("models", sim.models, tol.models, detail="reduced vs full unreduced model")
     if plan:
-        verify_plan.check_goal(rep, data, sim, gap, curve, tol)
+        plans.check_goal(rep, data, sim, gap, curve, tol)
     _against(rep, data, against)
     return rep
 
@@ -204,7 +204,7 @@ def _resimulate(data, system, curve, C, n_int, full_model, plan):
     n_p = system.reduced.n_p
     sim = Resimulation(red, full, n_p, red.y[n_p + 1:n_p + 4, -1], red.y[n_p + 4:n_p + 7, -1],
                        red.y[n_p + 7:n_p + 10, -1])
-    gap = verify_plan.Obstacles(data, system, curve) if plan else None
+    gap = plans.Obstacles(data, system, curve) if plan else None
     for tt in dense_times(t_end, C * n_int * DENSE_PER_INTERVAL + 1):  # one pass, piece by piece
         Y = sim.at(tt)
         if n_p:
@@ -308,7 +308,7 @@ def _check_family(rep, data, prob, sim, tol):
         worst, limit, ok, detail = 0.0, tol.rho, True, "free: any family"
     label = data["family"]
     if label != measured:
-        lw, ll, why = verify_plan.label_reason(label, rho_max, geo_max, dyn_max, tol.family())
+        lw, ll, why = plans.label_reason(label, rho_max, geo_max, dyn_max, tol.family())
         if ok:  # the line shows what makes the label wrong
             worst, limit = lw, ll
         detail = f"label {label!r} but measured {measured!r}: {why}; requested {fam_req}: {detail}"
@@ -365,7 +365,7 @@ def _consistency(rep, data, system, tol, plan):
     for k, v in ps["params"].items():
         same(f"system.params.{k}", system.params.get(k) if hasattr(system, "params") else None, v)
     if plan:
-        verify_plan.consistency(data, same)
+        plans.consistency(data, same)
     else:
         g, tr, col = prob["gait"], prob["transcription"], data["collocation"]
         same("period", data["period"], g["period"])
