@@ -353,15 +353,68 @@ def kinematic_directions(system, r) -> np.ndarray:
     return out
 
 
+def kinematic_curves(system, P0, V0, length, steps=24):
+    """Trace the rho_dot = 0 integral curves from a batch of K starts, by RK4.
+
+    RK4 along the rho_dot = 0 direction field closest to V0, for a batch of K starts, keeping
+    each direction continuous, for arc lengths ``length``. A row is NaN where the fields do
+    not exist.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        A system with one momentum and a two-dimensional base.
+    P0 : (K, 2) array_like
+        Start points (rad).
+    V0 : (K, 2) array_like
+        Start directions (of any length: normalised); the field closest to each is followed.
+    length : (K,) array_like
+        Arc length of each curve (rad).
+    steps : int, optional
+        RK4 steps per curve.
+
+    Returns
+    -------
+    (K, steps + 1, 2) ndarray
+        The points (rad) of each curve, from P0.
+
+    Raises
+    ------
+    InputError
+        If the system has no single momentum or no two-dimensional base
+        (:func:`kinematic_directions`).
+    """
+    P = [np.asarray(P0, dtype=float)]
+    prev = np.asarray(V0, dtype=float)
+    prev = prev / np.linalg.norm(prev, axis=1, keepdims=True)
+    hstep = (np.asarray(length, dtype=float) / steps)[:, None]
+
+    def field(X):
+        V = kinematic_directions(system, X)  # (K, 2 fields, 2)
+        dots = np.einsum("kfi,ki->kf", V, prev)
+        j = np.nanargmax(np.abs(np.nan_to_num(dots, nan=-1.0)), axis=1)
+        pick = V[np.arange(len(X)), j]
+        return pick * np.sign(dots[np.arange(len(X)), j])[:, None]
+
+    for _ in range(steps):
+        X = P[-1]
+        k1 = field(X)
+        k2 = field(X + 0.5 * hstep * k1)
+        k3 = field(X + 0.5 * hstep * k2)
+        k4 = field(X + hstep * k3)
+        step = (k1 + 2 * k2 + 2 * k3 + k4) / 6
+        prev = step / np.linalg.norm(step, axis=1, keepdims=True)
+        P.append(X + hstep * step)
+    return np.stack(P, axis=1)
+
+
 def kinematic_curve(system, r0, direction, length: float, step: float = 1e-3):
     """Return an integral curve of the rho_dot = 0 direction fields from ``r0``.
 
-    The curve starts along the field direction closest to ``direction`` and keeps the
-    direction continuous: at every step it follows the field (of
-    :func:`kinematic_directions`) closest to the previous direction, oriented along it. It
-    stops where Delta_rho < 0 (there the field is undefined and the remaining points repeat
-    the last one). Integrated by :func:`scipy.integrate.solve_ivp` in arc length (rtol
-    1e-10, atol 1e-12, integrator steps of at most 50 times ``step``).
+    One row of :func:`kinematic_curves` (RK4 in arc length, one step per output point): the
+    curve starts along the field direction closest to ``direction`` and keeps the direction
+    continuous. It stops where Delta_rho < 0 (there the field is undefined and the remaining
+    points repeat the last one).
 
     Parameters
     ----------
@@ -374,7 +427,7 @@ def kinematic_curve(system, r0, direction, length: float, step: float = 1e-3):
     length : float
         Arc length of the curve (rad).
     step : float
-        Arc length between output points (rad).
+        Arc length between output points (rad); RK4's error per unit length is O(step^4).
 
     Returns
     -------
@@ -387,30 +440,14 @@ def kinematic_curve(system, r0, direction, length: float, step: float = 1e-3):
         When the system has not exactly one momentum variable or its base is not
         two-dimensional.
     """
-    from scipy.integrate import solve_ivp
-
-    prev = np.asarray(direction, dtype=float)
-    prev = prev / np.linalg.norm(prev)
-
-    def pick(r):
-        v = kinematic_directions(system, r)[0]
-        if np.any(np.isnan(v)):
-            return None
-        dots = v @ prev
-        j = int(np.argmax(np.abs(dots)))
-        return v[j] * np.sign(dots[j])
-
-    def f(s, r):
-        nonlocal prev
-        v = pick(r)
-        if v is None:
-            return np.zeros(2)
-        prev = v
-        return v
-
-    sol = solve_ivp(f, (0.0, length), np.asarray(r0, dtype=float), max_step=step * 50, rtol=1e-10, atol=1e-12,
-                    dense_output=False, t_eval=np.linspace(0.0, length, max(2, int(length / step) + 1)))
-    return sol.y.T
+    steps = max(1, int(length / step))
+    pts = kinematic_curves(system, np.asarray(r0, dtype=float)[None, :], np.asarray(direction, dtype=float)[None, :],
+                           np.array([float(length)]), steps=steps)[0]
+    undefined = ~np.all(np.isfinite(pts), axis=1)
+    if undefined.any():  # (Delta_rho < 0 from there on: the curve stays where it stopped)
+        first = int(np.argmax(undefined))
+        pts[first:] = pts[max(first - 1, 0)]
+    return pts
 
 
 @dataclass(frozen=True)

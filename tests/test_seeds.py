@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import snakeplan as sp
-from snakeplan.analysis import kinematic_directions
-from snakeplan.ocp.seeds import kinematic_candidates, trace_kinematic
+from snakeplan.analysis import kinematic_curves, kinematic_directions
+from snakeplan.ocp.seeds import kinematic_candidates
 
 
 @pytest.fixture(scope="module")
@@ -19,8 +19,8 @@ def test_tracing_a_batch_is_tracing_each_row_alone(board, rng):
     P = rng.uniform(-0.5, 0.5, (6, 2))
     V = rng.normal(size=(6, 2))
     L = rng.uniform(0.2, 0.6, 6)
-    batch = trace_kinematic(board, P, V, L)
-    alone = np.stack([trace_kinematic(board, P[i:i + 1], V[i:i + 1], L[i:i + 1])[0] for i in range(6)])
+    batch = kinematic_curves(board, P, V, L)
+    alone = np.stack([kinematic_curves(board, P[i:i + 1], V[i:i + 1], L[i:i + 1])[0] for i in range(6)])
     assert np.array_equal(batch, alone)
 
 
@@ -30,7 +30,7 @@ def test_traced_legs_follow_the_fields_and_start_where_asked(board, rng):
     P = np.array([[0.1, -0.2], [-0.3, 0.2]])
     V = kinematic_directions(board, P)[:, 0]
     L = np.array([0.4, 0.3])
-    seg = trace_kinematic(board, P, V, L, steps=48)
+    seg = kinematic_curves(board, P, V, L, steps=48)
     assert np.array_equal(seg[:, 0], P)
     chords = np.diff(seg, axis=1)
     np.testing.assert_allclose(np.linalg.norm(chords, axis=2).sum(axis=1), L, rtol=1e-3)

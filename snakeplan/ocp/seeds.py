@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from ..analysis import kinematic_curves, kinematic_directions
 from ..errors import SnakeplanError
 from ..gaits import FourierGait, Gait
 from ..simulate import evaluate
@@ -88,69 +89,12 @@ def candidate_shapes(problem, m: int) -> list[Gait]:
     return out
 
 
-def trace_kinematic(system, P0, V0, length, steps=24):
-    """Trace the rho_dot = 0 integral curves from a batch of K starts, by RK4.
-
-    RK4 along the rho_dot = 0 direction field closest to V0, for a batch of K starts, keeping
-    each direction continuous, for arc lengths ``length``. A row is NaN where the fields do
-    not exist.
-
-    Parameters
-    ----------
-    system : MixedSystem
-        A system with one momentum and a two-dimensional base.
-    P0 : (K, 2) array_like
-        Start points (rad).
-    V0 : (K, 2) array_like
-        Start directions (of any length: normalised); the field closest to each is followed.
-    length : (K,) array_like
-        Arc length of each curve (rad).
-    steps : int, optional
-        RK4 steps per curve.
-
-    Returns
-    -------
-    (K, steps + 1, 2) ndarray
-        The points (rad) of each curve, from P0.
-
-    Raises
-    ------
-    InputError
-        If the system has no single momentum or no two-dimensional base
-        (:func:`snakeplan.analysis.kinematic_directions`).
-    """
-    from ..analysis import kinematic_directions
-
-    P = [np.asarray(P0, dtype=float)]
-    prev = np.asarray(V0, dtype=float)
-    prev = prev / np.linalg.norm(prev, axis=1, keepdims=True)
-    hstep = (np.asarray(length, dtype=float) / steps)[:, None]
-
-    def field(X):
-        V = kinematic_directions(system, X)  # (K, 2 fields, 2)
-        dots = np.einsum("kfi,ki->kf", V, prev)
-        j = np.nanargmax(np.abs(np.nan_to_num(dots, nan=-1.0)), axis=1)
-        pick = V[np.arange(len(X)), j]
-        return pick * np.sign(dots[np.arange(len(X)), j])[:, None]
-
-    for _ in range(steps):
-        X = P[-1]
-        k1 = field(X)
-        k2 = field(X + 0.5 * hstep * k1)
-        k3 = field(X + 0.5 * hstep * k2)
-        k4 = field(X + hstep * k3)
-        step = (k1 + 2 * k2 + 2 * k3 + k4) / 6
-        prev = step / np.linalg.norm(step, axis=1, keepdims=True)
-        P.append(X + hstep * step)
-    return np.stack(P, axis=1)
-
-
 def kinematic_candidates(problem, system) -> list[Gait]:
     """Build closed curves made of the rho_dot = 0 integral curves.
 
     As the paper builds its purely kinematic polygons: loops A, B, -A, -B and figure-eights
     of a loop and its mirror image (A, B the two null directions at the loop's origin),
-    traced in one batch (:func:`trace_kinematic`), from three origins in the joint box, at
+    traced in one batch (:func:`snakeplan.analysis.kinematic_curves`), from three origins in the joint box, at
     two sizes. Curves that leave the joint box or the fields are dropped; the others are
     smoothed into Fourier gaits, each traversed both ways.
 
@@ -166,8 +110,6 @@ def kinematic_candidates(problem, system) -> list[Gait]:
     list of Gait
         Fourier gaits of period ``problem.period`` (s); empty when there are none.
     """
-    from ..analysis import kinematic_directions
-
     if system.m != 2 or system.reduced.n_p != 1:
         return []
     lo, hi = problem.limits.bounds("alpha", 2)
@@ -197,7 +139,7 @@ def kinematic_candidates(problem, system) -> list[Gait]:
     verts = [[p[None, :].copy()] for p in P]  # (copies: P moves on leg by leg)
     for leg in range(max(len(lg) for lg in legs)):
         rows = np.array([i for i, lg in enumerate(legs) if len(lg) > leg])
-        seg = trace_kinematic(system, P[rows], np.array([legs[i][leg] for i in rows]), lengths[rows])
+        seg = kinematic_curves(system, P[rows], np.array([legs[i][leg] for i in rows]), lengths[rows])
         for i, part in zip(rows, seg):
             verts[i].append(part[1:])
         P[rows] = seg[:, -1]

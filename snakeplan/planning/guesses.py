@@ -12,9 +12,8 @@ import math
 
 import numpy as np
 
-from ..analysis import kinematic_directions
+from ..analysis import kinematic_curves, kinematic_directions
 from ..gaits import HermiteGait
-from ..ocp.seeds import trace_kinematic
 
 
 def _rest_start(gait, junction, knots: int) -> HermiteGait:
@@ -41,7 +40,7 @@ def junction_kinematic_seeds(system, junction, limits, period) -> list:
 
     The paper's polygons of rho_dot = 0 integral curves (loops A B -A -B and figure-eights,
     A and B the two null directions at the junction), each leg traced along its field
-    (:func:`snakeplan.ocp.seeds.trace_kinematic`) and traversed from rest to rest, so the
+    (:func:`snakeplan.analysis.kinematic_curves`) and traversed from rest to rest, so the
     corners cost no momentum. Each word (``loop``, ``loop-rev``, ``eight-A``, ``eight-B``) is
     traced with legs 0.25 and 0.45 times the narrower joint's half box long; a polygon that
     leaves the joint box or meets a point where the fields do not exist is left out. The
@@ -80,7 +79,7 @@ def junction_kinematic_seeds(system, junction, limits, period) -> list:
         for size in (0.25, 0.45):
             legs, P = [], junction.copy()
             for t in word.split():
-                seg = trace_kinematic(system, P[None, :], table[t][None, :], np.array([size * half]))[0]
+                seg = kinematic_curves(system, P[None, :], table[t][None, :], np.array([size * half]))[0]
                 legs.append(seg)
                 P = seg[-1]
             if any(np.any(np.isnan(seg)) or np.any(seg < lo) or np.any(seg > hi) for seg in legs):
