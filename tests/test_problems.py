@@ -1,5 +1,7 @@
 """Named planning problems: they load from anywhere; bad files fail with file, key and reason."""
 
+import json
+import math
 import re
 from pathlib import Path
 
@@ -41,14 +43,56 @@ def test_the_named_problems_of_the_contract_load_from_any_directory(tmp_path, mo
     assert park.objective.target == (0.0, 0.3, 0.0) and park.objective.maximize is None
 
 
-def test_every_key_is_documented():
+def test_the_key_tables_of_problems_readme_are_generated_from_the_declaration():
+    """problems/README.md holds the two key tables exactly as schema.keys.markdown_table
+    writes them from DECLARATION, the one declaration of the file's keys (regenerate them
+    with ``python -c "from snakeplan.schema.keys import markdown_table as t; print(t(exclude='goal'));
+    print(t(table='goal'))"``), and the loader's tables name exactly the declared keys."""
+    from snakeplan.schema.keys import DECLARATION, TYPES, markdown_table
+
     readme = (Path(problems.__file__).parents[1] / "problems" / "README.md").read_text()
-    for table, keys in problems.KEYS.items():
-        for key in keys:
-            if key in problems.KEYS:  # a table
-                continue
-            label = f"`[{table}] {key}`" if table else f"`{key}`"
-            assert label in readme, label
+    assert markdown_table(exclude="goal") in readme
+    assert markdown_table(table="goal") in readme
+    documented = re.findall(r"^\| `\[(\w+)\] (\w+)` \|", readme, flags=re.M)
+    assert sorted(f"{t}.{k}" for t, k in documented) == sorted(k.name for k in DECLARATION if "." in k.name)
+    assert set(TYPES) == {k.name for k in DECLARATION}
+
+
+def _documented(text):
+    """A default as the table writes it, as a value (None where it is words)."""
+    if text in ("true", "false"):
+        return text == "true"
+    if text == "none":
+        return None
+    if text == "2 pi":
+        return 2 * math.pi
+    if re.fullmatch(r"`\"[^\"]*\"`", text):
+        return text[2:-2]
+    try:
+        return json.loads(text)
+    except ValueError:
+        return None
+
+
+def test_the_documented_defaults_are_the_dataclasses_defaults():
+    """Every default the key table states as a value is the value a Problem (with its
+    Objective and Limits) takes by default."""
+    from snakeplan.schema.keys import DECLARATION
+
+    p = sp.Problem()
+    owner = {"gait": p, "transcription": p, "solver": p, "objective": p.objective, "limits": p.limits}
+    checked = 0
+    for key in DECLARATION:
+        head, _, leaf = key.name.partition(".")
+        value = _documented(key.default)
+        obj = owner.get(head)
+        if obj is None or value is None or not hasattr(obj, leaf):
+            continue
+        actual = getattr(obj, leaf)
+        actual = list(actual) if isinstance(actual, tuple) else actual
+        assert actual == pytest.approx(value) if isinstance(value, (int, float)) else actual == value, key.name
+        checked += 1
+    assert checked >= 15
 
 
 def test_a_problem_file_loads_from_a_path_and_round_trips(tmp_path):

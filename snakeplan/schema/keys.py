@@ -1,7 +1,9 @@
 """The schema of a ``snakeplan.problem/1`` file: its tables, keys, types, lengths and ranges.
 
-The schema holds the file's tables and keys, the type of every value, the length of every
-list and the range of every number.
+Every key is declared once, in :data:`DECLARATION` (a :class:`Key` each: its type, unit,
+default, meaning, range, length and choices). The loader's tables (:data:`KEYS`,
+:data:`TYPES`, :data:`LENGTHS`, :data:`RANGES`, :data:`CHOICES`) and the key tables of
+problems/README.md (:func:`markdown_table`; a test checks they are current) come from it.
 
 A problem file (and ``--set``) is untrusted: :func:`check_value` checks one value by its key
 before anything is built, in this order, so that a hostile value costs nothing and the
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import math
 import sys
+from dataclasses import dataclass
 
 from .. import obstacles
 from ..bounds import MAX_OBSTACLES, MAX_PLAN_TOLERANCE, MAX_POLYGON_VERTICES, MAX_POSE
@@ -41,19 +44,6 @@ from .values import (
 
 SCHEMA = "snakeplan.problem/1"
 
-#: Valid keys of every table (the top level is "").
-KEYS = {
-    "": ("schema", "name", "description", "system", "gait", "objective", "limits", "transcription", "solver", "goal"),
-    "system": ("name", "params", "robot"),
-    "gait": ("family", "period", "cycles", "rho0", "steady", "retrace", "kinodynamic_fraction", "rest_at"),
-    "objective": ("maximize", "target", "target_mode", "target_weights", "per_cycle", "effort"),
-    "limits": ("alpha", "alpha_dot", "alpha_ddot", "singularity_margin", "rho_max"),
-    "transcription": ("intervals", "degree", "scheme"),
-    "solver": ("starts", "seed", "ipopt"),
-    "goal": ("pose", "start", "families", "max_cycles", "tolerance", "strategy", "obstacles", "clearance", "junction",
-             "keep_out", "refine"),
-}
-
 _NUMBER = "a number"
 _INT = "an integer"
 _BOOL = "true or false"
@@ -67,64 +57,185 @@ _NUMBERS = "a list of numbers"
 _OBSTACLES = ("a list of obstacles: [x, y, radius], {disc = [x, y, radius]}, "
               "{box = [x_min, y_min, x_max, y_max]} or {polygon = [[x, y], ...]}")
 
-#: Expected type of every leaf key.
-TYPES = {
-    "schema": _STR, "name": _STR, "description": _STR,
-    "system.name": _STR, "system.params": _TABLE, "system.robot": _TABLE,
-    "gait.family": _STR, "gait.period": _NUMBER, "gait.cycles": _INT, "gait.rho0": _NUMBER, "gait.steady": _BOOL,
-    "gait.retrace": _BOOL, "gait.kinodynamic_fraction": _NUMBER, "gait.rest_at": _NUMBERS,
-    "objective.maximize": _STR, "objective.target": _TRIPLE, "objective.target_mode": _STR,
-    "objective.target_weights": _TRIPLE, "objective.per_cycle": _BOOL, "objective.effort": _NUMBER,
-    "limits.alpha": _BOX, "limits.alpha_dot": _BOX, "limits.alpha_ddot": _BOX,
-    "limits.singularity_margin": _NUMBER, "limits.rho_max": _NUMBER,
-    "transcription.intervals": _INT, "transcription.degree": _INT, "transcription.scheme": _STR,
-    "solver.starts": _INT, "solver.seed": _INT, "solver.ipopt": _TABLE,
-    "goal.pose": _TRIPLE, "goal.start": _TRIPLE, "goal.families": _STRINGS, "goal.max_cycles": _INT,
-    "goal.tolerance": _NUMBER, "goal.strategy": _STR, "goal.obstacles": _OBSTACLES, "goal.clearance": _NUMBER,
-    "goal.junction": _NUMBERS, "goal.keep_out": _STR, "goal.refine": _BOOL,
-}
-
 #: Gait families a plan may list (each at most once).
 PLAN_FAMILY_COUNT = 3
 
-#: Most entries of each list key (a box: of its pairs). One value per base variable: at most
-#: a robot's MAX_ROBOT_ITEMS base variables here, exactly the system's m once it is known.
-LENGTHS = {
-    "gait.rest_at": MAX_ROBOT_ITEMS, "goal.junction": MAX_ROBOT_ITEMS,
-    "limits.alpha": MAX_ROBOT_ITEMS, "limits.alpha_dot": MAX_ROBOT_ITEMS, "limits.alpha_ddot": MAX_ROBOT_ITEMS,
-    "goal.families": PLAN_FAMILY_COUNT, "goal.obstacles": MAX_OBSTACLES,
-}
 
-#: Range of the numbers of each key (each entry of a list): (low, high, unit, low excluded,
-#: high excluded). The integer keys have theirs in snakeplan.bounds (check_sizes), the period
-#: its range in snakeplan.schema.values (check_period).
-RANGES = {
-    "gait.rho0": (-sys.float_info.max, sys.float_info.max, "", False, False),  # finite
-    "gait.kinodynamic_fraction": (0.0, 0.5, "", False, True),
-    "gait.rest_at": (-MAX_ANGLE, MAX_ANGLE, "rad", False, False),
-    "objective.target": (-MAX_POSE, MAX_POSE, "(m, m, rad)", False, False),
-    "objective.target_weights": (0.0, MAX_WEIGHT, "", False, False),
-    "objective.effort": (0.0, MAX_WEIGHT, "", False, False),
-    **{f"limits.{k}": (-bound, bound, unit, False, False) for k, (bound, unit) in BOX_BOUNDS.items()},
-    "limits.singularity_margin": (0.0, MAX_MARGIN, "rad", False, False),
-    "limits.rho_max": (0.0, MAX_RHO, "", True, False),
-    "goal.pose": (-MAX_POSE, MAX_POSE, "(m, m, rad)", False, False),
-    "goal.start": (-MAX_POSE, MAX_POSE, "(m, m, rad)", False, False),
-    "goal.tolerance": (0.0, MAX_PLAN_TOLERANCE, "m and rad", True, False),
-    "goal.clearance": (0.0, MAX_POSE, "m", False, False),
-    "goal.junction": (-MAX_ANGLE, MAX_ANGLE, "rad", False, False),
-    "goal.obstacles": (-MAX_POSE, MAX_POSE, "m", False, False),  # the centre; the radius below
-}
+@dataclass(frozen=True)
+class Key:
+    """One key of a problem file: everything the loader checks and the documentation says.
+
+    Attributes
+    ----------
+    name : str
+        The dotted key (``"gait.period"``; a top-level key has no dot).
+    kind : str
+        The type and shape of its value, in words (``"a number"``, ``"a list of numbers"``...).
+    unit : str
+        The unit of its numbers, for the documentation (``""`` for none).
+    default : str
+        Its default as the documentation says it (the value is the dataclass field's).
+    meaning : str
+        What it does (markdown, one line).
+    range : (5,) tuple or None
+        (low, high, unit, low excluded, high excluded) of its numbers (each entry of a list).
+        The integer keys have theirs in :mod:`snakeplan.bounds` (check_sizes), the period in
+        :mod:`snakeplan.schema.values` (check_period).
+    length : int or None
+        Most entries of a list (a box: of its pairs). One value per base variable: at most a
+        robot's MAX_ROBOT_ITEMS base variables here, exactly the system's m once it is known.
+    choices : (str or None, tuple of str) or None
+        The values a string key takes, and what a wrong one is called. A plan's strategy and
+        keep_out are checked against snakeplan.planning's own lists when it loads.
+    """
+
+    name: str
+    kind: str
+    unit: str
+    default: str
+    meaning: str
+    range: tuple | None = None
+    length: int | None = None
+    choices: tuple | None = None
+
+
+def _box_range(key: str) -> tuple:
+    bound, unit = BOX_BOUNDS[key]
+    return (-bound, bound, unit, False, False)
+
+
+#: The keys of a ``snakeplan.problem/1`` file, in the order of its documentation: the one
+#: declaration the loader's tables below, ``--set``, the sweep's point problems and the key
+#: tables of problems/README.md (:func:`markdown_table`) come from.
+DECLARATION = (
+    Key('schema', _STR, '', 'required',
+        'must be `"snakeplan.problem/1"`'),
+    Key('name', _STR, '', 'file name',
+        'problem name'),
+    Key('description', _STR, '', '`""`',
+        'one line, shown by `snakeplan list`'),
+    Key('system.name', _STR, '', 'required',
+        'a built-in system (`snakeplan systems`)'),
+    Key('system.params', _TABLE, 'SI', "the system's defaults",
+        'e.g. `{ m = 1.0, R = 1.0, L = 0.5 }`; each finite and > 0'),
+    Key('system.robot', _TABLE, '', 'none',
+        'a robot defined in the file (then `name` is its name and `params` go inside it): `base` (list of at most 64 base-variable names: ASCII identifiers of at most 100 characters), `params` (numbers the expressions may use, named likewise), `bodies` (tables: `name`, `mass` kg, `inertia` kg m^2, `position` [2 expressions] m, `orientation` expression rad), `wheels` (tables: `name`, `contact` [2 expressions] m, `heading` expression rad: the rolling direction), `links` (drawing only: `start`, `end`). See `custom-unequal-snake-x.toml`.'),
+    Key('gait.family', _STR, '', '`"kinematic"`',
+        "`kinematic`, `dynamic`, `kinodynamic` or `free` (requested; the solution's family is measured)", choices=("family", FAMILIES)),
+    Key('gait.period', _NUMBER, 's', '2 pi',
+        'T, in [0.001, 10000]'),
+    Key('gait.cycles', _INT, '', '1',
+        'cycles the motion is optimized over, in [1, 1000]; intervals x cycles <= 20000'),
+    Key('gait.rho0', _NUMBER, 'scaled momentum', '0',
+        'rho(0), finite', range=(-sys.float_info.max, sys.float_info.max, "", False, False)),
+    Key('gait.steady', _BOOL, '', 'false',
+        'also require rho(T) = rho(0) (every cycle repeats the first)'),
+    Key('gait.retrace', _BOOL, '', 'false',
+        'dynamic family: time-reversal symmetry r(T - t) = r(t) instead of I_GEO(T) = 0'),
+    Key('gait.kinodynamic_fraction', _NUMBER, '', '0.1',
+        'kino-dynamic family: each part at least this fraction of their sum, in [0, 0.5)', range=(0.0, 0.5, "", False, True)),
+    Key('gait.rest_at', _NUMBERS, 'rad', 'none',
+        'start and end the gait at rest at this configuration (one value per base variable, inside the joint box `[limits] alpha`): r(0) = rest_at, rdot(0) = 0', range=(-MAX_ANGLE, MAX_ANGLE, "rad", False, False), length=MAX_ROBOT_ITEMS),
+    Key('objective.maximize', _STR, '', '`"x"`',
+        '`x`, `y` or `theta`, optionally `-x` ...: net world-frame displacement per cycle', choices=(None, MAXIMIZE)),
+    Key('objective.target', _TRIPLE, 'm, m, rad', 'none',
+        'reach this net displacement instead of maximizing; each in [-1e4, 1e4]', range=(-MAX_POSE, MAX_POSE, "(m, m, rad)", False, False)),
+    Key('objective.target_mode', _STR, '', '`"equality"`',
+        'or `"least_squares"`', choices=(None, ("equality", "least_squares"))),
+    Key('objective.target_weights', _TRIPLE, '', '[1, 1, 1]',
+        'weights of the least-squares target, each in [0, 1e6]', range=(0.0, MAX_WEIGHT, "", False, False)),
+    Key('objective.per_cycle', _BOOL, '', 'true',
+        'maximize per cycle (true) or over all cycles'),
+    Key('objective.effort', _NUMBER, '(rad/s^2)^-2', '0.01',
+        'weight of (1/T) integral of \\|rddot\\|^2, in [0, 1e6]', range=(0.0, MAX_WEIGHT, "", False, False)),
+    Key('limits.alpha', _BOX, 'rad', '[-1.2, 1.2]',
+        'box on every base variable, on the whole curve; or one `[low, high]` per base variable, e.g. `[[-1.2, 1.2], [-0.5, 0.7]]`; within [-10, 10] (the base variables are angles)', range=_box_range("alpha"), length=MAX_ROBOT_ITEMS),
+    Key('limits.alpha_dot', _BOX, 'rad/s', '[-2, 2]',
+        'box on every base rate, on the whole curve (or one pair per base variable); within [-1e3, 1e3]', range=_box_range("alpha_dot"), length=MAX_ROBOT_ITEMS),
+    Key('limits.alpha_ddot', _BOX, 'rad/s^2', 'none',
+        'box on every base acceleration (or one pair per base variable); within [-1e6, 1e6]', range=_box_range("alpha_ddot"), length=MAX_ROBOT_ITEMS),
+    Key('limits.singularity_margin', _NUMBER, 'rad', '0.2',
+        'keep-out radius around the singular configurations, in [0, pi]', range=(0.0, MAX_MARGIN, "rad", False, False)),
+    Key('limits.rho_max', _NUMBER, 'scaled momentum', 'none',
+        'bound on \\|rho\\|, in (0, 1e6]', range=(0.0, MAX_RHO, "", True, False)),
+    Key('transcription.intervals', _INT, '', '60',
+        'collocation intervals N, in [4, 2000]'),
+    Key('transcription.degree', _INT, '', '3',
+        'collocation degree, 1..9'),
+    Key('transcription.scheme', _STR, '', '`"radau"`',
+        'or `"legendre"`', choices=("scheme", SCHEMES)),
+    Key('solver.starts', _INT, '', '0',
+        'extra seeded random starts, in [0, 100]'),
+    Key('solver.seed', _INT, '', '0',
+        'seed of the random starts, in [0, 2^63)'),
+    Key('solver.ipopt', _TABLE, '', '{}',
+        'IPOPT options, e.g. `{ max_iter = 300 }`: only those [listed below](#solver-ipopt-the-allowed-ipopt-options); `--set solver.ipopt.max_iter=300` sets one'),
+    Key('goal.pose', _TRIPLE, 'm, m, rad', 'required',
+        'goal pose (x, y, theta), world frame, each in [-1e4, 1e4]; the heading is reached modulo 2 pi', range=(-MAX_POSE, MAX_POSE, "(m, m, rad)", False, False)),
+    Key('goal.start', _TRIPLE, 'm, m, rad', '[0, 0, 0]',
+        'start pose, each in [-1e4, 1e4]', range=(-MAX_POSE, MAX_POSE, "(m, m, rad)", False, False)),
+    Key('goal.families', _STRINGS, '', 'all three',
+        'allowed gait families of the phases, each at most once: `kinematic`, `dynamic`, `kinodynamic`', length=PLAN_FAMILY_COUNT),
+    Key('goal.max_cycles', _INT, '', '40',
+        'most cycles of one phase, in [1, 1000]'),
+    Key('goal.tolerance', _NUMBER, 'm and rad', '1e-3',
+        'allowed final pose error, checked on the full unreduced model, in (0, 0.1]', range=(0.0, MAX_PLAN_TOLERANCE, "m and rad", True, False)),
+    Key('goal.strategy', _STR, '', '`"auto"`',
+        '`direct` (one phase), `turn-move-turn`, `corridor` (legs along a corridor around the obstacles, found by OMPL), or `auto` (`corridor` when an obstacle is on the straight line, else direct, then turn-move-turn)'),
+    Key('goal.obstacles', _OBSTACLES, 'm', '[]',
+        'at most 100 obstacles: a disc `[x, y, radius]` (or `{disc = [x, y, radius]}`), an axis-aligned box `{box = [x_min, y_min, x_max, y_max]}`, a convex polygon `{polygon = [[x1, y1], [x2, y2], ...]}` (3 to 64 vertices, either orientation); every coordinate in [-1e4, 1e4], a radius in (0, 1e4]', range=(-MAX_POSE, MAX_POSE, "m", False, False), length=MAX_OBSTACLES),
+    Key('goal.clearance', _NUMBER, 'm', '0.05',
+        'extra distance from the obstacles at the collocation points, in [0, 1e4]', range=(0.0, MAX_POSE, "m", False, False)),
+    Key('goal.junction', _NUMBERS, 'rad', 'box centre',
+        'the configuration where phases meet at rest (one value per base variable, inside the joint box)', range=(-MAX_ANGLE, MAX_ANGLE, "rad", False, False), length=MAX_ROBOT_ITEMS),
+    Key('goal.keep_out', _STR, '', '`"origin"`',
+        "what keeps out of the obstacles: `origin` (the body origin), `wheels` (the body origin and every wheel's contact point) or `body` (also every link of the robot's drawing)"),
+    Key('goal.refine', _BOOL, '', 'true',
+        'refine a plan of several phases jointly in one NLP: the least total effort with only the composed displacement fixed, and fewer cycles where the phases can share the motion (`snakeplan plan --no-refine` turns it off)'),
+)
+
+#: Valid keys of every table (the top level is ""): the top-level keys and the tables, in order.
+KEYS = {"": tuple(dict.fromkeys(k.name.split(".")[0] for k in DECLARATION))}
+for _k in DECLARATION:
+    if "." in _k.name:
+        _table, _leaf = _k.name.split(".")
+        KEYS[_table] = (*KEYS.get(_table, ()), _leaf)
+del _k
+#: Expected type of every leaf key.
+TYPES = {k.name: k.kind for k in DECLARATION}
+#: Most entries of each list key.
+LENGTHS = {k.name: k.length for k in DECLARATION if k.length is not None}
+#: Range of the numbers of each key.
+RANGES = {k.name: k.range for k in DECLARATION if k.range is not None}
 #: Range of an obstacle's radius (m).
 RADIUS = (0.0, MAX_POSE, "m", True, False)
-#: The values a string key takes: (what a wrong one is called, the values). A plan's
-#: strategy and keep_out are checked against snakeplan.planning's own lists when it loads.
-CHOICES = {
-    "gait.family": ("family", FAMILIES),
-    "transcription.scheme": ("scheme", SCHEMES),
-    "objective.maximize": (None, MAXIMIZE),
-    "objective.target_mode": (None, ("equality", "least_squares")),
-}
+#: The values a string key takes: (what a wrong one is called, the values).
+CHOICES = {k.name: k.choices for k in DECLARATION if k.choices is not None}
+
+
+def markdown_table(table: str | None = None, exclude: str | None = None) -> str:
+    """Return the documentation's table of the keys, generated from :data:`DECLARATION`.
+
+    Parameters
+    ----------
+    table : str, optional
+        Only the keys of this table (``"goal"``); default: every key.
+    exclude : str, optional
+        Leave out the keys of this table.
+
+    Returns
+    -------
+    str
+        A markdown table (header, rule, one row per key), as problems/README.md holds it.
+    """
+    rows = ["| key | unit | default | meaning |", "| --- | --- | --- | --- |"]
+    for k in DECLARATION:
+        head = k.name.split(".")[0] if "." in k.name else ""
+        if (table is not None and head != table) or (exclude is not None and head == exclude):
+            continue
+        name = f"`[{head}] {k.name.split('.')[1]}`" if head else f"`{k.name}`"
+        rows.append(f"| {name} | {k.unit} | {k.default} | {k.meaning} |".replace("|  |", "| |"))
+    return "\n".join(rows)
 
 
 def _is_number(v) -> bool:
