@@ -48,3 +48,28 @@ def test_a_breach_breaks_its_contract(tmp_path, module, line, broken):
     run = _lint(tmp_path)
     assert run.returncode == 1, run.stdout + run.stderr
     assert f"{broken} BROKEN" in run.stdout  # (a breach may break others too: solution -> ocp is also verify -> ocp)
+
+
+def _ruff(root: Path, *paths) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "--output-format", "concise", *paths],
+                          cwd=root, capture_output=True, text=True, timeout=300, check=False)
+
+
+def test_ruff_passes_with_the_project_rules():
+    """ruff's default rules everywhere, and pydocstyle (numpy convention) on the package
+    (pyproject.toml, [tool.ruff])."""
+    run = _ruff(ROOT, "snakeplan", "tests", "scripts")
+    assert run.returncode == 0, run.stdout + run.stderr
+
+
+@pytest.mark.parametrize(("source", "rule"), [
+    ("def public(x):\n    return x\n", "D103"),  # a public function without a docstring
+    ('def public(x):\n    """The value x, returned as it is\n    and on two lines."""\n    return x\n', "D205"),
+    ("import os\n", "F401"),
+])
+def test_ruff_refuses_what_the_rules_name(tmp_path, source, rule):
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    (tmp_path / "snakeplan").mkdir()
+    (tmp_path / "snakeplan" / "mod.py").write_text('"""A module."""\n\n' + source)
+    run = _ruff(tmp_path, "snakeplan")
+    assert run.returncode == 1 and rule in run.stdout, run.stdout + run.stderr

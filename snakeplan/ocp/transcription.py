@@ -621,10 +621,12 @@ class Transcription(ProblemRows):
         Z = np.zeros((C, N, d + 1, nz))
         pos = 0
         for k in range(N):
-            R[k] = x[pos:pos + m]; pos += m
-            V[k] = x[pos:pos + m]; pos += m
+            R[k] = x[pos:pos + m]
+            V[k] = x[pos + m:pos + 2 * m]
+            pos += 2 * m
             for c in range(C):
-                Z[c, k] = x[pos:pos + nz * (d + 1)].reshape(d + 1, nz); pos += nz * (d + 1)
+                Z[c, k] = x[pos:pos + nz * (d + 1)].reshape(d + 1, nz)
+                pos += nz * (d + 1)
         Zend = x[pos:pos + nz]
         P = self.phases(x)  # (nq, C N (d+1) + 1)
         phases = P[:, :-1].T.reshape(C, N, d + 1, self.nq)

@@ -162,13 +162,17 @@ def _check_names(base, params) -> None:
             raise InputError(f"{where} {reason}")
 
 
+def _ok_item(v) -> bool:
+    """Tell whether ``v`` is an expression (a string) or a number (not a bool)."""
+    return isinstance(v, str) or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
 def _geometry(value, where, pair):
-    ok_item = lambda v: isinstance(v, str) or (isinstance(v, (int, float)) and not isinstance(v, bool))
     if pair:
-        if not (isinstance(value, list) and len(value) == 2 and all(ok_item(v) for v in value)):
+        if not (isinstance(value, list) and len(value) == 2 and all(_ok_item(v) for v in value)):
             raise InputError(f"{where} must be a pair of expressions or numbers, got {shown(value)}")
         return tuple(v if isinstance(v, str) else _number(v, f"{where}[{i}]") for i, v in enumerate(value))
-    if not ok_item(value):
+    if not _ok_item(value):
         raise InputError(f"{where} must be an expression or a number, got {shown(value)}")
     return value if isinstance(value, str) else _number(value, where)
 
