@@ -10,12 +10,13 @@ and never re-derive anything.
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, SingularConfigurationError
 
 
 def _points(system, r) -> np.ndarray:
@@ -139,11 +140,19 @@ def integrating_factor(system, r) -> np.ndarray:
     integral around each singular configuration vanishes: tests/test_analysis.py). NaN only
     where neither path is resolved (r itself at a singular configuration).
 
+    This is the one h: :func:`snakeplan.evaluate`, the verification and the NLP's start at
+    rest take rho = h(r) p from it; the reduction's symbolic ``h`` (one 24-node panel along
+    the straight segment) is the NLP's form of it, equal to it to ~1e-15 where that segment
+    keeps clear of the singular configurations, and wrong behind one (13 % at (2.6, -2.4)
+    for the VIS, L = R = 1).
+
     Parameters
     ----------
     system : MixedSystem
-        A system with one momentum variable (l - k = 1) and a two-dimensional base.
-    r : (n, 2) or (2,) array_like
+        A system with one momentum variable (l - k = 1), on a base of any dimension m (the
+        detour leaves the segment along a direction orthogonal to it; with m = 1 there is
+        none).
+    r : (n, m) or (m,) array_like
         Base points (rad).
 
     Returns
@@ -154,10 +163,13 @@ def integrating_factor(system, r) -> np.ndarray:
     Raises
     ------
     InputError
-        When the system has not exactly one momentum variable or its base is not
-        two-dimensional, or ``r`` does not have m columns.
+        When the system has not exactly one momentum variable, or ``r`` does not have m
+        columns.
     """
-    red = _require_planar_momentum(system, "the integrating factor h")
+    red = system.reduced
+    if red.n_p != 1:
+        raise InputError(f"the integrating factor h needs one momentum variable (l - k = 1); {system.name} is "
+                         f"{system.kind}")
     pts = _points(system, r)
     if not red.scaled:
         return np.ones(pts.shape[0])
@@ -165,16 +177,54 @@ def integrating_factor(system, r) -> np.ndarray:
     zero = np.zeros_like(pts)
     ln_h, clearance = _ln_h_segments(red, sing, zero, pts)
     bad = np.flatnonzero(clearance < H_MIN_CLEARANCE)
-    if bad.size:
+    if bad.size and system.m > 1:
         # detour: a waypoint half-way, pushed sideways by a quarter of the segment's length
         b = pts[bad]
-        side = 0.25 * np.column_stack([-b[:, 1], b[:, 0]])
-        way = 0.5 * b + side
+        way = 0.5 * b + 0.25 * np.linalg.norm(b, axis=1, keepdims=True) * _orthogonal(b)
         l1, c1 = _ln_h_segments(red, sing, np.zeros_like(b), way)
         l2, c2 = _ln_h_segments(red, sing, way, b)
         ok = np.minimum(c1, c2) >= H_MIN_CLEARANCE
         ln_h[bad] = np.where(ok, l1 + l2, np.nan)
     return np.exp(ln_h)
+
+
+def _orthogonal(b) -> np.ndarray:
+    """Return unit vectors orthogonal to the rows of ``b`` (n, m >= 2); (-b2, b1)/|b| for m = 2."""
+    if b.shape[1] == 2:
+        return np.column_stack([-b[:, 1], b[:, 0]]) / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-300)
+    unit = b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-300)
+    e = np.eye(b.shape[1])[np.argmin(np.abs(unit), axis=1)]  # the axis least along b
+    u = e - np.einsum("nj,nj->n", e, unit)[:, None] * unit
+    return u / np.linalg.norm(u, axis=1, keepdims=True)
+
+
+def initial_integrating_factor(system, r0) -> float:
+    """Return h(r0) for the start of a motion: 1 when the momentum is unscaled.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        Any system.
+    r0 : (m,) array_like
+        The base configuration at the start (rad).
+
+    Returns
+    -------
+    float
+        :func:`integrating_factor` at ``r0`` (dimensionless, > 0).
+
+    Raises
+    ------
+    SingularConfigurationError
+        ``r0`` is at a singular configuration, where no path resolves h.
+    """
+    if not system.reduced.scaled:
+        return 1.0
+    h = float(integrating_factor(system, np.asarray(r0, dtype=float)[None, :])[0])
+    if not (math.isfinite(h) and h > 0):
+        raise SingularConfigurationError(f"the integrating factor h is not resolved at r = {np.round(r0, 6).tolist()} "
+                                         "(a singular configuration)")
+    return h
 
 
 def _ln_h_segments(red, sing, a, b):

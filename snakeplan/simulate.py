@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from . import lie
+from .analysis import initial_integrating_factor, integrating_factor
 from .errors import IntegrationError, InputError, SingularConfigurationError
 from .interrupts import reraise, watch
 
@@ -565,7 +566,7 @@ def _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol, atol, fam
     red = system.reduced
     n_p = red.n_p
     r0 = gait.r([0.0])[0]
-    eta0 = float(np.log(float(red.h(r0)))) if red.scaled else 0.0
+    eta0 = math.log(initial_integrating_factor(system, r0))
     x0 = np.concatenate([rho0, [eta0], start, np.zeros(6)])
     X = _integrate(system, gait, "reduced", lambda: _reduced_dae(system, gait), x0, t_grid, rtol, atol)
     R, RD, _ = gait.sample(t_grid)
@@ -584,7 +585,7 @@ def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family
     fm = system.full_model
     red = system.reduced
     r0, rd0 = gait.r([0.0])[0], gait.rdot([0.0])[0]
-    p0 = rho0 / (float(red.h(r0)) if red.scaled else 1.0)
+    p0 = rho0 / initial_integrating_factor(system, r0)
     gd0 = np.array(fm.initial_fiber_velocity(np.concatenate([start, r0]), rd0, p0).full()).ravel()
     x0 = np.concatenate([start, gd0, np.zeros(3)])
     X = _integrate(system, gait, "full", lambda: _full_dae(system, gait), x0, t_grid, rtol, atol)
@@ -593,7 +594,7 @@ def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family
     Q = np.hstack([X[:, :3], R])
     QD = np.hstack([X[:, 3:6], RD])
     p_t = np.array(fm.momentum.map(n)(Q.T, QD.T).full()).T.reshape(n, red.n_p)
-    h_t = np.array(red.mapped("h", n)(R.T).full()).ravel() if red.scaled else np.ones(n)
+    h_t = integrating_factor(system, R) if red.scaled else np.ones(n)  # (the one h, as at the start)
     rho_t = p_t * h_t[:, None]
     c, s = np.cos(X[:, 2]), np.sin(X[:, 2])
     xi_t = np.column_stack([c * X[:, 3] + s * X[:, 4], -s * X[:, 3] + c * X[:, 4], X[:, 5]])

@@ -262,3 +262,32 @@ def test_h_is_single_valued_around_the_singular_configurations(vis, radius):
                            lambda t: 2 * math.pi * radius * np.array([-math.sin(2 * math.pi * t),
                                                                       math.cos(2 * math.pi * t)]))
         assert abs(loop) < LN_H
+
+
+def test_one_integrating_factor_behind_a_singular_configuration(vis):
+    """Seen from r = 0, (2.6, -2.4) is behind the VIS's singular configuration (pi/2, -pi/2).
+    There the one h (graded panels, detour) agrees with ODE integrations of ln h along two
+    axis-aligned paths to 1e-10, where one 24-node panel along the segment (the reduction's
+    symbolic h) is 13 % off; a motion started there has rho = h(r(t)) p(t) with that h at
+    every sample, on the reduced and on the full model (rho0 = 1, so p0 = 1 / h(r0))."""
+    from scipy.integrate import solve_ivp
+
+    r = np.array([2.6, -2.4])
+
+    def ln_h_along(points):
+        total = 0.0
+        for a, b in zip(points[:-1], points[1:]):
+            a, b = np.asarray(a, float), np.asarray(b, float)
+            f = lambda s, y: [-(np.array(vis.reduced.sigma_p_rdot(a + s * (b - a)).full()).ravel() @ (b - a))]  # noqa: E731, B023
+            total += solve_ivp(f, (0.0, 1.0), [0.0], rtol=1e-12, atol=1e-14).y[0, -1]
+        return total
+
+    want = np.exp(ln_h_along([(0, 0), (2.6, 0), (2.6, -2.4)]))
+    assert np.exp(ln_h_along([(0, 0), (0, -2.4), (2.6, -2.4)])) == pytest.approx(want, rel=1e-10)  # path independent
+    assert an.integrating_factor(vis, r)[0] == pytest.approx(want, rel=1e-10)
+    assert float(vis.reduced.h(r)) == pytest.approx(want * 0.8734, rel=1e-3)  # (why there is one h)
+    gait = sp.gaits.ExpressionGait(["2.6 + 0.1*sin(t)", "-2.5 + 0.1*cos(t)"], period=2 * math.pi)
+    for full in (False, True):
+        m = sp.evaluate(vis, gait, cycles=1, rho0=1.0, full_model=full)
+        h = an.integrating_factor(vis, m.r)
+        assert np.max(np.abs(m.rho[:, 0] / m.p[:, 0] / h - 1.0)) <= 1e-8, full

@@ -12,6 +12,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from ..analysis import initial_integrating_factor
 from ..gaits import HermiteGait
 from ..interrupts import reraise, watch
 
@@ -107,7 +108,7 @@ def _integrate_fiber(tr, gait, times, rho0):
     z0 = np.zeros(tr.nz)
     if not tr.kinematic:
         z0[0] = rho0
-        z0[1] = math.log(float(tr.red.h(gait.r([0.0])[0])))
+        z0[1] = math.log(initial_integrating_factor(tr.system, gait.r([0.0])[0]))
     F = ca.integrator("guess", "cvodes", {"t": t, "x": z, "ode": tr.f(r, rd, z)[0]}, 0.0, list(times[1:]),
                       {"abstol": 1e-10, "reltol": 1e-10, "linear_multistep_method": "adams",
                        "max_num_steps": 100000})

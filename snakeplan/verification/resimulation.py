@@ -1,4 +1,4 @@
-"""The stored curve and the re-simulation :func:`snakeplan.verify.verify` certifies a file by.
+"""The stored curve and the re-simulation :func:`snakeplan.verification.verify` certifies a file by.
 
 :class:`Curve` evaluates the stored base curve from its knots alone (not through
 :mod:`snakeplan.gaits`), in numpy for the dense grids and inside the model's CasADi Function
@@ -8,7 +8,7 @@ their stacked states, piece of the curve by piece (:func:`reduced_ivp` and :func
 integrate one model alone). The checks of the curve itself (limits, singularity margin, gait
 constraints, effort) are here too.
 
-A file's numbers are bounded (verify_schema), but a hostile combination of them (knots
+A file's numbers are bounded (:mod:`snakeplan.structure`), but a hostile combination of them (knots
 1e-300 s apart, a momentum of 1e300) can still overflow: the curve is evaluated under
 ``np.errstate`` (no RuntimeWarning escapes), a non-finite value makes its check fail
 (:func:`worst`: NaN counts as infinite), and an integration that cannot start or leaves the
@@ -26,6 +26,8 @@ import numpy as np
 from scipy.integrate import DOP853, OdeSolution, solve_ivp
 
 from .. import lie
+from ..analysis import initial_integrating_factor
+from ..errors import SingularConfigurationError
 from ..schema.values import box_bounds
 
 #: The dense grids are evaluated in pieces of at most this many points, so memory does not
@@ -53,18 +55,36 @@ class _OverBudget(Exception):
 
 
 class Curve:
-    """The stored base curve, evaluated by verify itself: on [t_k, t_k+1) the cubic with
-    r(t_k) = r_k, rdot(t_k) = rdot_k, r(t_k+1) = r_k+1, rdot(t_k+1) = rdot_k+1, the last
-    piece closing onto (r_0, rdot_0) at the period T (periodic C^1 cubic Hermite spline).
+    """The stored base curve, evaluated by verify itself (periodic C^1 cubic Hermite spline).
+
+    On [t_k, t_k+1) the cubic with r(t_k) = r_k, rdot(t_k) = rdot_k, r(t_k+1) = r_k+1,
+    rdot(t_k+1) = rdot_k+1, the last piece closing onto (r_0, rdot_0) at the period T.
 
     Parameters
     ----------
-    grid : (n,) s
-        Knot times, from 0, increasing, below ``period``.
-    r, rdot : (n, m)
-        Knot values (rad) and rates (rad/s).
+    grid : (n,) array_like
+        Knot times (s), from 0, increasing, below ``period``.
+    r : (n, m) array_like
+        Knot values (rad).
+    rdot : (n, m) array_like
+        Knot rates (rad/s).
     period : float
         T (s).
+
+    Attributes
+    ----------
+    period : float
+        T (s).
+    breaks : (n + 1,) ndarray
+        The knot times and T (s): piece k is [breaks[k], breaks[k + 1]).
+    coefficients : (n, 4, m) ndarray
+        Each piece's power basis in its local time s = t - t_k: c0 + c1 s + c2 s^2 + c3 s^3
+        (a hostile knot spacing may overflow: the re-simulation then fails, the limits check
+        says so).
+    m : int
+        Number of base variables.
+    finite : bool
+        Every coefficient finite: else the curve cannot be evaluated (nor re-simulated).
     """
 
     def __init__(self, grid, r, rdot, period: float):
@@ -84,13 +104,44 @@ class Curve:
         self.finite = bool(np.all(np.isfinite(self.coefficients)))
 
     def locate(self, t):
-        """(piece index, local time s) of times t (s), wrapped into one period."""
+        """Return (piece index, local time s) of times ``t``, wrapped into one period.
+
+        Parameters
+        ----------
+        t : float or (n_t,) array_like
+            Times (s), any number of periods.
+
+        Returns
+        -------
+        k : int or (n_t,) ndarray of int
+            The piece of each time, 0 to n - 1 (n knots).
+        s : float or (n_t,) ndarray
+            The time since the piece's start (s), after wrapping ``t`` into [0, T).
+        """
         tau = np.mod(np.asarray(t, dtype=float), self.period)
         k = np.clip(np.searchsorted(self.breaks, tau, side="right") - 1, 0, len(self.breaks) - 2)
         return k, tau - self.breaks[k]
 
     def sample(self, t):
-        """(r, rdot, rddot) at times ``t`` (s), each (len(t), m)."""
+        """Return (r, rdot, rddot) of the curve at times ``t``.
+
+        Evaluated under ``np.errstate(all="ignore")``: an overflow is a non-finite value,
+        which fails its check.
+
+        Parameters
+        ----------
+        t : float or (n_t,) array_like
+            Times (s), wrapped into one period; a float is one time (n_t = 1).
+
+        Returns
+        -------
+        r : (n_t, m) ndarray
+            The base variables (rad).
+        rdot : (n_t, m) ndarray
+            Their rates (rad/s).
+        rddot : (n_t, m) ndarray
+            Their accelerations (rad/s^2).
+        """
         with np.errstate(all="ignore"):  # an overflow is a non-finite value, which fails its check
             k, s = self.locate(np.atleast_1d(t))
             c = self.coefficients[k]  # (n, 4, m)
@@ -100,7 +151,23 @@ class Curve:
 
 
 def dense_times(t_end: float, n: int):
-    """np.linspace(0, t_end, n) in pieces of at most CHUNK points."""
+    """Yield np.linspace(0, t_end, n) in pieces of at most CHUNK points.
+
+    The dense grids are evaluated piece by piece, so memory does not grow with the motion;
+    the last point is ``t_end`` exactly.
+
+    Parameters
+    ----------
+    t_end : float
+        The grid's last time (s).
+    n : int
+        Points of the whole grid (at least 2).
+
+    Yields
+    ------
+    (k,) ndarray
+        The next consecutive times of the grid (s), k <= CHUNK.
+    """
     step = t_end / (n - 1)
     for a in range(0, n, CHUNK):
         t = np.arange(a, min(a + CHUNK, n)) * step
@@ -110,8 +177,10 @@ def dense_times(t_end: float, n: int):
 
 
 def _model(system, s, c, full: bool):
-    """(state symbol, its rate) of the reduced (or full) model along the cubic of local time
-    ``s`` and (4, m) coefficients ``c``."""
+    """Return (state symbol, its rate) of the reduced (or full) model along a cubic of the curve.
+
+    The cubic of local time ``s`` and (4, m) coefficients ``c``.
+    """
     import casadi as ca
 
     r = (c[0, :] + s * (c[1, :] + s * (c[2, :] + s * c[3, :]))).T
@@ -129,9 +198,12 @@ def _model(system, s, c, full: bool):
 
 
 def _model_function(system, m: int, models):
-    """One CasADi Function (s, vec(c), y) -> ydot of the given models (``False``: reduced,
-    ``True``: full) stacked in one state: each model's rate depends on its own part of y
-    only (two models in one Function share only the time and the curve)."""
+    """Return one CasADi Function (s, vec(c), y) -> ydot of the given models, and their state sizes.
+
+    ``models``: ``False`` the reduced, ``True`` the full model, stacked in one state in that
+    order: each model's rate depends on its own part of y only (two models in one Function
+    share only the time and the curve).
+    """
     import casadi as ca
 
     s, c = ca.SX.sym("s"), ca.SX.sym("c", 4, m)
@@ -141,10 +213,12 @@ def _model_function(system, m: int, models):
 
 
 class _Rhs:
-    """The right-hand side (t, y) -> ydot for scipy: one call of the compiled Function through
-    its FunctionBuffer (no numpy -> DM conversion: ~13 instead of ~90 us a call). The
-    integrator sets the piece of the curve (:meth:`on_piece`); :attr:`calls` counts the
-    evaluations against the budget."""
+    """The right-hand side (t, y) -> ydot for scipy: one call of the compiled Function.
+
+    The call goes through the Function's FunctionBuffer (no numpy -> DM conversion: ~13
+    instead of ~90 us a call). The integrator sets the piece of the curve
+    (:meth:`on_piece`); :attr:`calls` counts the evaluations against the budget.
+    """
 
     def __init__(self, F, coef, budget: int, periodic: Curve | None = None):
         self.coef, self.budget, self.calls, self.t0 = coef, budget, 0, 0.0
@@ -184,9 +258,11 @@ class _Rhs:
 
 
 class _DOP853(DOP853):
-    """scipy's DOP853 with the error of each model's part of a stacked state measured on its
-    own: a step is accepted when every model's error norm (scipy's, over that model's
-    components) is below 1, so each model is integrated to the tolerance it would be alone."""
+    """Scipy's DOP853 with the error of each model's part of a stacked state measured on its own.
+
+    A step is accepted when every model's error norm (scipy's, over that model's components)
+    is below 1, so each model is integrated to the tolerance it would be alone.
+    """
 
     def __init__(self, *args, groups=None, **kwargs):
         self.groups = groups
@@ -206,14 +282,16 @@ class _DOP853(DOP853):
 
 
 def _coefficients(curve: Curve):
-    """(n, 4m) piece coefficients in CasADi's column-major order of the (4, m) symbol."""
+    """Return the (n, 4m) piece coefficients in CasADi's column-major order of the (4, m) symbol."""
     n = len(curve.breaks) - 1
     return np.ascontiguousarray(curve.coefficients.transpose(0, 2, 1).reshape(n, 4 * curve.m))
 
 
 def _pieces(curve: Curve, t_end: float):
-    """(piece index, start, end) of the curve's pieces over [0, t_end], cycle after cycle;
-    a piece that rounding leaves empty is skipped."""
+    """Yield (piece index, start, end) of the curve's pieces over [0, t_end], cycle after cycle.
+
+    A piece that rounding leaves empty is skipped.
+    """
     b, n = curve.breaks, len(curve.breaks) - 1
     a, cycles = 0.0, max(1, math.ceil(t_end / curve.period - 1e-9))
     for cycle in range(cycles):
@@ -233,9 +311,10 @@ def _integrate(system, curve: Curve, t_end: float, y0, models, budget: int, piec
     with its last step size: the rate of a model is smooth within a piece, but its derivatives
     (the full model: its value, through rddot) jump at the knots, where an 8th-order method
     otherwise rejects step after step. Otherwise one solve_ivp over the whole motion, the
-    piece found in every call (the previous approach, kept to compare with).
+    piece found in every call (kept to compare with).
 
-    Returns an OdeResult-like namespace (t, y, sol, success, message, nfev)."""
+    Returns an OdeResult-like namespace (t, y, sol, success, message, nfev).
+    """
     if not math.isfinite(t_end):
         return _failed(f"the motion's length {t_end!r} s (cycles x period) is not finite")
     if not np.all(np.isfinite(y0)):
@@ -276,30 +355,69 @@ def _integrate(system, curve: Curve, t_end: float, y0, models, budget: int, piec
 
 
 def _reduced_initial_state(system, curve: Curve, rho0: float):
-    """The reduced state at t = 0 (rho0, log h(r(0)), identity pose, zero phases), or a
-    failed result when h(r(0)) is not a positive number."""
+    """Return the reduced state at t = 0 (rho0, log h(r(0)), identity pose, zero phases).
+
+    A failed result when h(r(0)) is not a positive number.
+    """
     red = system.reduced
     r0 = curve.sample(0.0)[0][0]
-    h0 = float(red.h(r0)) if red.scaled else 1.0
+    try:
+        h0 = initial_integrating_factor(system, r0)  # (the one h: analysis.integrating_factor)
+    except SingularConfigurationError as exc:
+        return _failed(str(exc))
     if not (math.isfinite(h0) and h0 > 0):
         return _failed(f"the integrating factor h(r(0)) = {h0!r} is not a positive number")
     return np.concatenate([np.full(red.n_p, rho0), [math.log(h0)], np.zeros(9)])
 
 
 def _full_initial_state(system, curve: Curve, rho0: float):
-    """The full model's state at t = 0: identity pose, the fiber velocity of the momentum
-    rho0 / h(r(0))."""
+    """Return the full model's state at t = 0.
+
+    The identity pose and the fiber velocity of the momentum rho0 / h(r(0)).
+    """
     fm, red = system.full_model, system.reduced
     r0, rd0, _ = (v[0] for v in curve.sample(0.0))
-    with np.errstate(all="ignore"):
-        p0 = np.full(red.n_p, rho0) / (float(red.h(r0)) if red.scaled else 1.0)
+    try:
+        p0 = np.full(red.n_p, rho0) / initial_integrating_factor(system, r0)
+    except SingularConfigurationError:  # (the reduced start fails with the reason; this one is not finite)
+        return np.full(6, math.nan)
     gd0 = np.array(fm.initial_fiber_velocity(np.concatenate([np.zeros(3), r0]), rd0, p0).full()).ravel()
     return np.concatenate([np.zeros(3), gd0])
 
 
 def reduced_ivp(system, curve, t_end, rho0, intervals, piecewise: bool = True):
-    """The reduced model along the curve over [0, t_end] from g(0) = identity, rho(0) = rho0;
-    ``intervals`` (the motion's knots x cycles) sets the evaluation budget."""
+    """Integrate the reduced model along the curve over [0, t_end] from g(0) = identity, rho(0) = rho0.
+
+    ``intervals`` (the motion's knots x cycles) sets the evaluation budget: CALLS_PER_INTERVAL
+    evaluations of the model per interval, at least MIN_CALLS.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system rebuilt from the file.
+    curve : Curve
+        The stored base curve.
+    t_end : float
+        The motion's length (s): cycles x period.
+    rho0 : float
+        The initial scaled momentum rho(0).
+    intervals : int
+        Collocation intervals of the motion (knots x cycles).
+    piecewise : bool
+        One integration per piece of the curve (default); else one solve_ivp over the whole
+        motion (see :func:`_integrate`).
+
+    Returns
+    -------
+    types.SimpleNamespace or OdeResult
+        OdeResult-like (scipy's own when ``piecewise`` is False and solve_ivp fails):
+        ``success`` and ``message``, and when it succeeded ``t`` (k,), ``y``
+        (n_p + 10, k), the dense solution ``sol`` and ``nfev``. The state is (rho (n_p),
+        eta = ln h, x, y, theta, I_geo (3), I_dyn (3)): the world pose (m, m, rad) from
+        g(0) = identity and the body-frame phases. A failed result (h(r(0)) not positive, a
+        motion's length or a state that is not finite, the evaluation budget spent, a failed
+        step) is a result with ``success`` False, never an exception.
+    """
     y0 = _reduced_initial_state(system, curve, rho0)
     if isinstance(y0, SimpleNamespace):
         return y0
@@ -307,7 +425,33 @@ def reduced_ivp(system, curve, t_end, rho0, intervals, piecewise: bool = True):
 
 
 def full_ivp(system, curve, t_end, rho0, intervals, piecewise: bool = True):
-    """The full unreduced model likewise, from the momentum rho0 / h(r(0))."""
+    """Integrate the full unreduced model likewise, from the momentum rho0 / h(r(0)).
+
+    From g(0) = identity, with the fiber velocity of that momentum; ``intervals`` sets the
+    evaluation budget as for :func:`reduced_ivp`.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system rebuilt from the file (it has a full model).
+    curve : Curve
+        The stored base curve.
+    t_end : float
+        The motion's length (s): cycles x period.
+    rho0 : float
+        The initial scaled momentum rho(0).
+    intervals : int
+        Collocation intervals of the motion (knots x cycles).
+    piecewise : bool
+        One integration per piece of the curve (default); else one solve_ivp over the whole
+        motion.
+
+    Returns
+    -------
+    types.SimpleNamespace or OdeResult
+        OdeResult-like, as for :func:`reduced_ivp`, with the state (x, y, theta, xdot, ydot,
+        thetadot) (6, k): the world pose (m, m, rad) and its rate.
+    """
     return _integrate(system, curve, t_end, _full_initial_state(system, curve, rho0), (True,), _budget(intervals),
                       piecewise)
 
@@ -323,12 +467,35 @@ class _Part:
 
 
 def resimulate(system, curve, t_end, rho0, intervals):
-    """(reduced result, full result) along the curve, both models in one integration of
-    their stacked states: one Function evaluates both rates a call, and each model's error is
-    held to the tolerances on its own (:class:`_DOP853`); the step sequence is all they share
-    (the equations and states are each model's own). If that integration fails, each model
-    is integrated alone, so that a failure is the failing model's: the reduced one fails
-    ``re-simulation``, the full one ``models``."""
+    """Integrate the reduced and the full model along the curve, both in one integration.
+
+    One integration of their stacked states: one Function evaluates both rates a call, and
+    each model's error is held to the tolerances on its own (:class:`_DOP853`); the step
+    sequence is all they share (the equations and states are each model's own). If that
+    integration fails, each model is integrated alone, so that a failure is the failing
+    model's: the reduced one fails ``re-simulation``, the full one ``models``.
+
+    Parameters
+    ----------
+    system : MixedSystem
+        The system rebuilt from the file (it has a full model).
+    curve : Curve
+        The stored base curve.
+    t_end : float
+        The motion's length (s): cycles x period.
+    rho0 : float
+        The initial scaled momentum rho(0).
+    intervals : int
+        Collocation intervals of the motion (knots x cycles): sets the evaluation budget.
+
+    Returns
+    -------
+    reduced : types.SimpleNamespace
+        The reduced model's result, as :func:`reduced_ivp` gives it.
+    full : types.SimpleNamespace or None
+        The full model's result, as :func:`full_ivp` gives it (it may have failed); None when
+        the reduced model failed on its own.
+    """
     y0 = _reduced_initial_state(system, curve, rho0)
     if isinstance(y0, SimpleNamespace):
         return y0, None
@@ -359,15 +526,25 @@ class Resimulation:
 
     Attributes
     ----------
-    sol : OdeSolution
-        Reduced model, state (rho (n_p), eta, x, y, theta, I_geo (3), I_dyn (3)).
-    full : OdeResult or None
-        Full model, state (x, y, theta, xdot, ydot, thdot); None without one (or not asked).
+    sol : types.SimpleNamespace
+        The reduced model's result (:func:`reduced_ivp`); its dense solution ``sol.sol`` gives
+        the state (rho (n_p), eta, x, y, theta, I_geo (3), I_dyn (3)).
+    full : types.SimpleNamespace or None
+        The full model's result, state (x, y, theta, xdot, ydot, thdot); None without one (or
+        not asked). It may have failed (``success`` False).
     n_p : int
-    pose_end, I_geo, I_dyn : (3,)
-        At the end of the motion, from g(0) = identity.
+        The number of momenta: rho's rows of the reduced state (0: none).
+    pose_end : (3,) ndarray
+        The pose (x, y in m, theta in rad) at the end of the motion, from g(0) = identity.
+    I_geo : (3,) ndarray
+        The geometric phase I_GEO at the end of the motion (m, m, rad).
+    I_dyn : (3,) ndarray
+        The dynamic phase I_DYN at the end of the motion (m, m, rad).
     rho_dense : float
-        max |rho| on the dense grid.
+        max |rho| on the dense grid (0 until the dense pass sets it, and without momenta).
+    models : float
+        The largest difference of the reduced and the full model's pose on the dense grid
+        (m or rad; 0 without the full model).
     """
 
     sol: object
@@ -380,18 +557,69 @@ class Resimulation:
     models: float = 0.0
 
     def at(self, t):
-        """The reduced state at times t: (n_p + 10, len(t))."""
+        """Return the reduced state at times ``t``.
+
+        Parameters
+        ----------
+        t : float or (n_t,) array_like
+            Times (s) within the motion.
+
+        Returns
+        -------
+        (n_p + 10, n_t) ndarray
+            The state (rho (n_p), eta, x, y, theta, I_geo (3), I_dyn (3)) at each time; a float
+            ``t`` gives (n_p + 10,).
+        """
         with np.errstate(all="ignore"):
             return self.sol.sol(np.asarray(t, dtype=float))
 
     def rho(self, t):
+        """Return the momenta rho at times ``t``.
+
+        Parameters
+        ----------
+        t : float or (n_t,) array_like
+            Times (s) within the motion.
+
+        Returns
+        -------
+        (n_p, n_t) ndarray
+            rho at each time; zeros (1, n_t) without momenta.
+        """
         Y = self.at(t)
         return Y[:self.n_p] if self.n_p else np.zeros((1, np.size(t)))
 
 
 def check_limits(rep, curve, prob, m, n_int, tol):
-    """Joint, rate and acceleration boxes on the dense grid of one period; returns the range
-    of r the curve covers (for the keep-out points)."""
+    """Check the joint, rate and acceleration boxes on the dense grid of one period.
+
+    Adds the ``limits`` check: the largest excess of r, rdot and rddot over the boxes alpha,
+    alpha_dot and alpha_ddot of ``problem.limits`` (infinite where the curve is not finite),
+    on DENSE_PER_INTERVAL points per knot interval; custom constraints are named in its
+    detail, not checked. Returns the range of r the curve covers (for the keep-out points).
+
+    Parameters
+    ----------
+    rep : VerificationReport
+        The report the check is added to.
+    curve : Curve
+        The stored base curve.
+    prob : dict
+        The file's ``problem`` table.
+    m : int
+        Number of base variables of the system.
+    n_int : int
+        Knots of the stored curve in one period.
+    tol : VerifyTolerances
+        Its ``limits`` is the check's tolerance.
+
+    Returns
+    -------
+    lo : float
+        The smallest value of any base variable on the grid (rad).
+    hi : float
+        The largest value of any base variable on the grid (rad).
+    """
     lim = prob["limits"]
     boxes = [(i, box_bounds(lim[key], m, key)) for i, key in enumerate(("alpha", "alpha_dot", "alpha_ddot"))
              if lim.get(key) is not None]
@@ -409,6 +637,32 @@ def check_limits(rep, curve, prob, m, n_int, tol):
 
 
 def check_margin(rep, system, curve, lim, n_int, lo, hi, tol):
+    """Check that the curve keeps ``limits.singularity_margin`` from the singular configurations.
+
+    Adds the ``singularity margin`` check when the margin is > 0: its worst is the shortfall
+    of the closest distance (rad, in r) of the dense grid of one period to a keep-out point
+    (:func:`snakeplan.analysis.keep_out_points` within [lo, hi]); a range that is not finite
+    fails it (the curve is not finite).
+
+    Parameters
+    ----------
+    rep : VerificationReport
+        The report the check is added to.
+    system : MixedSystem
+        The system rebuilt from the file.
+    curve : Curve
+        The stored base curve.
+    lim : dict
+        The file's ``problem.limits`` table.
+    n_int : int
+        Knots of the stored curve in one period.
+    lo : float
+        The smallest value of any base variable on the curve (rad; :func:`check_limits`).
+    hi : float
+        The largest value of any base variable on the curve (rad).
+    tol : VerifyTolerances
+        Its ``margin`` is the check's tolerance.
+    """
     margin = float(lim.get("singularity_margin", 0.0))
     if margin <= 0:
         return
@@ -429,8 +683,24 @@ def check_margin(rep, system, curve, lim, n_int, lo, hi, tol):
 
 
 def check_gait_constraints(rep, curve, prob, tol):
-    """rest_at (r(0) = rest_at, rdot(0) = 0) and retrace (r(T - t) = r(t)) on the knots'
-    curve; steady (rho(T) = rho0) holds only to the collocation error and is not checked."""
+    """Check the gait constraints rest_at and retrace on the knots' curve.
+
+    rest_at: r(0) = rest_at, rdot(0) = 0; retrace (of a dynamic gait): r(T - t) = r(t) and
+    rdot(T - t) = -rdot(t) on about 40 points per knot. steady (rho(T) = rho0) holds only to the
+    collocation error and is not checked. Adds the ``gait constraints`` check when there is
+    one to check.
+
+    Parameters
+    ----------
+    rep : VerificationReport
+        The report the check is added to.
+    curve : Curve
+        The stored base curve.
+    prob : dict
+        The file's ``problem`` table (its ``gait``).
+    tol : VerifyTolerances
+        Its ``limits`` is the check's tolerance.
+    """
     g = prob["gait"]
     err, what = 0.0, []
     if g.get("rest_at") is not None:
@@ -449,8 +719,20 @@ def check_gait_constraints(rep, curve, prob, tol):
 
 
 def effort(curve: Curve) -> float:
-    """Integral of |rddot|^2 over one period ((rad/s^2)^2 s), two-point Gauss-Legendre on
-    each piece: exact, rddot being linear there."""
+    """Return the integral of |rddot|^2 over one period of the curve.
+
+    Two-point Gauss-Legendre on each piece: exact, rddot being linear there.
+
+    Parameters
+    ----------
+    curve : Curve
+        The stored base curve.
+
+    Returns
+    -------
+    float
+        The integral ((rad/s^2)^2 s), summed over the base variables.
+    """
     b = curve.breaks
     mid, half = (b[1:] + b[:-1]) / 2, (b[1:] - b[:-1]) / 2
     total = 0.0
@@ -465,8 +747,21 @@ def effort(curve: Curve) -> float:
 
 
 def worst(*values) -> float:
-    """The largest of ``values``, infinite if one is NaN (Python's max keeps whichever of a
-    NaN and a number comes first, so a NaN would pass a check)."""
+    """Return the largest of ``values``, infinite if one is NaN.
+
+    Python's max keeps whichever of a NaN and a number comes first, so a NaN would pass a
+    check.
+
+    Parameters
+    ----------
+    *values : float
+        Numbers (anything ``float`` reads).
+
+    Returns
+    -------
+    float
+        The largest, inf if one is NaN, -inf without values.
+    """
     out = -math.inf
     for v in values:
         v = float(v)
