@@ -35,9 +35,12 @@ from .schema.values import check_period, check_sizes
 
 
 def _packaged() -> dict[str, Path]:
-    """The shipped problem files: the installed ``snakeplan._problems`` package data, or the
-    top-level ``problems/`` folder when snakeplan is imported from a source checkout (there
-    the source ``snakeplan/`` folder shadows the installed package)."""
+    """Return the shipped problem files by name.
+
+    The installed ``snakeplan._problems`` package data, or the top-level ``problems/``
+    folder when snakeplan is imported from a source checkout (there the source
+    ``snakeplan/`` folder shadows the installed package).
+    """
     try:
         folder = resources.files("snakeplan._problems")
     except ModuleNotFoundError:
@@ -46,13 +49,32 @@ def _packaged() -> dict[str, Path]:
 
 
 def names() -> list[str]:
-    """Names of the shipped problems."""
+    """Return the names of the shipped problems.
+
+    Returns
+    -------
+    list of str
+        The names (file stems of the shipped ``.toml`` files), sorted.
+    """
     return sorted(_packaged())
 
 
 def describe() -> list[tuple[str, str]]:
-    """(name, one-line description) of every shipped problem; planning problems (with a
-    [goal] table, for `snakeplan plan`) are marked."""
+    """Return (name, one-line description) of every shipped problem.
+
+    Planning problems (with a [goal] table, for `snakeplan plan`) are marked.
+
+    Returns
+    -------
+    list of (str, str)
+        The name and the file's ``description`` of each shipped problem, sorted by name; a
+        planning problem's description starts with ``[plan]``.
+
+    Raises
+    ------
+    InputError
+        If a shipped file cannot be read or is not valid TOML.
+    """
     out = []
     for n in names():
         data, _, _ = load_problem_data(n)
@@ -61,26 +83,63 @@ def describe() -> list[tuple[str, str]]:
 
 
 def is_plan(name_or_path) -> bool:
-    """Whether a problem has a [goal] table (a motion planning problem)."""
+    """Tell whether a problem has a [goal] table (a motion planning problem).
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A named problem or the path of a problem file (:func:`problem_path`).
+
+    Returns
+    -------
+    bool
+        True for a file whose top-level table has a ``goal`` table.
+
+    Raises
+    ------
+    InputError
+        If the problem is unknown, or its file cannot be read or is not valid TOML.
+    """
     data, _, _ = load_problem_data(name_or_path)
     return isinstance(data, dict) and "goal" in data
 
 
 def _shown(path) -> str:
-    """A path as messages show it: as is, or quoted when it holds a control character (a
-    message stays one line)."""
+    """Return a path as messages show it: as is, or quoted when it holds a control character.
+
+    So that a message stays one line.
+    """
     text = str(path)
     return text if text.isprintable() else repr(text)
 
 
 def read_problem_text(path, source: str | None = None) -> str:
-    """The text of a problem file, read as untrusted input.
+    """Return the text of a problem file, read as untrusted input.
 
     Only a regular file is opened: a directory, FIFO, device or socket is refused from its
     ``stat`` (opening a FIFO would block, reading a device might never end). The size is
     checked before reading, then at most ``MAX_PROBLEM_BYTES + 1`` bytes are read (the file may
     grow meanwhile). NUL bytes (a binary file) and bytes that are not UTF-8 are one-line
     errors naming the file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The problem file.
+    source : str, optional
+        How messages name the file (default: the path, quoted if it holds a control
+        character).
+
+    Returns
+    -------
+    str
+        The UTF-8 text, without a leading byte-order mark.
+
+    Raises
+    ------
+    InputError
+        If the file does not exist or cannot be read, is not a regular file, is larger than
+        MAX_PROBLEM_BYTES (1 MiB), holds a NUL byte or is not UTF-8.
     """
     source = _shown(path) if source is None else source
     try:
@@ -118,7 +177,26 @@ def read_problem_text(path, source: str | None = None) -> str:
 
 
 def parse_toml(text: str, source: str) -> dict:
-    """Parsed TOML, or a one-line InputError naming ``source``."""
+    """Parse TOML text; a one-line InputError names ``source`` if it is not valid.
+
+    Parameters
+    ----------
+    text : str
+        The TOML text.
+    source : str
+        Names the file in errors.
+
+    Returns
+    -------
+    dict
+        The parsed document.
+
+    Raises
+    ------
+    InputError
+        If the text is not valid TOML, its arrays or tables are nested too deeply, or it has
+        an integer beyond Python's int-to-str limit.
+    """
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -130,16 +208,37 @@ def parse_toml(text: str, source: str) -> dict:
 
 
 def _too_long(exc: ValueError) -> str:
-    """The reason of a ValueError tomllib raised besides a TOMLDecodeError (an integer of
-    more than sys.get_int_max_str_digits() digits), in one line."""
+    """Return the reason of a ValueError tomllib raised besides a TOMLDecodeError, in one line.
+
+    Such an error is an integer of more than sys.get_int_max_str_digits() digits.
+    """
     if "integer string conversion" in str(exc):
         return f"an integer of more than {sys.get_int_max_str_digits()} digits (far beyond any number a key takes)"
     return f"not valid TOML ({shown(' '.join(str(exc).split()), 200)})"
 
 
 def problem_path(name_or_path) -> Path:
-    """The file a problem name or path reads: a named problem's installed file first (as
-    ``snakeplan list`` names them), else the path itself."""
+    """Return the file a problem name or path reads.
+
+    A named problem's installed file first (as ``snakeplan list`` names them), else the
+    path itself, when it ends in ``.toml`` or exists.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A named problem (``"vis-kinematic-x"``) or a path.
+
+    Returns
+    -------
+    pathlib.Path
+        The file (not checked to exist for a path ending in ``.toml``).
+
+    Raises
+    ------
+    InputError
+        If it is neither a named problem nor a path that ends in ``.toml`` or exists (the
+        message suggests the closest name and lists the valid ones).
+    """
     text = str(name_or_path)
     shipped = _packaged()
     if text in shipped:
@@ -151,8 +250,33 @@ def problem_path(name_or_path) -> Path:
 
 
 def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
-    """(parsed TOML data, source path, default name) of a named problem or a problem file,
-    with ``overrides`` ({dotted key: value}, as ``--set``) applied to the data."""
+    """Return (parsed TOML data, source path, default name) of a named problem or a problem file.
+
+    With ``overrides`` ({dotted key: value}, as ``--set``) applied to the data; the data is
+    not validated here (:func:`problem_from_dict`).
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A named problem or the path of a problem file (:func:`problem_path`).
+    overrides : dict, optional
+        {dotted key: value} set in the data (:func:`set_key`).
+
+    Returns
+    -------
+    data : dict
+        The parsed TOML with the overrides set.
+    source : str
+        The file's path as messages show it.
+    name : str
+        The file's stem: the problem's name when the file gives none.
+
+    Raises
+    ------
+    InputError
+        If the problem is unknown, its file cannot be read or is not valid TOML, or an
+        override's key is not valid.
+    """
     path = problem_path(name_or_path)
     source = _shown(path)
     data = parse_toml(read_problem_text(path, source), source)
@@ -162,10 +286,30 @@ def load_problem_data(name_or_path, overrides=None) -> tuple[dict, str, str]:
 
 
 def load_problem(name_or_path, overrides=None) -> Problem:
-    """A named problem (``"vis-kinematic-x"``) or a problem file (any path ending in .toml).
+    """Load a named problem (``"vis-kinematic-x"``) or a problem file (any path ending in .toml).
 
     ``overrides`` maps dotted keys to values (``{"transcription.intervals": 40}``) applied to
-    the file's data before validation, as ``snakeplan solve --set KEY=VALUE`` does."""
+    the file's data before validation, as ``snakeplan solve --set KEY=VALUE`` does.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A named problem or the path of a problem file.
+    overrides : dict, optional
+        {dotted key: value} applied before validation.
+
+    Returns
+    -------
+    Problem
+        The validated gait problem.
+
+    Raises
+    ------
+    InputError
+        If the problem cannot be read or is not valid (the message names the file, the key
+        and the reason), or it is a planning problem (with a ``[goal]`` table: see
+        :func:`snakeplan.planning.load_plan_problem`).
+    """
     data, source, stem = load_problem_data(name_or_path, overrides)
     if isinstance(data, dict) and "goal" in data:
         raise InputError(f"{source}: a planning problem (it has a [goal] table): use `snakeplan plan {name_or_path}`")
@@ -173,9 +317,11 @@ def load_problem(name_or_path, overrides=None) -> Problem:
 
 
 def _suggest(dotted: str) -> str:
-    """`` (did you mean 'a.b'?)`` for an unknown dotted key: the closest key of its table, the
-    closest table, or the table that has a key of that name (``intervals`` ->
-    ``transcription.intervals``); ``""`` when nothing is close."""
+    """Return `` (did you mean 'a.b'?)`` for an unknown dotted key, or ``""`` when nothing is close.
+
+    The closest key of its table, the closest table, or the table that has a key of that
+    name (``intervals`` -> ``transcription.intervals``).
+    """
 
     def close(name, valid):
         found = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.6)
@@ -200,11 +346,32 @@ _ONE_BY_ONE = {"system": "; parameters: system.params.NAME=VALUE", "solver": "; 
 
 
 def set_key(data: dict, dotted: str, value, source: str = "--set") -> None:
-    """Set ``data[a][b] = value`` for ``dotted = "a.b"`` (creating tables); the key must be
-    valid for its table. ``system.params.NAME`` sets one parameter and ``solver.ipopt.NAME``
-    one IPOPT option (checked against the allowlist here, so that a refused option names
-    itself). A table (``solver``) takes its keys one by one: a whole table as its value is
-    refused with that reason."""
+    """Set ``data[a][b] = value`` for ``dotted = "a.b"`` (creating tables).
+
+    The key must be valid for its table. ``system.params.NAME`` sets one parameter and
+    ``solver.ipopt.NAME`` one IPOPT option (checked against the allowlist here, so that a
+    refused option names itself). A table (``solver``) takes its keys one by one: a whole
+    table as its value is refused with that reason. Other values are checked when the data
+    is validated (:func:`problem_from_dict`).
+
+    Parameters
+    ----------
+    data : dict
+        Problem-file data, changed in place.
+    dotted : str
+        The dotted key (``transcription.intervals``, ``system.params.L``, ``name``).
+    value : object
+        The value (as TOML gives it).
+    source : str
+        Names the origin of the value in errors.
+
+    Raises
+    ------
+    InputError
+        If the key is unknown (with a suggestion and the valid keys), is a table, is a key
+        of a robot table, crosses a value that is not a table, or sets a refused or invalid
+        IPOPT option.
+    """
     parts = dotted.split(".")
     tables = [k for k in KEYS if k]
     ipopt = parts[:2] == ["solver", "ipopt"] and len(parts) == 3
@@ -234,7 +401,24 @@ def set_key(data: dict, dotted: str, value, source: str = "--set") -> None:
 
 
 def parse_value(text: str):
-    """A --set VALUE as TOML (numbers, booleans, arrays, quoted strings), else a bare string."""
+    """Return a --set VALUE as TOML (numbers, booleans, arrays, quoted strings), else a bare string.
+
+    Parameters
+    ----------
+    text : str
+        The value as given on the command line.
+
+    Returns
+    -------
+    object
+        The TOML value, or ``text`` itself when it is not a TOML value (or its arrays are
+        nested too deeply).
+
+    Raises
+    ------
+    InputError
+        If it holds an integer beyond Python's int-to-str limit.
+    """
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
@@ -246,7 +430,7 @@ def parse_value(text: str):
 
 
 def _check_data(data: dict, source: str) -> None:
-    """Every key of the data known and every value checked by its key (:mod:`snakeplan.schema`)."""
+    """Check that every key of the data is known and every value by its key (:mod:`snakeplan.schema`)."""
 
     def check_table(table: dict, prefix: str):
         valid = KEYS[prefix]
@@ -268,8 +452,10 @@ def _check_data(data: dict, source: str) -> None:
 
 
 def _check_for_system(data: dict, system, source: str) -> None:
-    """The values of one entry per base variable, once the system is known: exactly ``m``
-    of them, and a configuration inside the joint box."""
+    """Check the values of one entry per base variable, once the system is known.
+
+    Exactly ``m`` of them, and a configuration inside the joint box.
+    """
     m, names = system.m, ", ".join(system.base_names)
     lim = data.get("limits", {})
     for k in ("alpha", "alpha_dot", "alpha_ddot"):
@@ -293,7 +479,32 @@ def _check_for_system(data: dict, system, source: str) -> None:
 
 
 def problem_from_dict(data: dict, source: str = "<problem>", default_name: str = "custom") -> Problem:
-    """Validate a problem given as data (the parsed TOML) and build the :class:`Problem`."""
+    """Validate a problem given as data (the parsed TOML) and build the :class:`Problem`.
+
+    Every key must be known and every value is checked by its key, the sizes and IPOPT
+    options before anything is built; then the system (a named system with its
+    parameters, or a robot defined in the file) and the per-base-variable values.
+
+    Parameters
+    ----------
+    data : dict
+        The problem-file data.
+    source : str
+        Names the file in errors.
+    default_name : str
+        The problem's name when the data gives none.
+
+    Returns
+    -------
+    Problem
+        The problem, its defaults filled in.
+
+    Raises
+    ------
+    InputError
+        If the data is not a table, a key is unknown or required and missing, or a value is
+        not valid (the message names the source, the key and the reason).
+    """
 
     def fail(key, reason):
         return input_error(source, key, reason)
@@ -365,14 +576,25 @@ def problem_from_dict(data: dict, source: str = "<problem>", default_name: str =
 
 
 def problem_to_toml(problem: Problem) -> str:
-    """The resolved problem (defaults filled in) as a ``snakeplan.problem/1`` TOML text.
+    r"""Return the resolved problem (defaults filled in) as a ``snakeplan.problem/1`` TOML text.
 
     The tables are :meth:`Problem.to_dict`'s, written by tomli-w; keys without a value
     (None) are left out, a robot given as data replaces the parameters, and custom
     constraints and costs (code) and ``Problem.unchecked_ipopt`` are not written. Every
-    character that is not printable is escaped (``\\uXXXX``; tomli-w escapes only those TOML
+    character that is not printable is escaped (``\uXXXX``; tomli-w escapes only those TOML
     requires), so that ``snakeplan show`` never prints a terminal escape sequence, a bidi
     control or a line break of a hostile name.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem.
+
+    Returns
+    -------
+    str
+        The TOML text (line breaks kept; every other character that is not printable
+        escaped as ``\uXXXX`` or ``\UXXXXXXXX``).
     """
     import tomli_w
 

@@ -41,6 +41,25 @@ FEASIBILITY_TOL = 1e-6
 
 
 def problem_sha256(problem_dict: dict) -> str:
+    """Return the SHA-256 of a problem's data: the identity a solution file records.
+
+    The data's JSON text with sorted keys (NaN and Inf refused), UTF-8.
+
+    Parameters
+    ----------
+    problem_dict : dict
+        The problem as plain data (:meth:`~snakeplan.schema.problem.Problem.to_dict`).
+
+    Returns
+    -------
+    str
+        The digest, 64 hex digits.
+
+    Raises
+    ------
+    ValueError
+        If the data holds NaN or Inf.
+    """
     return hashlib.sha256(json.dumps(problem_dict, sort_keys=True, allow_nan=False).encode()).hexdigest()
 
 
@@ -71,8 +90,15 @@ def _frozen_array(value) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False, repr=False)
 class Solution:
-    """The result of :func:`snakeplan.solve` (frozen: :func:`dataclasses.replace` gives a
-    changed copy).
+    """The result of :func:`snakeplan.solve`.
+
+    Frozen: :func:`dataclasses.replace` gives a changed copy. The constructor copies the
+    arrays (read-only), makes ``states`` and ``violations`` read-only mappings and converts
+    the numbers to their types.
+
+    The properties give the rest: :attr:`message` (the outcome in words), :attr:`predicted`
+    (the NLP's own displacement, phases and max abs(rho)), :attr:`motion` (the re-simulated
+    motion, ``evaluate`` along :meth:`to_gait`), :attr:`family`, :attr:`displacement`.
 
     Attributes
     ----------
@@ -83,7 +109,8 @@ class Solution:
     r, rdot : (N, m) ndarray
         Knot values (rad) and rates (rad/s) of the periodic C^1 cubic base curve.
     states : mapping of str -> (C, N, d + 1) ndarray
-        Collocated fiber states by name (rho, eta, x, y, theta, I_geo1.., I_dyn1..).
+        Collocated fiber states by name (rho, eta, x, y, theta, I_geo1.., I_dyn1..), at the
+        d + 1 nodes of each of the N intervals of each of the C cycles.
     state_names : tuple of str
         The names of ``states`` in the order of ``z_end``.
     z_end : (n_z,) ndarray
@@ -113,10 +140,6 @@ class Solution:
     detail : str
         What else is known of the outcome (IPOPT's own error text, or why the result was
         marked failed after the solve); part of :attr:`message`.
-
-    The properties give the rest: :attr:`message` (the outcome in words), :attr:`predicted`
-    (the NLP's own displacement, phases and max abs(rho)), :attr:`motion` (the re-simulated
-    motion, ``evaluate`` along :meth:`to_gait`), :attr:`family`, :attr:`displacement`.
     """
 
     problem: Problem
@@ -143,6 +166,11 @@ class Solution:
     detail: str = ""
 
     def __post_init__(self):
+        """Freeze the arrays and mappings and convert the numbers to their types.
+
+        The arrays are copied as read-only float arrays, ``states`` and ``violations``
+        become read-only mappings (of str to float for ``violations``).
+        """
         put = functools.partial(object.__setattr__, self)
         for name in ("r", "rdot", "z_end", "tau"):
             put(name, _frozen_array(getattr(self, name)))
@@ -159,12 +187,25 @@ class Solution:
 
     @property
     def status(self) -> str:
-        """IPOPT's return status (as scipy's results name it)."""
+        """IPOPT's return status (as scipy's results name it).
+
+        Returns
+        -------
+        str
+            :attr:`return_status`.
+        """
         return self.return_status
 
     @property
     def message(self) -> str:
-        """The outcome in words: IPOPT's status, and what else is known (:attr:`detail`)."""
+        """The outcome in words: IPOPT's status, and what else is known (:attr:`detail`).
+
+        Returns
+        -------
+        str
+            The status in words (:data:`STATUS_WORDS`) with the status itself, noting a
+            converged result marked failed, then ``: detail`` when there is one.
+        """
         words = STATUS_WORDS.get(self.return_status, "IPOPT returned")
         text = f"{words} ({self.return_status})"
         if self.return_status == "Solve_Succeeded" and not self.success:
@@ -174,24 +215,71 @@ class Solution:
     # -- the curve ----------------------------------------------------------------------------
     @property
     def period(self) -> float:
+        """The gait's period T.
+
+        Returns
+        -------
+        float
+            The problem's period (s).
+        """
         return float(self.problem.period)
 
     @property
     def cycles(self) -> int:
+        """The cycles of the motion.
+
+        Returns
+        -------
+        int
+            The problem's cycles C.
+        """
         return int(self.problem.cycles)
 
     @property
     def t_knots(self) -> np.ndarray:
+        """The knot times of the base curve.
+
+        Returns
+        -------
+        (N,) ndarray
+            k T / N for k = 0 .. N - 1 (s).
+        """
         return np.arange(self.r.shape[0]) * self.period / self.r.shape[0]
 
     def to_gait(self) -> HermiteGait:
-        """The solution's base curve as a gait (exactly the NLP's polynomials)."""
+        """Return the solution's base curve as a gait (exactly the NLP's polynomials).
+
+        Returns
+        -------
+        HermiteGait
+            The periodic cubic Hermite curve through the knots ``r``, ``rdot`` at
+            :attr:`t_knots`, of period T.
+        """
         return HermiteGait(np.append(self.t_knots, self.period), self.r, self.rdot,
                            name=f"{self.problem.name}-solution")
 
     def sample(self, t) -> dict:
-        """Named signals at times ``t`` (s, over all cycles) from the collocation polynomials:
-        the base from the cubic, the fiber states from their Lagrange interpolants."""
+        """Return named signals at times ``t`` from the collocation polynomials.
+
+        The base from the cubic, the fiber states from their Lagrange interpolants (rho 0
+        when the system has no momentum).
+
+        Parameters
+        ----------
+        t : float or (n,) array_like
+            Times (s, over all cycles), in [0, C T].
+
+        Returns
+        -------
+        dict of str -> (n,) ndarray
+            ``t``; each base variable NAME (rad) with ``NAME_dot`` (rad/s) and ``NAME_ddot``
+            (rad/s^2); each fiber state by its name (:attr:`state_names`); ``rho``.
+
+        Raises
+        ------
+        InputError
+            If a time lies outside [0, C T].
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         N = self.r.shape[0]
         h = self.period / N
@@ -217,6 +305,15 @@ class Solution:
     # -- metrics -------------------------------------------------------------------------------
     @property
     def predicted(self) -> dict:
+        """The NLP's own prediction of the motion, from the states at its end.
+
+        Returns
+        -------
+        dict
+            ``displacement`` ({``x``, ``y``: m, ``theta``: rad}), ``I_geo`` and ``I_dyn``
+            (three values each, m, m, rad; I_DYN 0 where the NLP has no I_DYN states) and
+            ``rho_max_abs`` (the largest |rho| at the collocation points; 0 without rho).
+        """
         z = dict(zip(self.state_names, self.z_end))
         return {
             "displacement": {"x": z["x"], "y": z["y"], "theta": z["theta"]},
@@ -227,7 +324,16 @@ class Solution:
 
     @cached_property
     def motion(self):
-        """The re-simulated motion: evaluate() along the solution's curve."""
+        """The re-simulated motion: evaluate() along the solution's curve.
+
+        The reduced model over the problem's cycles from its rho0, classified with
+        :data:`SOLUTION_FAMILY_TOL`; computed once.
+
+        Returns
+        -------
+        Motion
+            The motion (:func:`snakeplan.simulate.evaluate`).
+        """
         from .simulate import evaluate
 
         return evaluate(self.system, self.to_gait(), cycles=self.cycles, rho0=self.problem.rho0,
@@ -235,24 +341,67 @@ class Solution:
 
     @property
     def family(self) -> str:
-        """The measured family (from the re-simulation)."""
+        """The measured family (from the re-simulation).
+
+        Returns
+        -------
+        str
+            The gait family of :attr:`motion`.
+        """
         return self.motion.family
 
     @property
     def displacement(self):
+        """The measured displacement (from the re-simulation).
+
+        Returns
+        -------
+        Displacement
+            The net displacement x, y (m) and theta (rad) of :attr:`motion`.
+        """
         return self.motion.displacement
 
     def most_violated(self, count: int = 3) -> list[tuple[str, float]]:
-        """The named constraint groups most violated at the returned iterate."""
+        """Return the named constraint groups most violated at the returned iterate.
+
+        Only groups violated by more than FEASIBILITY_TOL count.
+
+        Parameters
+        ----------
+        count : int
+            The most groups returned.
+
+        Returns
+        -------
+        list of (str, float)
+            (name, largest violation) of each, the most violated first.
+        """
         bad = sorted(((v, k) for k, v in self.violations.items() if v > FEASIBILITY_TOL), reverse=True)
         return [(k, v) for v, k in bad[:count]]
 
     def __repr__(self) -> str:
+        """Return a one-line summary: name, success, status, iterations and objective."""
         return (f"<Solution {self.problem.name}: success={self.success} status={self.return_status} "
                 f"iterations={self.iterations} objective={self.objective:.6g}>")
 
     # -- files ---------------------------------------------------------------------------------
     def to_dict(self) -> dict:
+        """Return the solution as the data of a ``snakeplan.solution/1`` file (DESIGN §5).
+
+        The problem, system, status, the measured metrics of the re-simulation (its samples,
+        400 per cycle, are the file's grid), the NLP's predicted ones, the violations, the
+        collocation iterate and the samples of the collocation polynomials.
+
+        Returns
+        -------
+        dict
+            JSON-ready data (NaN and Inf are refused when it is written).
+
+        Raises
+        ------
+        SnakeplanError
+            If the curve cannot be re-simulated (:attr:`motion`).
+        """
         prob = self.problem.to_dict()
         m = self.motion  # simulate.SAMPLES_PER_CYCLE (400, DESIGN §5) points per cycle: the file's grid
         T, C = self.period, self.cycles
@@ -303,17 +452,66 @@ class Solution:
         }
 
     def save(self, path) -> None:
-        """Write the solution JSON atomically (temp file + rename); NaN/Inf are refused."""
+        """Write the solution JSON atomically (temp file + rename); NaN/Inf are refused.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The JSON file to write.
+
+        Raises
+        ------
+        InputError
+            If the target may not be written (:func:`snakeplan.files.write_json`).
+        SnakeplanError
+            If a value is NaN or Inf, or the curve cannot be re-simulated.
+        """
         write_json(path, self.to_dict())
 
     @classmethod
     def load(cls, path) -> Solution:
-        """Read a solution file (rebuilding the system from its name and parameters)."""
+        """Read a solution file (rebuilding the system from its name and parameters).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The solution file.
+
+        Returns
+        -------
+        Solution
+            The solution (no iterate: ``x``, ``lam_x``, ``lam_g`` None).
+
+        Raises
+        ------
+        InputError
+            If the file cannot be read, is not a ``snakeplan.solution/1`` file, is a plan
+            file, or its data is not valid.
+        """
         return cls.from_data(load_json(path, SCHEMA), path)
 
     @classmethod
     def from_data(cls, data: dict, path="<solution data>") -> Solution:
-        """A solution from the data of a solution file (``path`` names it in errors)."""
+        """Return a solution from the data of a solution file (``path`` names it in errors).
+
+        Parameters
+        ----------
+        data : dict
+            The parsed file (its schema already checked).
+        path : str or os.PathLike
+            Names the file in errors.
+
+        Returns
+        -------
+        Solution
+            The solution, its problem and system rebuilt from the data.
+
+        Raises
+        ------
+        InputError
+            If the data's structure is not valid, it is a plan file, or its problem, system
+            or arrays are not valid.
+        """
         from .structure import check_structure
 
         if check_structure(data, path).kind != "solution":
@@ -334,10 +532,16 @@ class Solution:
 
 
 def json_schema() -> dict:
-    """The JSON Schema (draft 2020-12) of a ``snakeplan.solution/1`` file: solution and plan
-    files (``snakeplan/schema/solution-1.json``, shipped with the package).
+    """Return the JSON Schema (draft 2020-12) of a ``snakeplan.solution/1`` file.
 
-    It is the file's shape, for other tools; :func:`snakeplan.verify` checks the numbers.
+    Of solution and plan files (``snakeplan/schema/solution-1.json``, shipped with the
+    package). It is the file's shape, for other tools; :func:`snakeplan.verify` checks the
+    numbers.
+
+    Returns
+    -------
+    dict
+        The schema document.
     """
     from importlib import resources
 

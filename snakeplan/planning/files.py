@@ -132,14 +132,27 @@ def certify_plan(pl, out: str, *, force: bool = False, inputs=(), verify_it: boo
                  data: dict | None = None) -> Certified:
     """Write a plan and verify the file, as :func:`snakeplan.results.certify` does for a gait solution.
 
+    A successful plan is written through a temporary file that is verified before it is put
+    in place (:func:`snakeplan.results.write_certified`); a plan that reached no goal is
+    written marked failed, never over a successful file
+    (:func:`snakeplan.results.failed_target`).
+
     Parameters
     ----------
     pl : Plan
         The result of :func:`snakeplan.planning.plan`.
     out : str
         The output path asked for.
-    force, inputs, verify_it, verifier
-        As for :func:`snakeplan.results.certify`.
+    force : bool
+        Replace a link or a file of another kind at ``out`` (as for
+        :func:`snakeplan.results.certify`).
+    inputs : sequence of str
+        Files the command read, which ``out`` must not replace.
+    verify_it : bool
+        Verify the written file independently.
+    verifier : Verifier, optional
+        A verification process started with the command (else the file is verified in this
+        process).
     data : dict, optional
         ``plan_to_dict(pl)``, when the caller has it already.
 
@@ -148,6 +161,13 @@ def certify_plan(pl, out: str, *, force: bool = False, inputs=(), verify_it: boo
     Certified
         A plan that reached no goal is written marked failed (``failure`` says why) and not
         verified.
+
+    Raises
+    ------
+    InputError
+        If the target may not be written (:func:`snakeplan.files.write_json`).
+    SnakeplanError
+        If a value is NaN or Inf.
     """
     data = plan_to_dict(pl) if data is None else data
     if not pl.success:

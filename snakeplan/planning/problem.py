@@ -169,7 +169,7 @@ class PlanProblem:
 
         Parameters
         ----------
-        **changes
+        **changes : object
             New values of fields, by name.
 
         Returns
