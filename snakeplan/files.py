@@ -340,28 +340,61 @@ def _first_non_finite(data, prefix: str = "") -> str:
 
 # -- reading untrusted JSON files -------------------------------------------------------
 def load_json(path, schema: str) -> dict:
-    """Read a JSON file of the given schema (default: a solution file).
+    """Read an untrusted JSON file of the given schema (e.g. a solution file's).
 
     The file is untrusted: anything but a readable regular file of at most
     ``bounds.MAX_FILE_BYTES`` bytes of UTF-8 JSON, nested at most ``bounds.MAX_JSON_DEPTH``
-    deep, holding at most ``bounds.bounds.MAX_JSON_CONTAINERS`` tables and lists (counted as
+    deep, holding at most ``bounds.MAX_JSON_CONTAINERS`` tables and lists (counted as
     ``{`` and ``[`` in the text before it is parsed: an empty one costs some 50 bytes parsed),
     with no key twice in one table and no NaN or Infinity, whose top-level ``schema``
     is ``schema``, is an :class:`InputError` of one line naming the file. A FIFO or a device
     is refused from its ``stat`` and never opened (reading a FIFO would block).
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    schema : str
+        The top-level ``schema`` the file must name (e.g. :data:`snakeplan.solution.SCHEMA`).
+
     Returns
     -------
     dict
         The parsed document (its values are checked by the reader: :mod:`snakeplan.structure`).
+
+    Raises
+    ------
+    InputError
+        One line naming the file: it cannot be read, or breaks one of the rules above.
     """
     return parse_json(_read_text(path), path, schema)
 
 
 def parse_json(text: str, source, schema: str) -> dict:
-    """The JSON document ``text`` (from ``source``, named in errors), checked as
-    :func:`load_json` checks a file's text: its size, its count of tables and lists, its
-    depth, no key twice, no NaN or Infinity, and its ``schema``."""
+    """Return the JSON document ``text``, checked as :func:`load_json` checks a file's text.
+
+    Its size, its count of tables and lists, its depth, no key twice, no NaN or Infinity,
+    and its ``schema``.
+
+    Parameters
+    ----------
+    text : str
+        The JSON text.
+    source : str or os.PathLike
+        Where the text is from, named in errors.
+    schema : str
+        The top-level ``schema`` the document must name.
+
+    Returns
+    -------
+    dict
+        The parsed document.
+
+    Raises
+    ------
+    InputError
+        One line naming ``source``: the text breaks one of the rules above.
+    """
     from . import bounds  # (read at the call: tests lower the bound)
 
     path = source
@@ -387,7 +420,7 @@ def parse_json(text: str, source, schema: str) -> dict:
 
 
 def _read_text(path) -> str:
-    """The text of a regular file of at most MAX_FILE_BYTES bytes, decoded as UTF-8."""
+    """Return the text of a regular file of at most MAX_FILE_BYTES bytes, decoded as UTF-8."""
     try:
         st = os.stat(path)
     except FileNotFoundError:
@@ -423,8 +456,10 @@ def _refuse_constant(name):
 
 
 def _unique_keys(pairs) -> dict:
-    """A JSON object as a dict; a key twice in one object is refused (readers disagree on
-    which value counts, so a certificate must not have two)."""
+    """Return a JSON object as a dict, refusing a key twice in one object.
+
+    Readers disagree on which value counts, so a certificate must not have two.
+    """
     out = dict(pairs)
     if len(out) != len(pairs):
         seen = set()
@@ -434,7 +469,7 @@ def _unique_keys(pairs) -> dict:
 
 
 def _depth(data) -> int:
-    """Nesting depth of parsed JSON (a scalar is 0, ``[]`` is 1), without recursion."""
+    """Return the nesting depth of parsed JSON (a scalar is 0, ``[]`` is 1), without recursion."""
     deepest, stack = 0, [(data, 1)]
     while stack:
         node, level = stack.pop()

@@ -1,5 +1,7 @@
-"""What a command makes of a result: a failed optimum said in words, where a failed result is
-written, and a file written once, after its independent verification.
+"""What a command makes of a result: its verdict in words, and the file written after its verification.
+
+A failed optimum is said in words, a failed result is written where it replaces no
+successful one, and a file is written once, after its independent verification.
 
 A result that is not a usable optimum (not converged, motionless, of another family than asked
 for) exits 3 with the reason in words; its file is still written, for inspection, but never
@@ -24,12 +26,41 @@ MOTIONLESS = 1e-6
 
 
 def write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool, verifier=None):
-    """Write ``data`` to ``out`` with its verification report, in one rename: the file is
-    written to a temporary path, verified there, the report added, and only then put in
-    place, so that an interrupt or a failure leaves what was at ``out`` as it was.
-    ``verifier``: a :class:`~snakeplan.verification.worker.Verifier` started with the command
-    (else the file is verified in this process). Returns the report (None without
-    ``verify_it``)."""
+    """Write ``data`` to ``out`` with its verification report, in one rename.
+
+    The file is written to a temporary path, verified there, the report added, and only then
+    put in place, so that an interrupt or a failure leaves what was at ``out`` as it was.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The output path.
+    data : dict
+        The file's data (a solution's or a plan's); the report is added to its
+        ``verification`` table, in place.
+    force : bool
+        As for :func:`snakeplan.files.check_output`.
+    inputs : iterable of paths
+        The command's input files: ``out`` must not be one of them.
+    verify_it : bool
+        Verify the written file independently.
+    verifier : Verifier, optional
+        A :class:`~snakeplan.verification.worker.Verifier` started with the command (else the
+        file is verified in this process).
+
+    Returns
+    -------
+    VerificationReport or None
+        The report (None without ``verify_it``).
+
+    Raises
+    ------
+    InputError
+        ``out`` may not be written (:func:`snakeplan.files.check_output`), or the written
+        file is malformed for the verification.
+    SnakeplanError
+        A value of ``data`` is NaN or Inf (:func:`snakeplan.files.json_text`).
+    """
     from .files import atomic_path, json_text, write_text
 
     report = None
@@ -48,7 +79,19 @@ def write_certified(out, data: dict, *, force: bool, inputs, verify_it: bool, ve
 
 
 def holds_success(path) -> bool:
-    """Whether ``path`` holds a solution or plan file of a successful solve."""
+    """Return whether ``path`` holds a solution or plan file of a successful solve.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    bool
+        True for a readable snakeplan file whose ``status.success`` is true; False for any
+        other file, or one that cannot be read.
+    """
     from .files import load_json
     from .solution import SCHEMA
 
@@ -59,15 +102,47 @@ def holds_success(path) -> bool:
 
 
 def failed_target(out: str) -> str:
-    """Where a failed optimum is written: ``out``, unless that holds a successful solve,
-    which a failed one never replaces (then ``STEM.failed.json`` beside it)."""
+    """Return where a failed optimum is written.
+
+    ``out``, unless that holds a successful solve, which a failed one never replaces (then
+    ``STEM.failed.json`` beside it).
+
+    Parameters
+    ----------
+    out : str
+        The output path asked for.
+
+    Returns
+    -------
+    str
+        ``out`` or ``STEM.failed.json``.
+    """
     if os.path.exists(out) and holds_success(out):
         return f"{os.path.splitext(out)[0]}.failed.json"
     return out
 
 
 def optimum_failure(problem, sol, m) -> str | None:
-    """Why a converged optimum is not what was asked for, in words (None if it is)."""
+    """Return why a converged optimum is not what was asked for, in words (None if it is).
+
+    It is not when it is motionless (a net motion below MOTIONLESS, m and rad, over the
+    solved cycles) or, for a problem that requests a family (not ``free``), of another
+    family; the words suggest what to try.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem solved (its requested family).
+    sol : Solution
+        The solution (its cycles).
+    m : Motion
+        The solution's re-simulated motion (its displacement and measured family).
+
+    Returns
+    -------
+    str or None
+        The reason, or None for a usable optimum.
+    """
     d = m.displacement.as_array()
     if float(abs(d).max()) < MOTIONLESS:
         return (f"the optimizer found a motionless gait (net motion {float(abs(d).max()):.1e} over {sol.cycles} "
@@ -156,6 +231,7 @@ def certify(sol, out: str, *, force: bool = False, inputs=(), verify_it: bool = 
     Returns
     -------
     Certified
+        The file written, its verification and the verdict.
 
     Raises
     ------

@@ -22,7 +22,32 @@ __all__ = ["PREDICTION_TOL", "build_parser", "main"]
 
 
 def main(argv=None) -> int:
-    """Run the CLI; returns the exit code (see the module docstring)."""
+    """Run the CLI and return its exit code (see the module docstring).
+
+    SIGINT and SIGTERM end the command, inside native code too (:mod:`snakeplan.interrupts`);
+    an error is one line on stderr, mapped to its exit code here.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program's name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit code: 0 success (also when the output pipe is closed, e.g. by ``head``); 1 a
+        failed computation, out of memory or an internal error; 2 a usage or input error (and
+        no subcommand: the help is printed); 3 a failed optimum; 128 + the signal's number
+        when interrupted (130 / 143).
+
+    Raises
+    ------
+    SnakeplanError
+        Only with ``--debug``, which re-raises the error for its traceback (and any other
+        exception but a broken pipe, MemoryError or an interrupt).
+    SystemExit
+        ``--help`` and ``--version`` (argparse's exit, status 0, after printing).
+    """
     import signal
 
     from .. import interrupts

@@ -6,6 +6,7 @@ from ..errors import InputError
 
 
 def _params(items) -> dict[str, str]:
+    """Return the ``KEY=VALUE`` items of ``--param`` (or ``--tol``) as a dict of strings."""
     out = {}
     for item in items or []:
         key, sep, value = item.partition("=")
@@ -17,6 +18,7 @@ def _params(items) -> dict[str, str]:
     return out
 
 def _overrides(items) -> dict:
+    """Return the ``--set KEY=VALUE`` items as a dict of dotted keys and parsed values."""
     from ..problems import parse_value
 
     out = {}
@@ -30,7 +32,7 @@ def _overrides(items) -> dict:
     return out
 
 def _problem_overrides(args) -> dict:
-    """The changes to the problem file that --set, --intervals and --starts ask for."""
+    """Return the changes to the problem file that --set, --intervals and --starts ask for."""
     overrides = _overrides(getattr(args, "set", None))
     if getattr(args, "intervals", None) is not None:
         overrides["transcription.intervals"] = args.intervals
@@ -39,13 +41,14 @@ def _problem_overrides(args) -> dict:
     return overrides
 
 def _add_problem_arguments(p) -> None:
-    """PROBLEM, --set and --intervals: how show, solve and sweep name and change a problem."""
+    """Add PROBLEM, --set and --intervals: how show, solve and sweep name and change a problem."""
     p.add_argument("problem", help="a named problem (see `snakeplan list`) or a path to a .toml file")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the problem file, e.g. transcription.intervals=40 (repeatable)")
     p.add_argument("--intervals", type=int, help="collocation intervals N (same as --set transcription.intervals=N)")
 
 def _load(args):
+    """Load the problem PROBLEM names, with the changes its options ask for."""
     from ..problems import load_problem
 
     return load_problem(args.problem, _problem_overrides(args))
@@ -71,12 +74,13 @@ class _ProgressLine:
             self.stream.write("\n")
 
 def _problem_source(name) -> str:
-    """The file a PROBLEM argument reads (as the loader resolves it), for the output checks."""
+    """Return the file a PROBLEM argument reads (as the loader resolves it), for the output checks."""
     from ..problems import problem_path
 
     return str(problem_path(name))
 
 def _triple(text, what) -> tuple:
+    """Return the three numbers of the X,Y,THETA text of option ``what`` (pi allowed)."""
     from ..errors import shown
     from ..expressions import constant
 
@@ -89,8 +93,10 @@ def _triple(text, what) -> tuple:
         raise InputError(f"{what} expects X,Y,THETA: {exc}") from None
 
 def _base_problem(args):
-    """The problem ``--base`` names (with ``--set``), on ``--system`` / ``--param`` if given:
-    the period, limits and transcription of a plan's phases or a gait library."""
+    """Return the problem ``--base`` names (with ``--set``), on ``--system`` / ``--param`` if given.
+
+    The period, limits and transcription of a plan's phases or a gait library.
+    """
     from ..problems import load_problem
 
     base = load_problem(args.base, _overrides(args.set))
@@ -99,6 +105,6 @@ def _base_problem(args):
     return base
 
 def _one_line(exc) -> str:
-    """An error's message on one line (IPOPT and CasADi messages can span several)."""
+    """Return an error's message on one line (IPOPT and CasADi messages can span several)."""
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
     return "; ".join(lines) if lines else type(exc).__name__

@@ -23,6 +23,7 @@ from .common import (
 
 
 def _cmd_systems(args) -> int:
+    """Print the built-in systems with their kind, base and parameters (``--json``: as JSON)."""
     from .. import systems
 
     if args.json:
@@ -47,6 +48,7 @@ def _cmd_systems(args) -> int:
     return 0
 
 def _cmd_gaits(args) -> int:
+    """Print the built-in gaits with their periods and expressions."""
     from .. import gaits
 
     for name in gaits.names():
@@ -57,6 +59,7 @@ def _cmd_gaits(args) -> int:
     return 0
 
 def _cmd_evaluate(args) -> int:
+    """Drive a system's base along a gait and print the motion (``--json``: one JSON object)."""
     from .. import gaits, systems
     from ..simulate import evaluate
 
@@ -97,6 +100,7 @@ def _cmd_evaluate(args) -> int:
     return 0
 
 def _cmd_list(args) -> int:
+    """Print the named planning problems with their descriptions."""
     from .. import problems
 
     rows = problems.describe()
@@ -106,18 +110,21 @@ def _cmd_list(args) -> int:
     return 0
 
 def _cmd_show(args) -> int:
+    """Print a problem as TOML, with its defaults filled in."""
     from ..problems import problem_to_toml
 
     print(problem_to_toml(_load(args)), end="")
     return 0
 
 def _cmd_solve(args) -> int:
+    """Solve a problem and write its solution, verified by a worker started beside the solve (unless --no-verify)."""
     from ..verification.worker import Verifier
 
     with Verifier() if not args.no_verify else nullcontext() as verifier:  # its import runs beside the solve
         return _solve_command(args, verifier)
 
 def _solve_command(args, verifier) -> int:
+    """Solve the problem, write and certify its solution, and print the summary (for :func:`_cmd_solve`)."""
     from ..ocp import solve
 
     problem = _load(args)
@@ -156,6 +163,7 @@ def _solve_command(args, verifier) -> int:
     return 0
 
 def _sweep_line(ev) -> str:
+    """Return the progress line of one event of a sweep."""
     row = ev.row
     values = ", ".join(f"{k.split('.')[-1]}={row[k]}" for k in row if "." in k)
     if row["status"] == "failed":
@@ -170,6 +178,7 @@ def _sweep_line(ev) -> str:
     return f"[{tag}] {row['point']} {values}: {what} | {ev.failures} failed | {ev.elapsed:.0f} s{eta}"
 
 def _cmd_sweep(args) -> int:
+    """Solve a problem over a grid of values, print the summary and draw the sweep."""
     from ..sweep import run_sweep
 
     if not args.vary:
@@ -213,6 +222,7 @@ def _cmd_sweep(args) -> int:
     return 1 if count["unverified"] else 0
 
 def _cmd_verify(args) -> int:
+    """Verify solution files by independent re-simulation and print each file's verdict."""
     from ..problems import load_problem
     from ..verification import VerifyTolerances, verify
 

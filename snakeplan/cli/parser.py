@@ -36,6 +36,17 @@ _FORCE_HELP = ("replace a symbolic link or a file of another kind at an output p
                "in place (the input file and directories are never replaced)")
 
 def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of the ``snakeplan`` command, with its subcommands.
+
+    Each subcommand sets ``func``, its handler: ``args.func(args)`` returns the exit code. A
+    usage error raises :class:`~snakeplan.errors.InputError` (one line, exit 2) instead of
+    argparse's exit.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser.
+    """
     parser = _Parser(prog="snakeplan", description="Gait planning for mixed non-holonomic locomoting robots.")
     parser.add_argument("--version", action="version", version=f"snakeplan {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")

@@ -21,6 +21,7 @@ from .common import (
 
 
 def _cmd_plan(args) -> int:
+    """Plan a motion to a goal pose and write it, verified by a worker started beside the plan (unless --no-verify)."""
     from ..verification.worker import Verifier
 
     with Verifier() if not args.no_verify else nullcontext() as verifier:  # its import runs beside the plan
@@ -75,6 +76,7 @@ def _cmd_library(args) -> int:
     return 0
 
 def _plan_command(args, verifier) -> int:
+    """Plan the motion, write and certify the plan file, and print the summary (for :func:`_cmd_plan`)."""
     from ..obstacles import from_text
     from ..planning import PlanProblem, load_plan_problem, plan, plan_to_dict
     from ..planning.files import certify_plan
@@ -157,7 +159,7 @@ def _plan_command(args, verifier) -> int:
     return 0 if report is None or report.verified else 1
 
 def _plan_file(path):
-    """(data, system) of a plan file (a successful one: it has a curve), else None."""
+    """Return (data, system) of a plan file (a successful one: it has a curve), else None."""
     from ..files import load_json
     from ..solution import SCHEMA
     from ..systems import from_data as system_from_data
@@ -172,8 +174,11 @@ def _plan_file(path):
     return data, system_from_data(data, path)
 
 def _plot_targets(args) -> list:
-    """(label, system, motion) for each TARGET: a solution or plan file (its own system,
-    re-simulated) or a built-in gait name on --system with --param."""
+    """Return (label, system, motion) for each TARGET.
+
+    A TARGET is a solution or plan file (its own system, re-simulated) or a built-in gait
+    name on --system with --param.
+    """
     import numpy as np
 
     from .. import gaits, systems
@@ -205,6 +210,7 @@ def _plot_targets(args) -> list:
     return out
 
 def _cmd_plot(args) -> int:
+    """Draw a picture of one kind (height, gamma, delta-rho, motion, gait, plan or sweep)."""
     from .. import gaits, plot, systems
 
     if args.kind not in plot.KINDS:

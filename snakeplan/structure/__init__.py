@@ -114,7 +114,7 @@ def check_structure(data: dict, source) -> Layout:
     ----------
     data : dict
         The parsed file (``snakeplan.files.load_json``: the schema is already checked).
-    source : str or path
+    source : str or os.PathLike
         Names the file in errors.
 
     Returns
@@ -192,7 +192,7 @@ def check_structure(data: dict, source) -> Layout:
 
 
 def _status(rd, status) -> bool:
-    """IPOPT's account of the run: success only with the converged status."""
+    """Check IPOPT's account of the run and return its success (only with the converged status)."""
     success = rd.boolean(status, "success", "status")
     ret = rd.string(status, "return_status", "status")
     if success and ret != CONVERGED:
@@ -204,7 +204,7 @@ def _status(rd, status) -> bool:
 
 
 def _system_table(rd, sysd, where):
-    """``{name, params, robot?}``: a built-in by name and parameters, or a robot table."""
+    """Check a system table ``{name, params, robot?}``: a built-in by name and parameters, or a robot table."""
     rd.string(sysd, "name", where)
     params = rd.table(sysd, "params", where)
     for k in params:
@@ -274,7 +274,7 @@ def _base_names(rd, col) -> tuple:
 
 
 def _solution_extras(rd, data, col, pred, N, C):
-    """What a solution file stores beyond a plan: the NLP's fiber states and predictions."""
+    """Check what a solution file stores beyond a plan: the NLP's fiber states and predictions."""
     d = rd.integer(col, "degree", "collocation", low=1, high=MAX_DEGREE)
     scheme = rd.string(col, "points", "collocation", choices=SCHEMES)
     v, key = rd.get(col, "tau", "collocation")
@@ -306,8 +306,23 @@ def _solution_extras(rd, data, col, pred, N, C):
 
 
 def collocation_points(degree: int, scheme: str) -> np.ndarray:
-    """[0, tau_1, ..., tau_d] on [0, 1], computed here (not by CasADi): Gauss-Legendre, the
-    roots of P_d; Radau IIA (right), the roots of P_d - P_{d-1}, which include x = 1."""
+    """Return the collocation points [0, tau_1, ..., tau_d] on [0, 1] of a degree and scheme.
+
+    Computed here (not by CasADi): Gauss-Legendre, the roots of P_d; Radau IIA (right), the
+    roots of P_d - P_{d-1}, which include x = 1.
+
+    Parameters
+    ----------
+    degree : int
+        d, the number of collocation points (>= 1).
+    scheme : str
+        ``"legendre"`` (Gauss-Legendre); any other (``"radau"``) gives the Radau IIA points.
+
+    Returns
+    -------
+    (d + 1,) ndarray
+        0 and the d points, increasing, mapped from [-1, 1] to [0, 1].
+    """
     if scheme == "legendre":
         x = np.polynomial.legendre.leggauss(degree)[0]
     else:
@@ -318,7 +333,7 @@ def collocation_points(degree: int, scheme: str) -> np.ndarray:
 
 
 def _tau(rd, tau, key, degree, scheme):
-    """``collocation.tau``: 0 and the points of the stated degree and scheme, increasing in [0, 1]."""
+    """Check ``collocation.tau``: 0 and the points of the stated degree and scheme, increasing in [0, 1]."""
     if tau[0] != 0 or tau[-1] > 1 or any(b <= a for a, b in pairwise(tau)):
         rd.fail(key, f"must start at 0 and increase strictly within [0, 1], got {tau!r}")
     err = float(np.max(np.abs(np.asarray(tau, dtype=float) - collocation_points(degree, scheme))))
@@ -328,7 +343,10 @@ def _tau(rd, tau, key, degree, scheme):
 
 
 def _samples(rd, smp, names, t_end) -> int:
-    """Every series as long as ``samples.t``, which runs forward within [0, cycles period]."""
+    """Check that every series is as long as ``samples.t``, which runs forward within [0, cycles period].
+
+    Returns that length.
+    """
     v, key = rd.get(smp, "t", "samples")
     n = rd.series(v, key, bound=MAX_SAMPLES, low=2)
     if any(b <= a for a, b in pairwise(v)):

@@ -22,7 +22,26 @@ KEEP_OUT = ("origin", "wheels", "body")
 
 
 def goal_structure(rd, goal) -> None:
-    """The ``problem.goal`` table of a plan file (``rd``: verify_schema's reader)."""
+    """Check the ``problem.goal`` table of a plan file.
+
+    The goal and start poses within MAX_POSE, the tolerance in (0, MAX_PLAN_TOLERANCE], the
+    obstacles in their data form, keep_out (:data:`KEEP_OUT`), the families (a list of
+    names), max_cycles (1 to MAX_PLAN_CYCLES) and an optional junction (1 to 64 values within
+    MAX_ANGLE, rad).
+
+    Parameters
+    ----------
+    rd : _Reader
+        The reader of the structure check (:mod:`snakeplan.structure.reader`), which names the
+        file in its errors.
+    goal : dict
+        The ``problem.goal`` table.
+
+    Raises
+    ------
+    InputError
+        ``FILE: key KEY: reason`` for the first value of the wrong type, size or range.
+    """
     _poses(rd, goal, "problem.goal", ("pose", "start"))
     rd.number(goal, "tolerance", "problem.goal", positive=True, high=MAX_PLAN_TOLERANCE)
     _obstacles(rd, goal, "problem.goal")
@@ -36,7 +55,34 @@ def goal_structure(rd, goal) -> None:
         rd.series(junction, key, low=1, bound=64, high=MAX_ANGLE)
 
 def plan_structure(rd, plan, success) -> list:
-    """The ``plan`` table; returns its phases (empty for a failed or an empty plan)."""
+    """Check the ``plan`` table; return its phases (empty for a failed or an empty plan).
+
+    Its optional message, and nothing more for a failed plan (``success`` false); else the goal
+    and start poses within MAX_POSE, the tolerance in (0, MAX_PLAN_TOLERANCE], the obstacles,
+    keep_out, and at most MAX_CYCLES phases (every phase has at least one cycle), each a
+    table of family (PLAN_FAMILIES), cycles (1 to MAX_PLAN_CYCLES), period > 0, t_start >= 0,
+    t_end > 0, leg and pose_start (3 numbers each).
+
+    Parameters
+    ----------
+    rd : _Reader
+        The reader of the structure check (:mod:`snakeplan.structure.reader`), which names the
+        file in its errors.
+    plan : dict
+        The file's ``plan`` table.
+    success : bool
+        The file's ``status.success``.
+
+    Returns
+    -------
+    list of dict
+        The phases' tables (empty for a failed or an empty plan).
+
+    Raises
+    ------
+    InputError
+        ``FILE: key KEY: reason`` for the first value of the wrong type, size or range.
+    """
     rd.string(plan, "message", "plan", optional=True)
     if not success:
         return []
@@ -63,16 +109,22 @@ def plan_structure(rd, plan, success) -> list:
     return v
 
 def _poses(rd, tab, where, names):
-    """World poses (x, y, theta): each coordinate within MAX_POSE (m, rad; a heading beyond
-    it would lose the goal's heading in rounding: at 1e16 rad a float's step is 2 rad)."""
+    """Check world poses (x, y, theta): each coordinate within MAX_POSE.
+
+    MAX_POSE in m and rad: a heading beyond it would lose the goal's heading in rounding (at
+    1e16 rad a float's step is 2 rad).
+    """
     for name in names:
         rd.pose(tab, name, where, high=MAX_POSE)
 
 def _obstacles(rd, tab, where):
-    """The obstacles, by their data form (:mod:`snakeplan.obstacles`): a disc [x, y, radius],
-    or a table {disc = [x, y, radius]}, {box = [x_min, y_min, x_max, y_max]} or {polygon =
-    [[x, y], ...]}; every coordinate within MAX_POSE, a radius > 0, a box with min < max, a
-    polygon of 3 to MAX_POLYGON_VERTICES vertices that is simple (shapely)."""
+    """Check the obstacles by their data form (:mod:`snakeplan.obstacles`) and return them.
+
+    A disc [x, y, radius], or a table {disc = [x, y, radius]}, {box = [x_min, y_min, x_max,
+    y_max]} or {polygon = [[x, y], ...]}; at most MAX_OBSTACLES, every coordinate within
+    MAX_POSE, a radius > 0, a box with min < max, a polygon of 3 to MAX_POLYGON_VERTICES
+    vertices that is simple (shapely).
+    """
     v, key = rd.get(tab, "obstacles", where)
     if not isinstance(v, SEQUENCE):
         rd.fail(key, f"must be a list of obstacles, got {_kind(v)}")
@@ -105,8 +157,23 @@ def _obstacles(rd, tab, where):
     return v
 
 def obstacle_shape(ob):
-    """An obstacle's data form as geometry: a box or polygon as its shapely region, a disc as
-    its centre and radius (:class:`_Disc`: distances to it stay exact)."""
+    """Return an obstacle's data form as geometry.
+
+    A box or polygon as its shapely region, a disc as its centre and radius (:class:`_Disc`:
+    distances to it stay exact).
+
+    Parameters
+    ----------
+    ob : list or dict
+        The data form (:mod:`snakeplan.obstacles`, m): a disc [x, y, radius], or a table
+        {disc = [x, y, radius]}, {box = [x_min, y_min, x_max, y_max]} or {polygon = [[x, y],
+        ...]}.
+
+    Returns
+    -------
+    shapely.Polygon or _Disc
+        The region of a box or polygon, or the disc.
+    """
     import shapely
 
     if isinstance(ob, dict):

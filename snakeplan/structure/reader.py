@@ -59,7 +59,10 @@ class _Reader:
         return self.value(v, key, low=low, positive=positive, high=high)
 
     def value(self, v, key, *, low=None, positive=False, high=None) -> float:
-        """A finite number; ``high``: at most ``high`` (``low`` also given) or in magnitude."""
+        """Check that ``v`` is a finite number within its bounds and return it as a float.
+
+        ``high``: at most ``high`` (``low`` or ``positive`` also given) or in magnitude.
+        """
         if not _is_number(v):
             self.fail(key, f"must be a number, got {_kind(v)}")
         if not _finite(v):
@@ -100,8 +103,10 @@ class _Reader:
         return v
 
     def series(self, v, key, length=None, bound=None, low=None, high=None) -> int:
-        """A list of finite numbers (``high``: each within +-high); its length is checked
-        before its items."""
+        """Check a list of finite numbers (``high``: each within +-high) and return its length.
+
+        Its length is checked before its items.
+        """
         if not isinstance(v, SEQUENCE):
             self.fail(key, f"must be a list of numbers, got {_kind(v)}")
         if length is not None and len(v) != length:
@@ -122,14 +127,14 @@ class _Reader:
         return len(v)
 
     def matrix(self, v, key, rows, cols, high=None) -> None:
-        """A list of ``rows`` lists of ``cols`` finite numbers (each within +-high)."""
+        """Check a list of ``rows`` lists of ``cols`` finite numbers (each within +-high)."""
         if not isinstance(v, SEQUENCE) or len(v) != rows:
             self.fail(key, f"must be a list of {rows} rows, got {_shape(v)}")
         for i, row in enumerate(v):
             self.series(row, f"{key}[{i}]", length=cols, high=high)
 
     def box(self, v, key, nullable=False, high=None) -> None:
-        """A limits box: [low, high], or one such pair per base variable."""
+        """Check a limits box: [low, high], or one such pair per base variable."""
         if v is None and nullable:
             return
         pairs = v if isinstance(v, SEQUENCE) and v and all(isinstance(p, SEQUENCE) for p in v) else [v]
@@ -158,7 +163,7 @@ def _finite(v) -> bool:
         return False
 
 def _kind(v) -> str:
-    """A value as the error shows it: its JSON type, and the value when short."""
+    """Return a value as the error shows it: its JSON type, and the value when short."""
     names = {str: "a string", bool: "a boolean", list: "a list", dict: "a table", type(None): "null"}
     kind = names.get(type(v), type(v).__name__)
     text = repr(v) if not isinstance(v, (*SEQUENCE, dict)) else ""

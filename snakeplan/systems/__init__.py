@@ -373,8 +373,29 @@ def free_three_link(**params) -> MixedSystem:
 
 
 def from_data(data: dict, source="<file>"):
-    """The system a solution or plan file names (a built-in with its parameters, or the
-    robot defined in the file)."""
+    """Return the system a solution or plan file names.
+
+    A built-in with its parameters, or the robot defined in the file
+    (:func:`snakeplan.systems.custom.robot_from_data`).
+
+    Parameters
+    ----------
+    data : dict
+        The file's data: its ``system`` table (``name``, ``params``, optional ``robot``).
+    source : str or os.PathLike
+        Names the file in errors.
+
+    Returns
+    -------
+    MixedSystem
+        The system (built-ins are cached, as :func:`get` caches them).
+
+    Raises
+    ------
+    InputError
+        The ``system`` table is missing or malformed, the built-in is unknown or a parameter
+        is not valid (``FILE: key system: reason``), or the robot table is not valid.
+    """
     try:
         sysd = data["system"]
         if sysd.get("robot") is not None:

@@ -1,18 +1,19 @@
 """Verification of a solution file: an independent re-simulation, so a file is a certificate.
 
 :func:`verify` reads the file as untrusted input (:func:`snakeplan.files.load_json` bounds its size
-and nesting, :func:`verify_schema.check_structure` every type and size), rebuilds the system
+and nesting, :func:`snakeplan.structure.check_structure` every type and size), rebuilds the system
 from the file alone (its name and parameters, or its robot table), evaluates the stored base
 curve itself (the periodic cubic Hermite spline through the collocation knots) and never
 uses the optimizer or its discretisation. It re-integrates the reduced equations and,
 where the system has one, the full unreduced Lagrange-d'Alembert model with scipy's
 ``solve_ivp`` (DOP853, rtol 1e-11, atol 1e-12), both models in one integration per knot
-interval, each held to the tolerances on its own (:mod:`snakeplan.verify_sim`). Every number the file stores is either checked, with
-a named tolerance (:class:`VerifyTolerances`), or informational; docs/verification.md lists
-each key and its check.
+interval, each held to the tolerances on its own (:mod:`snakeplan.verification.resimulation`).
+Every number the file stores is either checked, with a named tolerance
+(:class:`VerifyTolerances`), or informational; docs/verification.md lists each key and its
+check.
 
 Plans (``requested_family == "plan"``) are verified the same way along the whole plan, plus
-their goal, obstacles, junctions and each phase's family (:mod:`snakeplan.verify_plan`).
+their goal, obstacles, junctions and each phase's family (:mod:`snakeplan.verification.plans`).
 
 A malformed file is an :class:`~snakeplan.errors.InputError` before any work; any other file
 gives a report. The checks run under ``np.errstate(all="ignore")``: a value that overflows
@@ -75,20 +76,27 @@ def verify(source, against=None, tol: VerifyTolerances | None = None, full_model
 
     Parameters
     ----------
-    source : str, path, dict or Solution
+    source : str, os.PathLike, dict or Solution
         A file's path; or the data of one (a dict, as :meth:`Solution.to_dict` and
         :func:`snakeplan.planning.plan_to_dict` give it), checked exactly as the JSON file it
         would be written as; or a :class:`~snakeplan.solution.Solution` (its
         :meth:`~snakeplan.solution.Solution.to_dict`).
     against : Problem, optional
-        Check that the file was made from this problem (not stale).
+        Check that the file was made from this problem (not stale): the ``problem`` check
+        compares the file's ``problem_sha256`` with the hash of ``against.to_dict()``.
     tol : VerifyTolerances, optional
+        The named tolerances of the checks; default ``VerifyTolerances()``.
     full_model : bool
         Also re-simulate the full unreduced model (where the system has one).
 
     Returns
     -------
     VerificationReport
+        Every check with its worst value and tolerance, the verdict (``verified``), whether
+        the solver had converged, and the warnings of rebuilding the system as notes. A
+        failed plan has one failed ``goal`` check; a curve that is not finite, or a reduced
+        model that cannot be integrated, ends the report with a failed ``curve`` or
+        ``re-simulation`` check.
 
     Raises
     ------
@@ -115,9 +123,11 @@ def verify(source, against=None, tol: VerifyTolerances | None = None, full_model
 
 
 def _document(source) -> tuple[dict, str]:
-    """(the parsed document, its name in messages) of a path, a dict or a Solution. Data in
-    memory goes through the JSON text it would be saved as, so that it meets every check a
-    file meets (size, depth, NaN, duplicate keys cannot occur in a dict, the schema)."""
+    """Return (the parsed document, its name in messages) of a path, a dict or a Solution.
+
+    Data in memory goes through the JSON text it would be saved as, so that it meets every
+    check a file meets (size, depth, NaN, duplicate keys cannot occur in a dict, the schema).
+    """
     if isinstance(source, Solution):
         name, data = f"<solution {source.problem.name}>", source.to_dict()
     elif isinstance(source, Mapping):
@@ -191,12 +201,14 @@ def _checks(rep, data, layout, system, path, against, tol, full_model) -> Verifi
 
 
 def _resimulate(data, system, curve, C, n_int, full_model, plan):
-    """(Resimulation, Obstacles or None) of the stored curve over its cycles, reduced (and
-    full) model, reduced to what the checks read on the dense grid; (None, the integrator's
-    message) when the reduced model cannot be integrated."""
+    """Return (Resimulation, Obstacles or None) of the stored curve over its cycles.
+
+    The reduced (and full) model, reduced to what the checks read on the dense grid; (None,
+    the integrator's message) when the reduced model cannot be integrated.
+    """
     rho0 = float(data["problem"]["gait"]["rho0"])
     t_end = C * curve.period
-    # both models in one integration (verify_sim.resimulate), or the reduced one alone
+    # both models in one integration (resimulation.resimulate), or the reduced one alone
     red, full = (resimulate(system, curve, t_end, rho0, C * n_int) if full_model
                  else (reduced_ivp(system, curve, t_end, rho0, C * n_int), None))
     if not red.success:
@@ -217,7 +229,7 @@ def _resimulate(data, system, curve, C, n_int, full_model, plan):
 
 
 def _check_closure(rep, data, layout, t_end, tol):
-    """The stored samples span the motion and end where they start (r and rdot)."""
+    """Check that the stored samples span the motion and end where they start (r and rdot)."""
     smp = data["samples"]
     st = smp["t"]
     series = [smp[k] for n in layout.base_names for k in (n, f"{n}_dot")]
@@ -228,8 +240,10 @@ def _check_closure(rep, data, layout, t_end, tol):
 
 
 def _check_stored(rep, data, layout, sim, curve, tol) -> np.ndarray:
-    """The stored results vs the re-simulation: displacement, phases, max |rho|, samples.
-    Returns the re-simulated displacement (3,)."""
+    """Check the stored results against the re-simulation: displacement, phases, max |rho|, samples.
+
+    Returns the re-simulated displacement (3,).
+    """
     n_p, smp = sim.n_p, data["samples"]
     disp = lie.relative(np.zeros(3), sim.pose_end)
     stored = np.array([data["displacement"][k] for k in POSE], dtype=float)
@@ -253,7 +267,10 @@ def _check_stored(rep, data, layout, sim, curve, tol) -> np.ndarray:
 
 
 def _check_base(data, layout, system, path) -> int:
-    """The file's arrays are stored for the system's base variables; its boxes fit them."""
+    """Check that the file's arrays are stored for the system's base variables and its boxes fit them.
+
+    Returns the system's number of base variables m.
+    """
     m = system.m
     if layout.base_names and list(layout.base_names) != list(system.base_names):
         raise input_error(path, "collocation.base_names", f"{list(layout.base_names)} but the system "
@@ -273,8 +290,11 @@ def _check_base(data, layout, system, path) -> int:
 
 
 def _check_violations(rep, data, tol):
-    """A converged solve's own residuals (``violations``, per constraint group) are within
-    the feasibility tolerance; an unconverged one's are its last iterate's (not checked)."""
+    """Check that a converged solve's residuals (``violations``) are within the feasibility tolerance.
+
+    They are the solve's own residuals, per constraint group; an unconverged one's are its
+    last iterate's (not checked).
+    """
     if not data["status"]["success"]:
         return
     v = data["violations"]
@@ -285,7 +305,7 @@ def _check_violations(rep, data, tol):
 
 
 def _check_family(rep, data, prob, sim, tol):
-    """The requested family's certificate of a single gait, and the stored label."""
+    """Check the requested family's certificate of a single gait, and the stored label."""
     I_geo, I_dyn, rho_max = sim.I_geo, sim.I_dyn, sim.rho_dense
     geo_max, dyn_max = float(np.max(np.abs(I_geo))), float(np.max(np.abs(I_dyn)))
     measured = classify(rho_max, I_geo, I_dyn, tol.family())
@@ -318,9 +338,12 @@ def _check_family(rep, data, prob, sim, tol):
 
 
 def _check_objective(rep, data, curve, pred, tol, plan):
-    """The stored objective recomputed as the NLP makes it (ocp.transcription._objective):
-    the displacement term from the NLP's own displacement (``predicted``, itself checked
-    against the re-simulation) plus effort (1/T) integral |rddot|^2 over one period."""
+    """Check the stored objective, recomputed as the NLP makes it (ocp.rows.ProblemRows._objective).
+
+    The displacement term from the NLP's own displacement (``predicted``, itself checked
+    against the re-simulation) plus effort (1/T) integral |rddot|^2 over one period. A plan's
+    objective, and one with custom costs, are not recomputed (the check passes, saying so).
+    """
     stored = float(data["objective"])
     prob = data["problem"]
     skip = ("a plan's objective is the sum of its phases' NLP objectives, whose effort weights the file "
@@ -342,8 +365,11 @@ def _check_objective(rep, data, curve, pred, tol, plan):
 
 
 def _consistency(rep, data, system, tol, plan):
-    """The file agrees with itself: the problem's hash, the system and gait it names, the
-    collocation it says it used, the predictions it derives from the NLP's end state."""
+    """Check that the file agrees with itself.
+
+    The problem's hash, the system and gait it names, the collocation it says it used, the
+    predictions it derives from the NLP's end state (a plan: :func:`plans.consistency`).
+    """
     bad, worst = [], 0.0
 
     def same(what, a, b):

@@ -1,4 +1,4 @@
-"""The checks :func:`snakeplan.verify.verify` adds for a plan file (planning.plan_to_dict).
+"""The checks :func:`snakeplan.verification.verify` adds for a plan file (planning.plan_to_dict).
 
 A plan file stores the whole plan as one closed base curve (its phases' knots, each repeated
 once per cycle of the phase), re-simulated from g(0) = identity, and a ``plan`` table: the
@@ -18,8 +18,9 @@ cycles, period, time window, leg and start pose). The checks here read that tabl
 * the plan's part of ``consistency``: the ``plan`` table repeats the problem's ``goal``
   table, the phases tile the plan's period, their start poses chain by their legs.
 
-Before any check, :func:`plan_structure` and :func:`goal_structure` (called by
-:func:`snakeplan.verify_schema.check_structure`) read the ``plan`` and ``problem.goal`` tables
+Before any check, :func:`~snakeplan.structure.plan.plan_structure` and
+:func:`~snakeplan.structure.plan.goal_structure` (called by
+:func:`snakeplan.structure.check_structure`) read the ``plan`` and ``problem.goal`` tables
 by type and range: the tolerance the goal is held to must be in (0, MAX_PLAN_TOLERANCE] (a
 file must not claim any goal with a huge one), every pose and obstacle within MAX_POSE, as
 the planner requires of its problem.
@@ -40,16 +41,30 @@ from ..simulate import FamilyTolerances, classify
 from ..structure import POSE
 from ..structure.plan import _Disc, obstacle_shape
 
-#: What keeps out of the obstacles (the plan's keep_out).
 #: Samples per cycle of a phase's window for its family (as planning.Plan.motion samples).
 PHASE_SAMPLES_PER_CYCLE = 400
 
 
 def signed_gaps(geoms, shape) -> np.ndarray:
-    """Exact signed distances (m) of shapely points or segments (n,) to an obstacle's
-    :func:`obstacle_shape`: the distance outside; inside (or crossing) minus the depth (a
-    disc: radius minus the distance to the centre; a region: the largest distance to its
-    boundary of the part inside, over nine points along it)."""
+    """Return the exact signed distances (m) of shapely points or segments to an obstacle.
+
+    To the obstacle's :func:`~snakeplan.structure.plan.obstacle_shape`: the distance
+    outside; inside (or crossing) minus the depth (a disc: radius minus the distance to the
+    centre; a region: the largest distance to its boundary of the part inside, over nine
+    points along it).
+
+    Parameters
+    ----------
+    geoms : (n,) ndarray of shapely geometries
+        Points or line segments (world frame, m).
+    shape : shapely geometry or _Disc
+        The obstacle's :func:`~snakeplan.structure.plan.obstacle_shape`.
+
+    Returns
+    -------
+    (n,) ndarray
+        The signed distance of each geometry (m): > 0 clear, <= 0 touching or inside.
+    """
     import shapely
 
     if isinstance(shape, _Disc):
@@ -67,9 +82,40 @@ def signed_gaps(geoms, shape) -> np.ndarray:
 
 
 class Obstacles:
-    """The closest approach to the plan's obstacles, accumulated over the dense grid: of the
-    body origin, and by ``keep_out`` of every wheel's contact point (``wheels``) and every link
-    of the robot's drawing (``body``), with exact geometry (shapely)."""
+    """The closest approach to the plan's obstacles, accumulated over the dense grid.
+
+    Of the body origin, and by ``keep_out`` of every wheel's contact point (``wheels``) and
+    every link of the robot's drawing (``body``), with exact geometry (shapely); a system
+    without a robot keeps its body origin out only.
+
+    Parameters
+    ----------
+    data : dict
+        The plan file's data (its ``plan`` table: start, obstacles, keep_out).
+    system : MixedSystem
+        The system rebuilt from the file.
+    curve : Curve
+        The stored base curve.
+
+    Attributes
+    ----------
+    start : (3,) ndarray
+        The plan's start pose (m, m, rad), world frame.
+    shapes : list
+        Each obstacle's :func:`~snakeplan.structure.plan.obstacle_shape`, made once.
+    mode : str
+        ``"origin"``, ``"wheels"`` or ``"body"``: the plan's keep_out (``"origin"`` without a
+        robot).
+    system : MixedSystem
+        The system rebuilt from the file.
+    curve : Curve
+        The stored base curve.
+    gap : float
+        The smallest signed distance so far (m; negative inside an obstacle); inf before
+        any pose and without obstacles.
+    what : str
+        What keeps out, in words (for the check's detail).
+    """
 
     def __init__(self, data, system, curve):
         plan = data["plan"]
@@ -87,7 +133,16 @@ class Obstacles:
             self.what = f"the body origin, {len(robot.wheels)} wheels and {len(robot.links)} links"
 
     def add(self, t, pose):
-        """Times t (n,) s and the re-simulated body poses (3, n) from g(0) = identity."""
+        """Add the re-simulated body poses at times ``t`` to the closest approach.
+
+        Parameters
+        ----------
+        t : (n,) ndarray
+            Times (s): the base configuration r(t) places the wheels and links.
+        pose : (3, n) ndarray
+            The re-simulated body poses (x, y in m, theta in rad) from g(0) = identity; the
+            plan's start composes them into the world frame.
+        """
         import shapely
 
         if not self.shapes:
@@ -111,8 +166,34 @@ class Obstacles:
 
 
 def label_reason(label, rho, geo, dyn, ftol: FamilyTolerances):
-    """Why a family label is not what the measurement gives: (the measured quantity, the
-    threshold it is on the wrong side of, the words), following simulate.classify's rules."""
+    """Return why a family label is not what the measurement gives.
+
+    Following simulate.classify's rules: of the label's ways through
+    :func:`~snakeplan.simulate.classify`, the one that agrees with the measurement longest
+    names the quantity on the wrong side of its threshold.
+
+    Parameters
+    ----------
+    label : str
+        The family label (stored in the file).
+    rho : float
+        The measured max |rho|.
+    geo : float
+        The measured max |I_GEO| (m or rad).
+    dyn : float
+        The measured max |I_DYN| (m or rad).
+    ftol : FamilyTolerances
+        The thresholds of the families.
+
+    Returns
+    -------
+    value : float
+        The measured quantity (inf when ``label`` is not a family).
+    limit : float
+        The threshold it is on the wrong side of (0 when ``label`` is not a family).
+    words : str
+        The reason in words, e.g. ``max |rho| 0.02 > 1.0e-04``.
+    """
     # each label's ways through classify: (quantity, needs it above (True) or at most the threshold)
     paths = {"kinematic": [[("rho", False), ("geo", True)], [("rho", True), ("geo", True), ("dyn", False)]],
              "dynamic": [[("rho", True), ("geo", False), ("dyn", True)]],
@@ -136,7 +217,25 @@ def label_reason(label, rho, geo, dyn, ftol: FamilyTolerances):
 
 
 def check_phases(rep, data, sim, tol):
-    """Each phase, over its own time window, is of its family; the plan's label is measured."""
+    """Check that each phase, over its own time window, is of its family; the plan's label is measured.
+
+    Each phase's window [t_start, t_end] is sampled at PHASE_SAMPLES_PER_CYCLE points per
+    cycle: its max |rho| and the change of I_GEO and I_DYN over it are classified
+    (:func:`~snakeplan.simulate.classify` with ``tol.family()``), and so is the whole plan's
+    re-simulation against its label. Adds the ``family`` check: its worst is max |rho| of the
+    kinematic phases, or what makes the first wrong label wrong.
+
+    Parameters
+    ----------
+    rep : VerificationReport
+        The report the check is added to.
+    data : dict
+        The plan file's data.
+    sim : Resimulation
+        The re-simulation of the whole plan.
+    tol : VerifyTolerances
+        The family tolerances (``rho``, ``geo``, ``dyn``).
+    """
     ftol = tol.family()
     n_p = sim.n_p
     bad, worst, limit = [], 0.0, tol.rho
@@ -170,14 +269,51 @@ def check_phases(rep, data, sim, tol):
 
 
 def check_predicted(rep, data, pred, disp):
-    """The legs' composition (the NLP's displacement of the plan) vs the re-simulation."""
+    """Check the legs' composition (the NLP's displacement of the plan) against the re-simulation.
+
+    Adds the ``predicted`` check: the largest of the x and y differences and the wrapped
+    theta difference, within the plan's tolerance.
+
+    Parameters
+    ----------
+    rep : VerificationReport
+        The report the check is added to.
+    data : dict
+        The plan file's data (its ``plan.tolerance``).
+    pred : (3,) ndarray
+        The file's ``predicted.displacement`` (m, m, rad).
+    disp : (3,) ndarray
+        The re-simulated displacement (m, m, rad).
+    """
     err = max(float(np.max(np.abs(pred[:2] - disp[:2]))), abs(float(lie.wrap_angle(pred[2] - disp[2]))))
     rep.add("predicted", err, float(data["plan"]["tolerance"]),
             detail="the phases' composed legs vs the re-simulation, within the plan's tolerance")
 
 
 def check_goal(rep, data, sim, gap, curve, tol):
-    """Goal on each model, obstacles on the dense trace, junctions at rest."""
+    """Check the goal on each model, the obstacles on the dense trace, the junctions at rest.
+
+    Adds ``goal (reduced model)`` and, where the full model was re-simulated, ``goal (full
+    model)``: the pose error of the start composed with the re-simulated motion against the
+    goal, within the plan's tolerance; with obstacles, ``obstacles``: the closest approach
+    ``gap`` (m), which must not be negative; ``junctions``: |rdot| at every phase boundary
+    (and |r - junction| where the problem fixes one), within ``tol.closure``.
+
+    Parameters
+    ----------
+    rep : VerificationReport
+        The report the checks are added to.
+    data : dict
+        The plan file's data.
+    sim : Resimulation
+        The re-simulation of the whole plan.
+    gap : Obstacles
+        The closest approach, accumulated over the dense re-simulation.
+    curve : Curve
+        The stored base curve.
+    tol : VerifyTolerances
+        Its ``closure`` is the junctions' tolerance.
+    """
     plan = data["plan"]
     start, goal = np.asarray(plan["start"], dtype=float), np.asarray(plan["goal"], dtype=float)
     ends = {"reduced": sim.pose_end}
@@ -200,7 +336,19 @@ def check_goal(rep, data, sim, gap, curve, tol):
 
 
 def check_empty(rep, data):
-    """An empty plan: the start is the goal, and outside every obstacle."""
+    """Check an empty plan: the start is the goal, and outside every obstacle.
+
+    Adds ``goal`` (the start's pose error against the goal, within the plan's tolerance)
+    and, with obstacles, ``obstacles`` for the start's body origin only: the wheels and links
+    are not checked, an empty plan stores no base configuration.
+
+    Parameters
+    ----------
+    rep : VerificationReport
+        The report the checks are added to.
+    data : dict
+        The plan file's data.
+    """
     plan = data["plan"]
     start, goal = np.asarray(plan["start"], dtype=float), np.asarray(plan["goal"], dtype=float)
     rep.add("goal", lie.pose_error(start, goal), float(plan["tolerance"]),
@@ -216,7 +364,21 @@ def check_empty(rep, data):
 
 
 def consistency(data, same):
-    """The plan's part of the ``consistency`` check (``same(what, value, expected)``)."""
+    """Compare the plan's part of the ``consistency`` check (``same(what, value, expected)``).
+
+    The ``plan`` table repeats the problem's ``goal`` table (goal, start, tolerance,
+    obstacles, keep_out); each phase's family is one of the goal's families and its cycles at
+    most its max_cycles; the phases tile the plan's period (t_start, t_end); their start
+    poses chain by their legs, and the legs compose to start * predicted.
+
+    Parameters
+    ----------
+    data : dict
+        The plan file's data.
+    same : callable
+        ``same(what, value, expected)`` records a difference (relative, for numbers) under
+        the name ``what``.
+    """
     plan, goal = data["plan"], data["problem"]["goal"]
     same("plan.goal", list(plan["goal"]), list(goal["pose"]))
     same("plan.start", list(plan["start"]), list(goal["start"]))

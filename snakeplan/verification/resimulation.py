@@ -43,9 +43,9 @@ IVP_RTOL, IVP_ATOL = 1e-11, 1e-12
 #: Right-hand-side evaluations one re-simulation may make, per collocation interval of the
 #: motion (and at least MIN_CALLS): a file's numbers (a period of 1e300 s, knot rates of 1e9
 #: rad/s) must not make the integrator run for hours. Measured: 32-47 per interval for both
-#: models stacked (vis-kinodynamic-x and vis-kinematic-x, N = 30 and 60; the previous
-#: integration over the whole motion took 155-330 on the reduced model and 490-760 on the
-#: full one).
+#: models stacked (vis-kinodynamic-x and vis-kinematic-x, N = 30 and 60; one integration
+#: over the whole motion, piecewise=False, takes 155-330 on the reduced model and 490-760
+#: on the full one).
 CALLS_PER_INTERVAL = 10_000
 MIN_CALLS = 200_000
 
@@ -222,7 +222,7 @@ class _Rhs:
 
     def __init__(self, F, coef, budget: int, periodic: Curve | None = None):
         self.coef, self.budget, self.calls, self.t0 = coef, budget, 0, 0.0
-        self.periodic = periodic  # the previous approach: find the piece in every call
+        self.periodic = periodic  # (piecewise=False: find the piece in every call, to compare with)
         n_y, n_out = F.nnz_in(2), F.nnz_out(0)
         self.s, self.c, self.y, self.out = np.zeros(1), np.zeros(F.nnz_in(1)), np.zeros(n_y), np.zeros(n_out)
         if hasattr(F, "buffer"):
@@ -357,7 +357,9 @@ def _integrate(system, curve: Curve, t_end: float, y0, models, budget: int, piec
 def _reduced_initial_state(system, curve: Curve, rho0: float):
     """Return the reduced state at t = 0 (rho0, log h(r(0)), identity pose, zero phases).
 
-    A failed result when h(r(0)) is not a positive number.
+    h(r(0)) is :func:`snakeplan.analysis.initial_integrating_factor`. A failed result when
+    r(0) is a singular configuration (the reason in its message) or h(r(0)) is not a positive
+    number.
     """
     red = system.reduced
     r0 = curve.sample(0.0)[0][0]
@@ -373,7 +375,8 @@ def _reduced_initial_state(system, curve: Curve, rho0: float):
 def _full_initial_state(system, curve: Curve, rho0: float):
     """Return the full model's state at t = 0.
 
-    The identity pose and the fiber velocity of the momentum rho0 / h(r(0)).
+    The identity pose and the fiber velocity of the momentum rho0 / h(r(0)); a state of NaN
+    (not finite: its integration fails) when r(0) is a singular configuration.
     """
     fm, red = system.full_model, system.reduced
     r0, rd0, _ = (v[0] for v in curve.sample(0.0))
@@ -414,9 +417,9 @@ def reduced_ivp(system, curve, t_end, rho0, intervals, piecewise: bool = True):
         ``success`` and ``message``, and when it succeeded ``t`` (k,), ``y``
         (n_p + 10, k), the dense solution ``sol`` and ``nfev``. The state is (rho (n_p),
         eta = ln h, x, y, theta, I_geo (3), I_dyn (3)): the world pose (m, m, rad) from
-        g(0) = identity and the body-frame phases. A failed result (h(r(0)) not positive, a
-        motion's length or a state that is not finite, the evaluation budget spent, a failed
-        step) is a result with ``success`` False, never an exception.
+        g(0) = identity and the body-frame phases. A failed result (r(0) singular, h(r(0)) not
+        positive, a motion's length or a state that is not finite, the evaluation budget
+        spent, a failed step) is a result with ``success`` False, never an exception.
     """
     y0 = _reduced_initial_state(system, curve, rho0)
     if isinstance(y0, SimpleNamespace):

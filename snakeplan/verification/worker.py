@@ -1,11 +1,11 @@
 """Verification in a process of its own, started when a command starts.
 
 `snakeplan solve` and `snakeplan plan` certify the file they write by an independent
-re-simulation (:func:`snakeplan.verify.verify`), whose import of ``scipy.integrate`` costs
+re-simulation (:func:`snakeplan.verification.verify`), whose import of ``scipy.integrate`` costs
 0.4-0.75 s on the 2-core machine, more than many solves' IPOPT time. A :class:`Verifier`
 started with the command runs a worker (:func:`main`, in a new Python process) that pays that
 import on another core while the command solves; the command then hands it the written file
-and reads back the report. The worker runs the same :func:`~snakeplan.verify.verify` on the
+and reads back the report. The worker runs the same :func:`~snakeplan.verification.verify` on the
 same file, so the report is the one the command would have made itself; and it shares even
 less with the optimizer than an in-process verification does.
 
@@ -61,20 +61,47 @@ class Verifier:
             self._proc = None
 
     def __enter__(self):
+        """Return the verifier itself."""
         return self
 
     def __exit__(self, *exc):
+        """Stop the worker (:meth:`close`); an exception of the block propagates."""
         self.close()
         return False
 
     @property
     def started(self) -> bool:
-        """Whether a worker process is running for this verifier."""
+        """Whether a worker process is running for this verifier.
+
+        Returns
+        -------
+        bool
+            False when none was started, or after :meth:`verify` or :meth:`close`.
+        """
         return self._proc is not None
 
     def verify(self, path):
-        """The :class:`~snakeplan.verify_report.VerificationReport` of the file at ``path``,
-        from the worker if it answers, else from :func:`snakeplan.verify.verify` here."""
+        """Return the :class:`~snakeplan.verification.report.VerificationReport` of the file at ``path``.
+
+        From the worker if it answers, else from :func:`snakeplan.verification.verify` here.
+        One request per worker: the worker is stopped once it has answered (or failed to), so
+        a later call verifies in this process.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to verify.
+
+        Returns
+        -------
+        VerificationReport
+            The report of the file.
+
+        Raises
+        ------
+        InputError
+            The file is malformed (the worker's message, or the verification's here).
+        """
         answer = None
         if self._proc is not None:
             try:
@@ -114,7 +141,17 @@ class Verifier:
 
 
 def main() -> int:
-    """The worker: import the verification, then verify the one file asked for."""
+    """Run the worker: import the verification, then verify the one file asked for.
+
+    Reads the file's path as one JSON line from stdin and writes one JSON line to stdout:
+    ``{"report": VerificationReport.as_dict()}`` or ``{"input_error": message}``. A stdin closed
+    without a request (the command no longer needs the worker) ends it at once.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     from .checks import verify  # the import the command does not wait for
 
     line = sys.stdin.readline()
