@@ -140,11 +140,12 @@ def integrating_factor(system, r) -> np.ndarray:
     integral around each singular configuration vanishes: tests/test_analysis.py). NaN only
     where neither path is resolved (r itself at a singular configuration).
 
-    This is the one h: :func:`snakeplan.evaluate`, the verification and the NLP's start at
-    rest take rho = h(r) p from it; the reduction's symbolic ``h`` (one 24-node panel along
-    the straight segment) is the NLP's form of it, equal to it to ~1e-15 where that segment
-    keeps clear of the singular configurations, and wrong behind one (13 % at (2.6, -2.4)
-    for the VIS, L = R = 1).
+    This is the one h: :func:`snakeplan.evaluate`, the verification and the guesses take
+    rho = h(r) p from it. The NLP needs h as an expression of its start r(0) and uses the
+    reduction's symbolic ``h`` (one 24-node panel along the straight segment): equal to this
+    one to ~1e-15 where that segment keeps clear of the singular configurations, and wrong
+    behind one (13 % at (2.6, -2.4) for the VIS); a solution whose start lies there fails
+    its verification, which re-simulates with this h.
 
     Parameters
     ----------

@@ -19,7 +19,7 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
-from ..analysis import initial_integrating_factor, keep_out_points
+from ..analysis import keep_out_points
 from ..errors import InputError
 
 _INF = math.inf
@@ -85,12 +85,6 @@ class ProblemRows:
                 for name in self.core_names:
                     if name != "eta":
                         v = float(P.rho0) if name == "rho" else 0.0
-                        lo[self._idx[name], 0] = hi[self._idx[name], 0] = v
-                    elif P.rest_at is not None:
-                        # a start at rest at a known configuration: eta(0) = ln h(rest_at) with
-                        # the one h (analysis.integrating_factor), right behind a singular
-                        # configuration too; otherwise the "initial state" row holds it
-                        v = math.log(initial_integrating_factor(self.system, P.rest_at))
                         lo[self._idx[name], 0] = hi[self._idx[name], 0] = v
             return lo.ravel(order="F"), hi.ravel(order="F")
         return bounds

@@ -464,9 +464,7 @@ class Transcription(ProblemRows):
                 if k + 1 == N:
                     self._cycle_ends.append(ca.vertcat(nxt, Q))
         self.Zfull_end = self._cycle_ends[-1]
-        if not self.kinematic and self.problem.rest_at is None:
-            # eta(0) = ln h(r(0)), rho = h p, with the reduction's symbolic h (r(0) is free
-            # here; a start at rest has the one h in the bounds instead, ProblemRows._z_bounds)
+        if not self.kinematic:  # eta(0) = ln h(r(0)); rho = h p needs h at the start
             self._add("initial state", self.Z[0][0][1, 0] - ca.log(red.h(self.R[:, 0])), 0.0, 0.0)
 
     @property
