@@ -25,6 +25,7 @@ import time
 
 import snakeplan.verification.checks as verify_module
 from snakeplan.verification import resimulation as verify_sim
+from snakeplan.verification.curve import Curve
 from snakeplan.cli import main
 from snakeplan.files import load_json
 from snakeplan.solution import SCHEMA
@@ -75,7 +76,7 @@ def bench(path, repeat):
     data = load_json(path, SCHEMA)
     system = system_from_data(data, path)
     col, T, C = data["collocation"], float(data["period"]), int(data["cycles"])
-    curve = verify_sim.Curve(col["grid"], col["r"], col["rdot"], T)
+    curve = Curve(col["grid"], col["r"], col["rdot"], T)
     rho0, n = float(data["problem"]["gait"]["rho0"]), C * len(col["grid"])
     args = (system, curve, C * T, rho0, n)
     print(f"{os.path.basename(path)}  (N = {len(col['grid'])}, {C} cycle(s))")

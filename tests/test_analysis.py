@@ -11,6 +11,7 @@ from scipy.integrate import dblquad, solve_ivp
 
 import snakeplan as sp
 from snakeplan import analysis as an
+from snakeplan.analysis.singular import _cluster_representatives
 
 #: Identities that hold exactly up to round-off (symmetries of trigonometric expressions).
 EXACT = 1e-12
@@ -190,9 +191,9 @@ def test_converged_points_merge_within_the_radius_and_across_the_box_faces(centr
             copies.append(c + jitter + turn)
             owner.append(i)
     copies = np.array(copies)
-    keep = an._cluster_representatives(copies, np.array([rnd.random() for _ in owner]), np.full(2, 2 * math.pi))
+    keep = _cluster_representatives(copies, np.array([rnd.random() for _ in owner]), np.full(2, 2 * math.pi))
     assert sorted(owner[k] for k in keep) == list(range(len(centres)))
-    no_wrap = an._cluster_representatives(copies, np.zeros(len(owner)), np.full(2, np.inf))
+    no_wrap = _cluster_representatives(copies, np.zeros(len(owner)), np.full(2, np.inf))
     assert len(no_wrap) >= len(keep)
 
 

@@ -38,7 +38,7 @@ def test_every_import_contract_is_kept():
     ("errors.py", "from . import lie", "layers"),
     ("lie.py", "import matplotlib", "only plot imports matplotlib"),
     ("planning/strategy.py", "from .. import plot", "plot is a leaf: only the command line imports it"),
-    ("simulate.py", "import dask", "only sweep imports dask"),
+    ("simulate/integration.py", "import dask", "only sweep imports dask"),
 ])
 def test_a_breach_breaks_its_contract(tmp_path, module, line, broken):
     shutil.copytree(ROOT / "snakeplan", tmp_path / "snakeplan", ignore=shutil.ignore_patterns("__pycache__"))

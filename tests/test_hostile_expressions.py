@@ -184,7 +184,7 @@ def test_a_hostile_gait_flag_is_one_line_with_exit_code_2(capsys):
 
 
 # -- robot tables -----------------------------------------------------------------------------
-ROBOT_FILE = Path(problems.__file__).parents[1] / "problems" / "custom-unequal-snake-x.toml"
+ROBOT_FILE = Path(problems.__file__).parents[2] / "problems" / "custom-unequal-snake-x.toml"
 
 
 @pytest.mark.parametrize("edit,pattern", [

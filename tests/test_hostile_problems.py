@@ -20,6 +20,7 @@ from snakeplan.bounds import MAX_FILE_BYTES, MAX_PROBLEM_BYTES
 from snakeplan.cli import main
 from snakeplan.planning import load_plan_problem
 from snakeplan.schema.ipopt import OPTIONS, check_ipopt_options, markdown_table
+from snakeplan.schema.keys import _BOX, _NUMBER
 from snakeplan.schema.problem import Problem
 
 GOOD = '''schema = "snakeplan.problem/1"
@@ -155,7 +156,7 @@ def test_every_allowed_option_and_value_is_accepted_by_this_ipopt():
 
 
 def test_the_readme_lists_exactly_the_allowed_options():
-    readme = (Path(problems.__file__).parents[1] / "problems" / "README.md").read_text()
+    readme = (Path(problems.__file__).parents[2] / "problems" / "README.md").read_text()
     section = readme.split("<!-- ipopt-options:begin -->\n")[1].split("<!-- ipopt-options:end -->")[0]
     assert section == markdown_table()
     assert set(re.findall(r"^\| `(\w+)` \|", section, re.MULTILINE)) == set(OPTIONS)
@@ -448,8 +449,8 @@ def test_a_rest_at_of_a_million_nans_is_refused_at_once_in_one_short_line(tmp_pa
 
 
 #: A value of each shape that is not finite, and one beyond the float range.
-NOT_FINITE = {problems._NUMBER: math.nan, "a list of numbers": [0.0, -math.inf], "three numbers [x, y, theta]":
-              [0.0, math.inf, 0.0], problems._BOX: [math.nan, 1.0], "a list of [x, y, radius] triples": [[0.0, math.nan, 1.0]]}
+NOT_FINITE = {_NUMBER: math.nan, "a list of numbers": [0.0, -math.inf], "three numbers [x, y, theta]":
+              [0.0, math.inf, 0.0], _BOX: [math.nan, 1.0], "a list of [x, y, radius] triples": [[0.0, math.nan, 1.0]]}
 HOSTILE_VALUES = [math.nan, math.inf, -math.inf, 10**400, -(10**5000), 1e308, "", "x" * 10**5, "\x1b[2J\n",
                   [[[1]]], [math.nan] * 10**5, {"a": {"b": [10**400]}}, [], True, ["x" * 10**5] * 3]
 

@@ -50,7 +50,7 @@ def test_the_key_tables_of_problems_readme_are_generated_from_the_declaration():
     print(t(table='goal'))"``), and the loader's tables name exactly the declared keys."""
     from snakeplan.schema.keys import DECLARATION, TYPES, markdown_table
 
-    readme = (Path(problems.__file__).parents[1] / "problems" / "README.md").read_text()
+    readme = (Path(problems.__file__).parents[2] / "problems" / "README.md").read_text()
     assert markdown_table(exclude="goal") in readme
     assert markdown_table(table="goal") in readme
     documented = re.findall(r"^\| `\[(\w+)\] (\w+)` \|", readme, flags=re.M)
@@ -156,7 +156,7 @@ def test_a_robot_defined_in_the_file_is_built_from_bodies_and_wheels():
     (("mass = 1.5", "mass = -1.5"), r"bad.toml: key system.robot: system.robot.bodies\[0\].mass must be a number >= 0"),
 ])
 def test_malformed_robot_tables_name_file_key_and_reason(tmp_path, edit, pattern):
-    text = (Path(problems.__file__).parents[1] / "problems" / "custom-unequal-snake-x.toml").read_text()
+    text = (Path(problems.__file__).parents[2] / "problems" / "custom-unequal-snake-x.toml").read_text()
     assert edit[0] in text
     path = tmp_path / "bad.toml"
     path.write_text(text.replace(*edit, 1))

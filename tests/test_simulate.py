@@ -156,11 +156,11 @@ def test_full_model_evaluates_a_curve_with_acceleration_jumps():
 def test_full_model_falls_back_only_from_its_default_tolerance(monkeypatch):
     """A failure at FULL_RTOL is retried at the fallback tolerances, in order; tolerances the
     caller gives are used as given, and their failure is reported."""
-    from snakeplan import simulate
     from snakeplan.errors import IntegrationError
+    from snakeplan.simulate import integration  # (where evaluate looks _evaluate_full up)
 
     system, gait = _knot_jump_gait()
-    real, tried = simulate._evaluate_full, []
+    real, tried = integration._evaluate_full, []
 
     def flaky(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol):
         tried.append(rtol)
@@ -168,9 +168,9 @@ def test_full_model_falls_back_only_from_its_default_tolerance(monkeypatch):
             raise IntegrationError("full: the integrator failed (forced)")
         return real(system, gait, cycles, rho0, start, t_grid, rtol, atol, family_tol)
 
-    monkeypatch.setattr(simulate, "_evaluate_full", flaky)
+    monkeypatch.setattr(integration, "_evaluate_full", flaky)
     m = sp.evaluate(system, gait, full_model=True)
-    assert tried == [simulate.FULL_RTOL, 1e-13] and m.tolerance == 1e-13
+    assert tried == [integration.FULL_RTOL, 1e-13] and m.tolerance == 1e-13
     with pytest.raises(IntegrationError, match="forced"):
         sp.evaluate(system, gait, full_model=True, rtol=1e-14, atol=1e-14)
 

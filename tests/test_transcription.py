@@ -10,13 +10,14 @@ from hypothesis import strategies as st
 
 import snakeplan as sp
 from snakeplan.ocp import Limits, Objective, Problem
+from snakeplan.ocp.collocation import collocation_coefficients
 from snakeplan.ocp.derivatives import (
     derivative_functions,
     mapped_nlp,
     objective_gradient,
 )
 from snakeplan.ocp.solve import default_guess
-from snakeplan.ocp.transcription import Transcription, collocation_coefficients
+from snakeplan.ocp.transcription import Transcription
 
 solve_module = importlib.import_module("snakeplan.ocp.solve")  # (snakeplan.ocp.solve is also the function)
 

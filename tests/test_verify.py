@@ -530,7 +530,7 @@ def _resimulation_args(path):
 
     from snakeplan.files import load_json
     from snakeplan.systems import from_data as system_from_data
-    from snakeplan.verification.resimulation import Curve
+    from snakeplan.verification.curve import Curve
 
     data = load_json(path, SCHEMA)
     system = system_from_data(data, path)

@@ -16,12 +16,17 @@ rdot^T sigma_rdot_rdot rdot = 0 at the collocation points instead.
 
 Box limits on r, rdot, rddot hold on the whole curve, not just at nodes: each is imposed on
 the Bernstein coefficients of its polynomial on every interval (convex-hull property).
+
+The collocation's numbers are :mod:`snakeplan.ocp.collocation`; the symbolic points of the
+motion (:class:`~snakeplan.ocp.points.CollocationPoint`) :mod:`snakeplan.ocp.points`; a
+decision vector built from a gait and read back in numbers :mod:`snakeplan.ocp.iterate`;
+the rows a problem adds (family, limits, objective, custom terms) and its numbers
+:mod:`snakeplan.ocp.rows`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -29,92 +34,11 @@ import numpy as np
 from .. import lie
 from ..errors import InputError
 from ..gaits import hermite_coefficients
-from ..polynomials import lagrange
+from .collocation import _integration_matrices, collocation_coefficients
 from .derivatives import derivative_functions
-from .guesses import guess_from_gait
+from .iterate import Iterates
+from .points import PathPoints
 from .rows import ProblemRows
-
-
-def collocation_coefficients(d: int, scheme: str):
-    """Return the coefficients of Lagrange collocation of degree d.
-
-    C[i, j] is the derivative at tau_j of the i-th Lagrange basis polynomial, D[i] its value
-    at tau = 1, B[i] its integral over [0, 1] (tau_0 = 0 is the interval start).
-
-    Parameters
-    ----------
-    d : int
-        The polynomial degree: d collocation points per interval.
-    scheme : {"radau", "legendre"}
-        The collocation points (:func:`casadi.collocation_points`).
-
-    Returns
-    -------
-    tau : (d + 1,) ndarray
-        The interval's nodes in [0, 1], tau_0 = 0.
-    C : (d + 1, d + 1) ndarray
-        The basis polynomials' derivatives at the nodes.
-    D : (d + 1,) ndarray
-        The basis polynomials' values at tau = 1.
-    B : (d + 1,) ndarray
-        The basis polynomials' integrals over [0, 1].
-    """
-    tau = np.append(0.0, ca.collocation_points(d, scheme))
-    basis = lagrange(tau)
-    C = np.array([[np.polyder(p)(t) for t in tau] for p in basis])
-    D = np.array([p(1.0) for p in basis])
-    B = np.array([np.polyint(p)(1.0) for p in basis])
-    return tau, C, D, B
-
-
-class CollocationPoint(NamedTuple):
-    """One point of the transcribed motion, symbolic (SX).
-
-    ``cycle``, ``interval`` and ``j`` place it (tau_j of the interval; j = 0 is the interval's
-    start); ``t`` is its time (s), ``r``, ``rdot``, ``rddot`` (m,) the base curve there (rad,
-    rad/s, rad/s^2) and ``z`` the fiber states with the phases (nz + nq,).
-
-    Attributes
-    ----------
-    cycle : int
-        The cycle c, 0-based.
-    interval : int
-        The interval k of the cycle, 0-based.
-    j : int
-        The node tau_j of the interval; j = 0 is the interval's start.
-    t : float
-        Its time (s), from the start of the motion.
-    r : (m, 1) casadi.SX
-        The base configuration there (rad).
-    rdot : (m, 1) casadi.SX
-        The base rates (rad/s).
-    rddot : (m, 1) casadi.SX
-        The base accelerations (rad/s^2).
-    z : (nz + nq, 1) casadi.SX
-        The fiber states with the phases, in the order of ``state_names``.
-    """
-
-    cycle: int
-    interval: int
-    j: int
-    t: ca.SX
-    r: ca.SX
-    rdot: ca.SX
-    rddot: ca.SX
-    z: ca.SX
-
-    @property
-    def signals(self) -> tuple:
-        """``(t, r, rdot, rddot, z)``, the arguments of :meth:`Transcription.signals`.
-
-        In the order that method takes them: ``tr.signals(*pt.signals)``.
-
-        Returns
-        -------
-        tuple
-            The point's time (float, s), base curve and fiber states (casadi.SX).
-        """
-        return self.t, self.r, self.rdot, self.rddot, self.z
 
 
 @dataclass
@@ -137,7 +61,7 @@ class Group:
     stop: int
 
 
-class Transcription(ProblemRows):
+class Transcription(PathPoints, Iterates, ProblemRows):
     """The NLP of a :class:`~snakeplan.schema.problem.Problem` on a built system.
 
     The variables are the base curve's knots and the core fiber states at every node; the
@@ -320,6 +244,22 @@ class Transcription(ProblemRows):
             self._objective_x = self.nlp["f"] if ca.depends_on(self.f_xa, self.aux) else self.f_xa
         return self._objective_x
 
+    @property
+    def derivatives(self) -> dict:
+        """The exact derivatives of this transcription's NLP, built once.
+
+        :func:`snakeplan.ocp.derivatives.derivative_functions` of this transcription (``{}``
+        when they cannot be assembled: CasADi's own are used then).
+
+        Returns
+        -------
+        dict
+            nlpsol's ``jac_g`` and ``hess_lag`` options, or ``{}``.
+        """
+        if not hasattr(self, "_derivatives"):
+            self._derivatives = derivative_functions(self)
+        return self._derivatives
+
     # -- pieces --------------------------------------------------------------------------
     def _build_dynamics(self):
         red, m = self.red, self.m
@@ -467,51 +407,6 @@ class Transcription(ProblemRows):
         if not self.kinematic:  # eta(0) = ln h(r(0)); rho = h p needs h at the start
             self._add("initial state", self.Z[0][0][1, 0] - ca.log(red.h(self.R[:, 0])), 0.0, 0.0)
 
-    @property
-    def points(self) -> list[CollocationPoint]:
-        """Every point of every interval, symbolic.
-
-        For custom constraints and costs and the planner's keep-out, built on first use (most
-        NLPs never need them).
-
-        Returns
-        -------
-        list of CollocationPoint
-            C N (d + 1) points, cycle by cycle, interval by interval, node by node.
-        """
-        if not hasattr(self, "_points_list"):
-            out = []
-            d, h, N = self.d, self.h, self.N
-            for c, k, a, Q in self._records:
-                rel = ca.reshape(self._aux_part(a, "rel"), self.nq, d + 1)
-                Zk = self.Z[c][k]
-                t0 = (c * N + k) * h
-                for j in range(d + 1):
-                    r, rd, rdd = self.base(k, self.tau[j] * h)
-                    out.append(CollocationPoint(c, k, j, t0 + self.tau[j] * h, r, rd, rdd,
-                                                ca.vertcat(Zk[:, j], Q + rel[:, j])))
-            self._points_list = out
-        return self._points_list
-
-    def state_at_cycle_end(self, c):
-        """Return the symbolic fiber state (core states and phases) at the end of cycle c.
-
-        The core states are the variables continuity ties to the cycle's end (the next cycle's
-        first node, or ``Zend`` after the last cycle); the phases are accumulated over the
-        intervals up to there.
-
-        Parameters
-        ----------
-        c : int
-            The cycle, 0-based.
-
-        Returns
-        -------
-        (nz + nq, 1) casadi.SX
-            The core states, then the phases, in the order of ``state_names``.
-        """
-        return self._cycle_ends[c]
-
     def _next_knots(self):
         """Return (r_{k+1}, rdot_{k+1}) as (m, N) SX matrices, column k for interval k.
 
@@ -530,148 +425,3 @@ class Transcription(ProblemRows):
             R1, V1 = self._next_knots()
             self._piece_matrices = hermite_coefficients(self.R, R1, self.V, V1, self.h)
         return self._piece_matrices
-
-    # -- numeric helpers ------------------------------------------------------------------
-    @property
-    def knot_times(self) -> np.ndarray:
-        """Times of the knots of one cycle, t_k = k h, k = 0..N-1.
-
-        Every cycle has the same knots: the base curve is periodic.
-
-        Returns
-        -------
-        (N,) ndarray
-            The knot times (s).
-        """
-        return np.arange(self.N) * self.h
-
-    def point_times(self) -> np.ndarray:
-        """Return the times of every (cycle, interval, tau_j) point.
-
-        t = (c N + k + tau_j) h for cycle c, interval k and node j: the times of the fiber
-        states ``unpack(x)["z"]``.
-
-        Returns
-        -------
-        (C, N, d + 1) ndarray
-            The times (s) from the start of the motion.
-        """
-        c = np.arange(self.C)[:, None, None]
-        k = np.arange(self.N)[None, :, None]
-        return (c * self.N + k + self.tau[None, None, :]) * self.h
-
-    def guess_from_gait(self, gait, problem=None) -> np.ndarray:
-        """Build a decision vector from a gait.
-
-        :func:`snakeplan.ocp.guesses.guess_from_gait` on this transcription.
-
-        Parameters
-        ----------
-        gait : Gait
-            The base curve; its period is scaled to T.
-        problem : Problem, optional
-            The problem whose rho0 starts the fiber states (default: the one it was built for).
-
-        Returns
-        -------
-        (n_x,) ndarray
-            The decision vector.
-        """
-        return guess_from_gait(self, gait, problem)
-
-    @property
-    def derivatives(self) -> dict:
-        """The exact derivatives of this transcription's NLP, built once.
-
-        :func:`snakeplan.ocp.derivatives.derivative_functions` of this transcription (``{}``
-        when they cannot be assembled: CasADi's own are used then).
-
-        Returns
-        -------
-        dict
-            nlpsol's ``jac_g`` and ``hess_lag`` options, or ``{}``.
-        """
-        if not hasattr(self, "_derivatives"):
-            self._derivatives = derivative_functions(self)
-        return self._derivatives
-
-    def unpack(self, x) -> dict:
-        """Return named arrays from a decision vector.
-
-        The decision vector's layout read back (knot by knot r_k, rdot_k and each cycle's core
-        states; then the end state), with the phases from :meth:`phases`.
-
-        Parameters
-        ----------
-        x : (n_x,) array_like
-            A decision vector of this transcription.
-
-        Returns
-        -------
-        dict
-            ``r`` and ``rdot`` (N, m) ndarray, the knot values (rad) and rates (rad/s); ``z``
-            (C, N, d + 1, nz + nq) ndarray, the fiber states with the phases at every point,
-            in the order of ``state_names``; ``z_end`` (nz + nq,) ndarray, the same at the end
-            of the motion.
-        """
-        x = np.asarray(x, dtype=float).ravel()
-        N, C, d, nz, m = self.N, self.C, self.d, self.nz, self.m
-        R = np.zeros((N, m))
-        V = np.zeros((N, m))
-        Z = np.zeros((C, N, d + 1, nz))
-        pos = 0
-        for k in range(N):
-            R[k] = x[pos:pos + m]
-            V[k] = x[pos + m:pos + 2 * m]
-            pos += 2 * m
-            for c in range(C):
-                Z[c, k] = x[pos:pos + nz * (d + 1)].reshape(d + 1, nz)
-                pos += nz * (d + 1)
-        Zend = x[pos:pos + nz]
-        P = self.phases(x)  # (nq, C N (d+1) + 1)
-        phases = P[:, :-1].T.reshape(C, N, d + 1, self.nq)
-        full = np.concatenate([Z, phases], axis=3)
-        return {"r": R, "rdot": V, "z": full, "z_end": np.concatenate([Zend, P[:, -1]])}
-
-    def phases(self, x) -> np.ndarray:
-        """Return the phases I_GEO, I_DYN at every path point and at the end of the motion.
-
-        From a decision vector: each interval's phases relative to its start (from the
-        interval function, evaluated for all intervals at once) plus the sum of the
-        increments of the intervals before it.
-
-        Parameters
-        ----------
-        x : (n_x,) array_like
-            A decision vector of this transcription.
-
-        Returns
-        -------
-        (nq, C N (d + 1) + 1) ndarray
-            Rows I_geo1..3 (then I_dyn1..3 unless purely kinematic), each triple (m, m, rad);
-            columns the points interval by interval, node by node, then the end of the motion.
-        """
-        if not hasattr(self, "_interval_map"):
-            self._interval_map = self.interval.map(len(self.aux_index))
-        x = np.asarray(x, dtype=float).ravel()
-        idx = np.asarray(self.aux_index)  # (C N, len(w))
-        A = np.array(self._interval_map(x[idx].T).full())  # (len(a), C N)
-        sl, nq, d = self.aux_slices, self.nq, self.d
-        dQ = A[int(sl[2]):int(sl[3])]  # (nq, C N)
-        rel = A[int(sl[3]):int(sl[4])].reshape(d + 1, nq, -1)  # column-major (nq, d + 1) per interval
-        start = np.cumsum(dQ, axis=1) - dQ  # phases at each interval's start
-        pts = start[None, :, :] + rel  # (d + 1, nq, C N)
-        cols = pts.transpose(1, 2, 0).reshape(nq, -1)  # interval by interval, point by point
-        return np.hstack([cols, np.sum(dQ, axis=1, keepdims=True)])
-
-
-def _integration_matrices(points):
-    """Return the integration matrices of the Lagrange polynomials on the collocation points.
-
-    For collocation points tau_1..tau_d: A[j, l] = integral_0^tau_j of the l-th Lagrange
-    polynomial on those points, B[l] = integral_0^1 -- a quadrature state's collocated values.
-    """
-    integrals = [np.polyint(p) for p in lagrange(points)]
-    A = np.array([[P(t) for P in integrals] for t in points])
-    B = np.array([P(1.0) for P in integrals])
-    return A, B

@@ -51,8 +51,11 @@ not refined.
 The package, one concept per module (each imports only those listed above it):
 
 ``problem``
-    :class:`PlanProblem`, :class:`PlanPhase`, :class:`Plan`, the plan's families,
-    strategies and keep-out choices, :func:`load_plan_problem`;
+    :class:`PlanProblem`, the plan's families, strategies and keep-out choices,
+    :func:`load_plan_problem`;
+``result``
+    what a plan is: its phases (:class:`PlanPhase`) and the result (:class:`Plan`), re-simulated
+    in one piece;
 ``corridor``
     the corridor around the obstacles on the straight line (OMPL);
 ``guesses``
@@ -83,11 +86,10 @@ from .problem import (
     KEEP_OUT,
     PLAN_FAMILIES,
     STRATEGIES,
-    Plan,
-    PlanPhase,
     PlanProblem,
     load_plan_problem,
 )
+from .result import Plan, PlanPhase
 from .strategy import plan
 
 __all__ = ["KEEP_OUT", "PLAN_FAMILIES", "STRATEGIES", "Plan", "PlanPhase", "PlanProblem", "gait_library",

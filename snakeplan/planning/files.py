@@ -13,7 +13,8 @@ from .._version import __version__
 from ..files import write_json
 from ..results import Certified, failed_target, write_certified
 from ..solution import SCHEMA, problem_sha256
-from .problem import Plan, PlanProblem
+from .problem import PlanProblem
+from .result import Plan
 
 
 def plan_problem_to_dict(pp: PlanProblem) -> dict:

@@ -31,7 +31,7 @@ from .phases import (
     _is_steady,
     _phase_problem,
 )
-from .problem import PlanPhase, _repeats, _whole_miss
+from .result import PlanPhase, _repeats, _whole_miss
 
 #: At most this many joint solves try a plan with one cycle fewer (each takes one cycle from
 #: one phase, the longest first; a phase of one cycle is dropped).

@@ -20,8 +20,9 @@ from ..simulate import evaluate
 from ..solution import SOLUTION_FAMILY_TOL
 from .corridor import CORRIDOR_MARGIN, blocked, corridor, reach, waypoint_poses
 from .phases import MAX_CORRECTIONS, _attempt_problem, _usable
-from .problem import NEGLIGIBLE, Plan, PlanPhase, PlanProblem, _whole_miss
+from .problem import NEGLIGIBLE, PlanProblem
 from .refinement import _refine
+from .result import Plan, PlanPhase, _whole_miss
 from .search import _fewest_cycles
 
 

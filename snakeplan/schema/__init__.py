@@ -1,6 +1,8 @@
 """The declaration of a gait design problem and of its ``snakeplan.problem/1`` file.
 
-- :mod:`~snakeplan.schema.problem`: :class:`Problem` and its parts (:class:`Objective`,
+- :mod:`~snakeplan.schema.problem`: :class:`Problem`, frozen and checked on construction (its
+  parts re-exported);
+- :mod:`~snakeplan.schema.objective`: the problem's parts (:class:`Objective`,
   :class:`Limits`, custom constraints and costs), frozen and checked on construction;
 - :mod:`~snakeplan.schema.values`: the names and bounds of a problem's values and the checks
   each passes (a number, finite, in range, of the right length);

@@ -5,6 +5,9 @@ immutable, :meth:`Problem.replace` returns a changed copy, and :meth:`Problem.su
 :meth:`Problem.add_cost` return copies with a custom constraint or cost added.
 
 Units: radians and seconds for the base, metres and radians for the fiber.
+
+Its parts, :class:`Objective`, :class:`Limits`, :class:`CustomConstraint` and
+:class:`CustomCost`, are :mod:`snakeplan.schema.objective`'s, re-exported here.
 """
 
 from __future__ import annotations
@@ -19,234 +22,20 @@ import numpy as np
 
 from ..errors import InputError, shown
 from .ipopt import check_ipopt_options
+from .objective import CustomConstraint, CustomCost, Limits, Objective
 from .values import (
-    BOX_BOUNDS,
     FAMILIES,
-    MAX_MARGIN,
-    MAX_RHO,
     MAX_SEED,
-    MAX_WEIGHT,
-    MAXIMIZE,
     SCHEMES,
     WHERE_CONSTRAINT,
     WHERE_COST,
-    as_numbers,
-    box_bounds,
-    check_box,
     check_period,
     check_real,
     check_rest,
     check_sizes,
-    main_direction,
 )
 
-
-@dataclass(frozen=True)
-class Objective:
-    """What the gait should achieve.
-
-    Frozen and checked on construction; the constructor takes the attributes below as
-    keywords (all have defaults). Exactly one of ``maximize`` and ``target`` is set: with
-    neither, ``maximize`` becomes ``"x"``.
-
-    Attributes
-    ----------
-    maximize : str or None
-        ``"x"``, ``"y"`` or ``"theta"`` (optionally prefixed ``"-"``): maximize the net
-        world-frame displacement along it (m or rad). Default ``"x"`` unless a target is given.
-    target : (3,) tuple of float or None
-        Reach this net displacement (x, y, theta) instead (m, m, rad); three finite numbers,
-        stored as floats.
-    target_mode : str
-        ``"equality"`` (a constraint) or ``"least_squares"`` (weighted by ``target_weights``).
-    target_weights : (3,) tuple of float
-        Weights of the squared errors of x, y and theta in ``"least_squares"`` mode (the cost
-        is sum_i w_i (displacement_i - target_i)^2), each in [0, MAX_WEIGHT] = [0, 1e6];
-        default (1, 1, 1).
-    per_cycle : bool
-        Maximize the displacement per cycle (True) or over all cycles.
-    effort : float
-        Weight of (1/T) integral |rddot|^2 dt over one period ((rad/s^2)^2), in
-        [0, MAX_WEIGHT] = [0, 1e6]; default 0.01. Besides making optima well posed it keeps
-        the optimizer from exploiting the discretisation: with effort 0, "maximize x" finds
-        knot-scale wiggles the collocation mispredicts (3e-3 at N = 40, not shrinking with N);
-        with 0.1 the error is 2e-5 at N = 40.
-
-    Raises
-    ------
-    InputError
-        When both ``maximize`` and ``target`` are given, ``maximize`` is not one of x, y,
-        theta (optionally negated), ``target`` is not three finite numbers, ``target_mode``
-        is unknown, or ``effort`` or ``target_weights`` is not finite or out of its range.
-    """
-
-    maximize: str | None = None
-    target: tuple[float, float, float] | None = None
-    target_mode: str = "equality"
-    target_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    per_cycle: bool = True
-    effort: float = 0.01
-
-    def __post_init__(self):
-        """Check the fields and store them converted (see the class's Raises)."""
-        if self.maximize is None and self.target is None:
-            object.__setattr__(self, "maximize", "x")  # the default objective
-        if self.maximize is not None and self.target is not None:
-            raise InputError("an objective needs exactly one of 'maximize' and 'target'")
-        if self.maximize is not None and self.maximize not in MAXIMIZE:
-            raise InputError(f"objective maximize must be one of x, y, theta (optionally '-'), got {shown(self.maximize)}")
-        if self.target is not None:
-            t = as_numbers(self.target, 3)
-            if t is None or not all(math.isfinite(v) for v in t):
-                raise InputError(f"objective target must be three finite numbers (x, y, theta), got {shown(self.target)}")
-            object.__setattr__(self, "target", t)
-        if self.target_mode not in ("equality", "least_squares"):
-            raise InputError(f"objective target_mode must be 'equality' or 'least_squares', got {shown(self.target_mode)}")
-        check_real(self.effort, "objective effort", 0.0, MAX_WEIGHT)
-        w = as_numbers(self.target_weights, 3)
-        if w is None or not all(math.isfinite(v) and 0.0 <= v <= MAX_WEIGHT for v in w):
-            raise InputError(f"objective target_weights must be three finite numbers in [0, {MAX_WEIGHT:g}], "
-                             f"got {shown(self.target_weights)}")
-        object.__setattr__(self, "target_weights", w)
-
-    @property
-    def direction(self) -> tuple[int, float]:
-        """Index and sign of the main direction: for kino-dynamic constraints.
-
-        The direction of ``maximize`` if set, else the target's largest component
-        (:func:`~snakeplan.schema.values.main_direction`).
-
-        Returns
-        -------
-        index : int
-            0, 1 or 2 for x, y, theta.
-        sign : float
-            +1.0 or -1.0.
-        """
-        return main_direction(self.maximize, self.target)
-
-
-@dataclass(frozen=True)
-class Limits:
-    """Limits on the base curve and the momentum.
-
-    Frozen and checked on construction; the constructor takes the attributes below as
-    keywords (all have defaults). Every box is a pair (low, high) with low < high, stored as
-    floats; the number of pairs of a per-joint box is checked against the system when it is
-    built (:meth:`Problem.build_system`, :meth:`bounds`).
-
-    Attributes
-    ----------
-    alpha : (low, high) or ((low, high), ...)
-        Box on the base variables (rad), held on the whole curve: one pair for every base
-        variable, or one pair per base variable (in the system's base order); within
-        [-MAX_ANGLE, MAX_ANGLE] = [-10, 10]. Required; default (-1.2, 1.2).
-    alpha_dot : (low, high) or ((low, high), ...)
-        Box on the base rates (rad/s), likewise; within [-1e3, 1e3]. Required; default
-        (-2, 2).
-    alpha_ddot : (low, high), ((low, high), ...) or None
-        Box on the base accelerations (rad/s^2), likewise; within [-1e6, 1e6]. None (the
-        default): no bound.
-    singularity_margin : float
-        Keep-out radius (rad) around the system's singular configurations, in [0, pi]; 0
-        keeps out of none. Default 0.2.
-    rho_max : float or None
-        Bound on |rho| at the collocation points, in (0, 1e6]; None (the default): no bound.
-
-    Raises
-    ------
-    InputError
-        When a box is not a pair (or pairs) of finite numbers with low < high within its
-        bound, has more than MAX_ROBOT_ITEMS pairs, ``alpha`` or ``alpha_dot`` is None, or
-        ``singularity_margin`` or ``rho_max`` is out of its range.
-    """
-
-    alpha: tuple[float, float] = (-1.2, 1.2)
-    alpha_dot: tuple[float, float] = (-2.0, 2.0)
-    alpha_ddot: tuple[float, float] | None = None
-    singularity_margin: float = 0.2
-    rho_max: float | None = None
-
-    def __post_init__(self):
-        """Check the boxes and bounds and store them converted (see the class's Raises)."""
-        for key, (bound, unit) in BOX_BOUNDS.items():
-            object.__setattr__(self, key, check_box(getattr(self, key), f"limits.{key}", bound, unit))
-        if self.alpha is None or self.alpha_dot is None:
-            raise InputError("limits.alpha and limits.alpha_dot are required: maximizing motion needs limits")
-        check_real(self.singularity_margin, "limits.singularity_margin", 0.0, MAX_MARGIN, "rad")
-        if self.rho_max is not None:
-            check_real(self.rho_max, "limits.rho_max", 0.0, MAX_RHO, open_low=True)
-
-    def bounds(self, key: str, m: int):
-        """Return the bounds (low, high) of the box ``key`` for a base of m variables.
-
-        Parameters
-        ----------
-        key : str
-            ``"alpha"`` (rad), ``"alpha_dot"`` (rad/s) or ``"alpha_ddot"`` (rad/s^2).
-        m : int
-            Number of base variables of the system.
-
-        Returns
-        -------
-        tuple of two (m,) ndarray, or None
-            (low, high) of every base variable, in the box's unit; None for an unset
-            alpha_ddot.
-
-        Raises
-        ------
-        InputError
-            When a per-joint box does not have m pairs (``limits.KEY gives K boxes; the
-            system has M base variables``).
-        """
-        return box_bounds(getattr(self, key), m, f"limits.{key}")
-
-
-@dataclass(frozen=True)
-class CustomConstraint:
-    """A user constraint: ``fn(signals)`` returns a CasADi relation (<=, >=, ==).
-
-    Made by :meth:`Problem.subject_to`, which checks ``where`` and ``name``.
-
-    Attributes
-    ----------
-    fn : callable
-        Receives the symbolic signals by name (see :meth:`Problem.subject_to`) and returns a
-        CasADi relation.
-    name : str
-        Group name used in reports.
-    where : str
-        ``"path"`` (every collocation point and knot), ``"start"`` or ``"end"``.
-    """
-
-    fn: Callable
-    name: str
-    where: str = "path"
-
-
-@dataclass(frozen=True)
-class CustomCost:
-    """A user cost term: ``fn(signals)`` returns a scalar CasADi expression.
-
-    Made by :meth:`Problem.add_cost`, which checks ``where``.
-
-    Attributes
-    ----------
-    fn : callable
-        Receives the symbolic signals by name (see :meth:`Problem.subject_to`) and returns a
-        scalar CasADi expression.
-    weight : float
-        Factor of the term in the NLP's objective.
-    name : str
-        Name of the term in reports.
-    where : str
-        ``"integral"`` (integrated over the motion) or ``"end"`` (at its end).
-    """
-
-    fn: Callable
-    weight: float
-    name: str
-    where: str = "integral"
+__all__ = ["CustomConstraint", "CustomCost", "Limits", "Objective", "Problem"]
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,8 @@ def point_data(base: dict, values: dict, source: str) -> dict:
     InputError
         If a key is not valid for its table (:func:`snakeplan.problems.set_key`).
     """
-    from ..problems import _BOX, TYPES, set_key
+    from ..problems import TYPES, set_key
+    from ..schema.keys import _BOX
 
     data = copy.deepcopy(base)
     for key, value in values.items():

@@ -6,7 +6,9 @@ reduced and on the full unreduced model with scipy, and checks every number the 
 (docs/verification.md). It shares nothing with the optimizer (an import contract says so).
 
 - :mod:`~snakeplan.verification.checks`: :func:`verify` and the checks of a solution;
-- :mod:`~snakeplan.verification.resimulation`: the stored curve and its re-simulation;
+- :mod:`~snakeplan.verification.curve`: the stored curve and the checks of the curve itself;
+- :mod:`~snakeplan.verification.resimulation`: its re-simulation on the reduced and the full model;
+- :mod:`~snakeplan.verification.integrator`: the integration it runs (DOP853 piece by piece, a budget);
 - :mod:`~snakeplan.verification.plans`: what a plan adds (phases, junctions, obstacles, goal);
 - :mod:`~snakeplan.verification.report`: the report and its named tolerances;
 - :mod:`~snakeplan.verification.worker`: verification in a process of its own, beside a solve.

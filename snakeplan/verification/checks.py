@@ -43,19 +43,17 @@ from ..solution import (
 from ..structure import POSE, check_structure
 from . import plans
 from .report import Check, VerificationReport, VerifyTolerances  # noqa: F401  (re-exported)
-from .resimulation import (
+from .curve import (
     DENSE_PER_INTERVAL,
     Curve,
-    Resimulation,
     check_gait_constraints,
     check_limits,
     check_margin,
     dense_times,
     effort,
-    reduced_ivp,
-    resimulate,
     worst,
 )
+from .resimulation import Resimulation, reduced_ivp, resimulate
 
 
 def _finite(obj) -> bool:

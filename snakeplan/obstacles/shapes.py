@@ -1,19 +1,20 @@
-"""Obstacles in the plane: discs, axis-aligned boxes and convex polygons.
+"""The shapes of obstacles in the plane: discs, axis-aligned boxes and convex polygons.
 
-Each shape gives what the planner needs of it:
+:class:`Disc` and :class:`Polygon` (a box is a polygon made by :meth:`Polygon.from_box`, which
+keeps the box's data form) check their numbers when they are made and give what the planner
+needs of a shape:
 
 * its **exact signed distance** to points (numpy; negative inside), for the start and goal
   checks and the corridor search (:mod:`snakeplan.planning.corridor`);
-* **keep-out rows** for the NLP (CasADi): an expression that is a *lower bound* of the
-  distance from a point, or from a segment (a link of the robot's drawing), to the shape,
-  smooth enough for IPOPT, so that ``row >= margin`` keeps the point or link at least
-  ``margin`` away.
+* the terms of the NLP's **keep-out rows** (CasADi, :mod:`snakeplan.obstacles.keepout`): an
+  expression that is a *lower bound* of the distance from a point, or from a segment (a link
+  of the robot's drawing), to the shape, smooth enough for IPOPT.
 
 For a disc the rows are exact: |p - c| - R for a point and the distance from the centre to
 the segment (its closest point by a clamped projection; the squared distance to a convex set
-is C1); the rows hold both squared, compared with (R + margin)^2 (:func:`keep_out_row`),
-which is smooth at the centre too. For a convex polygon with outward unit normals n_i and
-supports c_i = max_v n_i . v:
+is C1); the rows hold both squared, compared with (R + margin)^2
+(:func:`~snakeplan.obstacles.keepout.keep_out_row`), which is smooth at the centre too. For a
+convex polygon with outward unit normals n_i and supports c_i = max_v n_i . v:
 
 * a point p is at distance >= max_i (n_i . p - c_i) (each half-plane contains the polygon),
   exact inside and on the edges' normal strips, a lower bound near the corners;
@@ -22,17 +23,12 @@ supports c_i = max_v n_i . v:
   lengthen distances): n_i . {a, b} - c_i, and min_v u . v - u . a (and with -u).
 
 max and min are replaced by the log-sum-exp bounds max_k(z) = (1/k) log sum exp(k z) -
-log(m) / k <= max z and min_k(z) = -(1/k) log sum exp(-k z) <= min z, so every row stays a
-lower bound of the true distance. At SHARPNESS = 200 / m, where one term dominates, a point
-row is conservative by at most log(m) / 200 m (7 mm for a box) and a segment row by at most
-(log(m + 2) + log(max(m, 2))) / 200 m (12 mm for a box), less than the plan's clearance.
-Near a corner the bounds are the mitred ones: at most 1 - 1/sqrt(2) of the distance.
-
-The data form, in problem and plan files (``goal.obstacles``): a disc ``[x, y, radius]`` (or
-``{disc = [x, y, radius]}``), a box ``{box = [x_min, y_min, x_max, y_max]}``, a convex polygon
-``{polygon = [[x1, y1], [x2, y2], ...]}`` (three or more vertices, either orientation). On the
-command line: ``--obstacle X,Y,R``, ``--obstacle box:XMIN,YMIN,XMAX,YMAX``, ``--obstacle
-polygon:X1,Y1,X2,Y2,...``.
+log(m) / k <= max z and min_k(z) = -(1/k) log sum exp(-k z) <= min z
+(:mod:`snakeplan.obstacles.smooth`), so every row stays a lower bound of the true distance.
+At SHARPNESS = 200 / m, where one term dominates, a point row is conservative by at most
+log(m) / 200 m (7 mm for a box) and a segment row by at most (log(m + 2) + log(max(m, 2))) /
+200 m (12 mm for a box), less than the plan's clearance. Near a corner the bounds are the
+mitred ones: at most 1 - 1/sqrt(2) of the distance.
 """
 
 from __future__ import annotations
@@ -42,12 +38,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import lie
-from .bounds import MAX_POLYGON_VERTICES, MAX_POSE
-from .errors import InputError
+from ..bounds import MAX_POLYGON_VERTICES, MAX_POSE
+from ..errors import InputError
+from .smooth import _softmax, _softmin
 
-#: Sharpness (1/m) of the smooth max and min in the polygon rows (see the module docstring).
-SHARPNESS = 200.0
 #: Guards the normalisation of a segment's direction (m^2).
 _EPS2 = 1e-12
 
@@ -391,212 +385,3 @@ class Polygon:
         gaps.append(_softmin(proj, lib) - ua)
         gaps.append(ua - (-_softmin([-q for q in proj], lib)))  # u.a - max_v u.v, max <= -min(-.)
         return _softmax(gaps, lib)
-
-
-def _softmax(z, lib):
-    """Return (1/k) log sum exp(k z) - log(m) / k <= max z, computed stably."""
-    k = SHARPNESS
-    top = z[0]
-    for v in z[1:]:
-        top = lib.fmax(top, v)
-    s = 0.0
-    for v in z:
-        s = s + lib.exp(k * (v - top))
-    return top + lib.log(s) / k - math.log(len(z)) / k
-
-
-def _softmin(z, lib):
-    """Return -(1/k) log sum exp(-k z) <= min z: minus the smooth max of -z, without its shift."""
-    return -(_softmax([-v for v in z], lib) + math.log(len(z)) / SHARPNESS)
-
-
-def keep_out_row(obstacle, margin: float, point=None, segment=None, lib=None):
-    """Return (expression, lower bound) of one keep-out row of the NLP.
-
-    ``expression >= lower bound`` keeps ``point`` (2-vector) or ``segment`` ((a, b), two
-    2-vectors) at least ``margin`` (m) from the obstacle. For a disc the expression is the
-    squared distance from the centre and the bound (radius + margin)^2, smooth at the centre
-    too; for a polygon it is the smooth lower bound of the distance and the bound ``margin``.
-
-    Parameters
-    ----------
-    obstacle : Disc or Polygon
-        The obstacle.
-    margin : float
-        The clearance to keep (m).
-    point : sequence of 2 floats or CasADi expressions, optional
-        The point (x, y) (m); used when ``segment`` is None.
-    segment : (a, b), optional
-        A segment, its ends two 2-vectors (m).
-    lib : module, optional
-        ``casadi`` (default) or ``numpy``.
-
-    Returns
-    -------
-    expression : float or casadi.SX
-        The row (m^2 for a disc, m for a polygon).
-    bound : float
-        Its lower bound (m^2 for a disc, m for a polygon).
-    """
-    import casadi as ca
-
-    lib = ca if lib is None else lib
-    if isinstance(obstacle, Disc):  # the squared distance: smooth at the centre too
-        bound = (obstacle.radius + margin) ** 2
-    else:
-        bound = margin
-    return (obstacle.point_row(point, lib) if segment is None else obstacle.segment_row(*segment, lib)), bound
-
-
-def from_data(value, where: str | None = None):
-    """Return an obstacle from its data form (see the module docstring).
-
-    An InputError says why (after ``where: ``, when given).
-
-    Parameters
-    ----------
-    value : list, tuple, dict, Disc or Polygon
-        ``[x, y, radius]``, ``{"disc": [x, y, radius]}``, ``{"box": [x_min, y_min, x_max,
-        y_max]}``, ``{"polygon": [[x, y], ...]}`` (m), or an obstacle, returned as it is.
-    where : str, optional
-        Where the value was read (a file and key, a flag), put before the reason.
-
-    Returns
-    -------
-    Disc or Polygon
-        The obstacle.
-
-    Raises
-    ------
-    InputError
-        The value is none of these forms, or its numbers do not make a valid shape.
-    """
-    try:
-        if isinstance(value, (list, tuple)):
-            if len(value) != 3:
-                raise InputError(f"a disc is [x, y, radius], got {len(value)} values")
-            return Disc(*value)
-        if isinstance(value, dict) and len(value) == 1:
-            (kind, v), = value.items()
-            if kind == "disc" and isinstance(v, (list, tuple)) and len(v) == 3:
-                return Disc(*v)
-            if kind == "box" and isinstance(v, (list, tuple)):
-                return Polygon.from_box(v)
-            if kind == "polygon" and isinstance(v, (list, tuple)):
-                return Polygon(tuple(v))
-        if isinstance(value, (Disc, Polygon)):
-            return value
-    except InputError as exc:
-        raise InputError(f"{where}: {exc}" if where else str(exc)) from None
-    raise InputError(f"{where + ': ' if where else ''}an obstacle is [x, y, radius], {{disc = [x, y, radius]}}, "
-                     "{box = [x_min, y_min, x_max, y_max]} or {polygon = [[x, y], ...]}")
-
-
-def from_text(text: str):
-    """Return an obstacle from its command-line form (``--obstacle``).
-
-    The forms are ``X,Y,R``, ``disc:X,Y,R``, ``box:XMIN,YMIN,XMAX,YMAX`` or
-    ``polygon:X1,Y1,X2,Y2,...`` (m).
-
-    Parameters
-    ----------
-    text : str
-        The flag's value.
-
-    Returns
-    -------
-    Disc or Polygon
-        The obstacle.
-
-    Raises
-    ------
-    InputError
-        Not numbers separated by commas, an unknown shape, an odd number of polygon
-        coordinates, or numbers that do not make a valid shape; the message names the flag.
-    """
-    kind, _, rest = text.partition(":") if ":" in text else ("disc", "", text)
-    parts = [p.strip() for p in rest.split(",")]
-    try:
-        nums = [float(p) for p in parts]
-    except ValueError:
-        raise InputError(f"--obstacle {text!r}: expected numbers separated by commas") from None
-    if kind.strip() == "polygon":
-        if len(nums) % 2:
-            raise InputError(f"--obstacle {text!r}: a polygon needs x, y pairs")
-        return from_data({"polygon": [nums[i:i + 2] for i in range(0, len(nums), 2)]}, f"--obstacle {text!r}")
-    if kind.strip() not in ("disc", "box"):
-        raise InputError(f"--obstacle {text!r}: unknown shape {kind!r}; valid: disc, box, polygon")
-    return from_data({kind.strip(): nums}, f"--obstacle {text!r}")
-
-
-def signed_distance(obstacles, points) -> np.ndarray:
-    """Return the (n_obstacles, n) exact signed distances (m) from points (n, 2).
-
-    Parameters
-    ----------
-    obstacles : sequence of Disc or Polygon
-        The obstacles.
-    points : (n, 2) or (2,) array_like
-        Points (x, y) (m).
-
-    Returns
-    -------
-    (n_obstacles, n) ndarray
-        Signed distance of each point to each obstacle (m); negative inside.
-    """
-    return np.array([ob.distance(points) for ob in obstacles]).reshape(len(obstacles), -1)
-
-
-#: Spacing (m) of the points a link is sampled at by :func:`footprint_clearance`.
-LINK_SPACING = 0.005
-
-
-def footprint_clearance(obstacles, poses, r=None, robot=None, keep_out: str = "origin") -> float:
-    """Return the closest approach (m; negative: inside) of a robot to the obstacles.
-
-    The robot is at world poses ``poses`` (n, 3) with base configurations ``r`` (n, m): the
-    approach of its body origin, and by ``keep_out`` of its wheels' contact points
-    (``wheels``) and links (``body``) of ``robot``'s drawing. Points are exact; a link is
-    sampled every LINK_SPACING or closer and the distance, 1-Lipschitz along it, bounded
-    below by the samples' least minus half the spacing.
-
-    Parameters
-    ----------
-    obstacles : sequence of Disc or Polygon
-        The obstacles.
-    poses : (n, 3) array_like
-        World poses (x, y, theta) of the body frame (m, m, rad).
-    r : (n, m) array_like, optional
-        Base configurations at the poses (rad or m, as the robot's base variables are);
-        needed unless ``keep_out`` is ``"origin"``.
-    robot : PlanarRobot, optional
-        The robot whose drawing gives the wheels and links; without it only the body origin
-        is checked.
-    keep_out : {"origin", "wheels", "body"}
-        What is kept out: the body origin; and the wheels' contact points; and the links too.
-
-    Returns
-    -------
-    float
-        The closest approach (m); ``math.inf`` without obstacles or poses.
-    """
-    P = np.asarray(poses, dtype=float).reshape(-1, 3)
-    if not obstacles or not len(P):
-        return math.inf
-
-    def world(B):  # body-frame points (n, k, 2) -> world points (n * k, 2)
-        x, y, _ = lie.compose(P.T[:, :, None], (B[..., 0], B[..., 1], np.zeros(B.shape[:-1])))
-        return np.column_stack([x.ravel(), y.ravel()])
-
-    groups = [(P[:, :2], 0.0)]
-    if keep_out != "origin" and robot is not None:
-        d = robot.drawing(np.asarray(r, dtype=float).reshape(len(P), -1))
-        groups.append((world(d["wheel_contacts"]), 0.0))
-        if keep_out == "body" and d["links"].size:
-            L = d["links"]  # (n, nl, 2, 2)
-            length = float(np.max(np.linalg.norm(L[:, :, 1] - L[:, :, 0], axis=-1)))
-            k = max(2, math.ceil(length / LINK_SPACING) + 1)
-            u = np.linspace(0.0, 1.0, k)[None, None, :, None]
-            S = L[:, :, None, 0] + u * (L[:, :, None, 1] - L[:, :, None, 0])  # (n, nl, k, 2)
-            groups.append((world(S.reshape(len(P), -1, 2)), 0.5 * length / (k - 1)))
-    return min(float(np.min(ob.distance(Q))) - slack for ob in obstacles for Q, slack in groups)
