@@ -120,6 +120,9 @@ class FullModel:
     fiber_acceleration : casadi.Function
         (q, qdot, rddot) -> (gddot (3,), lambda (k,)): the fiber accelerations (world frame)
         and the multipliers with the base acceleration rddot prescribed.
+    joint_torques : casadi.Function
+        (q, qdot, rddot) -> (tau (m,), lambda (k,)): the torques (N m) the base joints need
+        for that rddot, from the base rows of the equations of motion.
     lagrangian : casadi.Function
         (q, qdot) -> kinetic energy (J).
     momentum : casadi.Function
@@ -154,6 +157,11 @@ class FullModel:
             "fiber_acceleration", [q, qd, rdd], [sol[:3], sol[3:]],
             ["q", "qdot", "rddot"], ["gddot", "lambda"],
         )
+        # the torques the base rows need to follow the prescribed rddot: the independent
+        # reference for snakeplan.mechanics.torques (the constraint forces do no work)
+        tau = (M[3:, :] @ ca.vertcat(sol[:3], rdd) + b[3:] - wr.T @ sol[3:])
+        self.joint_torques = ca.Function("joint_torques", [q, qd, rdd], [tau, sol[3:]],
+                                         ["q", "qdot", "rddot"], ["tau", "lambda"])
         # Momentum along the allowed directions, in body axes so that it is the same number
         # as the reduced p at any heading: with T(theta) = diag(R(theta)^T, 1), the body
         # constraint rows are omega_g T^T and the body covector is T dL/dgdot.

@@ -12,7 +12,6 @@ to the integrator's tolerance and about 15x cheaper per step.
 from __future__ import annotations
 
 import math
-
 import weakref
 
 import casadi as ca
@@ -20,8 +19,9 @@ import numpy as np
 
 from .. import lie
 from ..analysis import initial_integrating_factor, integrating_factor
-from ..errors import IntegrationError, InputError
+from ..errors import InputError, IntegrationError
 from ..interrupts import reraise, watch
+from ..mechanics.torques import joint_torques
 from .motion import DEFAULT_FAMILY_TOL, Displacement, FamilyTolerances, Motion, classify
 from .regularity import check_regular
 
@@ -272,5 +272,13 @@ def _motion(system, gait, model, cycles, t, R, RD, rho_t, p_t, xi_t, pose_t, I_g
         system=system.name, gait=gait.name, model=model, cycles=cycles, period=gait.period, t=t, r=R, rdot=RD,
         rho=rho_t, p=p_t, xi=xi_t, pose=pose_t, I_geo_t=I_geo_t, I_dyn_t=I_dyn_t,
         displacement=Displacement(*map(float, disp)), rho_max_abs=rho_max, family=fam, family_tol=family_tol,
-        constraint_residual=cres, tolerance=float(tol),
+        constraint_residual=cres, tolerance=float(tol), tau=_torques(system, gait, t, R, RD, p_t),
     )
+
+
+def _torques(system, gait, t, R, RD, p_t) -> np.ndarray:
+    """Return the joint torques (n, m) at the samples (N m), from the reduced model."""
+    n = len(t)
+    RDD = gait.sample(t)[2]  # (as R and RD are sampled)
+    fn = joint_torques(system).map(n)
+    return np.array(fn(R.T, RD.T, RDD.T, np.asarray(p_t, dtype=float).reshape(n, -1).T)[0].full()).T.reshape(n, system.m)

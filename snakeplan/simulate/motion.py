@@ -7,6 +7,8 @@ gait family, measured by :func:`classify` with the named :class:`FamilyTolerance
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -161,6 +163,10 @@ class Motion:
     tolerance : float or None
         The integrator's relative (= absolute) tolerance that held (:func:`evaluate` sets it;
         with ``rtol`` and ``atol`` given apart, the relative one).
+    tau : (n, m) ndarray or None
+        The torque each base joint applies at the samples (N m):
+        :func:`snakeplan.mechanics.joint_torques` of the base curve and p (the same on both
+        models, whose p agree).
     """
 
     system: str
@@ -183,6 +189,40 @@ class Motion:
     family_tol: FamilyTolerances = field(default=DEFAULT_FAMILY_TOL)
     constraint_residual: float = 0.0
     tolerance: float | None = None
+    tau: np.ndarray | None = None
+
+    @property
+    def power(self) -> np.ndarray:
+        """Mechanical power of the joints, sum of tau_i rdot_i, at the samples.
+
+        Returns
+        -------
+        (n,) ndarray
+            W.
+        """
+        return np.sum(self.tau * self.rdot, axis=1)
+
+    @property
+    def positive_work(self) -> np.ndarray:
+        """Positive work of each joint over the motion: the integral of max(tau_i rdot_i, 0).
+
+        Returns
+        -------
+        (m,) ndarray
+            J, by the trapezoidal rule on the samples.
+        """
+        return np.trapezoid(np.maximum(self.tau * self.rdot, 0.0), self.t, axis=0)
+
+    @property
+    def work(self) -> float:
+        """Positive mechanical work over the motion, summed over the joints (J)."""
+        return float(np.sum(self.positive_work))
+
+    @property
+    def work_per_metre(self) -> float:
+        """Positive work per metre of net displacement in the plane (J/m; inf for none)."""
+        distance = math.hypot(self.displacement.x, self.displacement.y)
+        return self.work / distance if distance > 0 else math.inf
 
     @property
     def I_geo(self) -> np.ndarray:
