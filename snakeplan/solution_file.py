@@ -87,6 +87,9 @@ class SolutionFile:
         samples["rho"] = (m.rho[:, 0] if m.rho.shape[1] else np.zeros_like(t)).tolist()
         for i, k in enumerate(("x", "y", "theta")):
             samples[k] = m.pose[:, i].tolist()
+        for j, name in enumerate(self.system.base_names):  # (N m; the contract's names)
+            samples[f"tau_{name}"] = m.tau[:, j].tolist()
+        samples["power"] = m.power.tolist()
         pred = self.predicted
         return {
             "schema": SCHEMA,
@@ -105,6 +108,7 @@ class SolutionFile:
             "phases": {"I_geo": m.I_geo.tolist(), "I_dyn": m.I_dyn.tolist()},
             "displacement": m.displacement.as_dict(),
             "rho_max_abs": m.rho_max_abs,
+            "work": m.work,
             "predicted": pred,
             "violations": dict(self.violations),
             "collocation": {

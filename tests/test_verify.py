@@ -94,6 +94,34 @@ def test_data_and_a_solution_verify_as_their_file_does(solved, tmp_path):
         verify({**data, "objective": object()})
 
 
+def test_stored_torques_power_and_work_are_checked_against_the_full_model(solved, tmp_path):
+    """A file stores tau_<base> and power samples and the positive work; verify recomputes them
+    from the re-simulated full model: they agree to round-off, an edited torque or work fails
+    its own check, and a file without them (an older writer's) still verifies."""
+    data = json.loads(solved[0].read_text())
+    assert {"tau_alpha1", "tau_alpha2", "power"} <= set(data["samples"]) and data["work"] > 0
+    report = verify(solved[0])
+    for name in ("torques", "power", "work"):
+        assert check(report, name).passed and check(report, name).worst <= 1e-9, name
+
+    def edit_tau(d):
+        d["samples"]["tau_alpha2"][7] += 0.01
+
+    def edit_work(d):
+        d["work"] *= 1.01
+
+    assert failed(verify(edited(solved, tmp_path, edit_tau))) == {"torques"}
+    assert failed(verify(edited(solved, tmp_path, edit_work))) == {"work"}
+
+    def older(d):
+        for key in ("tau_alpha1", "tau_alpha2", "power"):
+            d["samples"].pop(key)
+        d.pop("work")
+
+    report = verify(edited(solved, tmp_path, older))
+    assert report.verified and not {"torques", "power", "work"} & {c.name for c in report.checks}
+
+
 def test_prediction_tolerance_is_the_one_solve_uses():
     assert VerifyTolerances().prediction == PREDICTION_TOL
 

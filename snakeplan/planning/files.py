@@ -87,6 +87,9 @@ def plan_to_dict(pl: Plan) -> dict:
     samples["rho"] = (m.rho[:, 0] if m.rho.shape[1] else np.zeros_like(m.t)).tolist()
     for i, k in enumerate(("x", "y", "theta")):
         samples[k] = m.pose[:, i].tolist()
+    for j, nm in enumerate(pl.system.base_names):  # (N m; the contract's names)
+        samples[f"tau_{nm}"] = m.tau[:, j].tolist()
+    samples["power"] = m.power.tolist()
     for p in pl.phases:
         s = p.solution
         plan_tab["phases"].append({"family": p.family, "cycles": p.cycles, "period": p.period,
@@ -98,7 +101,7 @@ def plan_to_dict(pl: Plan) -> dict:
         "objective": float(sum(p.solution.objective for p in pl.phases)),
         "period": gait.period, "cycles": 1, "family": m.family,
         "phases": {"I_geo": m.I_geo.tolist(), "I_dyn": m.I_dyn.tolist()},
-        "displacement": m.displacement.as_dict(), "rho_max_abs": m.rho_max_abs,
+        "displacement": m.displacement.as_dict(), "rho_max_abs": m.rho_max_abs, "work": m.work,
         "predicted": {"displacement": dict(zip(("x", "y", "theta"), rel.tolist()))},
         "violations": {},
         "collocation": {"form": "closed cubic Hermite base (the phases' knots, each repeated per cycle)",

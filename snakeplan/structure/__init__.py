@@ -165,6 +165,7 @@ def check_structure(data: dict, source) -> Layout:
         rd.series(v, key, length=3)
     rd.displacement(data, "displacement")
     rd.number(data, "rho_max_abs", low=0.0)
+    rd.number(data, "work", low=0.0, optional=True)  # (J; files of an older writer have none)
     pred = rd.table(data, "predicted")
     rd.displacement(pred, "displacement", "predicted")
     violations = rd.table(data, "violations")
@@ -357,6 +358,10 @@ def _samples(rd, smp, names, t_end) -> int:
     for k in (*names, *(f"{b}_dot" for b in names), "rho", *POSE):
         s, key = rd.get(smp, k, "samples")
         rd.series(s, key, length=n)
+    for k in (*(f"tau_{b}" for b in names), "power"):  # (N m, W; an older writer's files have none)
+        s, key = rd.get(smp, k, "samples", optional=True)
+        if s is not None:
+            rd.series(s, key, length=n)
     return n
 
 

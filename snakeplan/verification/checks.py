@@ -41,7 +41,7 @@ from ..solution import (
     problem_sha256,
 )
 from ..structure import POSE, check_structure
-from . import plans
+from . import energy, plans
 from .report import Check, VerificationReport, VerifyTolerances  # noqa: F401  (re-exported)
 from .curve import (
     DENSE_PER_INTERVAL,
@@ -180,6 +180,8 @@ def _checks(rep, data, layout, system, path, against, tol, full_model) -> Verifi
     else:
         _check_family(rep, data, prob, sim, tol)
     disp = _check_stored(rep, data, layout, sim, curve, tol)
+    if energy.stores_torques(data, system.base_names):
+        energy.check_torques(rep, data, system, sim, curve, tol)
     pred = np.array([data["predicted"]["displacement"][k] for k in POSE], dtype=float)
     if plan:
         plans.check_predicted(rep, data, pred, disp)

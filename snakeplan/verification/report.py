@@ -64,6 +64,11 @@ class VerifyTolerances:
         The file agrees with itself, relative to max(1, |value|) (default 1e-9).
     models : float
         Reduced vs full model pose (default 1e-6; DOP853 at 1e-11: ~1e-7 over 3 m).
+    torques : float
+        Stored joint torques and power vs the re-simulated full model's, relative to
+        max(1, max abs(tau)) (default 1e-4).
+    work : float
+        Stored positive work vs the recomputed one, relative to max(1, work) (default 1e-4).
     feasibility : float
         The NLP's own residuals (``violations``) of a converged solve, absolute in each
         group's units: the level at which Solution.most_violated calls a group violated
@@ -93,6 +98,13 @@ class VerifyTolerances:
     objective: float = 1e-6
     consistency: float = 1e-9   # the file agrees with itself (relative to max(1, |value|))
     models: float = 1e-6        # reduced vs full model pose (DOP853 at 1e-11: ~1e-7 over 3 m)
+    # stored joint torques and power vs the re-simulated full model's, relative to max(1, max
+    # |tau|): the writer's are the reduced model's along its own integration, which the full
+    # model's follow to the integrators' error (measured: 1e-6 of the largest torque)
+    torques: float = 1e-4
+    # stored positive work vs the recomputed one, relative to max(1, work): the same
+    # trapezoidal rule on the same samples, of torques that agree to ``torques``
+    work: float = 1e-4
     # the NLP's own residuals (``violations``) of a converged solve, absolute in each group's
     # units: the level at which Solution.most_violated calls a group violated
     feasibility: float = FEASIBILITY_TOL
