@@ -195,7 +195,7 @@ def _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol, atol, fam
     eta0 = math.log(initial_integrating_factor(system, r0))
     x0 = np.concatenate([rho0, [eta0], start, np.zeros(6)])
     X = _integrate(system, gait, "reduced", lambda: _reduced_dae(system, gait), x0, t_grid, rtol, atol)
-    R, RD, _ = gait.sample(t_grid)
+    R, RD, RDD = gait.sample(t_grid)
     rho_t = X[:, :n_p]
     eta_t = X[:, n_p]
     p_t = rho_t * np.exp(-eta_t)[:, None] if red.scaled else rho_t
@@ -203,7 +203,7 @@ def _evaluate_reduced(system, gait, cycles, rho0, start, t_grid, rtol, atol, fam
     xi_t = np.array(red.mapped("path_xi", n)(R.T, RD.T, rho_t.T, eta_t[None, :]).full()).T
     pose_t = X[:, n_p + 1:n_p + 4]
     I_geo_t, I_dyn_t = X[:, n_p + 4:n_p + 7], X[:, n_p + 7:n_p + 10]
-    return _motion(system, gait, "reduced", cycles, t_grid, R, RD, rho_t, p_t, xi_t, pose_t, I_geo_t,
+    return _motion(system, gait, "reduced", cycles, t_grid, R, RD, RDD, rho_t, p_t, xi_t, pose_t, I_geo_t,
                    I_dyn_t, start, family_tol, 0.0, rtol)
 
 
@@ -216,7 +216,7 @@ def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family
     x0 = np.concatenate([start, gd0, np.zeros(3)])
     X = _integrate(system, gait, "full", lambda: _full_dae(system, gait), x0, t_grid, rtol, atol)
     n = len(t_grid)
-    R, RD, _ = gait.sample(t_grid)
+    R, RD, RDD = gait.sample(t_grid)
     Q = np.hstack([X[:, :3], R])
     QD = np.hstack([X[:, 3:6], RD])
     p_t = np.array(fm.momentum.map(n)(Q.T, QD.T).full()).T.reshape(n, red.n_p)
@@ -229,7 +229,7 @@ def _evaluate_full(system, gait, cycles, rho0, start, t_grid, rtol, atol, family
     I_dyn_t = X[:, 6:9] - I_geo_t
     resid = np.array(fm.constraint_residual.map(n)(Q.T, QD.T).full())
     cres = float(np.max(np.abs(resid))) if resid.size else 0.0
-    return _motion(system, gait, "full", cycles, t_grid, R, RD, rho_t, p_t, xi_t, X[:, :3], I_geo_t, I_dyn_t,
+    return _motion(system, gait, "full", cycles, t_grid, R, RD, RDD, rho_t, p_t, xi_t, X[:, :3], I_geo_t, I_dyn_t,
                    start, family_tol, cres, rtol)
 
 
@@ -263,7 +263,7 @@ def line_integral_A(system, gait, t_grid, rtol: float = RTOL, atol: float = ATOL
                       np.asarray(t_grid, dtype=float), rtol, atol)
 
 
-def _motion(system, gait, model, cycles, t, R, RD, rho_t, p_t, xi_t, pose_t, I_geo_t, I_dyn_t, start,
+def _motion(system, gait, model, cycles, t, R, RD, RDD, rho_t, p_t, xi_t, pose_t, I_geo_t, I_dyn_t, start,
             family_tol, cres, tol) -> Motion:
     disp = lie.relative(start, pose_t[-1])
     rho_max = float(np.max(np.abs(rho_t))) if rho_t.size else 0.0
@@ -272,13 +272,12 @@ def _motion(system, gait, model, cycles, t, R, RD, rho_t, p_t, xi_t, pose_t, I_g
         system=system.name, gait=gait.name, model=model, cycles=cycles, period=gait.period, t=t, r=R, rdot=RD,
         rho=rho_t, p=p_t, xi=xi_t, pose=pose_t, I_geo_t=I_geo_t, I_dyn_t=I_dyn_t,
         displacement=Displacement(*map(float, disp)), rho_max_abs=rho_max, family=fam, family_tol=family_tol,
-        constraint_residual=cres, tolerance=float(tol), tau=_torques(system, gait, t, R, RD, p_t),
+        constraint_residual=cres, tolerance=float(tol), tau=_torques(system, R, RD, RDD, p_t),
     )
 
 
-def _torques(system, gait, t, R, RD, p_t) -> np.ndarray:
+def _torques(system, R, RD, RDD, p_t) -> np.ndarray:
     """Return the joint torques (n, m) at the samples (N m), from the reduced model."""
-    n = len(t)
-    RDD = gait.sample(t)[2]  # (as R and RD are sampled)
+    n = R.shape[0]
     fn = joint_torques(system).map(n)
     return np.array(fn(R.T, RD.T, RDD.T, np.asarray(p_t, dtype=float).reshape(n, -1).T)[0].full()).T.reshape(n, system.m)
