@@ -48,6 +48,7 @@ from ..bounds import (
     MAX_SAMPLES,
     MAX_TRANSCRIBED_INTERVALS,
 )
+from .plan import goal_structure, plan_structure
 from .reader import (
     MAX_ANGLE,
     MAX_RATE,
@@ -127,8 +128,6 @@ def check_structure(data: dict, source) -> Layout:
     InputError
         ``FILE: key KEY: reason`` for the first key of the wrong type or size.
     """
-    from . import plan as plan_tables
-
     rd = _Reader(source)
     plan_file = data.get("requested_family") == "plan"
     rd.string(data, "snakeplan_version")
@@ -140,7 +139,7 @@ def check_structure(data: dict, source) -> Layout:
     rd.string(data, "requested_family", choices=REQUESTED_FAMILIES + ("plan",))
     if plan_file:
         plan = rd.table(data, "plan")
-        phases = plan_tables.plan_structure(rd, plan, success)
+        phases = plan_structure(rd, plan, success)
         if not success or not phases:
             there = [k for k in MOTION_KEYS if k in data]
             if there:
@@ -261,8 +260,6 @@ def _problem(rd, prob, plan_file):
         if not isinstance(v, SEQUENCE) or not all(isinstance(c, dict) and isinstance(c.get("name"), str) for c in v):
             rd.fail(key, f"must be a list of tables with a name, got {_kind(v)}")
     if plan_file:
-        from .plan import goal_structure
-
         goal_structure(rd, rd.table(prob, "goal", "problem"))
 
 

@@ -39,9 +39,9 @@ MIN_CALLS = 200_000
 def _reduced_initial_state(system, curve: Curve, rho0: float):
     """Return the reduced state at t = 0 (rho0, log h(r(0)), identity pose, zero phases).
 
-    h(r(0)) is :func:`snakeplan.analysis.initial_integrating_factor`. A failed result when
-    r(0) is a singular configuration (the reason in its message) or h(r(0)) is not a positive
-    number.
+    h(r(0)) is :func:`snakeplan.analysis.initial_integrating_factor` (positive and finite, or
+    it raises). A failed result when r(0) is a singular configuration (the reason in its
+    message).
     """
     red = system.reduced
     r0 = curve.sample(0.0)[0][0]
@@ -49,8 +49,6 @@ def _reduced_initial_state(system, curve: Curve, rho0: float):
         h0 = initial_integrating_factor(system, r0)  # (the one h: analysis.integrating_factor)
     except SingularConfigurationError as exc:
         return _failed(str(exc))
-    if not (math.isfinite(h0) and h0 > 0):
-        return _failed(f"the integrating factor h(r(0)) = {h0!r} is not a positive number")
     return np.concatenate([np.full(red.n_p, rho0), [math.log(h0)], np.zeros(9)])
 
 
