@@ -25,6 +25,38 @@ from .schema.problem import Problem
 SCHEMA = "snakeplan.solution/1"
 
 
+def motion_samples(motion, base_names, r, rdot) -> dict:
+    """Return the ``samples`` table of a file: the motion on its own grid, as lists.
+
+    Parameters
+    ----------
+    motion : Motion
+        The re-simulated motion (its ``t``, ``rho``, ``pose``, ``tau`` and ``power``).
+    base_names : sequence of str
+        The base variables, in order.
+    r, rdot : (n, m) ndarray
+        The stored curve at ``motion.t`` (rad, rad/s).
+
+    Returns
+    -------
+    dict
+        ``t``; each base variable and its ``_dot``; ``rho``; ``x``, ``y``, ``theta``; each
+        ``tau_<base variable>`` (N m) and ``power`` (W): the names the file format fixes.
+    """
+    t = motion.t
+    samples = {"t": t.tolist()}
+    for j, name in enumerate(base_names):
+        samples[name] = r[:, j].tolist()
+        samples[f"{name}_dot"] = rdot[:, j].tolist()
+    samples["rho"] = (motion.rho[:, 0] if motion.rho.shape[1] else np.zeros_like(t)).tolist()
+    for i, k in enumerate(("x", "y", "theta")):
+        samples[k] = motion.pose[:, i].tolist()
+    for j, name in enumerate(base_names):
+        samples[f"tau_{name}"] = motion.tau[:, j].tolist()
+    samples["power"] = motion.power.tolist()
+    return samples
+
+
 def problem_sha256(problem_dict: dict) -> str:
     """Return the SHA-256 of a problem's data: the identity a solution file records.
 
@@ -80,16 +112,9 @@ class SolutionFile:
         T, C = self.period, self.cycles
         t = m.t
         smp = self.sample(t)
-        samples = {"t": t.tolist()}
-        for name in self.system.base_names:
-            samples[name] = smp[name].tolist()
-            samples[f"{name}_dot"] = smp[f"{name}_dot"].tolist()
-        samples["rho"] = (m.rho[:, 0] if m.rho.shape[1] else np.zeros_like(t)).tolist()
-        for i, k in enumerate(("x", "y", "theta")):
-            samples[k] = m.pose[:, i].tolist()
-        for j, name in enumerate(self.system.base_names):  # (N m; the contract's names)
-            samples[f"tau_{name}"] = m.tau[:, j].tolist()
-        samples["power"] = m.power.tolist()
+        names = self.system.base_names
+        samples = motion_samples(m, names, np.column_stack([smp[n] for n in names]),
+                                 np.column_stack([smp[f"{n}_dot"] for n in names]))
         pred = self.predicted
         return {
             "schema": SCHEMA,

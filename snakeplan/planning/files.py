@@ -13,6 +13,7 @@ from .._version import __version__
 from ..files import write_json
 from ..results import Certified, failed_target, write_certified
 from ..solution import SCHEMA, problem_sha256
+from ..solution_file import motion_samples
 from .problem import PlanProblem
 from .result import Plan
 
@@ -80,16 +81,7 @@ def plan_to_dict(pl: Plan) -> dict:
     gait = pl.to_gait()
     m = pl.motion(start=(0.0, 0.0, 0.0))  # the file's samples start from g(0) = identity
     R, RD, _ = gait.sample(np.mod(m.t, gait.period))
-    samples = {"t": m.t.tolist()}
-    for j, nm in enumerate(pl.system.base_names):
-        samples[nm] = R[:, j].tolist()
-        samples[f"{nm}_dot"] = RD[:, j].tolist()
-    samples["rho"] = (m.rho[:, 0] if m.rho.shape[1] else np.zeros_like(m.t)).tolist()
-    for i, k in enumerate(("x", "y", "theta")):
-        samples[k] = m.pose[:, i].tolist()
-    for j, nm in enumerate(pl.system.base_names):  # (N m; the contract's names)
-        samples[f"tau_{nm}"] = m.tau[:, j].tolist()
-    samples["power"] = m.power.tolist()
+    samples = motion_samples(m, pl.system.base_names, R, RD)
     for p in pl.phases:
         s = p.solution
         plan_tab["phases"].append({"family": p.family, "cycles": p.cycles, "period": p.period,
