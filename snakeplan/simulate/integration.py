@@ -11,6 +11,7 @@ to the integrator's tolerance and about 15x cheaper per step.
 
 from __future__ import annotations
 
+import functools
 import math
 import weakref
 
@@ -272,7 +273,7 @@ def _motion(system, gait, model, cycles, t, R, RD, RDD, rho_t, p_t, xi_t, pose_t
         system=system.name, gait=gait.name, model=model, cycles=cycles, period=gait.period, t=t, r=R, rdot=RD,
         rho=rho_t, p=p_t, xi=xi_t, pose=pose_t, I_geo_t=I_geo_t, I_dyn_t=I_dyn_t,
         displacement=Displacement(*map(float, disp)), rho_max_abs=rho_max, family=fam, family_tol=family_tol,
-        constraint_residual=cres, tolerance=float(tol), tau=_torques(system, R, RD, RDD, p_t),
+        constraint_residual=cres, tolerance=float(tol), torques=functools.partial(_torques, system, R, RD, RDD, p_t),
     )
 
 

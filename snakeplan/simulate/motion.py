@@ -8,8 +8,9 @@ gait family, measured by :func:`classify` with the named :class:`FamilyTolerance
 from __future__ import annotations
 
 import math
-
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -163,10 +164,9 @@ class Motion:
     tolerance : float or None
         The integrator's relative (= absolute) tolerance that held (:func:`evaluate` sets it;
         with ``rtol`` and ``atol`` given apart, the relative one).
-    tau : (n, m) ndarray or None
-        The torque each base joint applies at the samples (N m):
-        :func:`snakeplan.mechanics.joint_torques` of the base curve and p (the same on both
-        models, whose p agree).
+    torques : callable or None
+        () -> (n, m) ndarray: computes :attr:`tau` on first use (evaluate sets it; a motion
+        whose torques nobody asks for, as the planner's re-simulations, does not pay for them).
     """
 
     system: str
@@ -189,7 +189,16 @@ class Motion:
     family_tol: FamilyTolerances = field(default=DEFAULT_FAMILY_TOL)
     constraint_residual: float = 0.0
     tolerance: float | None = None
-    tau: np.ndarray | None = None
+    torques: Callable | None = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def tau(self) -> np.ndarray | None:
+        """Torque each base joint applies at the samples, (n, m) N m (None without ``torques``).
+
+        :func:`snakeplan.mechanics.joint_torques` of the base curve and p (the same on both
+        models, whose p agree), computed on first use.
+        """
+        return None if self.torques is None else self.torques()
 
     @property
     def power(self) -> np.ndarray:

@@ -15,7 +15,6 @@ import numpy as np
 
 from ..errors import InputError, SingularConfigurationError
 
-
 #: Regularity of K (|det K| / product of its row norms) at or below which a configuration
 #: counts as singular.
 SINGULAR_REGULARITY = 1e-6
