@@ -397,25 +397,24 @@ def parse_json(text: str, source, schema: str) -> dict:
     """
     from . import bounds  # (read at the call: tests lower the bound)
 
-    path = source
     size = len(text.encode("utf-8", "surrogatepass"))
     if size > MAX_FILE_BYTES:
-        raise input_error(path, None, f"is {size} bytes; snakeplan reads at most {MAX_FILE_BYTES}")
+        raise input_error(source, None, f"is {size} bytes; snakeplan reads at most {MAX_FILE_BYTES}")
     containers = text.count("{") + text.count("[")  # an over-count (brackets in strings): never less
     if containers > bounds.MAX_JSON_CONTAINERS:
-        raise input_error(path, None, f"holds {containers} tables and lists ('{{' and '['); a snakeplan file "
+        raise input_error(source, None, f"holds {containers} tables and lists ('{{' and '['); a snakeplan file "
                                       f"holds at most {bounds.MAX_JSON_CONTAINERS}")
     try:
         data = json.loads(text, parse_constant=_refuse_constant, object_pairs_hook=_unique_keys)
     except RecursionError:  # the C scanner recurses once per level: a deep file ends here
-        raise input_error(path, None, f"nested deeper than {MAX_JSON_DEPTH} levels") from None
+        raise input_error(source, None, f"nested deeper than {MAX_JSON_DEPTH} levels") from None
     except (json.JSONDecodeError, ValueError) as exc:
-        raise input_error(path, None, f"not valid JSON ({exc})") from None
+        raise input_error(source, None, f"not valid JSON ({exc})") from None
     if _depth(data) > MAX_JSON_DEPTH:
-        raise input_error(path, None, f"nested deeper than {MAX_JSON_DEPTH} levels")
+        raise input_error(source, None, f"nested deeper than {MAX_JSON_DEPTH} levels")
     found = data.get("schema") if isinstance(data, dict) else None
     if found != schema:
-        raise input_error(path, None, f"schema {found!r} is not {schema!r}")
+        raise input_error(source, None, f"schema {found!r} is not {schema!r}")
     return data
 
 
