@@ -130,7 +130,7 @@ def test_malformed_files_name_file_key_and_reason(tmp_path, edit, pattern):
 
 
 def test_unknown_problem_names_list_the_valid_ones():
-    with pytest.raises(sp.InputError, match="unknown problem .vis-x.; valid: custom-unequal-snake-x, snakeboard-forward"):
+    with pytest.raises(sp.InputError, match="unknown problem .vis-x.; valid: custom-unequal-snake-x, four-link-x, snakeboard-efficient-forward, snakeboard-forward"):
         sp.load_problem("vis-x")
     with pytest.raises(sp.InputError, match="no such problem file"):
         sp.load_problem("missing.toml")

@@ -18,6 +18,7 @@ import numpy as np
 from ..gaits import hermite_coefficients
 from .compiled import compile_functions
 from .compiled import enabled as compiled_enabled
+from .energy import energy_hessian
 
 
 def mapped_nlp(tr) -> dict:
@@ -114,7 +115,10 @@ def derivative_functions(tr) -> dict:
     # L_xx from the rows not affine in (x, a) alone: most of G is collocation, continuity
     # and limits, and differentiating it twice costs more than all the rest
     nonlinear = np.flatnonzero(~np.concatenate(tr.g_linear)) if tr.g_linear else np.zeros(0, int)
-    L_nl = lam_f * f + ca.dot(lam_g[nonlinear.tolist()], G[nonlinear.tolist()])
+    # the energy rows and effort get their Hessian point by point (energy_hessian)
+    nonlinear = np.setdiff1d(nonlinear, _energy_row_indices(tr))
+    f_nl = getattr(tr, "f_without_energy", f)
+    L_nl = lam_f * f_nl + ca.dot(lam_g[nonlinear.tolist()], G[nonlinear.tolist()])
     Gx, Ga, Lxx = ca.jacobian(G, x), ca.jacobian(G, a), ca.hessian(L_nl, x)[0]
     xa = ca.vertcat(x, a)
     # (the parameters p may enter anywhere: they are constants during a solve)
@@ -212,11 +216,21 @@ def derivative_functions(tr) -> dict:
     nus = ca.horzcat(*[ca.mtimes(ca.DM(M[j]), MU) for j in range(tr.d)])
     Hnz = ca.vec(Hp_fn.map(n_pts)(pts, nus))
     H = ca.MX(h_sp, ca.mtimes(S, ca.vertcat(Hnz, Lxx_fn(xm, lfm, lgm, pm))))
+    H_energy = energy_hessian(tr, xm, pm, lfm, lgm)
+    if H_energy is not None:
+        H = H + H_energy
     return {
         "jac_g": ca.Function("jac_g", [xm, pm], [g_m, J], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [H], ["x", "p", "lam_f", "lam_g"],
                                 ["triu_hess_gamma_x_x"]),
     }
+
+
+def _energy_row_indices(tr) -> np.ndarray:
+    """Return the rows of the torque, power and work groups (empty without them)."""
+    names = ("torque limits", "power limit", "work budget")
+    out = [np.arange(g.start, g.stop) for g in tr.groups if g.name in names]
+    return np.concatenate(out) if out else np.zeros(0, int)
 
 
 def _point_function(tr):

@@ -267,7 +267,11 @@ class ProblemRows:
         else:
             f += ca.sumsqr(self._param_sym["sqrt_weights"] * (pose - self._param_sym["target"]))
         if obj.effort > 0:
-            f += self._param_sym["effort"] * self.effort_expression() / self.T
+            if obj.effort_kind == "accel":
+                f += self._param_sym["effort"] * self.effort_expression() / self.T
+            else:  # the joint torques' or the positive work's (snakeplan.ocp.energy)
+                self.f_without_energy = f  # its Hessian is assembled point by point
+                f = f + self._param_sym["effort"] * self.energy_effort()
         for cost in p.costs:
             if cost.where == "end":
                 f += cost.weight * _scalar(cost.fn(self._end_signals()), cost.name)

@@ -36,6 +36,7 @@ from ..errors import InputError
 from ..gaits import hermite_coefficients
 from .collocation import _integration_matrices, collocation_coefficients
 from .derivatives import derivative_functions
+from .energy import EnergyRows
 from .iterate import Iterates
 from .points import PathPoints
 from .rows import ProblemRows
@@ -61,7 +62,7 @@ class Group:
     stop: int
 
 
-class Transcription(PathPoints, Iterates, ProblemRows):
+class Transcription(PathPoints, Iterates, ProblemRows, EnergyRows):
     """The NLP of a :class:`~snakeplan.schema.problem.Problem` on a built system.
 
     The variables are the base curve's knots and the core fiber states at every node; the
@@ -185,6 +186,7 @@ class Transcription(PathPoints, Iterates, ProblemRows):
         self._collocation()
         self._family_constraints()
         self._limits()
+        self._energy_limits()
         f = self._objective()
         self._custom_constraints()
         self.x = x

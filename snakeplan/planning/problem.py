@@ -115,6 +115,13 @@ class PlanProblem:
         InputError
             If a field is not valid (see the class docstring).
         """
+        lim, obj = self.base.limits, self.base.objective
+        energy = [f"limits.{k}" for k in ("torque", "power", "work") if getattr(lim, k) is not None]
+        energy += ["objective.effort_kind"] if obj.effort_kind != "accel" else []
+        if energy:
+            # the planner's steady phases and joint refinement hold only the base-curve limits
+            raise InputError(f"plan problems do not take {', '.join(energy)}: torque, power and work limits "
+                             "and the torque and work efforts are for gait problems (snakeplan solve)")
         for key in ("goal", "start"):
             v = getattr(self, key)
             try:

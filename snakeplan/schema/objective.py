@@ -20,10 +20,15 @@ from dataclasses import dataclass
 from ..errors import InputError, shown
 from .values import (
     BOX_BOUNDS,
+    EFFORT_KINDS,
     MAX_MARGIN,
+    MAX_POWER,
     MAX_RHO,
     MAX_WEIGHT,
+    MAX_SMOOTHING,
+    MAX_WORK,
     MAXIMIZE,
+    MIN_SMOOTHING,
     as_numbers,
     box_bounds,
     check_box,
@@ -57,18 +62,29 @@ class Objective:
     per_cycle : bool
         Maximize the displacement per cycle (True) or over all cycles.
     effort : float
-        Weight of (1/T) integral |rddot|^2 dt over one period ((rad/s^2)^2), in
-        [0, MAX_WEIGHT] = [0, 1e6]; default 0.01. Besides making optima well posed it keeps
-        the optimizer from exploiting the discretisation: with effort 0, "maximize x" finds
-        knot-scale wiggles the collocation mispredicts (3e-3 at N = 40, not shrinking with N);
-        with 0.1 the error is 2e-5 at N = 40.
+        Weight of the effort term, in [0, MAX_WEIGHT] = [0, 1e6]; default 0.01. Besides
+        making optima well posed it keeps the optimizer from exploiting the discretisation:
+        with effort 0, "maximize x" finds knot-scale wiggles the collocation mispredicts
+        (3e-3 at N = 40, not shrinking with N); with 0.1 the error is 2e-5 at N = 40.
+    effort_kind : str
+        What the effort term measures over one period T: ``"accel"`` (the default), (1/T)
+        integral |rddot|^2 dt ((rad/s^2)^2); ``"torque"``, (1/T) integral |tau|^2 dt
+        ((N m)^2), the joint torques of the reduced model; ``"work"``, the positive
+        mechanical work per cycle (J), smoothed by ``work_smoothing``.
+    work_smoothing : float
+        eps (W) of the smooth positive part (x + sqrt(x^2 + eps^2)) / 2 the NLP integrates
+        for the positive work (effort_kind ``"work"`` and ``limits.work``), in
+        [1e-6, 1e3]; default 0.01. The smoothed work per cycle exceeds the exact one by at
+        most m T eps / 2 (0.063 J for two joints at T = 2 pi); smaller values are closer to
+        the kink IPOPT must cross (on the snakeboard's forward gait 1e-3 W took more than
+        3000 iterations where 0.01 W took 77).
 
     Raises
     ------
     InputError
         When both ``maximize`` and ``target`` are given, ``maximize`` is not one of x, y,
         theta (optionally negated), ``target`` is not three finite numbers, ``target_mode``
-        is unknown, or ``effort`` or ``target_weights`` is not finite or out of its range.
+        or ``effort_kind`` is unknown, or ``effort`` or ``target_weights`` is not finite or out of its range.
     """
 
     maximize: str | None = None
@@ -77,6 +93,8 @@ class Objective:
     target_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
     per_cycle: bool = True
     effort: float = 0.01
+    effort_kind: str = "accel"
+    work_smoothing: float = 0.01
 
     def __post_init__(self):
         """Check the fields and store them converted (see the class's Raises)."""
@@ -94,6 +112,11 @@ class Objective:
         if self.target_mode not in ("equality", "least_squares"):
             raise InputError(f"objective target_mode must be 'equality' or 'least_squares', got {shown(self.target_mode)}")
         check_real(self.effort, "objective effort", 0.0, MAX_WEIGHT)
+        if self.effort_kind not in EFFORT_KINDS:
+            raise InputError(f"objective effort_kind must be one of {', '.join(EFFORT_KINDS)}, "
+                             f"got {shown(self.effort_kind)}")
+        object.__setattr__(self, "work_smoothing", check_real(self.work_smoothing, "objective work_smoothing",
+                                                              MIN_SMOOTHING, MAX_SMOOTHING, "W"))
         w = as_numbers(self.target_weights, 3)
         if w is None or not all(math.isfinite(v) and 0.0 <= v <= MAX_WEIGHT for v in w):
             raise InputError(f"objective target_weights must be three finite numbers in [0, {MAX_WEIGHT:g}], "
@@ -143,13 +166,24 @@ class Limits:
         keeps out of none. Default 0.2.
     rho_max : float or None
         Bound on |rho| at the collocation points, in (0, 1e6]; None (the default): no bound.
+    torque : (low, high), ((low, high), ...) or None
+        Box on the joint torques (N m; N for a prismatic base variable) the reduced model
+        gives at the collocation points, one pair for every joint or one per joint; within
+        [-1e6, 1e6]. None (the default): no bound.
+    power : float or None
+        Bound on the magnitude of the total mechanical power sum_i tau_i rdot_i (W) at the
+        collocation points, in (0, 1e9]; None (the default): no bound.
+    work : float or None
+        Budget of positive mechanical work per cycle (J), in (0, 1e9]: the smoothed positive
+        work (an upper bound of the exact one) is held below it. None (the default): no
+        budget.
 
     Raises
     ------
     InputError
         When a box is not a pair (or pairs) of finite numbers with low < high within its
         bound, has more than MAX_ROBOT_ITEMS pairs, ``alpha`` or ``alpha_dot`` is None, or
-        ``singularity_margin`` or ``rho_max`` is out of its range.
+        ``singularity_margin``, ``rho_max``, ``power`` or ``work`` is out of its range.
     """
 
     alpha: tuple[float, float] = (-1.2, 1.2)
@@ -157,6 +191,9 @@ class Limits:
     alpha_ddot: tuple[float, float] | None = None
     singularity_margin: float = 0.2
     rho_max: float | None = None
+    torque: tuple[float, float] | None = None
+    power: float | None = None
+    work: float | None = None
 
     def __post_init__(self):
         """Check the boxes and bounds and store them converted (see the class's Raises)."""
@@ -167,6 +204,10 @@ class Limits:
         check_real(self.singularity_margin, "limits.singularity_margin", 0.0, MAX_MARGIN, "rad")
         if self.rho_max is not None:
             check_real(self.rho_max, "limits.rho_max", 0.0, MAX_RHO, open_low=True)
+        if self.power is not None:
+            object.__setattr__(self, "power", check_real(self.power, "limits.power", 0.0, MAX_POWER, "W", open_low=True))
+        if self.work is not None:
+            object.__setattr__(self, "work", check_real(self.work, "limits.work", 0.0, MAX_WORK, "J", open_low=True))
 
     def bounds(self, key: str, m: int):
         """Return the bounds (low, high) of the box ``key`` for a base of m variables.
@@ -174,7 +215,8 @@ class Limits:
         Parameters
         ----------
         key : str
-            ``"alpha"`` (rad), ``"alpha_dot"`` (rad/s) or ``"alpha_ddot"`` (rad/s^2).
+            ``"alpha"`` (rad), ``"alpha_dot"`` (rad/s), ``"alpha_ddot"`` (rad/s^2) or
+            ``"torque"`` (N m).
         m : int
             Number of base variables of the system.
 
@@ -182,7 +224,7 @@ class Limits:
         -------
         tuple of two (m,) ndarray, or None
             (low, high) of every base variable, in the box's unit; None for an unset
-            alpha_ddot.
+            alpha_ddot or torque.
 
         Raises
         ------

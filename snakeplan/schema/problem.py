@@ -24,6 +24,7 @@ from ..errors import InputError, shown
 from .ipopt import check_ipopt_options
 from .objective import CustomConstraint, CustomCost, Limits, Objective
 from .values import (
+    BOX_BOUNDS,
     FAMILIES,
     MAX_SEED,
     SCHEMES,
@@ -209,7 +210,7 @@ class Problem:
             system = robot_from_data(self.system, dict(self.robot), source=f"problem {shown(self.name)}")
         else:
             system = systems.get(self.system, self.params)
-        for key in ("alpha", "alpha_dot", "alpha_ddot"):  # per-joint boxes must match the base
+        for key in BOX_BOUNDS:  # per-joint boxes must match the base
             try:
                 self.limits.bounds(key, system.m)
             except InputError as exc:
@@ -240,10 +241,12 @@ class Problem:
         robot = json.dumps(self.robot, sort_keys=True) if self.robot is not None else None
         obj, lim = self.objective, self.limits
         objective = (obj.maximize, obj.per_cycle, obj.target is None,
-                     obj.target_mode if obj.target is not None else None, obj.effort > 0,
+                     obj.target_mode if obj.target is not None else None, obj.effort > 0, obj.effort_kind,
+                     obj.work_smoothing if (obj.effort_kind == "work" or lim.work is not None) else None,
                      obj.direction if self.family == "kinodynamic" else None)  # (the parts' sign and axis)
         margin = float(lim.singularity_margin)
-        limits = (lim.alpha_ddot is None, (tuple(np.ravel(lim.alpha)), margin) if margin > 0 else None)
+        limits = (lim.alpha_ddot is None, lim.torque is None, lim.power is None, lim.work is None,
+                  (tuple(np.ravel(lim.alpha)), margin) if margin > 0 else None)
         rest = None if self.rest_at is None else len(self.rest_at)
         return (type(self).__name__, self.system, tuple(sorted(self.params.items())), robot, self.family,
                 float(self.period), self.cycles, self.intervals, self.degree, self.scheme, objective, limits,
@@ -262,14 +265,15 @@ class Problem:
         tuple
             The class name, system, parameter names, robot (as sorted JSON), family,
             intervals, degree, scheme, cycles, retrace, steady, whether rest_at is set, the
-            target mode (``"max"`` when maximizing) and the number of custom constraints.
+            target mode (``"max"`` when maximizing), the number of custom constraints and
+            which of the torque, power and work limits are set (each adds rows).
         """
         return (type(self).__name__, self.system, tuple(sorted(self.params)),
                 json.dumps(self.robot, sort_keys=True) if self.robot is not None else None, self.family,
                 self.intervals, self.degree, self.scheme, self.cycles, self.retrace, self.steady,
                 self.rest_at is not None,
                 self.objective.target_mode if self.objective.target is not None else "max",
-                len(self.constraints))
+                len(self.constraints), self.limits.torque is None, self.limits.power is None, self.limits.work is None)
 
     def to_dict(self) -> dict:
         """Return the resolved problem as plain data, as solution and plan files embed it.

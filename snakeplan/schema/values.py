@@ -53,13 +53,26 @@ MAX_RATE = 1e3
 MAX_ACCELERATION = 1e6
 MAX_MARGIN = math.pi
 MAX_RHO = 1e6
+#: Joint torques up to 1e6 N m, power up to 1e9 W and work up to 1e9 J per cycle: far beyond
+#: any robot these models describe (the named problems' torques are a few N m), and well
+#: inside the float range once squared in an effort term.
+MAX_TORQUE = 1e6
+MAX_POWER = 1e9
+MAX_WORK = 1e9
+#: The effort measures of Objective.effort_kind: the base accelerations (rad/s^2), the joint
+#: torques (N m) or the positive mechanical work (J).
+EFFORT_KINDS = ("accel", "torque", "work")
+#: Range of the smoothing eps (W) of the positive work: below 1e-6 W the kink is as sharp as
+#: the unsmoothed one in double precision; above 1e3 W the smoothing dominates any robot here.
+MIN_SMOOTHING, MAX_SMOOTHING = 1e-6, 1e3
 #: Largest objective weight (effort, target_weights): beyond it the weighted term swamps
 #: every other one by more than the optimizer's precision.
 MAX_WEIGHT = 1e6
 #: Largest seed of the random starts (a signed 64-bit integer: every file and RNG holds it).
 MAX_SEED = 2**63 - 1
 #: Magnitude bound (and unit) of each box of :class:`Limits`.
-BOX_BOUNDS = {"alpha": (MAX_ANGLE, "rad"), "alpha_dot": (MAX_RATE, "rad/s"), "alpha_ddot": (MAX_ACCELERATION, "rad/s^2")}
+BOX_BOUNDS = {"alpha": (MAX_ANGLE, "rad"), "alpha_dot": (MAX_RATE, "rad/s"), "alpha_ddot": (MAX_ACCELERATION, "rad/s^2"),
+              "torque": (MAX_TORQUE, "N m")}
 
 
 

@@ -50,8 +50,12 @@ from ..bounds import (
 )
 from .plan import goal_structure, plan_structure
 from .reader import (
+    EFFORT_KINDS,
     MAX_ANGLE,
+    MAX_POWER,
     MAX_RATE,
+    MAX_TORQUE,
+    MAX_WORK,
     PLAN_FAMILIES,
     POSE,
     SEQUENCE,
@@ -72,7 +76,7 @@ MOTION_KEYS = ("objective", "period", "cycles", "family", "phases", "displacemen
 #: Largest |bound| of each limits box: as far as the stored curve may reach (the angle and
 #: rate bounds above; accelerations: MAX_RATE over the shortest period, 1e9 rad/s^2). A box
 #: wider than that constrains nothing a file can hold, and is refused as absurd.
-LIMIT_BOUNDS = {"alpha": MAX_ANGLE, "alpha_dot": MAX_RATE, "alpha_ddot": 1e9}
+LIMIT_BOUNDS = {"alpha": MAX_ANGLE, "alpha_dot": MAX_RATE, "alpha_ddot": 1e9, "torque": MAX_TORQUE}
 #: Longest solve a file may report (s): 1e7 s is 116 days.
 MAX_SOLVE_TIME = 1e7
 #: The only status of a success (Solution and planning.plan_to_dict set success only with it).
@@ -248,12 +252,17 @@ def _problem(rd, prob, plan_file):
     rd.series(v, key, length=3)
     rd.boolean(o, "per_cycle", "problem.objective")
     rd.number(o, "effort", "problem.objective", low=0.0)
+    rd.string(o, "effort_kind", "problem.objective", choices=EFFORT_KINDS, optional=True)
+    rd.number(o, "work_smoothing", "problem.objective", positive=True, optional=True)
     lim = rd.table(prob, "limits", "problem")
     for k, high in LIMIT_BOUNDS.items():
-        v, key = rd.get(lim, k, "problem.limits")
-        rd.box(v, key, nullable=k == "alpha_ddot", high=high)
+        # the torque box is newer than the format: a file without it has no torque limit
+        v, key = rd.get(lim, k, "problem.limits", optional=k == "torque")
+        rd.box(v, key, nullable=k in ("alpha_ddot", "torque"), high=high)
     rd.number(lim, "singularity_margin", "problem.limits", low=0.0)
     rd.number(lim, "rho_max", "problem.limits", positive=True, nullable=True)
+    rd.number(lim, "power", "problem.limits", positive=True, high=MAX_POWER, optional=True)
+    rd.number(lim, "work", "problem.limits", positive=True, high=MAX_WORK, optional=True)
     rd.table(prob, "solver", "problem")  # how the optimum was searched for: informational
     for k in ("constraints", "costs"):
         v, key = rd.get(prob, k, "problem")

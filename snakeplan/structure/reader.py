@@ -25,6 +25,13 @@ PLAN_FAMILIES = ("kinematic", "dynamic", "kinodynamic")
 #: integrator's initial state are finite (a knot of 1e308 made solve_ivp's y0 infinite).
 MAX_ANGLE = 1e3
 MAX_RATE = 1e6
+#: Largest |bound| of a stored torque box (N m), power bound (W) and work budget (J): the
+#: problem schema's own bounds (schema.values), which a file's problem was checked against.
+MAX_TORQUE = 1e6
+MAX_POWER = 1e9
+MAX_WORK = 1e9
+#: The effort measures a problem's objective may name (schema.values.EFFORT_KINDS).
+EFFORT_KINDS = ("accel", "torque", "work")
 
 
 class _Reader:

@@ -182,13 +182,14 @@ def _checks(rep, data, layout, system, path, against, tol, full_model) -> Verifi
     disp = _check_stored(rep, data, layout, sim, curve, tol)
     if energy.stores_torques(data, system.base_names):
         energy.check_torques(rep, data, system, sim, curve, tol)
+    energy_effort = None if plan else energy.check_energy_limits(rep, data, system, sim, curve, n_int, tol)
     pred = np.array([data["predicted"]["displacement"][k] for k in POSE], dtype=float)
     if plan:
         plans.check_predicted(rep, data, pred, disp)
     else:
         rep.add("predicted", float(np.max(np.abs(pred - disp))), tol.prediction,
                 detail="the NLP's displacement vs the re-simulation (snakeplan solve's tolerance)")
-    _check_objective(rep, data, curve, pred, tol, plan)
+    _check_objective(rep, data, curve, pred, tol, plan, energy_effort)
     if sim.full is not None:
         if not sim.full.success:
             rep.add("models", math.inf, tol.models, passed=False, detail=sim.full.message)
@@ -337,12 +338,15 @@ def _check_family(rep, data, prob, sim, tol):
     rep.add("family", worst, limit, passed=ok and label == measured, detail=detail)
 
 
-def _check_objective(rep, data, curve, pred, tol, plan):
+def _check_objective(rep, data, curve, pred, tol, plan, energy_effort=None):
     """Check the stored objective, recomputed as the NLP makes it (ocp.rows.ProblemRows._objective).
 
     The displacement term from the NLP's own displacement (``predicted``, itself checked
-    against the re-simulation) plus effort (1/T) integral |rddot|^2 over one period. A plan's
-    objective, and one with custom costs, are not recomputed (the check passes, saying so).
+    against the re-simulation) plus the effort: (1/T) integral |rddot|^2 over one period,
+    exactly, or the torque or work effort ``energy_effort`` recomputed on the dense
+    re-simulation (then the tolerance is ``energy_objective``: the NLP integrates its own
+    collocated torques by quadrature). A plan's objective, and one with custom costs, are not
+    recomputed (the check passes, saying so).
     """
     stored = float(data["objective"])
     prob = data["problem"]
@@ -359,9 +363,23 @@ def _check_objective(rep, data, curve, pred, tol, plan):
         f -= sgn * pred[i] / (C if o["per_cycle"] else 1)
     elif o["target_mode"] == "least_squares":
         f += float(np.sum(np.asarray(o["target_weights"], dtype=float) * (pred - np.asarray(o["target"])) ** 2))
-    f += float(o["effort"]) * effort(curve) / T
-    rep.add("objective", abs(stored - f) / max(1.0, abs(f)), tol.objective,
-            detail=f"recomputed {f:.12g} from the stored curve and predicted displacement (relative error)")
+    kind = o.get("effort_kind", "accel")
+    if kind == "accel":
+        f += float(o["effort"]) * effort(curve) / T
+        limit, source = tol.objective, "the stored curve"
+    else:
+        value, band = energy_effort
+        f += float(o["effort"]) * value
+        # a smoothed work effort lies in [f, f + effort * band]: its distance from that band
+        high = f + float(o["effort"]) * band
+        err = max(f - stored, stored - high, 0.0) / max(1.0, abs(f))
+        rep.add("objective", err, tol.energy_objective,
+                detail=f"recomputed {f:.12g} from the {kind} effort on the dense re-simulation and the predicted "
+                       f"displacement" + (f" (the smoothed work lies up to {high - f:.3g} above it)" if band else "")
+                       + "; relative distance")
+        return
+    rep.add("objective", abs(stored - f) / max(1.0, abs(f)), limit,
+            detail=f"recomputed {f:.12g} from {source} and the predicted displacement (relative error)")
 
 
 def _consistency(rep, data, system, tol, plan):

@@ -69,6 +69,14 @@ class VerifyTolerances:
         max(1, max abs(tau)) (default 1e-4).
     work : float
         Stored positive work vs the recomputed one, relative to max(1, work) (default 1e-4).
+    energy_limits : float
+        Excess of the dense re-simulation's torques, power or positive work per cycle over
+        limits.torque, limits.power or limits.work, relative to max(1, abs(bound)) (default
+        5e-3): the NLP holds them at nine times per interval of its collocated motion.
+    energy_objective : float
+        Stored vs recomputed objective of a torque or work effort, relative to max(1,
+        abs(objective)) (default 1e-3): the NLP's quadrature of its collocated torques
+        against the dense re-simulation's.
     feasibility : float
         The NLP's own residuals (``violations``) of a converged solve, absolute in each
         group's units: the level at which Solution.most_violated calls a group violated
@@ -105,6 +113,13 @@ class VerifyTolerances:
     # stored positive work vs the recomputed one, relative to max(1, work): the same
     # trapezoidal rule on the same samples, of torques that agree to ``torques``
     work: float = 1e-4
+    # excess of the re-simulated torques, power or positive work per cycle over limits.torque,
+    # limits.power or limits.work, relative to max(1, |bound|): the NLP holds them at nine
+    # times per interval of its collocated motion (snakeplan.ocp.energy.SAMPLES_PER_INTERVAL)
+    energy_limits: float = 5e-3
+    # stored vs recomputed objective of a torque or work effort, relative to max(1, |f|): the
+    # NLP's quadrature of its collocated torques against the dense re-simulation's
+    energy_objective: float = 1e-3
     # the NLP's own residuals (``violations``) of a converged solve, absolute in each group's
     # units: the level at which Solution.most_violated calls a group violated
     feasibility: float = FEASIBILITY_TOL
