@@ -64,10 +64,12 @@ class SingularConfiguration:
     dimension: int
 
 
-def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[SingularConfiguration]:
+def singular_configurations(system, grid: int = 25, tol: float = 1e-10,
+                            region=None) -> list[SingularConfiguration]:
     """Find the singular configurations in the system's base box numerically.
 
-    Seeds on a ``grid``^m lattice where rcond(K) is small are refined together by
+    Seeds on a ``grid``^m lattice (those in ``region`` if given) where rcond(K) is small are
+    refined together by
     Gauss-Newton on the k x k minors of omega_xi (least-norm steps, so seeds on a curve of
     singular configurations land on the curve); converged points (all minors < tol,
     relative) are merged within MERGE_RADIUS = 1e-4 rad (across the faces of a box that is
@@ -85,13 +87,19 @@ def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[
         Seeds per base variable; those where rcond(K) < 0.25 are refined.
     tol : float
         Largest minor (relative to the minors' typical size) of a converged point.
+    region : pair of (m,) array_like, optional
+        Lower and upper corners of a box: only the lattice's seeds in it (or, along a
+        coordinate that is an angle on a circle, in one of its 2 pi images) are refined, so
+        the points found are those near it. Default: the whole base box.
 
     Returns
     -------
     list of SingularConfiguration
         Sorted by coordinates; empty for a purely mechanical system.
     """
-    key = (grid, tol)
+    region = None if region is None else tuple(tuple(float(v) for v in np.broadcast_to(c, (system.m,)))
+                                               for c in region)
+    key = (grid, tol, region)
     cache = system.__dict__.setdefault("_singular_cache", {})
     if key in cache:
         return cache[key]
@@ -113,6 +121,8 @@ def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[
 
     axes = [np.linspace(lo[i], hi[i], grid) for i in range(system.m)]
     seeds = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, system.m)
+    if region is not None:
+        seeds = seeds[_in_region(seeds, np.array(region[0]), np.array(region[1]), circle)]
     r = seeds[rcond_K(system, seeds) < 0.25]
     # scale the minors by their typical size so that tol is relative
     typical = np.abs(_map(fn, system.generic_points(5))).max()
@@ -125,7 +135,7 @@ def singular_configurations(system, grid: int = 25, tol: float = 1e-10) -> list[
         ok = np.flatnonzero(residual < tol)
         ok = ok[_cluster_representatives(r[ok], residual[ok], period)]
         found = list(r[ok])
-        dims = [_local_dimension(fn, x, Jx, typical, into_box, tol) for x, Jx in zip(r[ok], J[ok])]
+        dims = [int(d) for d in _local_dimensions(fn, r[ok], J[ok], typical, into_box, tol)]
     order = np.lexsort(np.array(found).T[::-1]) if found else []
     result = [SingularConfiguration(tuple(float(v) for v in found[i]), dims[i]) for i in order]
     cache[key] = result
@@ -144,48 +154,69 @@ def _minors(fn, r, typical):
     return phi, J
 
 
+def _in_region(seeds, low, high, circle) -> np.ndarray:
+    """Tell which seeds (n, m) lie in the box [low, high] (on a circle coordinate: an image of it)."""
+    inside = (seeds >= low) & (seeds <= high)
+    # an angle on a circle is in the box when one of its 2 pi images is
+    wrapped = np.mod(seeds - low, 2 * np.pi) <= high - low
+    return np.where(circle, wrapped, inside).all(axis=1)
+
+
 def _gauss_newton(fn, r, typical, into_box, iterations: int = 60):
     """Run Gauss-Newton on the minors with least-norm steps.
 
-    A point near a curve of singular configurations lands on the curve, not along it.
+    A point near a curve of singular configurations lands on the curve, not along it. Each
+    point stops once its step is below 1e-15 rad (the others go on): the points are
+    independent, and most of a large batch of seeds converges in a few steps.
     """
+    r = np.array(r, dtype=float)
+    active = np.arange(r.shape[0])
     for _ in range(iterations):
-        if r.shape[0] == 0:
+        if active.size == 0:
             break
-        phi, J = _minors(fn, r, typical)
+        phi, J = _minors(fn, r[active], typical)
         step = np.einsum("nmq,nq->nm", np.linalg.pinv(J, rcond=1e-12), phi)
-        r = into_box(r - step)
-        if np.max(np.abs(step)) < 1e-15:
-            break
+        r[active] = into_box(r[active] - step)
+        active = active[np.max(np.abs(step), axis=1) >= 1e-15]
     return r
 
 
 #: Step (rad) along a null direction of the minors' Jacobian at which a singular set that
-#: extends that way is told from a degenerate isolated point (see _local_dimension).
+#: extends that way is told from a degenerate isolated point (see _local_dimensions).
 PROBE_STEP = 1e-2
 
 
-def _local_dimension(fn, r, J, typical, into_box, tol) -> int:
-    """Return the dimension of the singular set through ``r``.
+def _local_dimensions(fn, r, J, typical, into_box, tol) -> np.ndarray:
+    """Return the dimension of the singular set through each point of ``r`` (n, m).
 
-    It is the number of null directions of the minors' Jacobian J (q, m) along which the set
+    It is the number of null directions of the minors' Jacobian J (n, q, m) along which the set
     extends. The rank alone overstates it at a
     degenerate isolated point, where J loses rank too (the VIS at L = R = 1 has one at
     (-pi, -pi): J of rank 1, the set a point). So from PROBE_STEP along each null direction
     Gauss-Newton goes back to the set: it lands about PROBE_STEP away where the set extends,
-    and back on ``r`` where it is a point.
+    and back on the point where it is a point. The probes of all points go through one
+    Gauss-Newton run (a curve in a base of m = 3 yields hundreds of points).
     """
-    sv, vt = np.linalg.svd(J)[1:]
-    rank = int(np.sum(sv > 1e-8 * max(float(sv.max(initial=0.0)), 1e-300)))
-    null = vt[rank:]
-    if null.shape[0] == 0:
-        return 0
-    probes = np.concatenate([r + PROBE_STEP * null, r - PROBE_STEP * null])
-    back = _gauss_newton(fn, into_box(probes), typical, into_box)
+    dims = np.zeros(r.shape[0], dtype=int)
+    probes, owner, direction = [], [], []
+    for i, (x, Jx) in enumerate(zip(r, J)):
+        sv, vt = np.linalg.svd(Jx)[1:]
+        rank = int(np.sum(sv > 1e-8 * max(float(sv.max(initial=0.0)), 1e-300)))
+        for j, v in enumerate(vt[rank:]):
+            probes += [x + PROBE_STEP * v, x - PROBE_STEP * v]
+            owner += [i, i]
+            direction += [j, j]
+    if not probes:
+        return dims
+    owner, direction = np.array(owner), np.array(direction)
+    back = _gauss_newton(fn, into_box(np.array(probes)), typical, into_box)
     phi, _ = _minors(fn, back, typical)
-    away = np.linalg.norm(back - r, axis=1) > PROBE_STEP / 2
+    away = np.linalg.norm(back - r[owner], axis=1) > PROBE_STEP / 2
     extends = (np.max(np.abs(phi), axis=1) < tol) & away
-    return int(np.sum(extends.reshape(2, -1).any(axis=0)))
+    # a null direction counts once, whether the set extends on one side of the point or both
+    for i, j in set(zip(owner[extends].tolist(), direction[extends].tolist())):
+        dims[i] += 1
+    return dims
 
 
 #: Converged points closer than this (rad, on the torus where the box is one turn) are one
@@ -222,7 +253,8 @@ def keep_out_points(system, margin: float, lo: float, hi: float) -> np.ndarray:
     Isolated points are kept as found. Where the singular set is a curve (e.g. the
     snakeboard's phi = +-pi/2, the wheeled snake's alpha1 = -alpha2), it is re-sampled on a
     seed grid fine enough that the discs around the samples cover a tube of radius
-    >= 0.97 margin around the curve, and thinned to about margin / 4 apart.
+    >= 0.97 margin around the curve (seeds within 3 margins of the box only), and thinned to
+    about margin / 4 apart.
 
     Parameters
     ----------
@@ -242,7 +274,13 @@ def keep_out_points(system, margin: float, lo: float, hi: float) -> np.ndarray:
     curves = margin > 0 and any(sc.dimension > 0 for sc in found)
     if curves:
         width = max(b[1] - b[0] for b in system.base_bounds)
-        found = singular_configurations(system, grid=int(min(256, np.ceil(width / (margin / 2)) + 1)))
+        # only the lattice's seeds within 3 margins of the box are refined: the whole lattice
+        # has grid^m points (79507 for four-link-x, m = 3: 25 s), and the points that seeds
+        # farther out find near the box, nearer seeds find too (measured: the same keep-out
+        # points for the snakeboard and the wheeled snake, to 1e-9; for four-link-x within
+        # 0.013 rad). The lattice's spacing stays that of the whole base box.
+        found = singular_configurations(system, grid=int(min(256, np.ceil(width / (margin / 2)) + 1)),
+                                        region=(np.full(system.m, lo - 3 * margin), np.full(system.m, hi + 3 * margin)))
     shifts = np.array(np.meshgrid(*[[-2 * np.pi, 0.0, 2 * np.pi]] * system.m)).T.reshape(-1, system.m)
     pts: list[np.ndarray] = []
     for sc in found:

@@ -36,9 +36,15 @@ def base_label(system, i: int) -> str:
 
 
 def require_planar_base(system, what: str) -> None:
-    """Raise an InputError naming ``what`` unless the system's base is two-dimensional (m = 2)."""
+    """Raise an InputError naming ``what`` unless the system's base is two-dimensional (m = 2).
+
+    The message is one line with the reason: these pictures shade a function over the plane
+    of the two base variables, which a base of m != 2 variables does not have.
+    """
     if system.m != 2:
-        raise InputError(f"{what} is drawn over a two-dimensional base; {system.name} has m = {system.m}")
+        names = ", ".join(system.base_names)
+        raise InputError(f"cannot draw {what}: these pictures are for two base variables, and {system.name} "
+                         f"has {system.m} ({names})")
 
 
 def signed_mesh(ax, R1, R2, Z):
