@@ -150,7 +150,7 @@ def test_gait_figure_panels_and_numbers(vis):
     m = sp.evaluate(vis, sp.gaits.table1("kinodynamic-1"), cycles=2)
     fig = plot.gait(vis, m, grid=21)
     byid = {ax.get_gid(): ax for ax in fig.axes if ax.get_gid()}
-    assert set(byid) == {"curve", "r", "rho", "xi", "phases"}
+    assert set(byid) == {"curve", "r", "rho", "xi", "phases", "tau", "power"}
     assert plot.main_direction(m) == 0  # kinodynamic-1 moves along x
     assert byid["curve"].get_title().startswith("gait over F1 (x)")
     gait_line = [ln for ln in byid["curve"].lines if ln.get_gid() == "gait"][0]

@@ -210,7 +210,7 @@ def _cmd_sweep(args) -> int:
 
     picture = args.plot or str(res.directory / "sweep.png")
     try:
-        plot.save_figure(plot.sweep(*load_sweep(res.directory)), picture)
+        plot.save_figure(plot.sweep(*load_sweep(res.directory), pareto=args.pareto), picture)
         print(f"  wrote {picture}")
     except (InputError, SnakeplanError) as exc:  # the sweep's results and exit code stand
         print(f"snakeplan: warning: no picture of the sweep ({exc})", file=sys.stderr)

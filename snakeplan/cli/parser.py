@@ -35,6 +35,10 @@ class _Parser(argparse.ArgumentParser):
 _FORCE_HELP = ("replace a symbolic link or a file of another kind at an output path, or write into a device "
                "in place (the input file and directories are never replaced)")
 
+_PARETO_HELP = ("draw the Pareto picture: the objective's measure against the positive work per cycle (J), by "
+                "family, the non-dominated front joined, failed points left out (default: exactly when the only "
+                "varied key is limits.work; --no-pareto: the picture over the grid)")
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of the ``snakeplan`` command, with its subcommands.
 
@@ -146,6 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-verify", action="store_true", help="skip the independent verification of each point")
     p.add_argument("--jit", action="store_true", help="compile each point's derivatives (pays off for long solves)")
     p.add_argument("--plot", metavar="FILE.png", help="picture of the sweep (default DIR/sweep.png)")
+    p.add_argument("--pareto", action=argparse.BooleanOptionalAction, default=None, help=_PARETO_HELP)
     p.add_argument("--quiet", action="store_true", help="no per-point progress")
     p.set_defaults(func=_cmd_sweep)
 
@@ -163,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--direction", choices=("x", "y", "theta"), help="gait: whose height function is drawn")
     p.add_argument("--animate", metavar="FILE.gif", help="motion: also write an animated GIF")
     p.add_argument("--frames", type=int, default=60, help="frames of the animation (default 60)")
+    p.add_argument("--pareto", action=argparse.BooleanOptionalAction, default=None, help="sweep: " + _PARETO_HELP)
     p.add_argument("-o", "--output", help="picture file (default KIND[-TARGET].png)")
     p.add_argument("--force", action="store_true", help=_FORCE_HELP)
     p.set_defaults(func=_cmd_plot)

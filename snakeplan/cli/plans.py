@@ -228,6 +228,8 @@ def _cmd_plot(args) -> int:
         raise InputError("`plot plan` draws one plan file (written by `snakeplan plan`)")
     if args.kind == "sweep" and n != 1:
         raise InputError("`plot sweep` draws one sweep folder (written by `snakeplan sweep`)")
+    if args.pareto is not None and args.kind != "sweep":
+        raise InputError("--pareto and --no-pareto choose the picture of `plot sweep`")
     stem = args.kind + (f"-{os.path.splitext(os.path.basename(os.path.normpath(args.targets[0])))[0]}" if n else "")
     out = args.output or f"{stem}.png"
     plot.check_picture_path(out)  # before any work: a bad name should cost nothing
@@ -244,7 +246,8 @@ def _cmd_plot(args) -> int:
     if args.kind == "sweep":
         from ..sweep import load_sweep
 
-        plot.save_figure(plot.sweep(*load_sweep(args.targets[0])), out, force=args.force, inputs=inputs)
+        plot.save_figure(plot.sweep(*load_sweep(args.targets[0]), pareto=args.pareto), out, force=args.force,
+                         inputs=inputs)
         print(f"wrote {out}")
         return 0
     if args.kind == "plan":

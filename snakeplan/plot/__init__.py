@@ -6,9 +6,11 @@ Kinds (the ``snakeplan plot KIND`` names):
 ``gamma``      the gamma functions G1..G3 (Fig. 2 d-f)
 ``delta-rho``  where Delta_rho < 0, and the two rho_dot = 0 direction fields (Fig. 3)
 ``motion``     the robot to scale at start and end and the trace of its origin (Fig. 4)
-``gait``       a gait over the height function of its main direction, with r, rho, xi, I_GEO, I_DYN
+``gait``       a gait over the height function of its main direction (two base variables; else a
+               note), with r, rho, xi, I_GEO, I_DYN, the joint torques and the power (work per cycle)
 ``plan``       a motion plan: its path, the robot at phase boundaries, obstacles and goal
-``sweep``      a sweep: the objective's measure over the grid, family markers, failed points
+``sweep``      a sweep: the objective's measure over the grid, family markers, failed points; or
+               its Pareto picture against the work per cycle (:mod:`snakeplan.plot.pareto`)
 
 Figures are created on the Agg canvas without pyplot, so nothing needs a display.
 """

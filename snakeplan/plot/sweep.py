@@ -1,7 +1,8 @@
 """The picture of a sweep: the objective's measure over the grid, family and failures marked.
 
 The objective's measure over the grid, the measured family as colour and marker, failed
-points marked (a line for one axis, a heat map for two).
+points marked (a line for one axis, a heat map for two); or, for a sweep over the work
+budget, the Pareto picture of :mod:`snakeplan.plot.pareto`.
 """
 
 from __future__ import annotations
@@ -106,13 +107,16 @@ def _heat(fig, ax, ax0, ax1, rows, label):
         ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=4, frameon=False)
 
 
-def sweep(manifest: dict, rows: list[dict]):
+def sweep(manifest: dict, rows: list[dict], *, pareto: bool | None = None):
     """Draw a sweep (``manifest, rows = snakeplan.sweep.load_sweep(folder)``).
 
     One axis: the objective's measure against the value, each point marked by its measured
     family (hollow: converged but not verified), failed points as red crosses on the baseline.
     Two axes: a heat map over the grid with family markers and red crosses. More axes: one
-    heat map of the first two per combination of the others (at most MAX_PANELS).
+    heat map of the first two per combination of the others (at most MAX_PANELS). The Pareto
+    picture instead (:func:`snakeplan.plot.pareto.pareto`: the objective's measure against the
+    positive work per cycle, the non-dominated front joined) for a sweep over the work budget
+    ``limits.work`` alone, or for any sweep with ``pareto=True``.
 
     Parameters
     ----------
@@ -122,25 +126,34 @@ def sweep(manifest: dict, rows: list[dict]):
     rows : list of dict
         The sweep table, one row per grid point in C order over the axes (the first axis
         varies slowest), with ``point``, ``status`` (solved, unverified, failed, pending),
-        ``family`` and ``motion`` (m or rad).
+        ``family``, ``motion`` (m or rad) and, for the Pareto picture, ``work_per_cycle`` (J).
+    pareto : bool, optional
+        Draw the Pareto picture (True) or the picture over the grid (False); default: the
+        Pareto picture exactly when the only varied key is ``limits.work``.
 
     Returns
     -------
     matplotlib.figure.Figure
-        One axes for one sweep axis, else one heat map per combination of the axes after the
-        first two; points carry the gid ``point:ID:FAMILY``, failed points ``failed``.
+        One axes for one sweep axis (or the Pareto picture), else one heat map per
+        combination of the axes after the first two; points carry the gid
+        ``point:ID:FAMILY``, failed points ``failed``.
 
     Raises
     ------
     InputError
-        The table's rows do not match the grid, or more than MAX_PANELS panels are needed.
+        The table's rows do not match the grid, more than MAX_PANELS panels are needed, or
+        (Pareto picture) no solved point has a work per cycle.
     """
+    from . import pareto as pictures  # (pareto draws with this module's family styles)
+
     axes = manifest["axes"]
     label = manifest.get("motion", "objective")
     name = manifest.get("problem", {}).get("name", "sweep")
     shape = [len(a["values"]) for a in axes]
     if len(rows) != int(np.prod(shape)):
         raise InputError(f"the sweep table has {len(rows)} rows for a grid of {int(np.prod(shape))} points")
+    if pictures.wants_pareto(manifest) if pareto is None else pareto:
+        return pictures.pareto(manifest, rows)
     n_fail = sum(r["status"] == "failed" for r in rows)
     title = f"{name}: {len(rows)} points, {n_fail} failed"
     if len(axes) == 1:

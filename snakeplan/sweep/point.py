@@ -105,13 +105,15 @@ def _warm_guess(warm: dict):
 
 def _measure(problem, data: dict | None) -> dict:
     """Return the table values of a solved point (None where there is no solution file)."""
-    out = {"family": None, "x": None, "y": None, "theta": None, "motion": None, "rho_max": None,
-           "I_geo": [None] * 3, "I_dyn": [None] * 3}
+    out = {"family": None, "x": None, "y": None, "theta": None, "motion": None, "work_per_cycle": None,
+           "rho_max": None, "I_geo": [None] * 3, "I_dyn": [None] * 3}
     if data is None:
         return out
     d = data["displacement"]
     out.update(family=data["family"], x=d["x"], y=d["y"], theta=d["theta"], rho_max=data["rho_max_abs"],
                I_geo=data["phases"]["I_geo"], I_dyn=data["phases"]["I_dyn"])
+    if data.get("work") is not None:  # the positive mechanical work over the stored motion (J)
+        out["work_per_cycle"] = float(data["work"]) / max(int(data["cycles"]), 1)
     obj = problem.objective
     disp = np.array([d["x"], d["y"], d["theta"]])
     scale = 1.0 / problem.cycles if (obj.per_cycle and problem.cycles > 1) else 1.0

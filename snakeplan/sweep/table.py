@@ -21,6 +21,8 @@ RESULT_COLUMNS = {
     "family": "measured gait family (kinematic, dynamic, kinodynamic, ...)",
     "motion": "the objective's measure: net displacement along the maximized direction (m or rad; "
               "per cycle if the objective is), or the distance to the target",
+    "work_per_cycle": "positive mechanical work per cycle (J): the solution's work (the integral of "
+                      "max(tau_i rdot_i, 0), summed over the joints) over its cycles",
     "x": "net displacement x over the cycles (m)",
     "y": "net displacement y (m)",
     "theta": "net rotation (rad)",
@@ -40,8 +42,8 @@ RESULT_COLUMNS = {
 }
 
 _INTS = {"iterations", "attempts"}
-_FLOATS = {"motion", "x", "y", "theta", "I_geo_x", "I_geo_y", "I_geo_theta", "I_dyn_x", "I_dyn_y", "I_dyn_theta",
-           "rho_max", "solve_time_s", "wall_time_s", "objective"}
+_FLOATS = {"motion", "work_per_cycle", "x", "y", "theta", "I_geo_x", "I_geo_y", "I_geo_theta", "I_dyn_x", "I_dyn_y",
+           "I_dyn_theta", "rho_max", "solve_time_s", "wall_time_s", "objective"}
 _DIRS = ("x", "y", "theta")
 
 
@@ -80,7 +82,7 @@ def row_from_result(result: dict, file: str | None) -> dict:
     row = {"point": result["id"], **result["values"]}
     row.update(
         status=result["status"], return_status=result["return_status"], verified=result.get("verified"),
-        family=result.get("family"), motion=result.get("motion"),
+        family=result.get("family"), motion=result.get("motion"), work_per_cycle=result.get("work_per_cycle"),
         x=result.get("x"), y=result.get("y"), theta=result.get("theta"),
         **{f"I_geo_{d}": v for d, v in zip(_DIRS, result.get("I_geo") or [None] * 3)},
         **{f"I_dyn_{d}": v for d, v in zip(_DIRS, result.get("I_dyn") or [None] * 3)},
