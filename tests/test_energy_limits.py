@@ -96,8 +96,9 @@ def test_the_smoothed_positive_part_exceeds_the_kink_by_at_most_half_eps(x, eps)
                  marks=pytest.mark.slow, id="kinematic torque effort"),
 ])
 def test_pointwise_energy_hessian_equals_casadis_hessian(family, limits, objective, rng):
-    """The energy rows' and efforts' Hessian is assembled point by point (ocp.energy.energy_hessian);
-    it equals CasADi's Hessian of the whole inlined Lagrangian."""
+    """The energy rows' Jacobian and the Hessian of the rows and efforts are assembled point by
+    point (ocp.energy.energy_jacobian, energy_hessian); they equal CasADi's derivatives of the
+    whole inlined NLP."""
     p = Problem(family=family, intervals=6, limits=limits, objective=objective)
     tr = Transcription(p, sp.systems.get(p.system))
     d = derivative_functions(tr)
@@ -109,6 +110,10 @@ def test_pointwise_energy_hessian_equals_casadis_hessian(family, limits, objecti
     H_ref = ca.Function("H", [tr.x, tr.P], [ca.triu(ca.hessian(L, tr.x)[0])])(x0, pv)
     H = d["hess_lag"](x0, pv, 0.7, lam)
     assert float(ca.mmax(ca.fabs(ca.densify(H) - ca.densify(H_ref)))) <= EXACT * max(1.0, float(ca.mmax(ca.fabs(H_ref))))
+    g, J = d["jac_g"](x0, pv)
+    J_ref = ca.Function("J", [tr.x, tr.P], [ca.jacobian(tr.nlp["g"], tr.x)])(x0, pv)
+    assert float(ca.mmax(ca.fabs(ca.densify(J) - ca.densify(J_ref)))) <= EXACT * max(1.0, float(ca.mmax(ca.fabs(J_ref))))
+    assert float(ca.mmax(ca.fabs(g - ca.Function("g", [tr.x, tr.P], [tr.nlp["g"]])(x0, pv)))) <= EXACT
 
 
 def test_the_nlps_torques_are_the_models_torques(rng):

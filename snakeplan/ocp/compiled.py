@@ -34,6 +34,10 @@ from ..files import cache_root, is_private
 
 #: Compiler flags: -O1 gives nearly all of -O2's speed (0.74 vs 0.73 ms) at 3/4 of its compile time.
 CFLAGS = ("-O1", "-fPIC", "-shared")
+#: Flags of large functions (the joint torques' point Hessian, 34 000 instructions for the
+#: variable inertia snakeboard): -O1 takes 39 s to compile it, -O0 3.5 s, and the -O0 code is
+#: still about 17 times faster than CasADi's virtual machine on it.
+LARGE_CFLAGS = ("-O0", "-fPIC", "-shared")
 
 _LOADED: dict[str, dict[str, ca.Function]] = {}
 _OVERRIDE: list[bool] = []
@@ -99,7 +103,7 @@ def _compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
 
 
-def compile_functions(functions: list[ca.Function]) -> list[ca.Function]:
+def compile_functions(functions: list[ca.Function], cflags: tuple = CFLAGS) -> list[ca.Function]:
     """Return the same functions, evaluated by compiled code (same names, inputs and outputs).
 
     All of them go into one shared library, built once per machine under :func:`cache_dir`
@@ -111,6 +115,9 @@ def compile_functions(functions: list[ca.Function]) -> list[ca.Function]:
     ----------
     functions : list of casadi.Function
         SX or MX functions with distinct names.
+    cflags : tuple of str
+        The compiler's flags (:data:`CFLAGS`; :data:`LARGE_CFLAGS` for large functions);
+        part of the cache key.
 
     Returns
     -------
@@ -126,16 +133,16 @@ def compile_functions(functions: list[ca.Function]) -> list[ca.Function]:
         gen.add(f)
     source = gen.dump()
     cc = _compiler()
-    key = hashlib.sha256("\0".join([source, cc, *CFLAGS, ca.__version__]).encode()).hexdigest()[:24]
+    key = hashlib.sha256("\0".join([source, cc, *cflags, ca.__version__]).encode()).hexdigest()[:24]
     try:
         lib = cache_dir() / f"points-{key}.so"
         if key not in _LOADED:
             if not _trusted(lib):
-                _build(source, lib, cc)
+                _build(source, lib, cc, cflags)
             try:
                 _LOADED[key] = {f.name(): ca.external(f.name(), str(lib)) for f in functions}
             except RuntimeError:  # a library that does not load (or lacks a function): rebuilt once
-                _build(source, lib, cc)
+                _build(source, lib, cc, cflags)
                 _LOADED[key] = {f.name(): ca.external(f.name(), str(lib)) for f in functions}
         return [_LOADED[key][f.name()] for f in functions]
     except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
@@ -165,7 +172,7 @@ def _trusted(lib: Path) -> bool:
         return False
 
 
-def _build(source: str, lib: Path, cc: str) -> None:
+def _build(source: str, lib: Path, cc: str, cflags: tuple = CFLAGS) -> None:
     """Compile into a temporary file beside ``lib`` and move it into place with its SHA-256.
 
     The move is atomic, so concurrent processes never load a half-written library. The folder
@@ -178,7 +185,7 @@ def _build(source: str, lib: Path, cc: str) -> None:
         src = Path(tmp) / "points.c"
         src.write_text(source)
         out = Path(tmp) / lib.name
-        subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"], check=True,
+        subprocess.run([cc, *cflags, str(src), "-o", str(out), "-lm"], check=True,
                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         os.chmod(out, 0o700)
         sums = Path(tmp) / lib.with_suffix(".sha256").name

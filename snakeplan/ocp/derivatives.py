@@ -18,7 +18,7 @@ import numpy as np
 from ..gaits import hermite_coefficients
 from .compiled import compile_functions
 from .compiled import enabled as compiled_enabled
-from .energy import energy_hessian
+from .energy import energy_hessian, energy_jacobian
 
 
 def mapped_nlp(tr) -> dict:
@@ -110,14 +110,18 @@ def derivative_functions(tr) -> dict:
     ng, nx = G.numel(), x.numel()
     lam_f = ca.SX.sym("lam_f")
     lam_g = ca.SX.sym("lam_g", ng)
-    L = lam_f * f + ca.dot(lam_g, G)
+    # the energy rows get their Jacobian and Hessian point by point (energy_jacobian,
+    # energy_hessian): here they are zeros, which CasADi differentiates for nothing
+    blocks = set(getattr(tr, "energy_blocks", ()))
+    if blocks:
+        G = ca.vertcat(*[ca.SX.zeros(g.numel()) if i in blocks else g for i, g in enumerate(tr._g)])
+    f_nl = getattr(tr, "f_without_energy", f)
+    L = lam_f * f_nl + ca.dot(lam_g, G)
     mu = ca.gradient(L, a)
     # L_xx from the rows not affine in (x, a) alone: most of G is collocation, continuity
     # and limits, and differentiating it twice costs more than all the rest
     nonlinear = np.flatnonzero(~np.concatenate(tr.g_linear)) if tr.g_linear else np.zeros(0, int)
-    # the energy rows and effort get their Hessian point by point (energy_hessian)
     nonlinear = np.setdiff1d(nonlinear, _energy_row_indices(tr))
-    f_nl = getattr(tr, "f_without_energy", f)
     L_nl = lam_f * f_nl + ca.dot(lam_g[nonlinear.tolist()], G[nonlinear.tolist()])
     Gx, Ga, Lxx = ca.jacobian(G, x), ca.jacobian(G, a), ca.hessian(L_nl, x)[0]
     xa = ca.vertcat(x, a)
@@ -199,7 +203,7 @@ def derivative_functions(tr) -> dict:
     lfm, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
     W = ca.reshape(xm[idx.ravel().tolist()], nw, nint)
     # g through the mapped interval function, like mapped_nlp (not the inlined graph)
-    g_m = ca.Function("G", [x, a, P], [G])(xm, ca.vec(tr.interval.map(nint)(W)), pm)
+    g_m = ca.Function("G", [x, a, P], [tr.G_xa])(xm, ca.vec(tr.interval.map(nint)(W)), pm)
     Gx_fn = ca.Function("Gx", [x, P], [Gx])
     if ca.depends_on(Ga, P):  # e.g. the kino-dynamic fraction weighs the phases
         Ga_m = ca.Function("Ga", [P], [Ga])(pm)
@@ -212,6 +216,10 @@ def derivative_functions(tr) -> dict:
     Jnz = ca.vec(Jp_fn.map(n_pts)(pts))
     A_x = ca.MX(ax_sp, ca.mtimes(SJ, ca.vertcat(Jnz, 1.0)))
     J = Gx_fn(xm, pm) + ca.mtimes(Ga_m, A_x)
+    e_rows, J_energy = energy_jacobian(tr, xm)
+    if J_energy is not None:
+        place = ca.DM.triplet(e_rows.tolist(), list(range(e_rows.size)), ca.DM.ones(e_rows.size), ng, e_rows.size)
+        J = J + ca.mtimes(place, J_energy)
     MU = ca.reshape(mu_fn(lfm, lgm, pm), n_out, nint)
     nus = ca.horzcat(*[ca.mtimes(ca.DM(M[j]), MU) for j in range(tr.d)])
     Hnz = ca.vec(Hp_fn.map(n_pts)(pts, nus))

@@ -29,6 +29,8 @@ import numpy as np
 
 from ..mechanics.torques import joint_torques
 from ..polynomials import lagrange_values
+from .compiled import LARGE_CFLAGS, compile_functions
+from .compiled import enabled as compiled_enabled
 
 #: Times per interval (uniform, both ends included, odd for Simpson's rule) at which
 #: limits.torque and limits.power are held and the work and torque efforts integrated. At the
@@ -155,6 +157,7 @@ class EnergyRows:
         """
         lim, m = self.problem.limits, self.m
         self.energy_rows = {}
+        self.energy_blocks = []  # their blocks of _g: their Jacobian is assembled point by point
         if lim.torque is None and lim.power is None and lim.work is None:
             return
         pts = self._energy_samples()
@@ -165,13 +168,16 @@ class EnergyRows:
                 a, b = P.limits.bounds("torque", m)
                 return np.tile(a, n), np.tile(b, n)
             rows["torque"] = self._ng
+            self.energy_blocks.append(len(self._g))
             self._add("torque limits", ca.vertcat(*[tau for _, tau, _ in pts]), torque_box)
         if lim.power is not None:
             rows["power"] = self._ng
+            self.energy_blocks.append(len(self._g))
             self._add("power limit", ca.vertcat(*[ca.sum1(pw) for _, _, pw in pts]),
                       lambda P: (-P.limits.power, P.limits.power))
         if lim.work is not None:
             rows["work"] = self._ng
+            self.energy_blocks.append(len(self._g))
             self._add("work budget", self.work_expression(), lambda P: (-np.inf, P.limits.work))
 
     def energy_effort(self):
@@ -222,16 +228,8 @@ def energy_hessian(tr, xm, pm, lfm, lgm):
     m, obj = tr.m, tr.problem.objective
     rows = tr.energy_rows
     nq, n = qs[0].numel(), len(qs)
-    # the point's share of the Lagrangian: nu_tau . tau + nu_P sum(pw) + alpha sum(max_eps(pw)) + beta |tau|^2
-    q, c = ca.SX.sym("q", nq), ca.SX.sym("c", m + 3)
-    tau = tr._torque_of(q)
-    pw = tau * q[m:2 * m]
-    ell = (ca.dot(c[:m], tau) + c[m] * ca.sum1(pw) + c[m + 1] * ca.sum1(smoothed_positive(pw, float(obj.work_smoothing)))
-           + c[m + 2] * ca.sumsqr(tau))
-    Hq = ca.hessian(ell, q)[0]
-    point = ca.Function("energy_point_hessian", [q, c], [ca.vertcat(*Hq.nonzeros())])
-    Q = ca.vertcat(*qs)
-    Tq = ca.DM(ca.Function("Tq", [tr.x], [ca.jacobian(Q, tr.x)])(np.zeros(tr.x.numel())))  # constant: Q is linear
+    point, jacobian, h_sparsity = _point_functions(tr, nq)
+    Tq = _point_map(tr)
     zeros = ca.MX.zeros(1, n)
     if "torque" in rows:
         idx = rows["torque"] + np.arange(n * m).reshape(n, m)
@@ -250,8 +248,96 @@ def energy_hessian(tr, xm, pm, lfm, lgm):
     coeffs = [ca.vertcat(nu_tau, nu_p, alpha * w, beta * w)]
     C = ca.horzcat(*coeffs)
     Hnz = point.map(n)(ca.reshape(ca.mtimes(Tq, xm), nq, n), C)
-    blocks = ca.diagcat(*[ca.MX(Hq.sparsity(), Hnz[:, k]) for k in range(n)])
+    blocks = ca.diagcat(*[ca.MX(h_sparsity, Hnz[:, k]) for k in range(n)])
     return ca.triu(ca.mtimes(Tq.T, ca.mtimes(blocks, Tq)))
+
+
+def energy_jacobian(tr, xm):
+    """Return the Jacobian of the torque, power and work rows, assembled point by point.
+
+    Each row is a function of one point's q_k = T_k x (a torque or the power at the point) or
+    a weighted sum of them (the work budget), so the rows' Jacobian is
+    Sel blockdiag(J_Y(q_k)) T with J_Y the Jacobian of Y(q) = (tau, sum(pw),
+    sum(max_eps(pw))) differentiated once on one point and mapped over the points.
+
+    Parameters
+    ----------
+    tr : Transcription
+        The transcription (with :class:`EnergyRows` rows).
+    xm : casadi.MX
+        The decision vector (n_x,).
+
+    Returns
+    -------
+    rows : (n_e,) ndarray of int
+        The rows of G that the Jacobian's rows are, in order.
+    jacobian : casadi.MX or None
+        (n_e, n_x); None without energy rows.
+    """
+    erows = tr.energy_rows
+    if not erows:
+        return np.zeros(0, int), None
+    qs, m = tr.energy_points, tr.m
+    nq, n, ny = qs[0].numel(), len(qs), m + 2
+    _, point, _ = _point_functions(tr, nq)
+    Tq = _point_map(tr)
+    Jn = point.map(n)(ca.reshape(ca.mtimes(Tq, xm), nq, n))  # (ny, nq n): the point blocks side by side
+    blocks = ca.diagcat(*[Jn[:, k * nq:(k + 1) * nq] for k in range(n)])
+    rows, sel_r, sel_c, sel_v = [], [], [], []
+    for name in ("torque", "power", "work"):  # the groups' order in G (_energy_limits)
+        if name not in erows:
+            continue
+        start, base = erows[name], len(rows)
+        if name == "torque":
+            for k in range(n):
+                for i in range(m):
+                    sel_r.append(base + k * m + i), sel_c.append(k * ny + i), sel_v.append(1.0)
+            rows.extend(start + np.arange(n * m))
+        elif name == "power":
+            for k in range(n):
+                sel_r.append(base + k), sel_c.append(k * ny + m), sel_v.append(1.0)
+            rows.extend(start + np.arange(n))
+        else:
+            for k, (wk, _, _) in enumerate(tr._energy_samples()):
+                sel_r.append(base), sel_c.append(k * ny + m + 1), sel_v.append(wk)
+            rows.append(start)
+    Sel = ca.DM.triplet(sel_r, sel_c, ca.DM(sel_v), len(rows), ny * n)
+    return np.asarray(rows, dtype=int), ca.mtimes(Sel, ca.mtimes(blocks, Tq))
+
+
+def _point_functions(tr, nq: int):
+    """Return the energy terms' point Hessian, point Jacobian and the Hessian's sparsity.
+
+    ``hessian(q, c)``: the nonzeros of Hess_q of nu_tau . tau + nu_P sum(pw) + alpha
+    sum(max_eps(pw)) + beta |tau|^2 with c = (nu_tau, nu_P, alpha, beta); ``jacobian(q)``:
+    d (tau, sum(pw), sum(max_eps(pw))) / dq, dense. They depend on the system, the point's
+    size and the smoothing alone, so they are built (and compiled, :mod:`.compiled`) once per
+    system and shared by every transcription.
+    """
+    m, eps = tr.m, float(tr.problem.objective.work_smoothing)
+    memo = tr.red.__dict__.setdefault("_energy_point_functions", {})
+    key = (nq, eps, compiled_enabled())
+    if key not in memo:
+        q, c = ca.SX.sym("q", nq), ca.SX.sym("c", m + 3)
+        tau = tr._torque_of(q)
+        pw = tau * q[m:2 * m]
+        smooth = ca.sum1(smoothed_positive(pw, eps))
+        ell = ca.dot(c[:m], tau) + c[m] * ca.sum1(pw) + c[m + 1] * smooth + c[m + 2] * ca.sumsqr(tau)
+        Hq = ca.hessian(ell, q)[0]
+        hess = ca.Function("energy_point_hessian", [q, c], [ca.cse(ca.vertcat(*Hq.nonzeros()))])
+        jac = ca.Function("energy_point_jacobian", [q],
+                          [ca.cse(ca.densify(ca.jacobian(ca.vertcat(tau, ca.sum1(pw), smooth), q)))])
+        hess, jac = compile_functions([hess, jac], LARGE_CFLAGS)  # evaluated at every point each iteration
+        memo[key] = (hess, jac, Hq.sparsity())
+    return memo[key]
+
+
+def _point_map(tr) -> ca.DM:
+    """Return T (n nq, n_x): the stacked point vectors q_k = T_k x (linear in x), built once."""
+    if getattr(tr, "_energy_point_map", None) is None:
+        Q = ca.vertcat(*tr.energy_points)
+        tr._energy_point_map = ca.DM(ca.Function("Tq", [tr.x], [ca.jacobian(Q, tr.x)])(np.zeros(tr.x.numel())))
+    return tr._energy_point_map
 
 
 def _parameter(tr, pm, name):
