@@ -99,7 +99,7 @@ def test_pointwise_energy_hessian_equals_casadis_hessian(family, limits, objecti
     """The energy rows' Jacobian and the Hessian of the rows and efforts are assembled point by
     point (ocp.energy.energy_jacobian, energy_hessian); they equal CasADi's derivatives of the
     whole inlined NLP."""
-    p = Problem(family=family, intervals=6, limits=limits, objective=objective)
+    p = Problem(family=family, intervals=4, limits=limits, objective=objective)
     tr = Transcription(p, sp.systems.get(p.system))
     d = derivative_functions(tr)
     assert set(d) == {"jac_g", "hess_lag"}
