@@ -166,3 +166,18 @@ def test_a_file_whose_torque_limit_or_work_budget_is_tightened_fails(torque_limi
     budget["problem_sha256"] = problem_sha256(budget["problem"])
     rep = sp.verify(budget)
     assert [c.name for c in rep.checks if not c.passed] == ["work budget"]
+
+
+def test_a_work_budget_below_the_smoothings_floor_is_refused_in_one_line(tmp_path, capsys):
+    """The smoothed work is at least m T eps / 2 (0.063 J here): a smaller budget cannot be met,
+    and is refused before IPOPT runs, naming both keys."""
+    code = main(["solve", "vis-kinematic-x", "--quiet", "-o", str(tmp_path / "s.json"),
+                 "--set", "limits.work=0.05", "--set", "transcription.intervals=8"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "limits.work = 0.05 J" in err[0] and "0.0628 J" in err[0] and "objective.work_smoothing" in err[0]
+    assert not (tmp_path / "s.json").exists()
+    # a smaller smoothing lowers the floor: the same budget is accepted by the transcription
+    p = sp.load_problem("vis-kinematic-x", {"limits.work": 0.05, "objective.work_smoothing": 0.001,
+                                            "transcription.intervals": 8})
+    assert Transcription(p, p.build_system()).bounds(p)["ubg"].size > 0

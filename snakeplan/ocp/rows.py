@@ -111,7 +111,8 @@ class ProblemRows:
         ------
         InputError
             If the system has no single momentum and ``rho0`` is not 0, if ``rest_at`` does not
-            have m values, or if a box of ``limits`` does not fit the m base variables.
+            have m values, if a box of ``limits`` does not fit the m base variables, or if
+            ``limits.work`` is not above the smoothed work's floor m T eps / 2.
         """
         if self._last_bounds is not None and self._last_bounds[0] is problem:
             return self._last_bounds[1]
@@ -119,6 +120,13 @@ class ProblemRows:
             raise InputError(f"{self.system.name} is {self.system.kind}: rho0 must be 0")
         if problem.rest_at is not None and len(problem.rest_at) != self.m:
             raise InputError(f"rest_at needs {self.m} values for {self.system.name}, got {len(problem.rest_at)}")
+        work = problem.limits.work
+        floor = self.m * float(problem.period) * float(problem.objective.work_smoothing) / 2
+        if work is not None and work <= floor:
+            # the smoothed work the NLP holds is at least m T eps / 2 (snakeplan.ocp.energy)
+            raise InputError(f"limits.work = {work:g} J is not above the smoothing's floor m T eps / 2 = {floor:.3g} J "
+                             f"(objective.work_smoothing = {problem.objective.work_smoothing:g} W): lower "
+                             "objective.work_smoothing or raise the budget")
 
         def fill(specs):
             lo, hi = [], []
