@@ -121,7 +121,6 @@ def derivative_functions(tr) -> dict:
     # L_xx from the rows not affine in (x, a) alone: most of G is collocation, continuity
     # and limits, and differentiating it twice costs more than all the rest
     nonlinear = np.flatnonzero(~np.concatenate(tr.g_linear)) if tr.g_linear else np.zeros(0, int)
-    nonlinear = np.setdiff1d(nonlinear, _energy_row_indices(tr))
     L_nl = lam_f * f_nl + ca.dot(lam_g[nonlinear.tolist()], G[nonlinear.tolist()])
     Gx, Ga, Lxx = ca.jacobian(G, x), ca.jacobian(G, a), ca.hessian(L_nl, x)[0]
     xa = ca.vertcat(x, a)
@@ -232,13 +231,6 @@ def derivative_functions(tr) -> dict:
         "hess_lag": ca.Function("hess_lag", [xm, pm, lfm, lgm], [H], ["x", "p", "lam_f", "lam_g"],
                                 ["triu_hess_gamma_x_x"]),
     }
-
-
-def _energy_row_indices(tr) -> np.ndarray:
-    """Return the rows of the torque, power and work groups (empty without them)."""
-    names = ("torque limits", "power limit", "work budget")
-    out = [np.arange(g.start, g.stop) for g in tr.groups if g.name in names]
-    return np.concatenate(out) if out else np.zeros(0, int)
 
 
 def _point_function(tr):

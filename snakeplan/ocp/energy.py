@@ -228,7 +228,7 @@ def energy_hessian(tr, xm, pm, lfm, lgm):
     m, obj = tr.m, tr.problem.objective
     rows = tr.energy_rows
     nq, n = qs[0].numel(), len(qs)
-    point, jacobian, h_sparsity = _point_functions(tr, nq)
+    point, _, h_sparsity = _point_functions(tr, nq)
     Tq = _point_map(tr)
     zeros = ca.MX.zeros(1, n)
     if "torque" in rows:
@@ -245,8 +245,7 @@ def energy_hessian(tr, xm, pm, lfm, lgm):
     if obj.effort_kind == "work" and effort is not None:
         alpha = alpha + lfm * effort
     beta = lfm * effort / tr.T if obj.effort_kind == "torque" and effort is not None else ca.MX(0.0)
-    coeffs = [ca.vertcat(nu_tau, nu_p, alpha * w, beta * w)]
-    C = ca.horzcat(*coeffs)
+    C = ca.vertcat(nu_tau, nu_p, alpha * w, beta * w)  # (m + 3, n): each point's c
     Hnz = point.map(n)(ca.reshape(ca.mtimes(Tq, xm), nq, n), C)
     blocks = ca.diagcat(*[ca.MX(h_sparsity, Hnz[:, k]) for k in range(n)])
     return ca.triu(ca.mtimes(Tq.T, ca.mtimes(blocks, Tq)))
